@@ -1,0 +1,1 @@
+"""A* global planner plus MPC (contouring or tracking) for a holonomic robot."""

@@ -1,0 +1,85 @@
+"""Helpers for tests that run real rclpy nodes over real DDS.
+
+Nodes under test run either in-process (in their own executor) or as
+subprocesses. Tests wait on conditions with :func:`spin_until`, never on
+blind sleeps, because DDS discovery between processes can take seconds.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DEFAULT_PARAMS = os.path.join(PACKAGE_DIR, 'config', 'planner_params_default.yaml')
+
+
+@contextmanager
+def ros_context():
+    """An initialised rclpy context and an executor bound to it; shut down on exit."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        yield context, executor
+    finally:
+        executor.shutdown()
+        rclpy.shutdown(context=context)
+
+
+def spin_until(executor, predicate, timeout_s, step_s=0.02):
+    """Spin ``executor`` until ``predicate()`` is true; return whether it became true."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=step_s)
+        if predicate():
+            return True
+    return bool(predicate())
+
+
+def spin_for(executor, duration_s, step_s=0.02):
+    """Spin ``executor`` for ``duration_s`` (for collecting messages over a window)."""
+    deadline = time.monotonic() + duration_s
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=step_s)
+
+
+@contextmanager
+def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None):
+    """Run ``python -m a_star_mpc_planner.<module>`` with ``--ros-args``; stop it on exit.
+
+    ``ros_args`` are extra ``--ros-args`` items, e.g. ``'-p', 'mpc_rate_hz:=20.0'``.
+    Yields the Popen; its combined output is readable after exit via ``.output``.
+    """
+    cmd = [sys.executable, '-m', f'a_star_mpc_planner.{module}', '--ros-args']
+    if params_file:
+        cmd += ['--params-file', params_file]
+    if namespace:
+        cmd += ['-r', f'__ns:={namespace}']
+    cmd += list(ros_args)
+    log = open(os.path.join(_log_dir(), f'{module}_{os.getpid()}_{time.time_ns()}.log'), 'w+')
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        log.seek(0)
+        proc.output = log.read()
+        log.close()
+
+
+def _log_dir():
+    path = os.path.join(os.environ.get('TMPDIR', '/tmp'), 'a_star_mpc_planner_test_logs')
+    os.makedirs(path, exist_ok=True)
+    return path

@@ -1,0 +1,47 @@
+# Sourced by the other scripts: creates/reuses .venv, installs the pinned
+# requirements once (re-installs only when requirements/constraints change),
+# and exports the ROS environment. Safe to source twice.
+# shellcheck shell=bash
+REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+WS="$REPO_ROOT/ros2_ws"
+VENV="${A_STAR_MPC_VENV:-$REPO_ROOT/.venv}"
+PYTHON="${PYTHON:-python3}"
+
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "[setup] creating virtual environment $VENV"
+  "$PYTHON" -m venv "$VENV"
+fi
+# shellcheck disable=SC1091
+. "$VENV/bin/activate"
+
+stamp="$VENV/.requirements.sha256"
+want="$(cat "$REPO_ROOT/requirements.txt" "$REPO_ROOT/constraints.txt" | sha256sum | cut -d' ' -f1)"
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  echo "[setup] installing pinned requirements (one-off, ~1 min)"
+  if ! python -m pip install --disable-pip-version-check \
+      -r "$REPO_ROOT/requirements.txt" -c "$REPO_ROOT/constraints.txt" >"$VENV/pip-install.log" 2>&1; then
+    grep -v "is ignored: it is neither" "$VENV/pip-install.log" | tail -n 40 >&2
+    echo "[setup] pip install failed (full log: $VENV/pip-install.log)" >&2
+    return 1 2>/dev/null || exit 1
+  fi
+  echo "$want" > "$stamp"
+fi
+
+# ROS 2 from PyPI wheels: the share directories of pip-installed packages live in the venv.
+case ":${AMENT_PREFIX_PATH:-}:" in
+  *":$VIRTUAL_ENV:"*) ;;
+  *) export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$VIRTUAL_ENV" ;;
+esac
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+export PYTHONUNBUFFERED=1
+
+build_ws() {
+  (cd "$WS" && colcon build --symlink-install --event-handlers console_cohesion- \
+      --cmake-args -DBUILD_TESTING=ON >/dev/null 2>"$WS/build.err" || { cat "$WS/build.err"; return 1; })
+  # install/setup.bash is not 'set -u' safe
+  set +u
+  # shellcheck disable=SC1091
+  . "$WS/install/setup.bash"
+  set -u
+}

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# The whole test suite on a fresh machine: set up, build, colcon test, results.
+# Exits non-zero on any failure, and when no test ran at all.
+set -euo pipefail
+. "$(dirname "$0")/env.sh"
+build_ws
+cd "$WS"
+rm -rf build/a_star_mpc_planner/pytest.xml log/latest_test
+extra=()
+if [ "$#" -gt 0 ]; then extra=(--pytest-args "$@"); fi
+colcon test --packages-select a_star_mpc_planner --return-code-on-test-failure \
+  --event-handlers console_direct+ "${extra[@]}"
+colcon test-result --verbose | tee test-result.txt
+total=$(sed -n 's/^Summary: \([0-9]*\) tests.*/\1/p' test-result.txt)
+if [ -z "$total" ] || [ "$total" -eq 0 ]; then
+  echo "ERROR: colcon ran 0 tests" >&2
+  exit 1
+fi
