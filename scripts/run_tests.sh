@@ -8,9 +8,11 @@ cd "$WS"
 rm -rf build/a_star_mpc_planner/pytest.xml log/latest_test
 extra=()
 if [ "$#" -gt 0 ]; then extra=(--pytest-args "$@"); fi
+rc=0
 colcon test --packages-select a_star_mpc_planner --return-code-on-test-failure \
-  --event-handlers console_direct+ "${extra[@]}"
-colcon test-result --verbose | tee test-result.txt
+  --event-handlers console_direct+ "${extra[@]}" || rc=$?
+colcon test-result --verbose | tee test-result.txt || true
+[ "$rc" -eq 0 ] || { echo "ERROR: colcon test failed (exit $rc)" >&2; exit "$rc"; }
 total=$(sed -n 's/^Summary: \([0-9]*\) tests.*/\1/p' test-result.txt)
 if [ -z "$total" ] || [ "$total" -eq 0 ]; then
   echo "ERROR: colcon ran 0 tests" >&2

@@ -1,4 +1,5 @@
-"""Parameter metadata carried by the config dataclasses (no ROS import).
+"""
+Parameter metadata carried by the config dataclasses (no ROS import).
 
 Every tunable lives once, as a dataclass field declared with :func:`param`:
 its default, a one-line description and its valid range. The ROS layer
@@ -63,7 +64,8 @@ class ParamSpec:
 
 
 def param_specs(config_cls, prefix: str = '', exclude=None) -> Tuple[ParamSpec, ...]:
-    """ParamSpecs for the :func:`param` fields of ``config_cls``.
+    """
+    Build the specs of the :func:`param` fields of ``config_cls``.
 
     ``prefix`` is prepended to each field name to form the ROS name.
     Fields that also exist on the dataclass ``exclude`` (typically a shared
@@ -84,7 +86,8 @@ def param_specs(config_cls, prefix: str = '', exclude=None) -> Tuple[ParamSpec, 
 
 
 def apply_params(config, specs: Sequence[ParamSpec], values: dict):
-    """Return a copy of ``config`` with the fields named by ``specs`` set from ``values``.
+    """
+    Return a copy of ``config`` with the fields named by ``specs`` set from ``values``.
 
     ``values`` maps ROS names to values; names not in ``values`` keep their
     current value. Ints given for float fields are converted.
@@ -101,7 +104,7 @@ def apply_params(config, specs: Sequence[ParamSpec], values: dict):
 
 
 def load_node_params(yaml_path: str, node_name: str) -> dict:
-    """The ``ros__parameters`` of ``node_name`` in a ROS params file (``/**/name`` or ``name``)."""
+    """Read the ``ros__parameters`` of ``node_name`` (key ``/**/name`` or ``name``) in a file."""
     import yaml
     with open(yaml_path) as f:
         data = yaml.safe_load(f) or {}
@@ -112,7 +115,8 @@ def load_node_params(yaml_path: str, node_name: str) -> dict:
 
 
 def yaml_mismatches(values: dict, specs: Sequence[ParamSpec]) -> list:
-    """Where a params-file section disagrees with the dataclass defaults it should mirror.
+    """
+    Where a params-file section disagrees with the dataclass defaults it should mirror.
 
     Reports keys missing from either side, values different from the defaults, and
     defaults that fail their own range check.

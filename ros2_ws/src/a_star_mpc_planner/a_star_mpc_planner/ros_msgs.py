@@ -1,4 +1,5 @@
-"""Conversions between ROS messages and numpy arrays, shared by every node.
+"""
+Conversions between ROS messages and numpy arrays, shared by every node.
 
 ``sensor_msgs_py`` is not on PyPI, so PointCloud2 packing lives here.
 Every reader drops non-finite values and reports how many it dropped.
@@ -23,17 +24,17 @@ _NUMPY_OF_FIELD = {
 
 
 def yaw_from_quaternion(q: Quaternion) -> float:
-    """Yaw (rotation about z) of a quaternion; NaN if the quaternion is non-finite."""
+    """Return the yaw (rotation about z) of a quaternion; NaN if the quaternion is non-finite."""
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 def quaternion_from_yaw(yaw: float) -> Quaternion:
-    """Quaternion of a pure rotation about z."""
+    """Return the quaternion of a pure rotation about z."""
     return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
 
 
 def pointcloud2_to_xy(msg: PointCloud2) -> Tuple[np.ndarray, int]:
-    """The (M, 2) float64 x, y of a PointCloud2, and the count of non-finite points dropped."""
+    """Read the (M, 2) float64 x, y of a PointCloud2, and count the non-finite points dropped."""
     names = {f.name: f for f in msg.fields}
     if 'x' not in names or 'y' not in names or msg.point_step == 0:
         return np.zeros((0, 2)), 0
@@ -59,7 +60,7 @@ def pointcloud2_to_xy(msg: PointCloud2) -> Tuple[np.ndarray, int]:
 
 
 def xy_to_pointcloud2(points: np.ndarray, header: Header) -> PointCloud2:
-    """A dense float32 PointCloud2 with fields x, y, z (z = 0) from (M, 2) or (M, 3) points."""
+    """Pack a dense float32 PointCloud2 (fields x, y, z; z = 0) from (M, 2) or (M, 3) points."""
     pts = np.asarray(points, dtype=np.float32)
     pts = pts.reshape(-1, pts.shape[-1] if pts.ndim == 2 else 2)
     xyz = np.zeros((pts.shape[0], 3), dtype='<f4')
@@ -74,7 +75,7 @@ def xy_to_pointcloud2(points: np.ndarray, header: Header) -> PointCloud2:
 
 
 def laserscan_to_xy(msg: LaserScan) -> np.ndarray:
-    """Valid returns of a LaserScan as (M, 2) points in the scan's frame."""
+    """Convert the valid returns of a LaserScan to (M, 2) points in the scan's frame."""
     ranges = np.asarray(msg.ranges, dtype=np.float64)
     angles = msg.angle_min + msg.angle_increment * np.arange(ranges.size)
     ok = np.isfinite(ranges) & (ranges >= msg.range_min) & (ranges <= msg.range_max)
@@ -82,7 +83,7 @@ def laserscan_to_xy(msg: LaserScan) -> np.ndarray:
 
 
 def path_to_array(msg: Path) -> Tuple[np.ndarray, int]:
-    """(K, 3) x, y, yaw of a nav_msgs/Path, and the count of non-finite poses dropped."""
+    """Read (K, 3) x, y, yaw of a nav_msgs/Path, with the count of non-finite poses dropped."""
     if not msg.poses:
         return np.zeros((0, 3)), 0
     arr = np.array([[p.pose.position.x, p.pose.position.y,
@@ -92,7 +93,7 @@ def path_to_array(msg: Path) -> Tuple[np.ndarray, int]:
 
 
 def array_to_path(points: Sequence, header: Header) -> Path:
-    """A nav_msgs/Path from (K, 2) or (K, >=3) x, y[, yaw] rows (yaw 0 when absent)."""
+    """Build a nav_msgs/Path from (K, 2) or (K, >=3) x, y[, yaw] rows (yaw 0 when absent)."""
     msg = Path(header=header)
     rows = np.asarray(points, dtype=float)
     for row in (rows.reshape(-1, rows.shape[-1]) if rows.size else ()):
@@ -105,7 +106,7 @@ def array_to_path(points: Sequence, header: Header) -> Path:
 
 
 def transform_points_2d(points: np.ndarray, pose_xy_yaw: Optional[Sequence[float]]) -> np.ndarray:
-    """Points given in a body frame at pose (x, y, yaw) expressed in the parent frame."""
+    """Express points given in a body frame at pose (x, y, yaw) in the parent frame."""
     if pose_xy_yaw is None or len(points) == 0:
         return np.asarray(points, dtype=float).reshape(-1, 2)
     x, y, yaw = pose_xy_yaw

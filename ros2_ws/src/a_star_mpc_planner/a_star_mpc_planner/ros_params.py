@@ -1,4 +1,5 @@
-"""The one place where a node declares its ROS parameters.
+"""
+The one place where a node declares its ROS parameters.
 
 A node registers its config dataclasses (see :mod:`config_fields`); the
 registry declares each parameter once, with description and range, reads the
@@ -39,7 +40,8 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 
 class ParameterRegistry:
-    """Declares parameters for config groups and keeps the configs in sync.
+    """
+    Declares parameters for config groups and keeps the configs in sync.
 
     ``groups`` maps a group key (e.g. ``'mpcc'``) to ``(config, specs)``. One
     ROS parameter may feed several groups (``mpc_N`` feeds both trackers); it
@@ -67,11 +69,11 @@ class ParameterRegistry:
 
     @property
     def specs(self) -> Sequence[ParamSpec]:
-        """All declared parameter specs, one per ROS name."""
+        """List all declared parameter specs, one per ROS name."""
         return tuple(self._by_name.values())
 
     def config(self, key: str):
-        """The current config dataclass of group ``key``."""
+        """Return the current config dataclass of group ``key``."""
         return self._configs[key]
 
     def on_change(self, callback: Callable[[set], None]) -> None:
@@ -132,4 +134,3 @@ class ParameterRegistry:
         if changed:
             for callback in self._listeners:
                 callback(changed)
-

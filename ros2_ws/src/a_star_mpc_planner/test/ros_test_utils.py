@@ -1,4 +1,5 @@
-"""Helpers for tests that run real rclpy nodes over real DDS.
+"""
+Helpers for tests that run real rclpy nodes over real DDS.
 
 Nodes under test run either in-process (in their own executor) or as
 subprocesses. Tests wait on conditions with :func:`spin_until`, never on
@@ -21,7 +22,7 @@ DEFAULT_PARAMS = os.path.join(PACKAGE_DIR, 'config', 'planner_params_default.yam
 
 @contextmanager
 def ros_context():
-    """An initialised rclpy context and an executor bound to it; shut down on exit."""
+    """Yield an initialised rclpy context and its executor; shut both down on exit."""
     context = rclpy.Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -51,7 +52,8 @@ def spin_for(executor, duration_s, step_s=0.02):
 
 @contextmanager
 def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None):
-    """Run ``python -m a_star_mpc_planner.<module>`` with ``--ros-args``; stop it on exit.
+    """
+    Run ``python -m a_star_mpc_planner.<module>`` with ``--ros-args``; stop it on exit.
 
     ``ros_args`` are extra ``--ros-args`` items, e.g. ``'-p', 'mpc_rate_hz:=20.0'``.
     Yields the Popen; its combined output is readable after exit via ``.output``.

@@ -1,0 +1,39 @@
+"""Message conversions: round trips and non-finite handling."""
+
+import math
+
+from a_star_mpc_planner.ros_msgs import (array_to_path, path_to_array, pointcloud2_to_xy,
+                                         quaternion_from_yaw, transform_points_2d,
+                                         xy_to_pointcloud2, yaw_from_quaternion)
+import numpy as np
+from std_msgs.msg import Header
+
+
+def test_pointcloud_round_trip_drops_non_finite():
+    pts = np.array([[1.0, 2.0], [np.nan, 0.0], [-3.5, 0.25]])
+    xy, dropped = pointcloud2_to_xy(xy_to_pointcloud2(pts, Header(frame_id='map')))
+    assert dropped == 1
+    np.testing.assert_allclose(xy, pts[[0, 2]])
+
+
+def test_empty_cloud_and_path():
+    xy, dropped = pointcloud2_to_xy(xy_to_pointcloud2(np.zeros((0, 2)), Header()))
+    assert xy.shape == (0, 2) and dropped == 0
+    arr, dropped = path_to_array(array_to_path([], Header()))
+    assert arr.shape == (0, 3) and dropped == 0
+
+
+def test_path_round_trip_keeps_yaw():
+    rows = np.array([[0.0, 0.0, 0.5], [1.0, 1.0, -2.0]])
+    arr, _ = path_to_array(array_to_path(rows, Header()))
+    np.testing.assert_allclose(arr, rows, atol=1e-12)
+
+
+def test_yaw_quaternion_round_trip():
+    for yaw in (-3.0, -0.5, 0.0, 1.2, 3.1):
+        assert math.isclose(yaw_from_quaternion(quaternion_from_yaw(yaw)), yaw, abs_tol=1e-12)
+
+
+def test_body_points_to_parent_frame():
+    out = transform_points_2d(np.array([[1.0, 0.0]]), (2.0, 3.0, math.pi / 2))
+    np.testing.assert_allclose(out, [[2.0, 4.0]], atol=1e-12)
