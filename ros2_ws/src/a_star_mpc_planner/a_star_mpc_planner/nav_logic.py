@@ -1,0 +1,716 @@
+"""
+The mpc_node's state machine and safety logic, in plain Python (no rclpy).
+
+:class:`Navigator` takes inputs as numpy arrays with their arrival times,
+runs one control cycle per call of :meth:`Navigator.cycle` (picking the
+state, calling the active tracker, applying soft-hold, adaptive limits and
+the final clamp) and reports what to publish. The ROS node only converts
+messages and parameters. Inputs may arrive on other threads than the cycle;
+a lock guards them and the tracker solve runs outside it.
+
+States: IDLE (no goal) -> NAVIGATING -> ALIGNING (only with
+``require_goal_heading``) -> GOAL_REACHED (holds zero until a new goal);
+STOPPED holds zero and carries the reason.
+"""
+
+from collections import deque
+from dataclasses import dataclass, field
+import enum
+import math
+import threading
+import time
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .config_fields import param, param_specs
+
+MODES = ('contouring', 'tracking')
+
+# A goal closer than this (position [m] and yaw [rad]) to the current one is "the same goal".
+SAME_GOAL_EPS = 1e-3
+# ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
+ALIGN_EXIT_FACTOR = 1.5
+# Obstacle points farther than this from the robot are solver sentinels, not drawn.
+SENTINEL_DISTANCE_M = 1e3
+
+# Diagnostic levels (same values as diagnostic_msgs/DiagnosticStatus).
+OK, WARN, ERROR = 0, 1, 2
+
+
+class NavState(str, enum.Enum):
+    """The navigation state published on ``navigation/state``."""
+
+    IDLE = 'IDLE'
+    NAVIGATING = 'NAVIGATING'
+    ALIGNING = 'ALIGNING'
+    GOAL_REACHED = 'GOAL_REACHED'
+    STOPPED = 'STOPPED'
+
+
+@dataclass
+class MPCNodeConfig:
+    """Parameters of mpc_node itself (the field name is the ROS name)."""
+
+    mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '
+                          'tracking = reference-tracking MPC (fall-back)', choices=MODES)
+    mpc_rate_hz: float = param(10.0, 'control loop rate [Hz]', min=1.0, max=100.0,
+                               read_only=True)
+    # goal
+    require_goal_heading: bool = param(False, 'arrive with the goal pose yaw (ramps in the '
+                                       'terminal goal-heading weight, then ALIGNING)')
+    goal_align_start_dist: float = param(1.0, 'distance to the goal over which the goal-heading '
+                                         'weight ramps from 0 to mpcc_Q_goal_yaw [m]',
+                                         min=0.01, max=50.0)
+    goal_xy_tolerance: float = param(0.10, 'goal reached within this distance [m]',
+                                     min=0.005, max=5.0)
+    goal_yaw_tolerance: float = param(0.15, 'goal heading reached within this yaw error [rad] '
+                                      '(with require_goal_heading)', min=0.005, max=math.pi)
+    align_yaw_gain: float = param(1.5, 'ALIGNING: in-place turn rate per radian of heading '
+                                  'error [1/s], capped at mpc_omega_max', min=0.05, max=20.0)
+    # input timeouts (STOPPED when exceeded)
+    odom_timeout: float = param(0.5, 'odometry older than this stops the robot [s]',
+                                min=0.01, max=60.0)
+    path_timeout: float = param(2.0, 'a path older than this stops the robot [s]',
+                                min=0.05, max=600.0)
+    obstacle_timeout: float = param(1.0, 'obstacle data older than this stops the robot when '
+                                    'require_obstacle_data is set [s]', min=0.01, max=600.0)
+    require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
+                                        'obstacle_timeout')
+    # safety
+    robot_radius: float = param(0.25, 'an obstacle point closer than this to the robot centre '
+                                'stops it with diagnostics ERROR [m]', min=0.0, max=5.0)
+    soft_hold_decay: float = param(0.6, 'failed solve: last good command times this per cycle',
+                                   min=0.0, max=1.0)
+    soft_hold_cycles: int = param(3, 'failed solves bridged by the decayed command before zero',
+                                  min=0, max=100)
+    adaptive_window: int = param(20, 'solves in the failure-rate window for adaptive vx_max',
+                                 min=1, max=1000)
+    adaptive_fail_rate_high: float = param(0.30, 'failure rate above which vx_max shrinks',
+                                           min=0.0, max=1.0)
+    adaptive_fail_rate_low: float = param(0.05, 'failure rate below which vx_max recovers',
+                                          min=0.0, max=1.0)
+    adaptive_vx_shrink: float = param(0.9, 'vx_max factor per cycle at a high failure rate',
+                                      min=0.1, max=1.0)
+    adaptive_vx_grow: float = param(1.05, 'vx_max factor per cycle at a low failure rate, up '
+                                    'to the configured mpc_vx_max', min=1.0, max=2.0)
+    adaptive_vx_floor_ratio: float = param(0.3, 'adaptive vx_max never drops below this fraction '
+                                           'of the configured mpc_vx_max', min=0.01, max=1.0)
+    diagnostics_window: int = param(100, 'solves in the sliding window of solve_ms_p50/p95',
+                                    min=1, max=100000)
+    # interface
+    use_twist_stamped: bool = param(False, 'publish cmd_vel as TwistStamped instead of Twist',
+                                    read_only=True)
+    odom_topic: str = param('odom', 'nav_msgs/Odometry input', read_only=True)
+    path_topic: str = param('a_star/path', 'nav_msgs/Path input (the A* path)', read_only=True)
+    obstacles_topic: str = param('obstacles', 'sensor_msgs/PointCloud2 obstacle points input',
+                                 read_only=True)
+    scan_topic: str = param('', 'optional sensor_msgs/LaserScan input in the robot frame '
+                            '(empty = off)', read_only=True)
+    goal_topic: str = param('goal_pose', 'geometry_msgs/PoseStamped goal input', read_only=True)
+    estop_topic: str = param('mpc/estop', 'std_msgs/Bool e-stop input (true stops)',
+                             read_only=True)
+    cmd_vel_topic: str = param('mpc/cmd_vel', 'velocity command output', read_only=True)
+    predicted_path_topic: str = param('mpc/predicted_path', 'nav_msgs/Path prediction output',
+                                      read_only=True)
+    markers_topic: str = param('mpc/markers', 'visualization_msgs/MarkerArray output',
+                               read_only=True)
+    diagnostics_topic: str = param('mpc/diagnostics', 'diagnostic_msgs/DiagnosticArray output',
+                                   read_only=True)
+    state_topic: str = param('navigation/state', 'std_msgs/String state output', read_only=True)
+
+    def validate(self) -> List[str]:
+        """Cross-field problems (empty list when consistent)."""
+        problems = []
+        if self.adaptive_fail_rate_low >= self.adaptive_fail_rate_high:
+            problems.append('adaptive_fail_rate_low must be < adaptive_fail_rate_high')
+        for f in ('odom_topic', 'path_topic', 'obstacles_topic', 'goal_topic', 'estop_topic',
+                  'cmd_vel_topic', 'predicted_path_topic', 'markers_topic',
+                  'diagnostics_topic', 'state_topic'):
+            if not getattr(self, f):
+                problems.append(f'{f} must not be empty')
+        return problems
+
+
+def mpc_node_parameter_groups() -> Dict[str, tuple]:
+    """
+    Return the mpc_node parameter groups ``{key: (config, specs)}``.
+
+    ``'node'`` is :class:`MPCNodeConfig`; ``'contouring'`` and ``'tracking'`` are
+    the two trackers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
+    """
+    from .mpc_model import tracker_param_specs
+    from .mpc_tracker import MPCConfig
+    from .mpcc_tracker import MPCCConfig
+    tracker_specs = tracker_param_specs()
+    return {
+        'node': (MPCNodeConfig(), param_specs(MPCNodeConfig)),
+        'contouring': (MPCCConfig(), tracker_specs['contouring']),
+        'tracking': (MPCConfig(), tracker_specs['tracking']),
+    }
+
+
+def default_tracker_factories() -> Dict[str, Callable]:
+    """Map each mode to the tracker class built from its config."""
+    from .mpc_tracker import MPCTracker
+    from .mpcc_tracker import MPCCTracker
+    return {'contouring': MPCCTracker, 'tracking': MPCTracker}
+
+
+# --------------------------------------------------------------------------- small helpers
+
+def wrap_angle(angle: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
+                        q_goal_yaw: float) -> float:
+    """
+    Return the terminal goal-heading weight w_gpsi = beta * Q_goal_yaw (spec section 4).
+
+    beta ramps linearly from 0, ``align_start_dist`` metres from the goal, to 1 at the goal.
+    """
+    beta = min(1.0, max(0.0, 1.0 - distance_to_goal / align_start_dist))
+    return beta * q_goal_yaw
+
+
+def body_to_fixed(points: np.ndarray, pose_xy_yaw: Sequence[float]) -> np.ndarray:
+    """Points given in the robot frame at pose (x, y, yaw), expressed in the fixed frame."""
+    x, y, yaw = pose_xy_yaw
+    c, s = math.cos(yaw), math.sin(yaw)
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    return np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]])
+
+
+def clamp_command(command: Sequence[float], vx_max: float, vy_max: float, omega_max: float,
+                  vx_min: float = 0.0) -> Tuple[np.ndarray, bool]:
+    """
+    Clip ``(vx, vy, wz)`` to the limits; zero it if anything is non-finite.
+
+    Returns the safe command and whether it differs from the input.
+    """
+    cmd = np.asarray(command, dtype=float).reshape(3)
+    if not np.isfinite(cmd).all():
+        return np.zeros(3), True
+    lo = np.array([vx_min, -vy_max, -omega_max])
+    hi = np.array([vx_max, vy_max, omega_max])
+    safe = np.clip(cmd, lo, hi)
+    return safe, bool(np.any(safe != cmd))
+
+
+class SoftHold:
+    """Bridge a few failed solves with the decayed last good command, then zero."""
+
+    def __init__(self, decay: float, max_cycles: int):
+        self.decay, self.max_cycles = decay, max_cycles
+        self._last_good: Optional[np.ndarray] = None
+        self._held = 0
+
+    def good(self, command: np.ndarray) -> np.ndarray:
+        """Record a successful command and return it."""
+        self._last_good, self._held = np.array(command, dtype=float), 0
+        return self._last_good.copy()
+
+    def failed(self) -> np.ndarray:
+        """Return the command for a failed solve: last good x decay^k, zero after max_cycles."""
+        if self._last_good is None or self._held >= self.max_cycles:
+            self._last_good = None
+            return np.zeros(3)
+        self._held += 1
+        return self._last_good * self.decay ** self._held
+
+    def clear(self) -> None:
+        """Forget the last good command (after a stop)."""
+        self._last_good, self._held = None, 0
+
+
+class AdaptiveVxLimit:
+    """
+    Scale vx_max from the recent solve failure rate.
+
+    Over the last ``window`` solves (once that many exist): a failure rate above
+    ``high`` multiplies the effective limit by ``shrink`` (not below
+    ``floor_ratio * ceiling``); a rate below ``low`` multiplies it by ``grow``
+    (not above ``ceiling``, the configured mpc_vx_max).
+    """
+
+    def __init__(self, ceiling: float, window: int, high: float, low: float,
+                 shrink: float, grow: float, floor_ratio: float):
+        self.high, self.low, self.shrink, self.grow = high, low, shrink, grow
+        self.floor_ratio = floor_ratio
+        self._outcomes = deque(maxlen=window)
+        self.ceiling = self.value = float(ceiling)
+
+    @property
+    def failure_rate(self) -> float:
+        """Failure fraction in the window (0 when empty)."""
+        return (1.0 - sum(self._outcomes) / len(self._outcomes)) if self._outcomes else 0.0
+
+    def set_ceiling(self, ceiling: float) -> None:
+        """Restart from a new configured limit."""
+        self.ceiling = self.value = float(ceiling)
+        self._outcomes.clear()
+
+    def record(self, success: bool) -> bool:
+        """Record one solve outcome; return True when the effective limit changed."""
+        self._outcomes.append(bool(success))
+        if len(self._outcomes) < self._outcomes.maxlen:
+            return False
+        old = self.value
+        rate = self.failure_rate
+        if rate > self.high:
+            self.value = max(self.floor_ratio * self.ceiling, self.value * self.shrink)
+        elif rate < self.low:
+            self.value = min(self.ceiling, self.value * self.grow)
+        return self.value != old
+
+
+class SolveTimes:
+    """Sliding window of solve times with percentiles."""
+
+    def __init__(self, window: int):
+        self._ms = deque(maxlen=window)
+
+    def add(self, ms: float) -> None:
+        """Add one solve time [ms]."""
+        if math.isfinite(ms):
+            self._ms.append(float(ms))
+
+    def percentile(self, q: float) -> float:
+        """Return the q-th percentile [ms] (NaN when empty)."""
+        return float(np.percentile(self._ms, q)) if self._ms else float('nan')
+
+
+class TrackerBank:
+    """
+    Both trackers, built on first use and kept, so a mode switch is immediate.
+
+    ``factories[mode](config)`` builds a tracker. Config changes are queued by
+    :meth:`set_config` (any thread) and applied with ``update_config`` on the
+    next :meth:`get` (cycle thread).
+    """
+
+    def __init__(self, factories: Dict[str, Callable], configs: Dict[str, object]):
+        self._factories = dict(factories)
+        self._configs = dict(configs)
+        self._trackers: Dict[str, object] = {}
+        self._pending: Dict[str, object] = {}
+        self._lock = threading.Lock()
+
+    def config(self, mode: str):
+        """Return the latest config of ``mode`` (including a queued change)."""
+        with self._lock:
+            return self._pending.get(mode, self._configs[mode])
+
+    def set_config(self, mode: str, config) -> None:
+        """Queue a new config for ``mode``."""
+        with self._lock:
+            self._pending[mode] = config
+
+    def built(self, mode: str) -> bool:
+        """Whether ``mode``'s tracker exists already."""
+        return mode in self._trackers
+
+    def get(self, mode: str):
+        """Return the tracker of ``mode``, built or updated as needed (cycle thread only)."""
+        with self._lock:
+            pending = self._pending.pop(mode, None)
+            if pending is not None:
+                self._configs[mode] = pending
+            config = self._configs[mode]
+        tracker = self._trackers.get(mode)
+        if tracker is None:
+            tracker = self._trackers[mode] = self._factories[mode](config)
+        elif pending is not None:
+            tracker.update_config(config)
+        return tracker
+
+
+# --------------------------------------------------------------------------- the navigator
+
+@dataclass
+class CycleOutput:
+    """What one control cycle decided; the node publishes it."""
+
+    command: np.ndarray                       # (vx, vy, wz) body frame, safe to publish
+    state: NavState
+    reason: str = ''                          # why STOPPED (or what went wrong)
+    level: int = OK
+    result: object = None                     # tracker result when a solve ran
+    diagnostics: Dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class _Odom:
+    time: float
+    state: np.ndarray                         # [px, py, yaw, vx, vy, wz]
+    frame_id: str
+    child_frame_id: str
+
+
+@dataclass
+class _Plan:
+    """One cycle's decision before the solve."""
+
+    state: NavState
+    reason: str = ''
+    level: int = OK
+    odom: Optional[_Odom] = None
+    path: Optional[np.ndarray] = None
+    goal: Optional[np.ndarray] = None
+    obstacles: Optional[np.ndarray] = None
+    distance_to_goal: float = float('nan')
+    result: object = None
+
+
+class Navigator:
+    """
+    State machine, safety logic and tracker calls of mpc_node.
+
+    Input methods (``on_*``) may be called from any thread; :meth:`cycle`
+    from one thread at a time. Times are seconds on one monotonic clock.
+    Input methods return a warning text when they drop the input, else None.
+    """
+
+    def __init__(self, config: MPCNodeConfig, tracker_configs: Dict[str, object],
+                 tracker_factories: Optional[Dict[str, Callable]] = None):
+        self._lock = threading.Lock()
+        self._config = config
+        self._bank = TrackerBank(tracker_factories or default_tracker_factories(),
+                                 tracker_configs)
+        self._soft_hold = SoftHold(config.soft_hold_decay, config.soft_hold_cycles)
+        self._adaptive = self._new_adaptive(config, tracker_configs[config.mpc_mode])
+        self._solve_times = SolveTimes(config.diagnostics_window)
+        self._mode = config.mpc_mode
+        # inputs (guarded by _lock)
+        self._odom: Optional[_Odom] = None
+        self._odom_invalid = False
+        self._path: Optional[np.ndarray] = None
+        self._path_time = -math.inf
+        self._path_frame = ''
+        self._goal: Optional[np.ndarray] = None
+        self._goal_frame = ''
+        self._goal_reached = False
+        self._obstacles: Dict[str, Tuple[float, np.ndarray]] = {}
+        self._estop = False
+        # cycle bookkeeping (cycle thread)
+        self._was_driving = False
+        self._aligning = False
+        self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
+                         'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0}
+
+    @staticmethod
+    def _new_adaptive(cfg: MPCNodeConfig, tracker_cfg) -> AdaptiveVxLimit:
+        return AdaptiveVxLimit(tracker_cfg.vx_max, cfg.adaptive_window,
+                               cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
+                               cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow,
+                               cfg.adaptive_vx_floor_ratio)
+
+    # ------------------------------------------------------------------ configuration
+    @property
+    def config(self) -> MPCNodeConfig:
+        """Return the current node config."""
+        return self._config
+
+    @property
+    def mode(self) -> str:
+        """Return the active tracker mode."""
+        return self._mode
+
+    def tracker(self, mode: Optional[str] = None):
+        """Return the tracker of ``mode`` (default: the active one), built if needed."""
+        return self._bank.get(mode or self._mode)
+
+    def set_node_config(self, config: MPCNodeConfig) -> None:
+        """Take a new node config; the mode and the limits change on the next cycle."""
+        with self._lock:
+            self._config = config
+
+    def set_tracker_config(self, mode: str, config) -> None:
+        """Take a new tracker config for ``mode`` (applied on the next cycle)."""
+        self._bank.set_config(mode, config)
+
+    def _apply_config(self) -> None:
+        cfg = self._config
+        self._soft_hold.decay, self._soft_hold.max_cycles = (cfg.soft_hold_decay,
+                                                             cfg.soft_hold_cycles)
+        if cfg.diagnostics_window != self._solve_times._ms.maxlen:
+            self._solve_times = SolveTimes(cfg.diagnostics_window)
+        tracker_cfg = self._bank.config(cfg.mpc_mode)
+        a = self._adaptive
+        if (cfg.mpc_mode != self._mode or tracker_cfg.vx_max != a.ceiling
+                or cfg.adaptive_window != a._outcomes.maxlen
+                or (a.high, a.low, a.shrink, a.grow, a.floor_ratio) != (
+                    cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
+                    cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow, cfg.adaptive_vx_floor_ratio)):
+            self._adaptive = self._new_adaptive(cfg, tracker_cfg)
+        if cfg.mpc_mode != self._mode:
+            self._mode = cfg.mpc_mode
+            self._was_driving = False           # the new tracker starts cold
+
+    # ------------------------------------------------------------------ inputs
+    def on_odom(self, now: float, state6: Sequence[float], frame_id: str = '',
+                child_frame_id: str = '') -> Optional[str]:
+        """Odometry: ``[px, py, yaw, vx, vy, wz]``, pose in ``frame_id``, twist in the body."""
+        state = np.asarray(state6, dtype=float).reshape(6)
+        with self._lock:
+            if not np.isfinite(state).all():
+                self._odom_invalid = True
+                self.counters['dropped_inputs'] += 1
+                return 'odometry contains NaN/inf: dropped, holding zero'
+            self._odom_invalid = False
+            self._odom = _Odom(now, state, frame_id, child_frame_id)
+        return None
+
+    def on_path(self, now: float, path: np.ndarray, frame_id: str = '',
+                dropped: int = 0) -> Optional[str]:
+        """Take the planner's path, (K, 2|3) rows in ``frame_id`` (``dropped`` non-finite)."""
+        path = np.asarray(path, dtype=float)
+        path = path.reshape(-1, path.shape[-1]) if path.size else np.zeros((0, 3))
+        path = path[np.isfinite(path).all(axis=1)] if path.size else path
+        with self._lock:
+            self._path, self._path_time, self._path_frame = path, now, frame_id
+            if dropped:
+                self.counters['dropped_inputs'] += 1
+        if dropped:
+            return f'path: dropped {dropped} pose(s) with NaN/inf'
+        return None
+
+    def on_goal(self, now: float, x: float, y: float, yaw: float,
+                frame_id: str = '') -> Optional[str]:
+        """
+        Take a new goal. Return a warning text if it is dropped.
+
+        A goal equal to the current one is ignored (no warning, returns None).
+        """
+        goal = np.array([x, y, yaw], dtype=float)
+        with self._lock:
+            if not np.isfinite(goal).all():
+                self.counters['dropped_inputs'] += 1
+                return 'goal contains NaN/inf: dropped'
+            if (self._goal is not None and frame_id == self._goal_frame
+                    and math.hypot(*(goal[:2] - self._goal[:2])) < SAME_GOAL_EPS
+                    and abs(wrap_angle(goal[2] - self._goal[2])) < SAME_GOAL_EPS):
+                return None
+            self._goal, self._goal_frame, self._goal_reached = goal, frame_id, False
+        return None
+
+    def cancel_goal(self) -> None:
+        """Forget the goal (back to IDLE)."""
+        with self._lock:
+            self._goal, self._goal_reached = None, False
+
+    def on_obstacles(self, now: float, points: np.ndarray, frame_id: str,
+                     source: str = 'obstacles', dropped: int = 0) -> Optional[str]:
+        """
+        Obstacle points (M, 2) from ``source``, in the odometry frame or the robot frame.
+
+        Robot-frame points (``frame_id`` == odometry ``child_frame_id``) are moved into
+        the odometry frame with the current pose. Another frame is refused.
+        """
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        with self._lock:
+            odom = self._odom
+            if dropped:
+                self.counters['dropped_inputs'] += 1
+            if odom is None:
+                return f'{source}: no odometry yet, cannot place obstacle points'
+            if frame_id == odom.child_frame_id and frame_id != odom.frame_id:
+                pts = body_to_fixed(pts, odom.state[:3])
+            elif frame_id and frame_id != odom.frame_id:
+                return (f'{source}: frame "{frame_id}" is neither the odometry frame '
+                        f'"{odom.frame_id}" nor the robot frame "{odom.child_frame_id}": ignored')
+            self._obstacles[source] = (now, pts)
+        if dropped:
+            return f'{source}: dropped {dropped} point(s) with NaN/inf'
+        return None
+
+    def on_estop(self, active: bool) -> None:
+        """E-stop: True stops the robot, False releases."""
+        with self._lock:
+            self._estop = bool(active)
+
+    # ------------------------------------------------------------------ the cycle
+    def waiting_for(self, now: float) -> List[str]:
+        """Which inputs are missing or stale right now (for the 'waiting for inputs' log)."""
+        cfg = self._config
+        missing = []
+        with self._lock:
+            if self._odom is None or now - self._odom.time > cfg.odom_timeout:
+                missing.append('odom')
+            if self._path is None or now - self._path_time > cfg.path_timeout:
+                missing.append('path')
+            if self._goal is None:
+                missing.append('goal')
+        return missing
+
+    def cycle(self, now: float, period_s: Optional[float] = None) -> CycleOutput:
+        """
+        Run one control cycle at time ``now``; return the command and status to publish.
+
+        ``period_s`` (the loop period) enables deadline-miss counting: a solve whose
+        wall time exceeds the period counts as a miss.
+        """
+        with self._lock:
+            self._apply_config()
+            cfg = self._config
+            plan = self._plan(now, cfg)
+        if plan.state not in (NavState.NAVIGATING, NavState.ALIGNING):
+            self._was_driving = False
+            self._soft_hold.clear()
+            self._aligning = False
+            return self._finish(plan, np.zeros(3))
+        if plan.state is NavState.ALIGNING:
+            self._was_driving = False
+            self._soft_hold.clear()
+            yaw_error = wrap_angle(plan.goal[2] - plan.odom.state[2])
+            omega_max = self._bank.config(self._mode).omega_max
+            wz = min(omega_max, max(-omega_max, cfg.align_yaw_gain * yaw_error))
+            return self._finish(plan, np.array([0.0, 0.0, wz]))
+        return self._finish(plan, self._solve(plan, cfg, period_s))
+
+    def _plan(self, now: float, cfg: MPCNodeConfig) -> _Plan:
+        """Pick this cycle's state from the inputs (called under the lock)."""
+        odom, goal, path = self._odom, self._goal, self._path
+        plan = _Plan(NavState.IDLE, odom=odom, goal=goal, path=path)
+        if odom is not None and goal is not None:
+            plan.distance_to_goal = float(math.hypot(*(goal[:2] - odom.state[:2])))
+
+        def stop(reason, level=WARN):
+            plan.state, plan.reason, plan.level = NavState.STOPPED, reason, level
+            return plan
+
+        if self._estop:
+            return stop('e-stop active')
+        if goal is None:
+            return plan
+        if self._goal_reached:
+            plan.state = NavState.GOAL_REACHED
+            return plan
+        if self._odom_invalid:
+            return stop('odometry contains NaN/inf')
+        if odom is None:
+            return stop('no odometry received')
+        if now - odom.time > cfg.odom_timeout:
+            return stop(f'odometry stale ({now - odom.time:.2f} s > {cfg.odom_timeout:.2f} s)')
+        if self._goal_frame and odom.frame_id and self._goal_frame != odom.frame_id:
+            return stop(f'goal frame "{self._goal_frame}" is not the odometry frame '
+                        f'"{odom.frame_id}"')
+        # goal reached / aligning
+        yaw_error = abs(wrap_angle(goal[2] - odom.state[2]))
+        near = plan.distance_to_goal <= cfg.goal_xy_tolerance * (
+            ALIGN_EXIT_FACTOR if self._aligning else 1.0)
+        if near and (not cfg.require_goal_heading or yaw_error <= cfg.goal_yaw_tolerance):
+            self._goal_reached, self._aligning = True, False
+            plan.state = NavState.GOAL_REACHED
+            return plan
+        aligning = near and cfg.require_goal_heading
+        # inputs needed to drive
+        if path is None:
+            return stop('no path received')
+        if now - self._path_time > cfg.path_timeout:
+            return stop(f'path stale ({now - self._path_time:.2f} s > {cfg.path_timeout:.2f} s)')
+        if len(path) == 0:
+            return stop('path is empty')
+        if self._path_frame and odom.frame_id and self._path_frame != odom.frame_id:
+            return stop(f'path frame "{self._path_frame}" is not the odometry frame '
+                        f'"{odom.frame_id}"')
+        fresh = [t for t, _ in self._obstacles.values()]
+        if cfg.require_obstacle_data and (not fresh or now - max(fresh) > cfg.obstacle_timeout):
+            return stop(f'no obstacle data for over {cfg.obstacle_timeout:.2f} s')
+        clouds = [pts for _, pts in self._obstacles.values() if len(pts)]
+        plan.obstacles = np.vstack(clouds) if clouds else None
+        if plan.obstacles is not None:
+            nearest = float(np.min(np.hypot(*(plan.obstacles - odom.state[:2]).T)))
+            if nearest < cfg.robot_radius:
+                return stop(f'obstacle {nearest:.2f} m from the robot centre, inside '
+                            f'robot_radius {cfg.robot_radius:.2f} m', ERROR)
+        self._aligning = aligning
+        plan.state = NavState.ALIGNING if aligning else NavState.NAVIGATING
+        return plan
+
+    def _solve(self, plan: _Plan, cfg: MPCNodeConfig, period_s: Optional[float]) -> np.ndarray:
+        """Call the active tracker; return the raw command (soft-hold on failure)."""
+        tracker = self._bank.get(self._mode)
+        if not self._was_driving:
+            tracker.reset()                     # stale warm start after a stop or a switch
+            self._was_driving = True
+        tracker.update_velocity_limits(vx_max=self._adaptive.value)
+        goal_yaw, goal_yaw_weight = None, 0.0
+        if cfg.require_goal_heading:
+            goal_yaw = float(plan.goal[2])
+            goal_yaw_weight = goal_heading_weight(
+                plan.distance_to_goal, cfg.goal_align_start_dist,
+                float(getattr(self._bank.config(self._mode), 'Q_goal_yaw', 0.0)))
+        plan.reason = ''
+        started = time.perf_counter()
+        try:
+            result = tracker.solve(plan.odom.state, plan.path, plan.obstacles,
+                                   goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight)
+            x_pred = np.asarray(result.x_pred, dtype=float)
+            ok = bool(result.success) and x_pred.ndim == 2 and x_pred.shape[0] >= 2 \
+                and x_pred.shape[1] >= 6 and np.isfinite(x_pred).all()
+        except Exception as exc:   # a tracker must not raise; never let it stop the node
+            result, ok = None, False
+            plan.reason = f'tracker raised {type(exc).__name__}: {exc}'
+        elapsed_s = time.perf_counter() - started
+        self.counters['solves'] += 1
+        if period_s is not None and elapsed_s > period_s:
+            self.counters['deadline_misses'] += 1
+        if result is not None:
+            self._solve_times.add(float(getattr(result, 'solve_time_ms', float('nan'))))
+        if ok:
+            self.counters['consecutive_failures'] = 0
+            command = self._soft_hold.good(x_pred[1, 3:6])
+        else:
+            self.counters['solve_failures'] += 1
+            self.counters['consecutive_failures'] += 1
+            command = self._soft_hold.failed()
+            if not plan.reason:
+                plan.reason = f'solve failed ({getattr(result, "status", "?")})'
+            plan.level = WARN
+        self._adaptive.record(ok)
+        plan.result = result
+        return command
+
+    def _finish(self, plan: _Plan, command: np.ndarray) -> CycleOutput:
+        limits = self._bank.config(self._mode)
+        safe, clamped = clamp_command(command, self._adaptive.value, limits.vy_max,
+                                      limits.omega_max)
+        if clamped:
+            self.counters['clamped_commands'] += 1
+        out = CycleOutput(safe, plan.state, plan.reason, plan.level, plan.result)
+        out.diagnostics = self._diagnostics(plan, plan.result, safe)
+        return out
+
+    def _diagnostics(self, plan: _Plan, result, command: np.ndarray) -> Dict[str, str]:
+        def num(value, fmt='.3f'):
+            try:
+                return format(float(value), fmt)
+            except (TypeError, ValueError):
+                return 'nan'
+
+        r = result
+        values = {
+            'mode': self._mode,
+            'state': plan.state.value,
+            'reason': plan.reason,
+            'success': str(bool(r is not None and getattr(r, 'success', False))).lower(),
+            'status': str(getattr(r, 'status', '')) if r is not None else '',
+            'solve_ms': num(getattr(r, 'solve_time_ms', None), '.2f'),
+            'solve_ms_p50': num(self._solve_times.percentile(50), '.2f'),
+            'solve_ms_p95': num(self._solve_times.percentile(95), '.2f'),
+            'iterations': str(int(getattr(r, 'iterations', 0))) if r is not None else '0',
+            'cost': num(getattr(r, 'cost', None), '.4g'),
+            'progress_m': num(getattr(r, 'progress_m', None)),
+            'contour_error_m': num(getattr(r, 'contour_error_m', None)),
+            'lag_error_m': num(getattr(r, 'lag_error_m', None)),
+            'vx_max_eff': num(self._adaptive.value),
+            'failure_rate': num(self._adaptive.failure_rate, '.2f'),
+            'distance_to_goal_m': num(plan.distance_to_goal),
+            'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
+        }
+        values.update({k: str(v) for k, v in self.counters.items()})
+        return values
