@@ -1,0 +1,329 @@
+"""Plain unit tests of mpc_node's state machine and safety logic (no ROS)."""
+
+from dataclasses import dataclass, replace
+import math
+from types import SimpleNamespace
+
+from a_star_mpc_planner.nav_logic import (AdaptiveVxLimit, clamp_command, ERROR,
+                                          goal_heading_weight, MPCNodeConfig, Navigator,
+                                          NavState, OK, SoftHold, WARN)
+import numpy as np
+import pytest
+
+
+@dataclass
+class LimitsConfig:
+    """The tracker-config fields the navigator reads."""
+
+    vx_max: float = 0.5
+    vy_max: float = 0.2
+    omega_max: float = 1.0
+    Q_goal_yaw: float = 40.0
+
+
+class ScriptedTracker:
+    """
+    A tracker double: replays scripted outcomes and records every call.
+
+    Each script entry is a command (vx, vy, wz) for a successful solve, or None
+    for a failed one; the last entry repeats.
+    """
+
+    def __init__(self, config, script=((0.4, 0.0, 0.0),)):
+        self.config, self.script = config, list(script)
+        self.calls, self.limits, self.resets, self.updates = [], [], 0, []
+
+    def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None, goal_yaw_weight=0.0):
+        self.calls.append(SimpleNamespace(state=np.array(state), path=np.array(path),
+                                          obstacles=obstacle_points_2d, goal_yaw=goal_yaw,
+                                          goal_yaw_weight=goal_yaw_weight))
+        step = self.script[min(len(self.calls) - 1, len(self.script) - 1)]
+        if isinstance(step, Exception):
+            raise step
+        x_pred = np.zeros((6, 7))
+        x_pred[:, :6] = state
+        if step is not None:
+            x_pred[1:, 3:6] = step
+        return SimpleNamespace(success=step is not None, x_pred=x_pred, solve_time_ms=2.0,
+                               iterations=5, cost=1.0, status='ok' if step else 'failed',
+                               progress_m=0.1, contour_error_m=0.0, lag_error_m=0.0)
+
+    def update_velocity_limits(self, vx_max=None, vy_max=None, omega_max=None):
+        self.limits.append(vx_max)
+
+    def reset(self):
+        self.resets += 1
+
+    def update_config(self, config):
+        self.config = config
+        self.updates.append(config)
+        return False
+
+
+STRAIGHT_PATH = np.column_stack([np.linspace(0.0, 3.0, 31), np.zeros(31), np.zeros(31)])
+
+
+def make_navigator(script=((0.4, 0.0, 0.0),), **node_overrides):
+    built = {}
+
+    def factory(mode):
+        def build(cfg):
+            built[mode] = ScriptedTracker(cfg, script)
+            return built[mode]
+        return build
+
+    nav = Navigator(MPCNodeConfig(**node_overrides),
+                    {'contouring': LimitsConfig(), 'tracking': LimitsConfig(vx_max=0.3)},
+                    {'contouring': factory('contouring'), 'tracking': factory('tracking')})
+    return nav, built
+
+
+def feed(nav, now, pose=(0.0, 0.0, 0.0), goal=(3.0, 0.0, 0.0), path=STRAIGHT_PATH):
+    nav.on_odom(now, [*pose, 0.0, 0.0, 0.0], 'map', 'base_link')
+    if path is not None:
+        nav.on_path(now, path, 'map')
+    if goal is not None:
+        nav.on_goal(now, *goal, 'map')
+
+
+def test_idle_without_goal_holds_zero_and_reports_missing_inputs():
+    nav, built = make_navigator()
+    out = nav.cycle(0.0)
+    assert out.state is NavState.IDLE and not out.command.any() and out.level == OK
+    assert nav.waiting_for(0.0) == ['odom', 'path', 'goal']
+    feed(nav, 0.0, goal=None)
+    assert nav.waiting_for(0.1) == ['goal']
+    assert nav.cycle(0.1).state is NavState.IDLE and not built
+
+
+def test_navigating_publishes_the_first_predicted_velocity():
+    nav, built = make_navigator()
+    feed(nav, 0.0)
+    out = nav.cycle(0.05)
+    assert out.state is NavState.NAVIGATING
+    np.testing.assert_allclose(out.command, [0.4, 0.0, 0.0])
+    call = built['contouring'].calls[0]
+    np.testing.assert_allclose(call.state, [0, 0, 0, 0, 0, 0])
+    np.testing.assert_allclose(call.path, STRAIGHT_PATH)
+    assert call.goal_yaw is None and call.goal_yaw_weight == 0.0
+    assert out.diagnostics['success'] == 'true'
+    assert out.diagnostics['distance_to_goal_m'] == '3.000'
+    assert 'tracking' not in built      # the other tracker is built on first use only
+
+
+def test_estop_stops_at_once_and_release_resumes():
+    nav, _ = make_navigator()
+    feed(nav, 0.0)
+    assert nav.cycle(0.0).command[0] > 0.0
+    nav.on_estop(True)
+    out = nav.cycle(0.1)
+    assert out.state is NavState.STOPPED and 'e-stop' in out.reason and out.level == WARN
+    assert not out.command.any()
+    nav.on_estop(False)
+    feed(nav, 0.2)
+    assert nav.cycle(0.2).command[0] > 0.0
+
+
+def test_stale_and_non_finite_odometry_stop():
+    nav, _ = make_navigator(odom_timeout=0.5)
+    feed(nav, 0.0)
+    assert nav.cycle(0.4).state is NavState.NAVIGATING
+    out = nav.cycle(0.6)
+    assert out.state is NavState.STOPPED and 'odometry stale' in out.reason
+    assert not out.command.any()
+    nav.on_path(0.6, STRAIGHT_PATH, 'map')
+    assert nav.on_odom(0.6, [np.nan, 0, 0, 0, 0, 0], 'map', 'base_link') is not None
+    out = nav.cycle(0.61)
+    assert out.state is NavState.STOPPED and 'NaN' in out.reason and not out.command.any()
+    assert nav.on_odom(0.7, [0, 0, 0, math.inf, 0, 0], 'map', 'base_link') is not None
+    assert nav.cycle(0.7).state is NavState.STOPPED
+    assert nav.on_odom(0.8, [0, 0, 0, 0, 0, 0], 'map', 'base_link') is None
+    assert nav.cycle(0.8).state is NavState.NAVIGATING
+    assert nav.counters['dropped_inputs'] == 2
+
+
+def test_missing_stale_empty_and_wrong_frame_path_stop():
+    nav, _ = make_navigator(path_timeout=2.0)
+    feed(nav, 0.0, path=None)
+    assert 'no path' in nav.cycle(0.0).reason
+    nav.on_path(0.0, np.zeros((0, 3)), 'map')
+    assert 'empty' in nav.cycle(0.0).reason
+    nav.on_path(0.0, np.full((3, 3), np.nan), 'map', dropped=3)
+    assert 'empty' in nav.cycle(0.0).reason
+    nav.on_path(0.0, STRAIGHT_PATH, 'odom')
+    assert 'path frame' in nav.cycle(0.0).reason
+    nav.on_path(0.0, STRAIGHT_PATH, 'map')
+    nav.on_odom(2.5, [0.0] * 6, 'map', 'base_link')
+    out = nav.cycle(2.5)
+    assert out.state is NavState.STOPPED and 'path stale' in out.reason
+
+
+def test_one_point_path_goes_to_the_tracker():
+    nav, built = make_navigator()
+    feed(nav, 0.0, path=np.array([[3.0, 0.0]]))
+    assert nav.cycle(0.0).state is NavState.NAVIGATING
+    assert built['contouring'].calls[0].path.shape == (1, 2)
+
+
+def test_required_obstacle_data_times_out():
+    nav, _ = make_navigator(require_obstacle_data=True, obstacle_timeout=1.0)
+    feed(nav, 0.0)
+    assert 'no obstacle data' in nav.cycle(0.0).reason
+    nav.on_obstacles(0.0, np.zeros((0, 2)), 'map')      # an empty cloud is still data
+    assert nav.cycle(0.5).state is NavState.NAVIGATING
+    feed(nav, 1.2)
+    assert 'no obstacle data' in nav.cycle(1.2).reason
+
+
+def test_obstacle_inside_robot_stops_with_error():
+    nav, _ = make_navigator(robot_radius=0.25)
+    feed(nav, 0.0)
+    nav.on_obstacles(0.0, np.array([[2.0, 1.0], [0.1, 0.1]]), 'map')
+    out = nav.cycle(0.0)
+    assert out.state is NavState.STOPPED and out.level == ERROR
+    assert 'robot_radius' in out.reason and not out.command.any()
+    nav.on_obstacles(0.1, np.array([[2.0, 1.0]]), 'map')
+    assert nav.cycle(0.1).state is NavState.NAVIGATING
+
+
+def test_robot_frame_obstacles_are_placed_with_the_pose_and_other_frames_refused():
+    nav, built = make_navigator()
+    feed(nav, 0.0, pose=(1.0, 2.0, math.pi / 2))
+    assert nav.on_obstacles(0.0, np.array([[1.0, 0.0], [np.nan, 0.0]]), 'base_link',
+                            dropped=1) is not None
+    assert 'neither' in nav.on_obstacles(0.0, np.array([[5.0, 5.0]]), 'laser', source='scan')
+    nav.cycle(0.0)
+    np.testing.assert_allclose(built['contouring'].calls[0].obstacles, [[1.0, 3.0]], atol=1e-12)
+
+
+def test_goal_reached_holds_zero_until_a_new_goal():
+    nav, built = make_navigator(goal_xy_tolerance=0.1)
+    feed(nav, 0.0)
+    nav.cycle(0.0)
+    feed(nav, 0.1, pose=(2.95, 0.0, 0.0))
+    out = nav.cycle(0.1)
+    assert out.state is NavState.GOAL_REACHED and not out.command.any()
+    feed(nav, 0.2, pose=(1.0, 0.0, 0.0))            # pushed away, same goal re-sent: ignored
+    assert nav.cycle(0.2).state is NavState.GOAL_REACHED
+    solves = len(built['contouring'].calls)
+    nav.on_goal(0.3, 3.0, 1.0, 0.0, 'map')           # a new goal
+    assert nav.cycle(0.3).state is NavState.NAVIGATING
+    assert len(built['contouring'].calls) == solves + 1
+
+
+def test_goal_heading_ramp_and_aligning():
+    assert goal_heading_weight(2.0, 1.0, 40.0) == 0.0
+    assert goal_heading_weight(0.25, 1.0, 40.0) == pytest.approx(30.0)
+    assert goal_heading_weight(0.0, 1.0, 40.0) == 40.0
+    nav, built = make_navigator(require_goal_heading=True, goal_align_start_dist=1.0,
+                                goal_yaw_tolerance=0.1, align_yaw_gain=2.0)
+    feed(nav, 0.0, pose=(2.5, 0.0, 0.0), goal=(3.0, 0.0, 1.0))
+    nav.cycle(0.0)
+    call = built['contouring'].calls[-1]
+    assert call.goal_yaw == 1.0 and call.goal_yaw_weight == pytest.approx(20.0)
+    feed(nav, 0.1, pose=(2.95, 0.0, 0.0), goal=None)
+    out = nav.cycle(0.1)
+    assert out.state is NavState.ALIGNING
+    np.testing.assert_allclose(out.command, [0.0, 0.0, 1.0])   # 2.0 * 1.0 capped at omega_max
+    feed(nav, 0.2, pose=(2.95, 0.0, 0.8), goal=None)
+    assert nav.cycle(0.2).command[2] == pytest.approx(0.4)
+    feed(nav, 0.3, pose=(2.95, 0.0, 0.95), goal=None)
+    assert nav.cycle(0.3).state is NavState.GOAL_REACHED
+
+
+def test_soft_hold_decays_the_last_good_command_then_zero():
+    hold = SoftHold(0.6, 3)
+    assert not hold.failed().any()
+    hold.good(np.array([0.5, 0.1, -0.2]))
+    for k in (1, 2, 3):
+        np.testing.assert_allclose(hold.failed(), np.array([0.5, 0.1, -0.2]) * 0.6 ** k)
+    assert not hold.failed().any() and not hold.failed().any()
+    nav, _ = make_navigator(script=[(0.4, 0.0, 0.0), None])
+    feed(nav, 0.0)
+    commands = [nav.cycle(0.01 * i).command[0] for i in range(6)]
+    np.testing.assert_allclose(commands, [0.4, 0.24, 0.144, 0.0864, 0.0, 0.0])
+    assert nav.counters['consecutive_failures'] == 5
+
+
+def test_adaptive_limit_shrinks_on_failures_and_recovers():
+    limit = AdaptiveVxLimit(0.5, window=20, high=0.3, low=0.05, shrink=0.9, grow=1.05,
+                            floor_ratio=0.3)
+    for _ in range(13):
+        assert not limit.record(True)
+    for _ in range(6):
+        assert not limit.record(False)
+    assert limit.record(False)                  # 20 solves, 35 % failed
+    assert limit.value == pytest.approx(0.45)
+    for _ in range(40):
+        limit.record(False)
+    assert limit.value == pytest.approx(0.15)   # floor = 0.3 * 0.5
+    for _ in range(20):
+        limit.record(True)
+    assert limit.value == pytest.approx(0.15 * 1.05)
+    for _ in range(100):
+        limit.record(True)
+    assert limit.value == 0.5
+    nav, built = make_navigator(script=[None])
+    feed(nav, 0.0)
+    for i in range(21):
+        nav.cycle(0.01 * i)
+    assert built['contouring'].limits[-1] == pytest.approx(0.45)
+    assert nav.cycle(0.3).diagnostics['vx_max_eff'] == '0.365'
+
+
+def test_final_clamp_bounds_every_command_and_counts():
+    safe, clamped = clamp_command([0.9, -0.5, 3.0], 0.5, 0.2, 1.0)
+    np.testing.assert_allclose(safe, [0.5, -0.2, 1.0])
+    assert clamped
+    safe, clamped = clamp_command([np.nan, 0.0, 0.0], 0.5, 0.2, 1.0)
+    assert clamped and not safe.any()
+    assert clamp_command([0.3, 0.1, 0.0], 0.5, 0.2, 1.0)[1] is False
+    nav, _ = make_navigator(script=[(0.9, 0.0, -5.0)])
+    feed(nav, 0.0)
+    out = nav.cycle(0.0)
+    np.testing.assert_allclose(out.command, [0.5, 0.0, -1.0])
+    assert out.diagnostics['clamped_commands'] == '1'
+
+
+def test_tracker_exception_and_non_finite_prediction_are_failures():
+    nav, _ = make_navigator(script=[(0.4, 0.0, 0.0), RuntimeError('boom'), (np.nan, 0, 0)])
+    feed(nav, 0.0)
+    nav.cycle(0.0)
+    out = nav.cycle(0.1)
+    assert 'RuntimeError' in out.reason and out.level == WARN
+    assert out.command[0] == pytest.approx(0.24)
+    out = nav.cycle(0.2)
+    assert out.command[0] == pytest.approx(0.144) and nav.counters['solve_failures'] == 2
+
+
+def test_mode_switch_and_tracker_config_change_take_effect_next_cycle():
+    nav, built = make_navigator()
+    feed(nav, 0.0)
+    nav.cycle(0.0)
+    nav.set_node_config(replace(nav.config, mpc_mode='tracking'))
+    out = nav.cycle(0.1)
+    assert out.diagnostics['mode'] == 'tracking' and len(built['tracking'].calls) == 1
+    assert built['tracking'].resets == 1
+    assert out.command[0] == pytest.approx(0.3)          # tracking config's vx_max
+    nav.set_tracker_config('tracking', LimitsConfig(vx_max=0.2))
+    out = nav.cycle(0.2)
+    assert built['tracking'].updates[-1].vx_max == 0.2
+    assert built['tracking'].limits[-1] == 0.2 and out.command[0] == pytest.approx(0.2)
+    nav.set_node_config(replace(nav.config, mpc_mode='contouring'))
+    assert nav.cycle(0.3).command[0] == pytest.approx(0.4)
+    assert len(built['contouring'].calls) == 2
+
+
+def test_deadline_misses_are_counted():
+    nav, _ = make_navigator()
+    feed(nav, 0.0)
+    nav.cycle(0.0, period_s=10.0)
+    assert nav.counters['deadline_misses'] == 0
+    nav.cycle(0.0, period_s=1e-9)
+    assert nav.counters['deadline_misses'] == 1
+
+
+def test_node_config_defaults_are_valid_and_cross_checked():
+    assert MPCNodeConfig().validate() == []
+    bad = MPCNodeConfig(adaptive_fail_rate_low=0.5, adaptive_fail_rate_high=0.3, odom_topic='')
+    assert len(bad.validate()) == 2
