@@ -31,8 +31,6 @@ MODES = ('contouring', 'tracking')
 SAME_GOAL_EPS = 1e-3
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
 ALIGN_EXIT_FACTOR = 1.5
-# Obstacle points farther than this from the robot are solver sentinels, not drawn.
-SENTINEL_DISTANCE_M = 1e3
 
 # Diagnostic levels (same values as diagnostic_msgs/DiagnosticStatus).
 OK, WARN, ERROR = 0, 1, 2
@@ -633,7 +631,12 @@ class Navigator:
 
     def _solve(self, plan: _Plan, cfg: MPCNodeConfig, period_s: Optional[float]) -> np.ndarray:
         """Call the active tracker; return the raw command (soft-hold on failure)."""
-        tracker = self._bank.get(self._mode)
+        try:
+            tracker = self._bank.get(self._mode)
+        except Exception as exc:            # e.g. a config the tracker refuses
+            plan.reason, plan.level = f'{self._mode} tracker unavailable: {exc}', ERROR
+            self.counters['solve_failures'] += 1
+            return np.zeros(3)
         if not self._was_driving:
             tracker.reset()                     # stale warm start after a stop or a switch
             self._was_driving = True
