@@ -76,7 +76,7 @@ class MPCNodeConfig:
     require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
                                         'obstacle_timeout')
     # safety
-    robot_radius: float = param(0.25, 'an obstacle point closer than this to the robot centre '
+    robot_radius: float = param(0.20, 'an obstacle point closer than this to the robot centre '
                                 'stops it with diagnostics ERROR [m]', min=0.0, max=5.0)
     soft_hold_decay: float = param(0.6, 'failed solve: last good command times this per cycle',
                                    min=0.0, max=1.0)
