@@ -165,7 +165,13 @@ class Costmap:
             self._kdtree = cKDTree(self.cell_to_world(rows, cols)) if rows.size else False
         if self._kdtree is False or p.shape[0] == 0:
             return math.inf
-        return float(self._kdtree.query(p)[0].min())
+        clearance = self._kdtree.query(p)[0]
+        # A point in an obstacle cell is nearest to that cell's own centre (grid Voronoi).
+        rows, cols, on_map = self.world_to_cell(p)
+        inside = on_map & self.obstacle[rows, cols]
+        own_centre = self.cell_to_world(rows[inside], cols[inside])
+        clearance[inside] = np.hypot(*(p[inside] - own_centre).T)
+        return float(clearance.min())
 
     def to_occupancy(self) -> np.ndarray:
         """int8 (H, W) for publishing: 100 lethal, 1..99 soft band, 0 free, -1 unknown."""
