@@ -175,8 +175,8 @@ _rectangles = st.lists(st.tuples(st.integers(0, 59), st.integers(0, 59),
 _cells = st.tuples(st.integers(0, 59), st.integers(0, 59))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(rectangles=_rectangles, points=st.lists(_cells, max_size=15), start=_cells,
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(rectangles=_rectangles, points=st.lists(_cells, max_size=40), start=_cells,
        goal=_cells, robot_radius=st.floats(0.0, 0.3), weight=st.floats(0.0, 10.0))
 def test_random_maps_give_collision_free_paths_exactly_when_reachable(
         rectangles, points, start, goal, robot_radius, weight):
