@@ -33,7 +33,7 @@ from .map_io import ObstacleSpec, OccupancyMap, World
 class SimConfig:
     """Robot, odometry and lidar parameters of the simulator."""
 
-    tau_v: float = param(0.10, 'Translational actuator lag time constant [s] (spec tau_v)',
+    tau_v: float = param(0.15, 'Translational actuator lag time constant [s] (spec tau_v)',
                          min=1e-3, max=5.0)
     tau_w: float = param(0.10, 'Rotational actuator lag time constant [s] (spec tau_w)',
                          min=1e-3, max=5.0)
