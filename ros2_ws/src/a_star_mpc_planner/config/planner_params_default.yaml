@@ -47,7 +47,35 @@
     state_topic: navigation/state
 
 /**/a_star_node:
-  ros__parameters: {}
+  ros__parameters:
+    # costmap: lethal core (robot_radius, from any point of a cell), soft band beyond it,
+    # and how map values count (see docs/A_STAR_PLANNER.md)
+    robot_radius: 0.2
+    inflation_radius: 0.5
+    obstacle_cost_weight: 3.0
+    occupied_threshold: 65
+    unknown_is_obstacle: false
+    unknown_cost: 1.0
+    # planner: hard cases (start/goal inside obstacles) and path post-processing
+    goal_tolerance: 0.3
+    start_escape_radius: 1.0
+    path_spacing: 0.1
+    shortcut: true
+    smoothing_radius: 0.4
+    # replanning: periodic rate [Hz]; live obstacle points older than obstacle_timeout [s]
+    # are forgotten
+    replan_rate_hz: 1.0
+    obstacle_timeout: 1.0
+    # interface: topics (relative, so a namespace works; read-only at run time)
+    map_topic: map
+    odom_topic: odom
+    goal_topic: goal_pose
+    obstacles_topic: obstacles
+    path_topic: a_star/path
+    costmap_topic: a_star/costmap
+    state_topic: a_star/state
+    diagnostics_topic: a_star/diagnostics
+
 
 /**/sim_node:
   ros__parameters: {}
