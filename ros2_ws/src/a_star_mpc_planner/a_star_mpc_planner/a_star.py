@@ -392,7 +392,7 @@ class AStarNodeConfig:
     replan_rate_hz: float = param(
         1.0, 'Periodic replanning rate [Hz]; goal, map and blocking-obstacle changes '
         'replan at once', min=0.05, max=50.0)
-    obstacle_timeout_s: float = param(
+    obstacle_timeout: float = param(
         1.0, 'Live obstacle points older than this are forgotten [s]', min=0.0, max=60.0)
 
 

@@ -38,7 +38,7 @@ class CostmapConfig:
     """How occupancy becomes lethal cells and a soft cost band."""
 
     robot_radius: float = param(
-        0.25, 'Lethal core: no path point is closer than this to an obstacle [m]',
+        0.20, 'Lethal core: no path point is closer than this to an obstacle [m]',
         min=0.0, max=5.0)
     inflation_radius: float = param(
         0.5, 'Width of the soft cost band beyond robot_radius [m] (0 = no band)',

@@ -1,0 +1,266 @@
+"""
+a_star_node: plans the A* path that mpc_node follows.
+
+A thin rclpy shell around :mod:`a_star_mpc_planner.costmap` and
+:mod:`a_star_mpc_planner.a_star`: the map becomes a :class:`Costmap`, odometry the start,
+``goal_pose`` the goal and live obstacle points are marked on a copy of the costmap.
+It replans at ``replan_rate_hz`` and at once on a new goal, a new map, or live obstacles that
+block the current path; a failed plan publishes an empty path (mpc_node stops on it).
+"""
+
+from array import array
+import math
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header, String
+
+from .a_star import (a_star_node_parameter_groups, path_is_collision_free, plan_path,
+                     points_near_path)
+from .costmap import Costmap
+from .ros_msgs import array_to_path, pointcloud2_to_xy, transform_points_2d, yaw_from_quaternion
+from .ros_params import ParameterError, ParameterRegistry
+
+THROTTLE_S = 5.0
+_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+_LEVEL = {'PLANNED': DiagnosticStatus.OK, 'IDLE': DiagnosticStatus.OK,
+          'WAITING': DiagnosticStatus.WARN, 'FAILED': DiagnosticStatus.ERROR}
+
+
+class AStarNode(Node):
+    """Subscribes map/odom/goal_pose/obstacles; publishes path, costmap, state, diagnostics."""
+
+    def __init__(self, **kwargs):
+        super().__init__('a_star_node', **kwargs)
+        self._params = ParameterRegistry(self, a_star_node_parameter_groups())
+        self._params.on_change(self._on_params)
+        cfg = self._params.config('node')
+        self._map_msg = None          # last valid OccupancyGrid
+        self._costmap = None          # its Costmap (without live points)
+        self._odom = None             # (x, y, yaw), frame_id, child_frame_id
+        self._goal = None             # (2,) in the map frame
+        self._obstacles = (-math.inf, np.zeros((0, 2)))   # (receipt time, points in map frame)
+        self._path = np.zeros((0, 2))
+        self._last_warning = {}
+        self._status = {'state': 'IDLE', 'reason': 'no goal yet', 'plans': 0, 'failures': 0}
+
+        self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
+        self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, _LATCHED)
+        self._state_pub = self.create_publisher(String, cfg.state_topic, 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, cfg.diagnostics_topic, 10)
+        self._inputs = [
+            self.create_subscription(OccupancyGrid, cfg.map_topic, self._on_map, _LATCHED),
+            self.create_subscription(Odometry, cfg.odom_topic, self._on_odom,
+                                     qos_profile_sensor_data),
+            self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, 10),
+            self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
+                                     qos_profile_sensor_data),
+        ]
+        self._timer = self.create_timer(1.0 / cfg.replan_rate_hz, self._on_timer)
+        started = time.perf_counter()
+        plan_path(Costmap.from_occupancy(np.zeros((4, 4), np.int8), 1.0, (0.0, 0.0)),
+                  (0.5, 0.5), (3.5, 2.5))        # compiles or loads the numba kernels
+        self.get_logger().info(
+            f'a_star_node ready in {time.perf_counter() - started:.1f} s, replanning at '
+            f'{cfg.replan_rate_hz:g} Hz; inputs: ' + ', '.join(s.topic_name for s in self._inputs)
+            + f'; path on {self._path_pub.topic_name}')
+
+    # ------------------------------------------------------------------ inputs
+    def _on_map(self, msg: OccupancyGrid):
+        info = msg.info
+        if len(msg.data) != info.width * info.height:
+            self._warn('map', f'map: {len(msg.data)} cells for '
+                       f'{info.width}x{info.height}: ignored')
+            return
+        try:
+            costmap = Costmap.from_occupancy(
+                np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width),
+                info.resolution, (info.origin.position.x, info.origin.position.y),
+                self._params.config('costmap'))
+        except ValueError as exc:
+            self._warn('map', f'map ignored: {exc}')
+            return
+        if abs(yaw_from_quaternion(info.origin.orientation)) > 1e-6:
+            self.get_logger().warning('map origin is rotated: rotation ignored', once=True)
+        self._map_msg, self._costmap = msg, costmap
+        self._publish_costmap(costmap)
+        self._replan('new map')
+
+    def _on_odom(self, msg: Odometry):
+        p = msg.pose.pose
+        pose = (p.position.x, p.position.y, yaw_from_quaternion(p.orientation))
+        if not all(math.isfinite(v) for v in pose):
+            self._warn('odom', 'odom with NaN/inf pose: ignored')
+            return
+        first = self._odom is None
+        self._odom = (pose, msg.header.frame_id, msg.child_frame_id)
+        if first and self._goal is not None:
+            self._replan('first odometry')
+
+    def _on_goal(self, msg: PoseStamped):
+        goal = np.array([msg.pose.position.x, msg.pose.position.y])
+        if not np.isfinite(goal).all():
+            self._warn('goal_nan', 'goal with NaN/inf position: ignored')
+            return
+        if msg.header.frame_id and msg.header.frame_id != self._map_frame():
+            self._warn('goal_frame', f'goal in frame "{msg.header.frame_id}", not the map frame '
+                       f'"{self._map_frame()}": ignored')
+            return
+        if self._goal is None or not np.allclose(goal, self._goal, atol=1e-6):
+            self._goal = goal
+            self._replan('new goal')
+
+    def _on_obstacles(self, msg: PointCloud2):
+        points, dropped = pointcloud2_to_xy(msg)
+        if dropped:
+            self._warn('obstacles_nan', f'obstacles: dropped {dropped} point(s) with NaN/inf')
+        if self._odom is None:
+            self._warn('obstacles', 'obstacles: no odometry yet, cannot place obstacle points')
+            return
+        pose, odom_frame, robot_frame = self._odom
+        frame = msg.header.frame_id
+        if frame and frame == robot_frame and frame != odom_frame:
+            points = transform_points_2d(points, pose)
+        elif frame and frame != odom_frame:
+            self.get_logger().warning(
+                f'obstacles in frame "{frame}", neither the odometry frame "{odom_frame}" '
+                f'nor the robot frame "{robot_frame}": ignored', once=True)
+            return
+        self._obstacles = (time.monotonic(), points)
+        if self._costmap is not None and points_near_path(self._costmap, self._path, points):
+            if not path_is_collision_free(self._costmap.with_points(points), self._path):
+                self._replan('obstacle on the path')
+
+    def _on_params(self, changed: set):
+        if 'node' in changed:
+            self._timer.cancel()
+            self._timer = self.create_timer(
+                1.0 / self._params.config('node').replan_rate_hz, self._on_timer)
+        if 'costmap' in changed and self._map_msg is not None:
+            self._on_map(self._map_msg)          # re-inflate, then replan
+        else:
+            self._replan('parameters changed')
+
+    def _on_timer(self):
+        self._replan('periodic')
+
+    # ------------------------------------------------------------------ planning
+    def _replan(self, trigger: str):
+        missing = [name for name, value in (('map', self._costmap), ('odometry', self._odom))
+                   if value is None]
+        if self._goal is None:
+            self._set_status('IDLE', 'no goal yet', trigger)
+        elif missing:
+            self._set_status('WAITING', 'waiting for ' + ' and '.join(missing), trigger)
+        else:
+            costmap = self._costmap_with_live_obstacles()
+            try:
+                result = plan_path(costmap, self._odom[0][:2], self._goal,
+                                   self._params.config('planner'))
+            except Exception as exc:     # a planner bug must not kill the node
+                self._warn('plan', f'planning raised {type(exc).__name__}: {exc}')
+                result = None
+            self._publish_result(result, trigger)
+            if costmap is not self._costmap:
+                self._publish_costmap(costmap)
+        self._state_pub.publish(String(data=self._status['state']))
+        self._diag_pub.publish(self._diagnostics())
+
+    def _costmap_with_live_obstacles(self) -> Costmap:
+        received, points = self._obstacles
+        if points.shape[0] == 0 or (time.monotonic() - received
+                                    > self._params.config('node').obstacle_timeout):
+            return self._costmap
+        return self._costmap.with_points(points)
+
+    def _publish_result(self, result, trigger: str):
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
+        self._status['plans'] += 1
+        if result is None or not result.success:
+            reason = result.reason if result is not None else 'planner error (see log)'
+            self._path = np.zeros((0, 2))
+            self._path_pub.publish(Path(header=header))
+            self._status['failures'] += 1
+            self._set_status('FAILED', reason, trigger, result)
+            self._warn('plan', f'planning failed ({trigger}): {reason}')
+            return
+        self._path = result.path
+        self._path_pub.publish(array_to_path(_with_headings(result.path), header))
+        self._set_status('PLANNED', '', trigger, result)
+
+    def _set_status(self, state: str, reason: str, trigger: str, result=None):
+        self._status.update(state=state, reason=reason, trigger=trigger)
+        if result is not None:
+            self._status.update(
+                success=result.success, plan_ms=round(result.plan_ms, 2),
+                length_m=round(result.length_m, 3), path_points=int(result.path.shape[0]),
+                start_moved_m=round(result.start_moved_m, 3),
+                goal_moved_m=round(result.goal_moved_m, 3), expanded_cells=result.expanded_cells)
+
+    def _publish_costmap(self, costmap: Costmap):
+        grid = OccupancyGrid(header=Header(stamp=self.get_clock().now().to_msg(),
+                                           frame_id=self._map_frame()),
+                             info=self._map_msg.info)
+        grid.data = array('b', costmap.to_occupancy().tobytes())
+        self._costmap_pub.publish(grid)
+
+    def _diagnostics(self) -> DiagnosticArray:
+        state = self._status['state']
+        status = DiagnosticStatus(level=_LEVEL[state], name='a_star_node: planner',
+                                  hardware_id=self.get_fully_qualified_name(),
+                                  message=self._status['reason'] or state)
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in self._status.items()]
+        return DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
+                               status=[status])
+
+    def _map_frame(self) -> str:
+        frame = self._map_msg.header.frame_id if self._map_msg is not None else ''
+        return frame or 'map'
+
+    def _warn(self, key: str, text: str):
+        """Log a warning at most once per THROTTLE_S for each kind of problem ``key``."""
+        now = time.monotonic()
+        if now - self._last_warning.get(key, -math.inf) >= THROTTLE_S:
+            self._last_warning[key] = now
+            self.get_logger().warning(text)
+
+
+def _with_headings(path: np.ndarray) -> np.ndarray:
+    """(K, 3) x, y, yaw with yaw along the path (the last point keeps the last heading)."""
+    if path.shape[0] < 2:
+        return np.column_stack([path, np.zeros(path.shape[0])])
+    step = np.diff(path, axis=0)
+    yaw = np.arctan2(step[:, 1], step[:, 0])
+    return np.column_stack([path, np.append(yaw, yaw[-1])])
+
+
+def main(args=None):
+    """Run a_star_node until Ctrl-C."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = AStarNode()
+        rclpy.spin(node)
+    except ParameterError as exc:
+        print(f'a_star_node: {exc}', file=sys.stderr)
+        sys.exit(1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,181 @@
+"""a_star_node over real DDS: plans on /map + /goal_pose, replans around live obstacles."""
+
+import math
+
+from a_star_mpc_planner.a_star import a_star_node_parameter_groups, path_is_collision_free
+from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
+from a_star_mpc_planner.costmap import Costmap, CostmapConfig
+from a_star_mpc_planner.ros_msgs import path_to_array, quaternion_from_yaw, xy_to_pointcloud2
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
+import numpy as np
+import pytest
+import rclpy
+from rcl_interfaces.msg import Log
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from ros_test_utils import DEFAULT_PARAMS, node_process, ros_context, spin_until
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header, String
+
+RES = 0.05
+START = (1.0, 2.5, math.pi / 2)      # x, y, yaw of the robot (yaw tests the body frame)
+GOAL = (9.0, 2.5)
+BOXED_GOAL = (7.65, 0.85)            # inside a closed box: unreachable
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _map_data():
+    """10 m x 5 m, walled, with a closed 1 m box near the lower right."""
+    data = np.zeros((100, 200), dtype=np.int8)
+    data[[0, -1], :] = 100
+    data[:, [0, -1]] = 100
+    data[4:30, 140:166] = 100
+    data[6:28, 142:164] = 0
+    return data
+
+
+def test_params_file_section_matches_the_declared_parameters():
+    values = load_node_params(DEFAULT_PARAMS, 'a_star_node')
+    specs = [s for _, group_specs in a_star_node_parameter_groups().values()
+             for s in group_specs]
+    assert yaml_mismatches(values, specs) == []
+
+
+class _Client:
+    """The test's side: publishes map, odometry, goals and obstacles; records outputs."""
+
+    def __init__(self, context, executor):
+        self.node = rclpy.create_node('a_star_test_client', context=context)
+        executor.add_node(self.node)
+        self.executor = executor
+        self.paths, self.states, self.diagnostics, self.costmaps = [], [], [], []
+        self.obstacles_body = None
+        n = self.node
+        self.map_pub = n.create_publisher(OccupancyGrid, 'map', LATCHED)
+        self.odom_pub = n.create_publisher(Odometry, 'odom', qos_profile_sensor_data)
+        self.goal_pub = n.create_publisher(PoseStamped, 'goal_pose', 10)
+        self.obstacles_pub = n.create_publisher(PointCloud2, 'obstacles',
+                                                qos_profile_sensor_data)
+        n.create_subscription(Path, 'a_star/path', self.paths.append, 10)
+        n.create_subscription(String, 'a_star/state', self.states.append, 10)
+        n.create_subscription(DiagnosticArray, 'a_star/diagnostics', self.diagnostics.append, 10)
+        n.create_subscription(OccupancyGrid, 'a_star/costmap', self.costmaps.append, LATCHED)
+        self.logs = []
+        n.create_subscription(Log, '/rosout', self.logs.append, 100)
+        n.create_timer(0.05, self._publish_inputs)
+        grid = OccupancyGrid(header=Header(frame_id='map'))
+        grid.info.resolution = RES
+        grid.info.height, grid.info.width = _map_data().shape
+        grid.info.origin.orientation.w = 1.0
+        grid.data = _map_data().ravel().tolist()
+        self.map_pub.publish(grid)
+
+    def _publish_inputs(self):
+        odom = Odometry(header=Header(frame_id='map', stamp=self.node.get_clock().now().to_msg()),
+                        child_frame_id='base_link')
+        odom.pose.pose.position.x, odom.pose.pose.position.y = START[:2]
+        odom.pose.pose.orientation = quaternion_from_yaw(START[2])
+        self.odom_pub.publish(odom)
+        if self.obstacles_body is not None:
+            self.obstacles_pub.publish(xy_to_pointcloud2(
+                self.obstacles_body, Header(frame_id='base_link')))
+
+    def send_goal(self, x, y, frame='map'):
+        assert spin_until(self.executor, lambda: self.goal_pub.get_subscription_count() > 0,
+                          30.0), 'a_star_node never subscribed to goal_pose'
+        goal = PoseStamped(header=Header(frame_id=frame))
+        goal.pose.position.x, goal.pose.position.y = float(x), float(y)
+        goal.pose.orientation.w = 1.0
+        self.goal_pub.publish(goal)
+
+    def wait_for_path(self, predicate, timeout_s, since=0):
+        def found():
+            return any(predicate(path_to_array(p)[0][:, :2], p) for p in self.paths[since:])
+        return spin_until(self.executor, found, timeout_s)
+
+    def last_status(self) -> DiagnosticStatus:
+        return self.diagnostics[-1].status[0]
+
+
+@pytest.fixture(scope='module')
+def planner():
+    # Periodic replanning every 20 s: any replan within the tests' waits is event-driven.
+    with ros_context() as (context, executor), \
+            node_process('a_star_node', '-p', 'replan_rate_hz:=0.05') as proc:
+        client = _Client(context, executor)
+        yield client, proc
+        assert proc.poll() is None, 'a_star_node died'
+
+
+def _ends_at(path, goal, tol=1e-3):
+    return path.shape[0] > 1 and np.hypot(*(path[-1] - goal)) < tol
+
+
+def test_plans_a_straight_path_on_map_and_goal(planner):
+    client, _ = planner
+    client.send_goal(*GOAL)
+    assert client.wait_for_path(lambda p, _: _ends_at(p, GOAL), 30.0), \
+        f'no path; states {[s.data for s in client.states[-3:]]}'
+    msg = next(m for m in reversed(client.paths) if m.poses)
+    path = path_to_array(msg)[0][:, :2]
+    assert msg.header.frame_id == 'map'
+    np.testing.assert_allclose(path[0], START[:2], atol=1e-6)
+    assert np.abs(path[:, 1] - 2.5).max() < 1e-6        # open corridor: straight line
+    costmap = Costmap.from_occupancy(_map_data(), RES, (0.0, 0.0), CostmapConfig())
+    assert path_is_collision_free(costmap, path)
+    assert spin_until(client.executor, lambda: client.costmaps and client.states
+                      and client.states[-1].data == 'PLANNED', 10.0)
+    published = np.asarray(client.costmaps[-1].data, dtype=np.int8).reshape(100, 200)
+    np.testing.assert_array_equal(published, costmap.to_occupancy())
+
+
+def test_replans_at_once_when_an_obstacle_appears_on_the_path(planner):
+    client, _ = planner
+    # A 0.3 m cluster on the straight path at (5, 2.5), given in the robot's frame
+    # (robot at START, facing +y: body (x, y) -> map (1 - y, 2.5 + x)).
+    world = np.array([[5.0 + dx, 2.5 + dy] for dx in (-0.15, 0.0, 0.15)
+                      for dy in (-0.15, 0.0, 0.15)])
+    client.obstacles_body = np.column_stack([world[:, 1] - 2.5, 1.0 - world[:, 0]])
+    since = len(client.paths)
+    blocked = Costmap.from_occupancy(_map_data(), RES, (0.0, 0.0)).with_points(world)
+
+    def around(path, _):
+        return _ends_at(path, GOAL) and path_is_collision_free(blocked, path)
+    assert client.wait_for_path(around, 10.0, since), 'no replan around the obstacle'
+    path = next(path_to_array(m)[0][:, :2] for m in client.paths[since:]
+                if around(path_to_array(m)[0][:, :2], m))
+    assert np.abs(path[:, 1] - 2.5).max() > 0.3
+    assert spin_until(client.executor, lambda: any(
+        kv.key == 'trigger' and kv.value == 'obstacle on the path'
+        for d in client.diagnostics for kv in d.status[0].values), 5.0)
+    client.obstacles_body = None
+
+
+def test_unreachable_goal_gives_an_empty_path_and_the_reason(planner):
+    client, _ = planner
+    since = len(client.paths)
+    client.send_goal(*BOXED_GOAL)
+    assert spin_until(client.executor, lambda: any(not p.poses for p in client.paths[since:]),
+                      10.0), 'no empty path on failure'
+    assert spin_until(client.executor, lambda: client.last_status().message.startswith(
+        'no path'), 5.0)
+    assert client.last_status().level == DiagnosticStatus.ERROR
+    assert spin_until(client.executor, lambda: client.states[-1].data == 'FAILED', 5.0)
+
+
+def test_bad_goals_are_ignored_and_the_node_keeps_planning(planner):
+    client, proc = planner
+    client.send_goal(float('nan'), 1.0)
+    client.send_goal(3.0, 3.0, frame='somewhere_else')
+    since = len(client.paths)
+    client.send_goal(*GOAL)
+    assert client.wait_for_path(lambda p, _: _ends_at(p, GOAL), 10.0, since)
+    assert proc.poll() is None
+    for words in ('NaN', 'somewhere_else'):
+        assert spin_until(client.executor, lambda: any(
+            log.name == 'a_star_node' and words in log.msg for log in client.logs), 5.0), words
+    # The ignored goals never became the goal: no plan towards them.
+    assert not any(_ends_at(path_to_array(p)[0][:, :2], (3.0, 3.0))
+                   for p in client.paths)
