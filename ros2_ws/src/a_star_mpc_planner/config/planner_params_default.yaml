@@ -78,4 +78,40 @@
 
 
 /**/sim_node:
-  ros__parameters: {}
+  ros__parameters:
+    # world: a built-in name (open_room, office, corridor_slalom, u_turn,
+    # appearing_obstacle) or a path to a *.world.yaml
+    world: open_room
+    # robot model (spec section 2): first-order lag, integrated at physics_dt [s]
+    tau_v: 0.15
+    tau_w: 0.1
+    physics_dt: 0.002
+    robot_radius: 0.2
+    # odometry imperfections (all off by default), reproducible from seed
+    odom_noise_xy: 0.0
+    odom_noise_yaw: 0.0
+    odom_noise_twist: 0.0
+    odom_latency_s: 0.0
+    seed: 0
+    # 2D lidar: rays over 360 degrees, ranges [m], noise [m]
+    lidar_rays: 360
+    lidar_range_max: 6.0
+    lidar_range_min: 0.05
+    lidar_noise: 0.0
+    # timing [Hz, s]: physics/odom tick, lidar, catch-up cap, stale-command zeroing
+    odom_rate_hz: 50.0
+    lidar_rate_hz: 10.0
+    max_step_s: 0.1
+    cmd_timeout_s: 0.5
+    # ground-truth contact reports on collision_topic
+    collision_detection: true
+    # interface: topics (relative, so a namespace works), cmd_vel type, frames
+    use_twist_stamped: false
+    cmd_vel_topic: mpc/cmd_vel
+    odom_topic: odom
+    map_topic: map
+    obstacles_topic: obstacles
+    collision_topic: sim/collision
+    clearance_topic: sim/clearance
+    map_frame: map
+    base_frame: base_link
