@@ -55,9 +55,9 @@ class TrackerConfig:
                           max=1e4)
     W_obs_sigmoid: float = param(100.0, 'obstacle barrier weight W (per point, per step)',
                                  min=0.0, max=1e5)
-    obs_alpha: float = param(30.0, 'obstacle barrier sharpness alpha [1/m]', min=0.1,
+    obs_alpha: float = param(40.0, 'obstacle barrier sharpness alpha [1/m]', min=0.1,
                              max=100.0)
-    obs_r: float = param(0.35, 'obstacle barrier radius r, robot centre to point [m]',
+    obs_r: float = param(0.30, 'obstacle barrier radius r, robot centre to point [m]',
                          min=0.0, max=5.0)
     max_obs_constraints: int = param(14, 'obstacle points in the barrier (one per sector)',
                                      min=0, max=64)
@@ -394,6 +394,7 @@ class StagewiseNlp:
         nlp = {'x': ca.vertcat(*w), 'p': p, 'f': cost, 'g': ca.vertcat(*gaps)}
         self.ng = nlp['g'].shape[0]
         self.backend = config.backend
+        self.max_iter = config.max_iter
         self._solvers = {}
         key = hashlib.sha1(repr((name, nlp['x'].shape, str(cost)[:2000], self.ng,
                                  structural_key(config, SHARED_STRUCTURAL_FIELDS))
@@ -467,8 +468,12 @@ class StagewiseNlp:
             status = str(stats.get('return_status', '?'))
             ok = status in ('Solve_Succeeded', 'Solved_To_Acceptable_Level')
         else:
-            status = f"fatrop: {stats.get('unified_return_status', '?')}"
-            ok = bool(stats.get('success', False))
+            # Fatrop returns 1 both for early accept (acceptable_iter) and for max_iter.
+            code, iters = stats.get('return_status'), int(stats.get('iter_count', 0))
+            gap = float(np.max(np.abs(np.asarray(sol['g'])))) if self.ng else 0.0
+            ok = code == 0 or (code == 1 and iters <= self.max_iter and gap < 1e-4)
+            status = {0: 'fatrop: solved', 1: 'fatrop: acceptable' if ok else
+                      'fatrop: max_iter'}.get(code, f'fatrop: return {code}')
         w = np.asarray(sol['x'], dtype=float).ravel()
         cost = float(sol['f'])
         if not (np.all(np.isfinite(w)) and math.isfinite(cost)):
