@@ -1,0 +1,216 @@
+#!/usr/bin/env python3
+"""
+Scenario benchmark: every built-in world, both modes, in process, with a T* certificate.
+
+The loop is mpc_node's own logic (:class:`nav_logic.Navigator`: state machine, goal
+tolerance, soft-hold, clamp) driving the simulator, with the A* core replanning as
+a_star_node does (every ``replan_rate_hz`` and at once when a lidar point comes near the
+path). No DDS, no wall clock: time is the simulator's, so runs are deterministic.
+
+Per run it prints the time to goal T, T* (the minimum time along the run's first A* path
+under the same model and limits, :mod:`time_optimal`), T / T*, the contour error
+(ground truth: the robot's distance to the current A* path) RMS and max, the minimum
+clearance (robot disc to the nearest obstacle), collisions, solve ms p50/p95 and failures.
+Solve times are wall-clock, quoted with the tracking MPC's p50 as the in-run baseline.
+
+    python benchmarks/closed_loop.py [--worlds office u_turn] [--modes contouring]
+"""
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from a_star_mpc_planner.a_star import AStarNodeConfig, plan_path, points_near_path  # noqa: E402
+from a_star_mpc_planner.a_star import PlannerConfig  # noqa: E402
+from a_star_mpc_planner.costmap import Costmap, CostmapConfig  # noqa: E402
+from a_star_mpc_planner.map_io import builtin_world_names, load_world, resolve_world  # noqa
+from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
+from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
+from a_star_mpc_planner.nav_logic import MPCNodeConfig, Navigator, NavState  # noqa: E402
+from a_star_mpc_planner.simulator import SimConfig, Simulator  # noqa: E402
+from a_star_mpc_planner.time_optimal import solve_time_optimal, TimeOptimalConfig  # noqa
+
+
+def distance_to_path(point, path) -> float:
+    """Distance from ``point`` to the polyline ``path`` (K, 2)."""
+    if len(path) == 1:
+        return float(np.hypot(*(np.asarray(point) - path[0])))
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    t = np.clip(np.einsum('kj,kj->k', point - a, ab) / np.maximum(
+        np.einsum('kj,kj->k', ab, ab), 1e-18), 0.0, 1.0)
+    return float(np.min(np.hypot(*(a + t[:, None] * ab - point).T)))
+
+
+def static_obstacle_points(world, resolution):
+    """Rasterised boundary points of the world's non-moving discs (appearing ones too)."""
+    points = []
+    for spec in world.obstacles:
+        if spec.speed > 0.0 and len(spec.waypoints) > 1:
+            continue
+        n = max(8, int(2.0 * math.pi * spec.radius / (0.5 * resolution)))
+        ang = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+        for r in np.arange(spec.radius, 0.0, -0.5 * resolution):
+            points.append(spec.waypoints[0] + r * np.column_stack([np.cos(ang), np.sin(ang)]))
+    return np.vstack(points) if points else np.zeros((0, 2))
+
+
+def certificate(world, costmap_cfg, goal_tolerance, tracker_cfg):
+    """
+    T* along the A* path planned knowing every non-moving obstacle from the start.
+
+    Returns (T* result, T* result without lateral velocity, the plan): the second is the
+    best time for a robot that never crabs, to show how much of T* comes from crabbing.
+    """
+    base = Costmap.from_occupancy(world.map.data, world.map.resolution, world.map.origin_xy,
+                                  costmap_cfg)
+    known = base.with_points(static_obstacle_points(world, world.map.resolution))
+    plan = plan_path(known, world.start[:2], world.goal[:2], PlannerConfig())
+    if not plan.success:
+        return None, None, plan
+    cfg = TimeOptimalConfig.from_tracker(tracker_cfg, goal_tolerance_m=goal_tolerance)
+    start = [world.start[0], world.start[1], world.start[2], 0.0, 0.0, 0.0]
+    facing = TimeOptimalConfig.from_tracker(tracker_cfg, goal_tolerance_m=goal_tolerance,
+                                            vy_max=0.0)
+    return (solve_time_optimal(plan.path, start_state=start, config=cfg),
+            solve_time_optimal(plan.path, start_state=start, config=facing), plan)
+
+
+def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
+    """One closed-loop run; returns its figures and trajectory."""
+    navigator = Navigator(node_cfg.__class__(**{**node_cfg.__dict__, 'mpc_mode': mode}),
+                          tracker_cfgs)
+    sim = Simulator(sim_cfg, world=world)
+    base = Costmap.from_occupancy(world.map.data, world.map.resolution, world.map.origin_xy,
+                                  costmap_cfg)
+    period = 1.0 / node_cfg.mpc_rate_hz
+    replan_period = 1.0 / AStarNodeConfig().replan_rate_hz
+    lidar_period = 1.0 / 10.0
+    navigator.on_goal(0.0, *world.goal, frame_id='map')
+    path, last_plan, last_scan, hits = None, -math.inf, -math.inf, np.zeros((0, 2))
+    errors, clearances, solve_ms, states, speeds = [], [], [], [], []
+    replans, reached_at = 0, None
+    while sim.time_s < timeout_s:
+        now = sim.time_s
+        navigator.on_odom(now, sim.odometry(), 'map', 'base_link')
+        if now - last_scan >= lidar_period - 1e-9:
+            hits, last_scan = sim.scan().hits_xy, now
+            navigator.on_obstacles(now, hits, 'map')
+        blocked = path is not None and points_near_path(base, path, hits)
+        if path is None or blocked or now - last_plan >= replan_period - 1e-9:
+            plan = plan_path(base.with_points(hits), sim.state[:2], world.goal[:2])
+            path, last_plan, replans = (plan.path if plan.success else np.zeros((0, 2)),
+                                        now, replans + 1)
+        navigator.on_path(now, path, 'map')
+        out = navigator.cycle(now)
+        if out.result is not None:
+            solve_ms.append(out.result.solve_time_ms)
+        if out.state == NavState.GOAL_REACHED:
+            reached_at = now
+            break
+        if len(path):
+            errors.append(distance_to_path(sim.state[:2], path))
+        sim.set_command(*out.command)
+        sim.step(period)
+        clearances.append(sim.clearance())
+        states.append(sim.state.copy())
+        speeds.append(float(np.hypot(*sim.state[3:5])))
+    errors = np.array(errors) if errors else np.array([np.nan])
+    return {
+        'world': world.name, 'mode': mode,
+        'reached': reached_at is not None,
+        'time_to_goal_s': reached_at if reached_at is not None else float('nan'),
+        'contour_rms_m': float(np.sqrt(np.nanmean(errors ** 2))),
+        'contour_max_m': float(np.nanmax(errors)),
+        'min_clearance_m': float(min(clearances)) if clearances else float('nan'),
+        'collisions': len(sim.collisions),
+        'solve_ms_p50': float(np.percentile(solve_ms, 50)) if solve_ms else float('nan'),
+        'solve_ms_p95': float(np.percentile(solve_ms, 95)) if solve_ms else float('nan'),
+        'solve_failures': navigator.counters['solve_failures'],
+        'solves': navigator.counters['solves'],
+        'replans': replans,
+        'max_speed': max(speeds) if speeds else 0.0,
+    }
+
+
+def main(argv=None):
+    """Run the benchmark and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--worlds', nargs='*', default=None, help='default: every world')
+    parser.add_argument('--modes', nargs='*', default=['contouring', 'tracking'])
+    parser.add_argument('--timeout', type=float, default=90.0, help='sim seconds per run')
+    parser.add_argument('--json', default='', help='also write the rows to this file')
+    args = parser.parse_args(argv)
+    worlds = args.worlds or builtin_world_names()
+    tracker_cfgs = {'contouring': MPCCConfig(), 'tracking': MPCConfig()}
+    node_cfg, sim_cfg, costmap_cfg = MPCNodeConfig(), SimConfig(), CostmapConfig()
+    if (sim_cfg.tau_v, sim_cfg.tau_w) != (tracker_cfgs['contouring'].tau_v,
+                                          tracker_cfgs['contouring'].tau_w):
+        print('note: simulator lag constants differ from the trackers\' model')
+    rows = []
+    for name in worlds:
+        world = load_world(resolve_world(name))
+        t0 = time.perf_counter()
+        cert, cert_facing, plan = certificate(world, costmap_cfg, node_cfg.goal_xy_tolerance,
+                                              tracker_cfgs['contouring'])
+        t_star = cert.t_star if cert is not None and cert.success else float('nan')
+        t_face = (cert_facing.t_star if cert_facing is not None and cert_facing.success
+                  else float('nan'))
+        print(f'{name}: A* path {plan.length_m:.2f} m, T* = {t_star:.2f} s, without crabbing '
+              f'{t_face:.2f} s ({time.perf_counter() - t0:.1f} s to solve)', flush=True)
+        for mode in args.modes:
+            t0 = time.perf_counter()
+            row = run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, args.timeout)
+            row['t_star_s'] = t_star
+            row['t_over_t_star'] = row['time_to_goal_s'] / t_star
+            row['t_star_no_crab_s'] = t_face
+            row['wall_s'] = time.perf_counter() - t0
+            rows.append(row)
+            print(f'  {mode:<10} T = {row["time_to_goal_s"]:.2f} s  T/T* = '
+                  f'{row["t_over_t_star"]:.3f}  ({row["wall_s"]:.1f} s wall)', flush=True)
+    print_table(rows)
+    if args.json:
+        with open(args.json, 'w') as f:
+            json.dump(rows, f, indent=2)
+    return 0
+
+
+def print_table(rows):
+    """Print the per-run table, the mode comparison and the in-run solve-time baseline."""
+    head = (f'{"world":<19}{"mode":<11}{"goal":>5}{"T [s]":>8}{"T* [s]":>8}{"T/T*":>7}'
+            f'{"T/T*nc":>7}{"e_c rms":>9}{"e_c max":>9}{"min clr":>9}{"coll":>5}{"p50 ms":>8}'
+            f'{"p95 ms":>8}{"fail":>6}')
+    print('\n' + head + '\n' + '-' * len(head))
+    print('(T/T*nc: against T* for a robot that never crabs, vy_max = 0)')
+    for r in rows:
+        print(f'{r["world"]:<19}{r["mode"]:<11}{"yes" if r["reached"] else "NO":>5}'
+              f'{r["time_to_goal_s"]:>8.2f}{r["t_star_s"]:>8.2f}{r["t_over_t_star"]:>7.3f}'
+              f'{r["time_to_goal_s"] / r["t_star_no_crab_s"]:>7.3f}'
+              f'{r["contour_rms_m"]:>9.3f}{r["contour_max_m"]:>9.3f}'
+              f'{r["min_clearance_m"]:>9.3f}{r["collisions"]:>5d}{r["solve_ms_p50"]:>8.1f}'
+              f'{r["solve_ms_p95"]:>8.1f}{r["solve_failures"]:>6d}')
+    by = {(r['world'], r['mode']): r for r in rows}
+    pairs = [(w, by[(w, 'contouring')], by[(w, 'tracking')]) for w, m in by
+             if m == 'contouring' and (w, 'tracking') in by]
+    if pairs:
+        print('\ncontouring vs tracking (time to goal; tracking v_ref = '
+              f'{MPCConfig().v_ref:.2f}, vx_max = {MPCConfig().vx_max:.2f}):')
+        for w, c, t in pairs:
+            gain = 1.0 - c['time_to_goal_s'] / t['time_to_goal_s']
+            print(f'  {w:<19} {c["time_to_goal_s"]:6.2f} s vs {t["time_to_goal_s"]:6.2f} s: '
+                  f'{100 * gain:5.1f} % faster')
+        c50 = np.nanmedian([c['solve_ms_p50'] for _, c, _ in pairs])
+        t50 = np.nanmedian([t['solve_ms_p50'] for _, _, t in pairs])
+        print(f'solve ms p50 (median over worlds): contouring {c50:.1f}, tracking {t50:.1f} '
+              f'(baseline) -> ratio {c50 / t50:.2f}')
+
+
+if __name__ == '__main__':
+    sys.exit(main())
