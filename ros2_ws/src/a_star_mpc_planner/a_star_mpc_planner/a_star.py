@@ -101,12 +101,7 @@ def path_is_collision_free(costmap: Costmap, path) -> bool:
         return False
     if path.shape[0] == 1:
         return bool(costmap.is_free_xy(path)[0])
-    uv = _to_grid(costmap, path)
-    for k in range(uv.shape[0] - 1):
-        if not math.isfinite(_segment_cost(costmap.lethal, costmap.cost, uv[k, 0], uv[k, 1],
-                                           uv[k + 1, 0], uv[k + 1, 1])):
-            return False
-    return True
+    return math.isfinite(_polyline_cost(costmap.lethal, costmap.cost, _to_grid(costmap, path)))
 
 
 def points_near_path(costmap: Costmap, path, points_xy) -> bool:
@@ -328,7 +323,8 @@ def _round_corners(costmap: Costmap, uv: np.ndarray, radius_cells: float) -> np.
             b = corner + (after - corner) * (reach / len_out)
             t = np.linspace(0.0, 1.0, max(3, int(math.ceil(2.0 * reach)) + 1))[:, None]
             candidate = (1 - t) ** 2 * a + 2 * (1 - t) * t * corner + t ** 2 * b
-            if _polyline_is_free(costmap, np.vstack([out[-1], candidate])):
+            if math.isfinite(_polyline_cost(costmap.lethal, costmap.cost,
+                                            np.vstack([out[-1], candidate]))):
                 arc = candidate
             reach /= 2.0
         out.extend(arc if arc is not None else [corner])
@@ -336,9 +332,15 @@ def _round_corners(costmap: Costmap, uv: np.ndarray, radius_cells: float) -> np.
     return np.array(out)
 
 
-def _polyline_is_free(costmap: Costmap, uv: np.ndarray) -> bool:
-    return all(math.isfinite(_segment_cost(costmap.lethal, costmap.cost, *uv[k], *uv[k + 1]))
-               for k in range(uv.shape[0] - 1))
+@numba.njit(cache=True)
+def _polyline_cost(lethal, cost, uv):
+    """Sum of :func:`_segment_cost` over the polyline ``uv`` (grid units); inf if blocked."""
+    total = 0.0
+    for k in range(uv.shape[0] - 1):
+        total += _segment_cost(lethal, cost, uv[k, 0], uv[k, 1], uv[k + 1, 0], uv[k + 1, 1])
+        if total == np.inf:
+            break
+    return total
 
 
 def _resample(path: np.ndarray, spacing: float) -> np.ndarray:

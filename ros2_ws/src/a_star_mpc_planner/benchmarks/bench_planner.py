@@ -1,0 +1,196 @@
+"""
+Plan times on 20 m x 20 m maps at 0.05 m (400 x 400): the planner against plain alternatives.
+
+Each map has random clutter (boxes and discs) and a few long walls with one gap each; start
+and goal are opposite corners. Measured on the same maps, in the same run:
+
+- ``plan_path``: the package's planner, whole pipeline (numba A*, shortcuts, smoothing,
+  resampling), and its A* search alone;
+- a plain pure-Python A* (dicts + heapq) with the same moves, corner rule and costs: the
+  baseline that timings are quoted against;
+- scipy's compiled Dijkstra (``scipy.sparse.csgraph``) on a graph built with numpy, the
+  vectorised alternative (it has no goal-directed stop, and the graph changes with every
+  costmap, so both its build and its search count).
+
+All three searches must agree on the optimal path cost. The costmap build (distance
+transform) is timed separately, since the node does it once per map or obstacle update.
+
+    python benchmarks/bench_planner.py [--maps 20] [--baseline-maps 5] [--seed 0]
+"""
+
+import argparse
+import heapq
+import math
+import os
+import sys
+import time
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from a_star_mpc_planner.a_star import _astar_grid, plan_path, PlannerConfig  # noqa: E402
+from a_star_mpc_planner.costmap import Costmap, CostmapConfig  # noqa: E402
+
+RES = 0.05
+SIZE = 400
+MOVES = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+
+
+def make_map(rng: np.random.Generator) -> np.ndarray:
+    """400 x 400 occupancy: clutter plus three long walls, corners kept free."""
+    data = np.zeros((SIZE, SIZE), dtype=np.int8)
+    for _ in range(60):                                   # boxes 0.2-1.0 m
+        r, c = rng.integers(0, SIZE, 2)
+        h, w = rng.integers(4, 20, 2)
+        data[r:r + h, c:c + w] = 100
+    rows, cols = np.mgrid[0:SIZE, 0:SIZE]
+    for _ in range(40):                                   # discs up to 0.4 m radius
+        r, c = rng.integers(0, SIZE, 2)
+        data[(rows - r) ** 2 + (cols - c) ** 2 <= rng.integers(2, 8) ** 2] = 100
+    for k, col in enumerate((100, 200, 300)):             # walls 16 m long, one 1.2 m gap
+        if k % 2 == 0:
+            data[0:320, col:col + 4] = 100
+        else:
+            data[80:SIZE, col:col + 4] = 100
+        gap = rng.integers(40, 280) + (80 if k % 2 else 0)
+        data[gap:gap + 24, col:col + 4] = 0
+    data[0:30, 0:30] = 0
+    data[-30:, -30:] = 0
+    return data
+
+
+def pure_python_astar(lethal, cost, start, goal):
+    """Textbook A* over dicts: the same moves, corner rule, step costs and heuristic."""
+    h, w = lethal.shape
+    lethal_l, cost_l = lethal.tolist(), cost.tolist()
+
+    def octile(cell):
+        dr, dc = abs(cell[0] - goal[0]), abs(cell[1] - goal[1])
+        return dr + dc + (math.sqrt(2.0) - 2.0) * min(dr, dc)
+
+    g = {start: 0.0}
+    parent = {start: None}
+    closed = set()
+    open_heap = [(octile(start), 0.0, start)]
+    while open_heap:
+        _, _, cell = heapq.heappop(open_heap)
+        if cell in closed:
+            continue
+        closed.add(cell)
+        if cell == goal:
+            break
+        r, c = cell
+        for dr, dc in MOVES:
+            nr, nc = r + dr, c + dc
+            if not (0 <= nr < h and 0 <= nc < w) or lethal_l[nr][nc] or (nr, nc) in closed:
+                continue
+            diagonal = dr != 0 and dc != 0
+            if diagonal and (lethal_l[r + dr][c] or lethal_l[r][c + dc]):
+                continue
+            new_g = g[cell] + (math.sqrt(2.0) if diagonal else 1.0) * (1.0 + cost_l[nr][nc])
+            if new_g < g.get((nr, nc), math.inf):
+                g[(nr, nc)] = new_g
+                parent[(nr, nc)] = cell
+                heapq.heappush(open_heap, (new_g + octile((nr, nc)), octile((nr, nc)),
+                                           (nr, nc)))
+    return g.get(goal, math.inf)
+
+
+def scipy_dijkstra(lethal, cost, start, goal):
+    """Graph of free cells (same moves and corner rule) built with numpy, then csgraph."""
+    h, w = lethal.shape
+    free = ~lethal
+    index = np.arange(h * w).reshape(h, w)
+    sources, targets, weights = [], [], []
+    for dr, dc in MOVES:
+        src = (slice(max(0, -dr), h - max(0, dr)), slice(max(0, -dc), w - max(0, dc)))
+        dst = (slice(max(0, dr), h - max(0, -dr)), slice(max(0, dc), w - max(0, -dc)))
+        ok = free[src] & free[dst]
+        if dr and dc:     # both side cells free: no corner cutting
+            ok &= free[(dst[0], src[1])] & free[(src[0], dst[1])]
+        step = math.sqrt(2.0) if dr and dc else 1.0
+        sources.append(index[src][ok])
+        targets.append(index[dst][ok])
+        weights.append(step * (1.0 + cost[dst][ok]))
+    graph = coo_matrix((np.concatenate(weights), (np.concatenate(sources),
+                                                  np.concatenate(targets))),
+                       shape=(h * w, h * w)).tocsr()
+    distances = dijkstra(graph, indices=start[0] * w + start[1])
+    return distances[goal[0] * w + goal[1]]
+
+
+def grid_path_cost(cost, cells):
+    """Cost of a cell path under the A* step cost: step length * (1 + cost of the cell entered)."""
+    steps = np.diff(cells, axis=0)
+    lengths = np.where(np.abs(steps).sum(axis=1) == 2, math.sqrt(2.0), 1.0)
+    return float(np.sum(lengths * (1.0 + cost[cells[1:, 0], cells[1:, 1]])))
+
+
+def percentiles(values):
+    return np.percentile(values, 50), np.percentile(values, 95)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--maps', type=int, default=20)
+    parser.add_argument('--baseline-maps', type=int, default=5)
+    parser.add_argument('--seed', type=int, default=0)
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    config, planner = CostmapConfig(), PlannerConfig()
+    start_xy, goal_xy = (0.5, 0.5), (SIZE * RES - 0.5, SIZE * RES - 0.5)
+
+    warm = Costmap.from_occupancy(np.zeros((8, 8), np.int8), RES, (0.0, 0.0), config)
+    t0 = time.perf_counter()
+    plan_path(warm, (0.1, 0.1), (0.3, 0.3), planner)
+    print(f'numba kernels ready (compile or cache load): {time.perf_counter() - t0:.2f} s')
+
+    times = {k: [] for k in ('costmap', 'plan', 'search', 'python', 'scipy')}
+    lengths, failures = [], 0
+    for k in range(args.maps):
+        data = make_map(rng)
+        t0 = time.perf_counter()
+        costmap = Costmap.from_occupancy(data, RES, (0.0, 0.0), config)
+        times['costmap'].append((time.perf_counter() - t0) * 1e3)
+        result = plan_path(costmap, start_xy, goal_xy, planner)
+        if not result.success:
+            failures += 1
+            print(f'map {k}: {result.reason}')
+            continue
+        times['plan'].append(result.plan_ms)
+        lengths.append(result.length_m)
+        start = tuple(int(v) for v in np.floor(np.array(start_xy) / RES))[::-1]
+        goal = tuple(int(v) for v in np.floor(np.array(goal_xy) / RES))[::-1]
+        t0 = time.perf_counter()
+        cells, _ = _astar_grid(costmap.lethal, costmap.cost, *start, *goal)
+        times['search'].append((time.perf_counter() - t0) * 1e3)
+        t0 = time.perf_counter()
+        scipy_cost = scipy_dijkstra(costmap.lethal, costmap.cost, start, goal)
+        times['scipy'].append((time.perf_counter() - t0) * 1e3)
+        assert math.isclose(grid_path_cost(costmap.cost, cells), scipy_cost, rel_tol=1e-9)
+        if k < args.baseline_maps:
+            t0 = time.perf_counter()
+            python_cost = pure_python_astar(costmap.lethal, costmap.cost, start, goal)
+            times['python'].append((time.perf_counter() - t0) * 1e3)
+            assert math.isclose(python_cost, scipy_cost, rel_tol=1e-9), (python_cost,
+                                                                         scipy_cost)
+
+    print(f'{args.maps} maps {SIZE}x{SIZE} at {RES} m, seed {args.seed}; '
+          f'{failures} without a path; mean path length {np.mean(lengths):.1f} m')
+    baseline = np.median(times['python'])
+    rows = [('pure-Python A* (baseline)', 'python'), ('scipy csgraph Dijkstra + graph', 'scipy'),
+            ('numba A* search only', 'search'), ('plan_path (whole pipeline)', 'plan'),
+            ('costmap build (EDT, separate)', 'costmap')]
+    print(f'{"":32s} {"n":>3s} {"p50 ms":>9s} {"p95 ms":>9s} {"p50 / baseline p50":>19s}')
+    for label, key in rows:
+        p50, p95 = percentiles(times[key])
+        print(f'{label:32s} {len(times[key]):3d} {p50:9.1f} {p95:9.1f} {p50 / baseline:19.4f}')
+    p50 = percentiles(times['plan'])[0]
+    print(f'target p50 <= 50 ms for plan_path: {"met" if p50 <= 50.0 else "NOT met"} '
+          f'({p50:.1f} ms)')
+
+
+if __name__ == '__main__':
+    main()
