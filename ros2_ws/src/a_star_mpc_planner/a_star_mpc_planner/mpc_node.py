@@ -8,6 +8,7 @@ The timer has its own callback group and the node spins in a
 MultiThreadedExecutor, so subscriptions keep flowing during a solve.
 """
 
+import functools
 import math
 import signal
 import sys
@@ -39,6 +40,17 @@ WARN_PERIOD_S = 5.0          # throttle for repeated warnings
 MARKER_RANGE_M = 100.0       # obstacle slots farther than this are solver sentinels
 _LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _guarded(callback):
+    """Wrap a callback so that an exception is logged (throttled), never raised."""
+    @functools.wraps(callback)
+    def run(self, *args):
+        try:
+            return callback(self, *args)
+        except Exception as exc:   # a malformed message must not take the node down
+            self._warn(callback.__name__, f'{callback.__name__}: {type(exc).__name__}: {exc}')
+    return run
 
 
 class MPCNode(Node):
@@ -88,6 +100,7 @@ class MPCNode(Node):
             + f'; commands on {self._cmd_pub.topic_name}')
 
     # ------------------------------------------------------------------ inputs
+    @_guarded
     def _on_odom(self, msg: Odometry):
         p, t = msg.pose.pose, msg.twist.twist
         self._frames = (msg.header.frame_id, msg.child_frame_id)
@@ -95,30 +108,36 @@ class MPCNode(Node):
                  t.linear.x, t.linear.y, t.angular.z]
         self._warn('odom', self._nav.on_odom(time.monotonic(), state, *self._frames))
 
+    @_guarded
     def _on_path(self, msg: Path):
         path, dropped = path_to_array(msg)
         self._warn('path', self._nav.on_path(time.monotonic(), path, msg.header.frame_id,
                                              dropped))
 
+    @_guarded
     def _on_goal(self, msg: PoseStamped):
         p = msg.pose
         self._warn('goal', self._nav.on_goal(time.monotonic(), p.position.x, p.position.y,
                                              yaw_from_quaternion(p.orientation),
                                              msg.header.frame_id))
 
+    @_guarded
     def _on_obstacles(self, msg: PointCloud2):
         points, dropped = pointcloud2_to_xy(msg)
         self._warn(('obstacles', msg.header.frame_id), self._nav.on_obstacles(
             time.monotonic(), points, msg.header.frame_id, 'obstacles', dropped))
 
+    @_guarded
     def _on_scan(self, msg: LaserScan):
         self._warn(('scan', msg.header.frame_id), self._nav.on_obstacles(
             time.monotonic(), laserscan_to_xy(msg), msg.header.frame_id, 'scan'))
 
+    @_guarded
     def _on_estop(self, msg: Bool):
         self._nav.on_estop(msg.data)
         self.get_logger().warning('e-stop ACTIVE' if msg.data else 'e-stop released')
 
+    @_guarded
     def _on_params(self, changed: set):
         if 'node' in changed:
             self._nav.set_node_config(self._params.config('node'))
@@ -131,15 +150,17 @@ class MPCNode(Node):
     # ------------------------------------------------------------------ control cycle
     def _on_timer(self):
         try:
-            out = self._nav.cycle(time.monotonic(), self._period)
+            self._control_cycle()
         except Exception as exc:   # never let the loop die: hold zero and say why
-            self._warn('cycle', f'control cycle failed: {type(exc).__name__}: {exc}')
-            out = None
+            self._warn('cycle failed', f'control cycle failed: {type(exc).__name__}: {exc}')
+            with self._halt_lock:
+                if not self._halted:
+                    self.publish_command(np.zeros(3))
+
+    def _control_cycle(self):
+        out = self._nav.cycle(time.monotonic(), self._period)
         with self._halt_lock:
             if self._halted:
-                return
-            if out is None:
-                self.publish_command(np.zeros(3))
                 return
             self.publish_command(out.command)
             self._state_pub.publish(String(data=out.state.value))
@@ -219,7 +240,10 @@ class MPCNode(Node):
         if now - self._last_warn.get(key, -math.inf) < WARN_PERIOD_S:
             return
         self._last_warn[key] = now
-        (self.get_logger().info if info else self.get_logger().warning)(text)
+        if info:        # rclpy ties one severity to each logging call site
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
 
 
 def main(args=None):

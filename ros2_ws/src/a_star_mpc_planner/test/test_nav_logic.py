@@ -2,11 +2,16 @@
 
 from dataclasses import dataclass, replace
 import math
+import os
+import subprocess
+import sys
 from types import SimpleNamespace
 
+from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
 from a_star_mpc_planner.nav_logic import (AdaptiveVxLimit, clamp_command, ERROR,
-                                          goal_heading_weight, MPCNodeConfig, Navigator,
-                                          NavState, OK, SoftHold, WARN)
+                                          goal_heading_weight, mpc_node_parameter_groups,
+                                          MPCNodeConfig, Navigator, NavState, OK, SoftHold,
+                                          WARN)
 import numpy as np
 import pytest
 
@@ -60,6 +65,8 @@ class ScriptedTracker:
         return False
 
 
+DEFAULT_PARAMS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                              'config', 'planner_params_default.yaml')
 STRAIGHT_PATH = np.column_stack([np.linspace(0.0, 3.0, 31), np.zeros(31), np.zeros(31)])
 
 
@@ -327,3 +334,19 @@ def test_node_config_defaults_are_valid_and_cross_checked():
     assert MPCNodeConfig().validate() == []
     bad = MPCNodeConfig(adaptive_fail_rate_low=0.5, adaptive_fail_rate_high=0.3, odom_topic='')
     assert len(bad.validate()) == 2
+
+
+def test_core_does_not_import_rclpy():
+    code = ('import sys, a_star_mpc_planner.nav_logic as n; n.mpc_node_parameter_groups(); '
+            'n.default_tracker_factories(); print("rclpy" in sys.modules)')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == 'False'
+
+
+def test_params_file_matches_the_node_parameters():
+    groups = mpc_node_parameter_groups()
+    specs = {s.name: s for _, group_specs in groups.values() for s in group_specs}
+    values = load_node_params(DEFAULT_PARAMS, 'mpc_node')
+    assert yaml_mismatches(values, list(specs.values())) == []
+    assert values['mpc_mode'] == 'contouring' and values['odom_topic'] == 'odom'
