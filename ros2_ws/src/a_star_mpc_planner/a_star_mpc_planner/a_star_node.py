@@ -102,6 +102,10 @@ class AStarNode(Node):
         if not all(math.isfinite(v) for v in pose):
             self._warn('odom', 'odom with NaN/inf pose: ignored')
             return
+        if msg.header.frame_id and msg.header.frame_id != self._map_frame():
+            self.get_logger().warning(
+                f'odometry in frame "{msg.header.frame_id}", the map is in '
+                f'"{self._map_frame()}": used as if they were the same (no tf here)', once=True)
         first = self._odom is None
         self._odom = (pose, msg.header.frame_id, msg.child_frame_id)
         if first and self._goal is not None:
@@ -121,7 +125,11 @@ class AStarNode(Node):
             self._replan('new goal')
 
     def _on_obstacles(self, msg: PointCloud2):
-        points, dropped = pointcloud2_to_xy(msg)
+        try:
+            points, dropped = pointcloud2_to_xy(msg)
+        except (KeyError, TypeError, ValueError) as exc:     # malformed cloud
+            self._warn('obstacles_bad', f'obstacles: unreadable PointCloud2 ignored ({exc})')
+            return
         if dropped:
             self._warn('obstacles_nan', f'obstacles: dropped {dropped} point(s) with NaN/inf')
         if self._odom is None:
