@@ -15,7 +15,15 @@ and goal are opposite corners. Measured on the same maps, in the same run:
 All three searches must agree on the optimal path cost. The costmap build (distance
 transform) is timed separately, since the node does it once per map or obstacle update.
 
+Compiled search libraries from PyPI are timed too when they are importable (they are not
+dependencies of the package): pyastar2d and scikit-image's ``MCP_Geometric``. Their step
+costs differ from ours, so only their times and whether they cut blocked corners are shown.
+
     python benchmarks/bench_planner.py [--maps 20] [--baseline-maps 5] [--seed 0]
+    # with the optional libraries, e.g.:
+    pip install --target /tmp/benchdeps --no-deps pyastar2d==1.1.4 scikit-image==0.26.0 \
+        lazy-loader==0.6 networkx==3.6.1 imageio==2.38.2 tifffile==2026.3.3
+    PYTHONPATH=/tmp/benchdeps python benchmarks/bench_planner.py
 """
 
 import argparse
@@ -121,6 +129,49 @@ def scipy_dijkstra(lethal, cost, start, goal):
     return distances[goal[0] * w + goal[1]]
 
 
+def optional_searches():
+    """{name: search(lethal, cost, start, goal) -> cell path or None} for importable libraries."""
+    searches = {}
+    try:
+        import pyastar2d
+
+        def pyastar2d_search(lethal, cost, start, goal):
+            # Step cost = weight of the cell entered, the same for diagonal and straight steps.
+            weights = (1.0 + cost).astype(np.float32)
+            weights[lethal] = np.inf
+            return pyastar2d.astar_path(weights, start, goal, allow_diagonal=True)
+        searches['pyastar2d 8-connected'] = pyastar2d_search
+    except ImportError:
+        pass
+    try:
+        from skimage.graph import MCP_Geometric
+
+        def mcp_search(lethal, cost, start, goal):
+            # Dijkstra; step cost = step length * mean of the two cells' costs.
+            costs = 1.0 + cost
+            costs[lethal] = np.inf
+            mcp = MCP_Geometric(costs, fully_connected=True)
+            totals, _ = mcp.find_costs([start], [goal])
+            return mcp.traceback(goal) if np.isfinite(totals[goal]) else None
+        searches['skimage MCP_Geometric'] = mcp_search
+    except ImportError:
+        pass
+    return searches
+
+
+def cuts_corners(search) -> bool:
+    """Whether ``search`` crosses a diagonal line of lethal cells that touch only at corners."""
+    lethal = np.zeros((40, 40), dtype=bool)
+    lethal[np.arange(40), np.arange(40)[::-1]] = True
+    path = search(lethal, np.zeros((40, 40)), (5, 5), (34, 34))
+    return path is not None and len(path) > 0
+
+
+def numba_search(lethal, cost, start, goal):
+    cells, _ = _astar_grid(lethal, cost, *start, *goal)
+    return cells if cells.shape[0] else None
+
+
 def grid_path_cost(cost, cells):
     """Cost of a cell path under the A* step cost: step length * (1 + cost of the cell entered)."""
     steps = np.diff(cells, axis=0)
@@ -147,7 +198,8 @@ def main():
     plan_path(warm, (0.1, 0.1), (0.3, 0.3), planner)
     print(f'numba kernels ready (compile or cache load): {time.perf_counter() - t0:.2f} s')
 
-    times = {k: [] for k in ('costmap', 'plan', 'search', 'python', 'scipy')}
+    extra = optional_searches()
+    times = {k: [] for k in ('costmap', 'plan', 'search', 'python', 'scipy', *extra)}
     lengths, failures = [], 0
     for k in range(args.maps):
         data = make_map(rng)
@@ -170,6 +222,10 @@ def main():
         scipy_cost = scipy_dijkstra(costmap.lethal, costmap.cost, start, goal)
         times['scipy'].append((time.perf_counter() - t0) * 1e3)
         assert math.isclose(grid_path_cost(costmap.cost, cells), scipy_cost, rel_tol=1e-9)
+        for name, search in extra.items():
+            t0 = time.perf_counter()
+            assert search(costmap.lethal, costmap.cost.copy(), start, goal) is not None, name
+            times[name].append((time.perf_counter() - t0) * 1e3)
         if k < args.baseline_maps:
             t0 = time.perf_counter()
             python_cost = pure_python_astar(costmap.lethal, costmap.cost, start, goal)
@@ -181,12 +237,20 @@ def main():
           f'{failures} without a path; mean path length {np.mean(lengths):.1f} m')
     baseline = np.median(times['python'])
     rows = [('pure-Python A* (baseline)', 'python'), ('scipy csgraph Dijkstra + graph', 'scipy'),
+            *[(name, name) for name in extra],
             ('numba A* search only', 'search'), ('plan_path (whole pipeline)', 'plan'),
             ('costmap build (EDT, separate)', 'costmap')]
     print(f'{"":32s} {"n":>3s} {"p50 ms":>9s} {"p95 ms":>9s} {"p50 / baseline p50":>19s}')
     for label, key in rows:
         p50, p95 = percentiles(times[key])
         print(f'{label:32s} {len(times[key]):3d} {p50:9.1f} {p95:9.1f} {p50 / baseline:19.4f}')
+    print('cuts a diagonal between two lethal cells: numba A* '
+          f'{"yes" if cuts_corners(numba_search) else "no"}; '
+          + '; '.join(f'{name} {"yes" if cuts_corners(search) else "no"}'
+                      for name, search in extra.items()))
+    missing = {'pyastar2d 8-connected', 'skimage MCP_Geometric'} - set(extra)
+    if missing:
+        print('not installed, not timed: ' + ', '.join(sorted(missing)))
     p50 = percentiles(times['plan'])[0]
     print(f'target p50 <= 50 ms for plan_path: {"met" if p50 <= 50.0 else "NOT met"} '
           f'({p50:.1f} ms)')
