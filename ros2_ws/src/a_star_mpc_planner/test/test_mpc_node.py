@@ -15,16 +15,19 @@ import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, Twist
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
+import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Bool, Header, String
+from visualization_msgs.msg import MarkerArray
 
-from a_star_mpc_planner.ros_msgs import array_to_path, quaternion_from_yaw
+from a_star_mpc_planner.ros_msgs import array_to_path, quaternion_from_yaw, xy_to_pointcloud2
 from ros_test_utils import node_process, PACKAGE_DIR, ros_context, spin_for, spin_until
 
 RATE_HZ = 8.0                # not the default (10), to see the parameter work
@@ -49,6 +52,10 @@ class FakeRobot(Node):
         self._path_pub = self.create_publisher(Path, 'a_star/path', 10)
         self._goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
         self._estop_pub = self.create_publisher(Bool, 'mpc/estop', LATCHED)
+        self._cloud_pub = self.create_publisher(PointCloud2, 'obstacles', 10)
+        self.predicted, self.markers = [], []
+        self.create_subscription(Path, 'mpc/predicted_path', self.predicted.append, 10)
+        self.create_subscription(MarkerArray, 'mpc/markers', self.markers.append, 10)
         self.create_subscription(Twist, 'mpc/cmd_vel', self._on_cmd, 10)
         self.create_subscription(DiagnosticArray, 'mpc/diagnostics', self._on_diag, 10)
         self.create_subscription(String, 'navigation/state',
@@ -96,6 +103,10 @@ class FakeRobot(Node):
             self._goal_pub.publish(self.goal_msg)
 
     # scenario ---------------------------------------------------------------------------
+    def obstacles(self, points, frame_id):
+        self._cloud_pub.publish(xy_to_pointcloud2(np.asarray(points, dtype=float).reshape(-1, 2),
+                                                  Header(frame_id=frame_id)))
+
     def estop(self, active):
         self._estop_pub.publish(Bool(data=active))
 
@@ -202,6 +213,10 @@ def test_straight_path_forward_command_and_diagnostics_at_rate(ros):
                 'deadline_misses', 'clamped_commands'):
         assert key in values, key
     assert float(values['progress_m']) > 0.0 and robot.pose[0] > 0.2
+    assert len(robot.predicted[-1].poses) == 51                 # mpc_N + 1
+    assert robot.predicted[-1].header.frame_id == 'map'
+    assert {m.ns for m in robot.markers[-1].markers} == {
+        'predicted_path', 'obstacles_barrier', 'reference_point'}
 
 
 def test_estop_stops_within_one_cycle_and_release_resumes(ros):
@@ -289,6 +304,24 @@ def test_mpc_mode_switch_at_run_time(ros):
     assert spin_until(executor, lambda: robot.last('mode') == 'contouring', 2.0)
 
 
+def test_obstacle_inside_the_robot_stops_with_error(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    try:
+        robot.obstacles([[0.1, 0.0], [2.0, 1.5]], 'base_link')   # robot frame, 0.1 m ahead
+        assert spin_until(executor, lambda: robot.last('state') == 'STOPPED', 3.0)
+        assert robot.diags[-1][1] == 2 and 'robot_radius' in robot.diags[-1][2]
+        t0 = time.monotonic()
+        spin_for(executor, 0.5)
+        assert robot.cmds_since(t0) and all(c == (0, 0, 0) for c in robot.cmds_since(t0))
+        robot.obstacles([[2.0, 1.5]], 'map')                     # the one beside the path
+        assert spin_until(executor, lambda: robot.last('state') == 'NAVIGATING', 3.0)
+        markers = {m.ns: m for m in robot.markers[-1].markers}
+        assert [(p.x, p.y) for p in markers['obstacles_barrier'].points] == [(2.0, 1.5)]
+    finally:
+        robot.obstacles([], 'map')
+
+
 def test_goal_reached_holds_zero_until_a_new_goal(ros):
     executor = ros[0]
     robot = drive(ros)
@@ -326,6 +359,22 @@ def test_ctrl_c_publishes_zero_and_exits_cleanly(ros):
     assert spin_until(executor, lambda: proc.poll() is not None
                       and robot.cmds_since(t0) and robot.cmds_since(t0)[-1] == (0, 0, 0), 10.0)
     assert proc.returncode == 0
+
+
+def test_twist_stamped_option(ros):
+    executor, nodes, _ = ros
+    received = []
+    listener = Node('stamped_listener', namespace='/robot3', context=executor.context)
+    listener.create_subscription(TwistStamped, 'mpc/cmd_vel', received.append, 10)
+    executor.add_node(listener)
+    try:
+        proc = nodes.get('/robot3', '-p', 'use_twist_stamped:=true')
+        assert spin_until(executor, lambda: received, DISCOVERY_S), proc.poll()
+        assert received[-1].twist.linear.x == 0.0            # IDLE: zero, stamped
+        assert received[-1].header.stamp.sec > 0
+    finally:
+        executor.remove_node(listener)
+        listener.destroy_node()
 
 
 def test_unknown_mode_is_rejected_at_start_up():
