@@ -234,7 +234,8 @@ def main():
                                                                          scipy_cost)
 
     print(f'{args.maps} maps {SIZE}x{SIZE} at {RES} m, seed {args.seed}; '
-          f'{failures} without a path; mean path length {np.mean(lengths):.1f} m')
+          f'{failures} without a path; mean path length {np.mean(lengths):.1f} m; '
+          f'load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores')
     baseline = np.median(times['python'])
     rows = [('pure-Python A* (baseline)', 'python'), ('scipy csgraph Dijkstra + graph', 'scipy'),
             *[(name, name) for name in extra],
