@@ -183,8 +183,21 @@ def _line_fit(point: np.ndarray, direction: np.ndarray, degree: int, status: str
     return PathFit(cx, cy, length, 0.0, status, point.copy(), remaining, 0.0)
 
 
+def _shorten_at_corner(pts, cum, s0, length, corner_window_m, turn_rad=math.pi / 4):
+    """Cut the fit window ``corner_window_m`` past the first sharp turn (> ``turn_rad``)."""
+    s = np.linspace(s0, s0 + length, 60)
+    xy = np.column_stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])])
+    d = np.diff(xy, axis=0)
+    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    turned = np.nonzero(np.abs(heading - heading[0]) > turn_rad)[0]
+    if len(turned) == 0:
+        return length
+    return float(min(length, s[turned[0]] - s0 + corner_window_m))
+
+
 def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m: float,
-             reach_m: float, near_weight_m: float = 0.0, samples: int = 40) -> PathFit:
+             reach_m: float, near_weight_m: float = 0.0, samples: int = 40,
+             corner_window_m: float = 0.0) -> PathFit:
     """
     Fit the path ahead of the robot by normalised arc length (weighted Vandermonde LSQ).
 
@@ -192,7 +205,9 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
     The fit starts at the path's closest point to ``position`` and spans at most
     ``window_m`` of path; theta is bounded by ``s_max = min(remaining, reach_m)``.
     ``near_weight_m`` > 0 weights samples by exp(-s / near_weight_m) so the fit is exact
-    near the robot at sharp corners. Degenerate cases (one point, all duplicates, path
+    near the robot; ``corner_window_m`` > 0 ends the window that far past the first
+    turn sharper than 45 degrees (one cubic cannot hold a sharp corner over a long
+    window). Degenerate cases (one point, all duplicates, path
     behind the robot) give a straight fit with s_max = 0: the robot holds the point.
     """
     pos = np.asarray(position, dtype=float)[:2]
@@ -224,6 +239,8 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
         status = 'path_behind_robot' if not single else 'at_goal'
         return _line_fit(pts[-1], seg[-1] / seg_len[-1], degree, status, 0.0)
     length = float(min(remaining, window_m))
+    if corner_window_m > 0.0:
+        length = _shorten_at_corner(pts, cum, s0, length, corner_window_m)
     s = np.linspace(0.0, length, samples)
     xs = np.interp(s0 + s, cum, pts[:, 0])
     ys = np.interp(s0 + s, cum, pts[:, 1])
@@ -606,9 +623,9 @@ class TrackerBase:
         """Farthest theta reachable in one horizon (bounds s_max)."""
         return self._limits['vx_max'] * self.config.N * self.config.dt
 
-    def _fit_settings(self) -> Tuple[int, float, float]:
-        """(poly degree, fit window [m], near-end weighting length [m])."""
-        return 3, 2.0 * self._reach_m() + 0.5, 0.0
+    def _fit_settings(self) -> Tuple[int, float, float, float]:
+        """(poly degree, fit window, near-end weighting length, corner window) [m]."""
+        return 3, 2.0 * self._reach_m() + 0.5, 0.0, 0.0
 
     def _check_inputs(self, state, path, obstacles, goal_yaw, goal_yaw_weight):
         try:
@@ -631,8 +648,9 @@ class TrackerBase:
         yaw_goal = 0.0 if goal_yaw is None else float(goal_yaw)
         if not (math.isfinite(weight) and math.isfinite(yaw_goal)) or weight < 0.0:
             return None, 'non_finite_input: goal_yaw / goal_yaw_weight'
-        degree, window, near = self._fit_settings()
-        fit = fit_path(x[:2], x[2], pts, degree, window, self._reach_m(), near)
+        degree, window, near, corner = self._fit_settings()
+        fit = fit_path(x[:2], x[2], pts, degree, window, self._reach_m(), near,
+                       corner_window_m=corner)
         obs, n_used = select_obstacles(x[:2], obstacles, self.config.max_obs_constraints)
         return SolveInputs(x, fit, obs, n_used, yaw_goal, weight), None
 

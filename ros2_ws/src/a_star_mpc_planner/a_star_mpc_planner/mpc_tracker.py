@@ -75,8 +75,8 @@ class MPCTracker(TrackerBase):
     def _reach_m(self) -> float:
         return self.config.v_ref * self.config.N * self.config.dt
 
-    def _fit_settings(self) -> Tuple[int, float, float]:
-        return 3, self._reach_m() + 0.5, 1.5
+    def _fit_settings(self) -> Tuple[int, float, float, float]:
+        return 3, self._reach_m() + 0.5, 1.5, 0.8
 
     @staticmethod
     def _build(config: MPCConfig):

@@ -49,6 +49,9 @@ class MPCCConfig(TrackerConfig):
     fit_near_weight_m: float = param(
         1.5, 'extension: fit weight decay length exp(-s/this) [m]; 0 = uniform', min=0.0,
         max=50.0)
+    fit_corner_window_m: float = param(
+        0.8, 'extension: end the fit window this far past a turn > 45 deg [m]; 0 = off',
+        min=0.0, max=50.0)
 
     def validate(self) -> List[str]:
         """Cross-field problems (an empty list when the config is usable)."""
@@ -97,9 +100,9 @@ class MPCCTracker(TrackerBase):
     STRUCTURAL_FIELDS = SHARED_STRUCTURAL_FIELDS + ('poly_degree',)
     NX, NU = _NXA, NU
 
-    def _fit_settings(self) -> Tuple[int, float, float]:
+    def _fit_settings(self) -> Tuple[int, float, float, float]:
         cfg = self.config
-        return cfg.poly_degree, cfg.fit_window_m, cfg.fit_near_weight_m
+        return cfg.poly_degree, cfg.fit_window_m, cfg.fit_near_weight_m, cfg.fit_corner_window_m
 
     def _reach_m(self) -> float:
         return self.config.vtheta_max * self.config.N * self.config.dt

@@ -8,6 +8,55 @@
     # controller: which tracker runs, and how often
     mpc_mode: contouring
     mpc_rate_hz: 10.0
+    # trackers, shared (mpc_*): horizon, actuator lag (spec section 2) and velocity limits
+    mpc_N: 50
+    mpc_dt: 0.1
+    mpc_tau_v: 0.15
+    mpc_tau_w: 0.1
+    mpc_vx_max: 0.45
+    mpc_vy_max: 0.2
+    mpc_omega_max: 1.0
+    # trackers, shared: effort and smoothness weights
+    mpc_R_vx: 0.5
+    mpc_R_vy: 2.0
+    mpc_R_omega: 0.5
+    mpc_R_jerk: 2.0
+    # trackers, shared: obstacle barrier (A.5). r=0.30 with a sharp alpha passes a 1.0 m doorway
+    # and still halts short of an obstacle on the path (docs/MPCC.md, tuning)
+    mpc_W_obs_sigmoid: 100.0
+    mpc_obs_alpha: 40.0
+    mpc_obs_r: 0.3
+    mpc_max_obs_constraints: 14
+    # trackers, shared: solver (control-grade termination, spec section 7) and backend
+    mpc_backend: fatrop
+    mpc_jit: false
+    mpc_max_iter: 100
+    mpc_tol: 0.001
+    mpc_acceptable_tol: 0.01
+    mpc_acceptable_iter: 3
+    mpc_max_cpu_time: 0.3
+    mpc_warm_start: true
+    # MPCC (mpc_mode: contouring): contouring/lag/progress weights (spec section 4, 8)
+    mpcc_vtheta_max: 0.55
+    mpcc_w_contour: 300.0
+    mpcc_w_lag: 60.0
+    mpcc_q_progress: 2.0
+    mpcc_q_progress_terminal: 60.0
+    mpcc_q_progress_stage: 20.0
+    mpcc_Q_yaw_align: 40.0
+    mpcc_Q_goal_yaw: 40.0
+    mpcc_R_vtheta: 0.1
+    # MPCC: local path fit (degree, window, near-end weighting, shorter window at sharp turns)
+    mpcc_poly_degree: 3
+    mpcc_fit_window_m: 3.0
+    mpcc_fit_near_weight_m: 1.5
+    mpcc_fit_corner_window_m: 0.8
+    # tracking MPC (mpc_mode: tracking): reference speed and weights
+    mpc_v_ref: 0.3
+    mpc_Q_pos: 20.0
+    mpc_Q_pos_terminal: 40.0
+    mpc_Q_yaw: 2.0
+    mpc_Q_goal_yaw: 40.0
     # goal: tolerances and the goal-heading ramp (spec section 4)
     require_goal_heading: false
     goal_align_start_dist: 1.0

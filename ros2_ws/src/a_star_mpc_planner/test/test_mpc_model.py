@@ -1,0 +1,139 @@
+"""Shared tracker model: lag model, path fit, obstacle selection, barrier, parameters."""
+
+import math
+import os
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
+from a_star_mpc_planner.mpc_model import (barrier, fit_path, lag_gains, select_obstacles,
+                                          SENTINEL_DISTANCE_M, shift_stagewise,
+                                          simulate_step, stop_short_distance,
+                                          tracker_param_specs, TrackerConfig)
+
+PARAMS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                      'config', 'planner_params_default.yaml')
+
+
+def test_params_file_carries_the_tracker_defaults():
+    values = load_node_params(PARAMS, 'mpc_node')
+    groups = tracker_param_specs()
+    specs = {s.name: s for group in groups.values() for s in group}
+    tracker_values = {k: v for k, v in values.items() if k in specs}
+    assert yaml_mismatches(tracker_values, list(specs.values())) == []
+
+
+def test_shared_specs_are_identical_in_both_groups():
+    groups = tracker_param_specs()
+    contouring = {s.name: s for s in groups['contouring']}
+    tracking = {s.name: s for s in groups['tracking']}
+    shared = set(contouring) & set(tracking)
+    assert shared == {'mpc_' + name for name in TrackerConfig.__dataclass_fields__}
+    assert all(contouring[n] is tracking[n] for n in shared)
+    assert all(n.startswith('mpcc_') for n in set(contouring) - shared)
+    assert 'mpc_v_ref' in tracking and 'mpcc_w_contour' in contouring
+
+
+def test_lag_model_matches_the_exact_first_order_response():
+    cfg = TrackerConfig()
+    lag_v, _ = lag_gains(cfg.dt, cfg.tau_v, cfg.tau_w)
+    x = np.zeros(6)
+    for _ in range(10):
+        x = simulate_step(x, np.array([0.4, 0.0, 0.0]), cfg)
+    expected_v = 0.4 * (1.0 - math.exp(-10 * cfg.dt / cfg.tau_v))
+    assert x[3] == pytest.approx(expected_v, rel=1e-9)
+    assert lag_v == pytest.approx(1.0 - math.exp(-cfg.dt / cfg.tau_v))
+    # body frame: facing +y, forward velocity moves the robot along +y
+    y = simulate_step(np.array([0, 0, math.pi / 2, 0.3, 0, 0]), np.array([0.3, 0, 0]), cfg)
+    assert y[1] == pytest.approx(0.03) and abs(y[0]) < 1e-12
+
+
+def test_fit_starts_at_the_closest_point_and_follows_the_path():
+    s = np.linspace(0.0, 4.0, 41)
+    path = np.column_stack([s, 0.3 * np.sin(s)])
+    fit = fit_path([1.0, 0.5], 0.0, path, 3, window_m=3.0, reach_m=2.0)
+    assert fit.status == 'ok'
+    assert fit.length == pytest.approx(3.0) and fit.s_max == pytest.approx(2.0)
+    assert fit.point(0.0)[0] == pytest.approx(fit.closest[0], abs=0.01)
+    assert 0.9 < fit.closest[0] < 1.2                     # projection, not the first point
+    assert fit.fit_error_m < 0.02
+
+
+def test_corner_window_keeps_a_sharp_corner_close():
+    corner = np.vstack([np.column_stack([np.linspace(0, 1.0, 11), np.zeros(11)]),
+                        np.column_stack([np.full(20, 1.0), np.linspace(0.1, 2.0, 20)])])
+    dense = np.vstack([np.column_stack([np.linspace(0, 1, 101), np.zeros(101)]),
+                       np.column_stack([np.ones(200), np.linspace(0.01, 2.0, 200)])])
+
+    def deviation(fit):
+        p = fit.point(np.linspace(0.0, fit.s_max, 40))
+        return np.max(np.min(np.linalg.norm(p[:, None] - dense[None], axis=2), axis=1))
+    whole = fit_path([0, 0], 0.0, corner, 3, 3.0, 2.75, near_weight_m=1.5)
+    cut = fit_path([0, 0], 0.0, corner, 3, 3.0, 2.75, near_weight_m=1.5,
+                   corner_window_m=0.8)
+    assert cut.length == pytest.approx(1.0 + 0.8, abs=0.1)
+    assert deviation(cut) < 0.10 < deviation(whole)
+    straight = fit_path([0, 0], 0.0, [[0, 0], [4, 0]], 3, 3.0, 2.75, corner_window_m=0.8)
+    assert straight.length == pytest.approx(3.0)
+
+
+def test_fit_degenerate_cases():
+    single = fit_path([0, 0], 0.0, np.array([[2.0, 0.0]]), 3, 3.0, 2.0)
+    assert single.status == 'single_point_goal' and single.s_max == pytest.approx(2.0)
+    at_goal = fit_path([2.0, 0], 0.0, np.array([[2.0, 0.0]]), 3, 3.0, 2.0)
+    assert at_goal.status == 'at_goal' and at_goal.s_max == 0.0
+    behind = fit_path([6.0, 0], 0.0, np.array([[0.0, 0.0], [5.0, 0.0]]), 3, 3.0, 2.0)
+    assert behind.status == 'path_behind_robot' and behind.s_max == 0.0
+    np.testing.assert_allclose(behind.point(0.0), [5.0, 0.0])
+    dup = fit_path([0, 0], 0.0, np.array([[0.0, 0.0]] * 3 + [[1.0, 0.0]]), 3, 3.0, 2.0)
+    assert dup.status == 'short_or_duplicate_path_resampled'
+    assert dup.s_max == pytest.approx(1.0)
+    for fit in (single, at_goal, behind, dup):
+        assert np.all(np.isfinite(fit.cx)) and np.all(np.isfinite(fit.tangent(0.0)))
+
+
+def test_obstacle_selection_covers_every_direction():
+    rng = np.random.default_rng(0)
+    near_cluster = np.array([1.0, 0.0]) + 0.05 * rng.standard_normal((50, 2))
+    behind = np.array([[-3.0, 0.0]])
+    chosen, used = select_obstacles([0, 0], np.vstack([near_cluster, behind]), 8)
+    assert used == 8
+    assert any(np.allclose(c, behind[0]) for c in chosen)   # far but alone in its sector
+    few, used = select_obstacles([0, 0], np.array([[1.0, 0.0], [np.nan, 0.0]]), 4)
+    assert used == 1
+    np.testing.assert_allclose(few[0], [1.0, 0.0])
+    assert np.all(np.linalg.norm(few[1:], axis=1) > 0.5 * SENTINEL_DISTANCE_M)
+    none, used = select_obstacles([0, 0], None, 3)
+    assert used == 0 and none.shape == (3, 2)
+
+
+def test_barrier_is_soft_outside_and_steep_inside():
+    cfg = TrackerConfig()
+    d = ca.SX.sym('d')
+    f = ca.Function('b', [d], [barrier(d, cfg.W_obs_sigmoid, cfg.obs_alpha, cfg.obs_r)])
+    at_door_wall = float(f(0.5))                            # doorway wall, 0.5 m off path
+    at_radius = float(f(cfg.obs_r))
+    inside = float(f(0.0))
+    assert at_door_wall < 0.05 * at_radius
+    assert at_radius == pytest.approx(0.5 * cfg.W_obs_sigmoid)
+    assert inside > 1.9 * at_radius
+    assert float(f(SENTINEL_DISTANCE_M)) < 1e-12
+
+
+def test_stop_short_distance_and_shift():
+    fit = fit_path([0, 0], 0.0, np.array([[0.0, 0.0], [5.0, 0.0]]), 3, 3.0, 2.5)
+    obs = np.array([[2.0, 0.0]])
+    s_stop = stop_short_distance(fit, obs, 1, 0.4)
+    assert 1.2 < s_stop < 1.6
+    assert stop_short_distance(fit, obs, 0, 0.4) == fit.s_max
+    w = np.arange(2 + 1 + 2 + 1 + 2, dtype=float)           # x0 u0 x1 u1 x2 (nx=2, nu=1)
+    shifted = shift_stagewise(w, (2, 1))
+    np.testing.assert_allclose(shifted, [3, 4, 5, 6, 7, 5, 6, 7])
+
+
+def test_config_validate():
+    assert TrackerConfig().validate() == []
+    assert TrackerConfig(backend='nope').validate()
+    assert any('acceptable_tol' in p for p in TrackerConfig(acceptable_tol=1e-4).validate())
