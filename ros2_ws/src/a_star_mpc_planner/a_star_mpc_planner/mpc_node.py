@@ -163,10 +163,10 @@ class MPCNode(Node):
             if self._halted:
                 return
             self.publish_command(out.command)
-            self._state_pub.publish(String(data=out.state.value))
-            self._diag_pub.publish(self._diagnostics(out))
             if out.result is not None and out.result.success:
                 self._publish_prediction(out.result)
+            self._state_pub.publish(String(data=out.state.value))
+            self._diag_pub.publish(self._diagnostics(out))      # last: the cycle's summary
         if out.state in (NavState.IDLE, NavState.STOPPED):
             missing = self._nav.waiting_for(time.monotonic())
             if missing:

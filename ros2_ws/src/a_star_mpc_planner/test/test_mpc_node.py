@@ -316,8 +316,12 @@ def test_obstacle_inside_the_robot_stops_with_error(ros):
         assert robot.cmds_since(t0) and all(c == (0, 0, 0) for c in robot.cmds_since(t0))
         robot.obstacles([[2.0, 1.5]], 'map')                     # the one beside the path
         assert spin_until(executor, lambda: robot.last('state') == 'NAVIGATING', 3.0)
-        markers = {m.ns: m for m in robot.markers[-1].markers}
-        assert [(p.x, p.y) for p in markers['obstacles_barrier'].points] == [(2.0, 1.5)]
+
+        def barrier_points():
+            markers = {m.ns: m for m in robot.markers[-1].markers}
+            return [(p.x, p.y) for p in markers['obstacles_barrier'].points]
+        assert spin_until(executor, lambda: barrier_points() == [(2.0, 1.5)], 2.0), \
+            barrier_points()
     finally:
         robot.obstacles([], 'map')
 
