@@ -82,8 +82,11 @@ def plan_path(costmap: Costmap, start_xy, goal_xy,
               config: PlannerConfig = PlannerConfig()) -> PlanResult:
     """Plan a collision-free path from ``start_xy`` to ``goal_xy`` on ``costmap``."""
     t0 = time.perf_counter()
-    result = _plan(costmap, np.asarray(start_xy, float)[:2], np.asarray(goal_xy, float)[:2],
-                   config)
+    start, goal = _as_point(start_xy), _as_point(goal_xy)
+    if start is None or goal is None:
+        result = PlanResult(False, reason='start and goal must each be a number pair (x, y)')
+    else:
+        result = _plan(costmap, start, goal, config)
     result.plan_ms = (time.perf_counter() - t0) * 1e3
     return result
 
@@ -113,7 +116,8 @@ def points_near_path(costmap: Costmap, path, points_xy) -> bool:
         return False
     dense = _densify(path, costmap.resolution / 2.0)
     # A point marks its cell, whose centre is up to res/sqrt(2) away; the path cells'
-    # centres are up to res/sqrt(2) from the path, and the samples res/4 apart.
+    # centres are up to res/sqrt(2) from the path; every path point is within res/4 of
+    # a sample.
     reach = costmap.lethal_distance + costmap.resolution * (SQRT2 + 0.25)
     return bool(np.isfinite(cKDTree(dense).query(points, distance_upper_bound=reach)[0]).any())
 
@@ -158,6 +162,9 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
     if not path_is_collision_free(costmap, resampled):
         # A chord cut a tight corner: keep every vertex of the (checked) polyline.
         resampled = _resample_keeping_vertices(path, config.path_spacing)
+    if not path_is_collision_free(costmap, resampled):    # never expected: refuse, not risk
+        return PlanResult(False, reason='internal error: post-processed path not free',
+                          expanded_cells=expanded)
     length = float(np.linalg.norm(np.diff(resampled, axis=0), axis=1).sum())
     return PlanResult(True, resampled, '', length, start_moved_m=start_moved,
                       goal_moved_m=goal_moved, expanded_cells=expanded)
@@ -361,6 +368,15 @@ def _resample_keeping_vertices(path: np.ndarray, spacing: float) -> np.ndarray:
 
 def _densify(path: np.ndarray, step: float) -> np.ndarray:
     return path if path.shape[0] < 2 else _resample_keeping_vertices(path, step)
+
+
+def _as_point(value):
+    """Return the first two entries of ``value`` as a float (2,) array, or None."""
+    try:
+        point = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return None
+    return point[:2] if point.size >= 2 else None
 
 
 def _to_grid(costmap: Costmap, xy: np.ndarray) -> np.ndarray:

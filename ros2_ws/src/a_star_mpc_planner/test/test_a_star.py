@@ -149,6 +149,8 @@ def test_off_map_empty_map_and_non_finite_inputs_fail_with_reasons():
         assert not result.success and words in result.reason
         assert result.path.shape == (0, 2)
     assert 'off the map' in plan_path(costmap, (0.5, 0.5), (5.0, 0.5)).reason
+    assert 'number pair' in plan_path(costmap, (0.5,), (0.6, 0.6)).reason
+    assert 'number pair' in plan_path(costmap, 'here', (0.6, 0.6)).reason
     empty = plan_path(_costmap(np.zeros((0, 0))), (0.0, 0.0), (1.0, 1.0), CONFIG)
     assert not empty.success and 'empty map' in empty.reason
     everything = _costmap(np.full((20, 20), 100))
