@@ -134,8 +134,8 @@ class MPCNode(Node):
 
     @_guarded
     def _on_estop(self, msg: Bool):
-        self._nav.on_estop(msg.data)
-        self.get_logger().warning('e-stop ACTIVE' if msg.data else 'e-stop released')
+        if self._nav.on_estop(msg.data):
+            self.get_logger().warning('e-stop ACTIVE' if msg.data else 'e-stop released')
 
     @_guarded
     def _on_params(self, changed: set):

@@ -525,10 +525,11 @@ class Navigator:
             return f'{source}: dropped {dropped} point(s) with NaN/inf'
         return None
 
-    def on_estop(self, active: bool) -> None:
-        """E-stop: True stops the robot, False releases."""
+    def on_estop(self, active: bool) -> bool:
+        """E-stop: True stops the robot, False releases. Return whether it changed."""
         with self._lock:
-            self._estop = bool(active)
+            changed, self._estop = self._estop != bool(active), bool(active)
+        return changed
 
     # ------------------------------------------------------------------ the cycle
     def waiting_for(self, now: float) -> List[str]:

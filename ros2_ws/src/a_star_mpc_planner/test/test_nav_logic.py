@@ -122,7 +122,7 @@ def test_estop_stops_at_once_and_release_resumes():
     nav, _ = make_navigator()
     feed(nav, 0.0)
     assert nav.cycle(0.0).command[0] > 0.0
-    nav.on_estop(True)
+    assert nav.on_estop(True) and not nav.on_estop(True)
     out = nav.cycle(0.1)
     assert out.state is NavState.STOPPED and 'e-stop' in out.reason and out.level == WARN
     assert not out.command.any()
