@@ -251,23 +251,25 @@ def main(args=None):
     # rclpy's own handlers would shut the context down before we can send the final zero.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
-    node = None
     try:
         node = MPCNode()
-        executor = MultiThreadedExecutor(num_threads=2)
-        executor.add_node(node)
-        executor.spin()
-    except ParameterError as exc:
-        print(f'mpc_node: {exc}', file=sys.stderr)
+    except (KeyboardInterrupt, Exception) as exc:   # bad parameters, a tracker build error
+        reason = str(exc) if isinstance(exc, ParameterError) else repr(exc)
+        print(f'mpc_node: failed to start: {reason}', file=sys.stderr)
+        rclpy.try_shutdown()
         sys.exit(1)
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    try:
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            if rclpy.ok():
-                node.stop_robot()
-                node.get_logger().info('shut down: zero command sent')
-            node.destroy_node()
+        if rclpy.ok():
+            node.stop_robot()
+            node.get_logger().info('shut down: zero command sent')
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
         rclpy.try_shutdown()
 
 

@@ -391,6 +391,7 @@ class Navigator:
         self._goal_frame = ''
         self._goal_reached = False
         self._obstacles: Dict[str, Tuple[float, np.ndarray]] = {}
+        self._refused_frames = set()
         self._estop = False
         # cycle bookkeeping (cycle thread)
         self._was_driving = False
@@ -505,7 +506,8 @@ class Navigator:
         Obstacle points (M, 2) from ``source``, in the odometry frame or the robot frame.
 
         Robot-frame points (``frame_id`` == odometry ``child_frame_id``) are moved into
-        the odometry frame with the current pose. Another frame is refused.
+        the odometry frame with the current pose. Another frame is refused (the warning
+        text is returned the first time only).
         """
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         pts = pts[np.isfinite(pts).all(axis=1)]
@@ -518,8 +520,12 @@ class Navigator:
             if frame_id == odom.child_frame_id and frame_id != odom.frame_id:
                 pts = body_to_fixed(pts, odom.state[:3])
             elif frame_id and frame_id != odom.frame_id:
+                if (source, frame_id) in self._refused_frames:
+                    return None                 # said once already
+                self._refused_frames.add((source, frame_id))
                 return (f'{source}: frame "{frame_id}" is neither the odometry frame '
-                        f'"{odom.frame_id}" nor the robot frame "{odom.child_frame_id}": ignored')
+                        f'"{odom.frame_id}" nor the robot frame "{odom.child_frame_id}": '
+                        'ignored (warned once)')
             self._obstacles[source] = (now, pts)
         if dropped:
             return f'{source}: dropped {dropped} point(s) with NaN/inf'

@@ -200,10 +200,11 @@ def test_straight_path_forward_command_and_diagnostics_at_rate(ros):
     spin_for(executor, 3.0)
     diags = [d for d in robot.diags if d[0] > t0]
     cmds = robot.cmds_since(t0)
-    # the node's own stamps; a loaded 2-core CI machine may stretch a few cycles
-    rate = (len(diags) - 1) / (diags[-1][4] - diags[0][4])
-    assert 0.7 * RATE_HZ <= rate <= 1.15 * RATE_HZ, rate
-    assert 0.7 * RATE_HZ <= len(cmds) / 3.0 <= 1.2 * RATE_HZ, len(cmds)
+    # the median period between the node's own stamps: robust to a few cycles stretched
+    # by a loaded machine, and it still tells 8 Hz from the default 10 Hz
+    period = float(np.median(np.diff([d[4] for d in diags])))
+    assert 0.85 / RATE_HZ <= period <= 1.15 / RATE_HZ, period
+    assert len(diags) >= 0.5 * 3.0 * RATE_HZ and abs(len(cmds) - len(diags)) <= 2
     assert all(c[0] > 0.1 and abs(c[1]) < 0.05 and abs(c[2]) < 0.1 for c in cmds[2:]), cmds
     _, level, _, values, _ = diags[-1]
     assert level == 0 and values['state'] == 'NAVIGATING' and values['success'] == 'true'

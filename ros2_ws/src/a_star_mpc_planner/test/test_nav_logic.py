@@ -199,6 +199,7 @@ def test_robot_frame_obstacles_are_placed_with_the_pose_and_other_frames_refused
     assert nav.on_obstacles(0.0, np.array([[1.0, 0.0], [np.nan, 0.0]]), 'base_link',
                             dropped=1) is not None
     assert 'neither' in nav.on_obstacles(0.0, np.array([[5.0, 5.0]]), 'laser', source='scan')
+    assert nav.on_obstacles(0.1, np.array([[5.0, 5.0]]), 'laser', source='scan') is None
     nav.cycle(0.0)
     np.testing.assert_allclose(built['contouring'].calls[0].obstacles, [[1.0, 3.0]], atol=1e-12)
 
