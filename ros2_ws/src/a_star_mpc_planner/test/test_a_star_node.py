@@ -12,7 +12,9 @@ from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
 import pytest
 import rclpy
+from rclpy.parameter import Parameter
 from rcl_interfaces.msg import Log
+from rcl_interfaces.srv import SetParameters
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from ros_test_utils import DEFAULT_PARAMS, node_process, ros_context, spin_until
 from sensor_msgs.msg import PointCloud2
@@ -22,6 +24,9 @@ RES = 0.05
 START = (1.0, 2.5, math.pi / 2)      # x, y, yaw of the robot (yaw tests the body frame)
 GOAL = (9.0, 2.5)
 BOXED_GOAL = (7.65, 0.85)            # inside a closed box: unreachable
+# A 0.3 m cluster of live obstacle points on the straight path, in the map frame.
+CLUSTER = np.array([[5.0 + dx, 2.5 + dy] for dx in (-0.15, 0.0, 0.15)
+                    for dy in (-0.15, 0.0, 0.15)])
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -133,13 +138,11 @@ def test_plans_a_straight_path_on_map_and_goal(planner):
 
 def test_replans_at_once_when_an_obstacle_appears_on_the_path(planner):
     client, _ = planner
-    # A 0.3 m cluster on the straight path at (5, 2.5), given in the robot's frame
-    # (robot at START, facing +y: body (x, y) -> map (1 - y, 2.5 + x)).
-    world = np.array([[5.0 + dx, 2.5 + dy] for dx in (-0.15, 0.0, 0.15)
-                      for dy in (-0.15, 0.0, 0.15)])
-    client.obstacles_body = np.column_stack([world[:, 1] - 2.5, 1.0 - world[:, 0]])
+    # The cluster is sent in the robot's frame (robot at START, facing +y:
+    # body (x, y) -> map (1 - y, 2.5 + x)).
+    client.obstacles_body = np.column_stack([CLUSTER[:, 1] - 2.5, 1.0 - CLUSTER[:, 0]])
     since = len(client.paths)
-    blocked = Costmap.from_occupancy(_map_data(), RES, (0.0, 0.0)).with_points(world)
+    blocked = Costmap.from_occupancy(_map_data(), RES, (0.0, 0.0)).with_points(CLUSTER)
 
     def around(path, _):
         return _ends_at(path, GOAL) and path_is_collision_free(blocked, path)
@@ -179,3 +182,28 @@ def test_bad_goals_are_ignored_and_the_node_keeps_planning(planner):
     # The ignored goals never became the goal: no plan towards them.
     assert not any(_ends_at(path_to_array(p)[0][:, :2], (3.0, 3.0))
                    for p in client.paths)
+
+
+def test_a_live_parameter_change_reinflates_and_a_bad_value_is_refused(planner):
+    client, _ = planner
+    service = client.node.create_client(SetParameters, 'a_star_node/set_parameters')
+    assert service.wait_for_service(timeout_sec=10.0)
+
+    def set_robot_radius(value):
+        request = SetParameters.Request(parameters=[
+            Parameter('robot_radius', value=value).to_parameter_msg()])
+        future = service.call_async(request)
+        assert spin_until(client.executor, future.done, 10.0)
+        return future.result().results[0]
+
+    assert not set_robot_radius(-0.1).successful            # below the declared minimum
+    wider = Costmap.from_occupancy(_map_data(), RES, (0.0, 0.0), CostmapConfig(robot_radius=0.4))
+    # The cluster of the obstacle test may still be within obstacle_timeout.
+    expected = (wider.lethal, wider.with_points(CLUSTER).lethal)
+
+    def reinflated():
+        return any(np.array_equal(np.asarray(m.data, np.int8).reshape(100, 200) == 100, lethal)
+                   for m in client.costmaps for lethal in expected)
+    assert not reinflated()
+    assert set_robot_radius(0.4).successful
+    assert spin_until(client.executor, reinflated, 10.0)
