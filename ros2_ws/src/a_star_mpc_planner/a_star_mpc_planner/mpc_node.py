@@ -163,8 +163,8 @@ class MPCNode(Node):
             if self._halted:
                 return
             self.publish_command(out.command)
-            if out.result is not None and out.result.success:
-                self._publish_prediction(out.result)
+            if out.prediction is not None:
+                self._publish_prediction(out.prediction, out.result)
             self._state_pub.publish(String(data=out.state.value))
             self._diag_pub.publish(self._diagnostics(out))      # last: the cycle's summary
         if out.state in (NavState.IDLE, NavState.STOPPED):
@@ -204,9 +204,9 @@ class MPCNode(Node):
         return DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
                                status=[status])
 
-    def _publish_prediction(self, result):
+    def _publish_prediction(self, x_pred, result):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._frames[0])
-        x_pred = np.asarray(result.x_pred)[:, :3]
+        x_pred = x_pred[:, :3]
         self._pred_pub.publish(array_to_path(x_pred, header))
         self._marker_pub.publish(self._markers(header, x_pred, result))
 

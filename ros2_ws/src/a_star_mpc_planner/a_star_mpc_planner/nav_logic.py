@@ -336,6 +336,7 @@ class CycleOutput:
     reason: str = ''                          # why STOPPED (or what went wrong)
     level: int = OK
     result: object = None                     # tracker result when a solve ran
+    prediction: Optional[np.ndarray] = None   # its x_pred, when the solve succeeded
     diagnostics: Dict[str, str] = field(default_factory=dict)
 
 
@@ -360,6 +361,7 @@ class _Plan:
     obstacles: Optional[np.ndarray] = None
     distance_to_goal: float = float('nan')
     result: object = None
+    prediction: Optional[np.ndarray] = None
 
 
 class Navigator:
@@ -638,41 +640,40 @@ class Navigator:
 
     def _solve(self, plan: _Plan, cfg: MPCNodeConfig, period_s: Optional[float]) -> np.ndarray:
         """Call the active tracker; return the raw command (soft-hold on failure)."""
-        try:
-            tracker = self._bank.get(self._mode)
-        except Exception as exc:            # e.g. a config the tracker refuses
-            plan.reason, plan.level = f'{self._mode} tracker unavailable: {exc}', ERROR
-            self.counters['solve_failures'] += 1
-            return np.zeros(3)
-        if not self._was_driving:
-            tracker.reset()                     # stale warm start after a stop or a switch
-            self._was_driving = True
-        tracker.update_velocity_limits(vx_max=self._adaptive.value)
         goal_yaw, goal_yaw_weight = None, 0.0
         if cfg.require_goal_heading:
             goal_yaw = float(plan.goal[2])
             goal_yaw_weight = goal_heading_weight(
                 plan.distance_to_goal, cfg.goal_align_start_dist,
                 float(getattr(self._bank.config(self._mode), 'Q_goal_yaw', 0.0)))
-        plan.reason = ''
-        started = time.perf_counter()
         try:
+            tracker = self._bank.get(self._mode)
+        except Exception as exc:            # e.g. a config the tracker refuses
+            plan.reason, plan.level = f'{self._mode} tracker unavailable: {exc}', ERROR
+            self.counters['solve_failures'] += 1
+            return np.zeros(3)
+        plan.reason, result, ok = '', None, False
+        started = time.perf_counter()
+        try:                                # a tracker must not raise; never let it stop us
+            if not self._was_driving:
+                tracker.reset()             # stale warm start after a stop or a switch
+                self._was_driving = True
+            tracker.update_velocity_limits(vx_max=self._adaptive.value)
             result = tracker.solve(plan.odom.state, plan.path, plan.obstacles,
                                    goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight)
             x_pred = np.asarray(result.x_pred, dtype=float)
             ok = bool(result.success) and x_pred.ndim == 2 and x_pred.shape[0] >= 2 \
-                and x_pred.shape[1] >= 6 and np.isfinite(x_pred).all()
-        except Exception as exc:   # a tracker must not raise; never let it stop the node
-            result, ok = None, False
+                and x_pred.shape[1] >= 6 and bool(np.isfinite(x_pred).all())
+            self._solve_times.add(float(result.solve_time_ms))
+        except Exception as exc:
             plan.reason = f'tracker raised {type(exc).__name__}: {exc}'
-        elapsed_s = time.perf_counter() - started
-        self.counters['solves'] += 1
-        if period_s is not None and elapsed_s > period_s:
+        if period_s is not None and time.perf_counter() - started > period_s:
             self.counters['deadline_misses'] += 1
-        if result is not None:
-            self._solve_times.add(float(getattr(result, 'solve_time_ms', float('nan'))))
+        self.counters['solves'] += 1
+        plan.result = result
         if ok:
             self.counters['consecutive_failures'] = 0
+            plan.prediction = x_pred
             command = self._soft_hold.good(x_pred[1, 3:6])
         else:
             self.counters['solve_failures'] += 1
@@ -682,7 +683,6 @@ class Navigator:
                 plan.reason = f'solve failed ({getattr(result, "status", "?")})'
             plan.level = WARN
         self._adaptive.record(ok)
-        plan.result = result
         return command
 
     def _finish(self, plan: _Plan, command: np.ndarray) -> CycleOutput:
@@ -691,7 +691,8 @@ class Navigator:
                                       limits.omega_max)
         if clamped:
             self.counters['clamped_commands'] += 1
-        out = CycleOutput(safe, plan.state, plan.reason, plan.level, plan.result)
+        out = CycleOutput(safe, plan.state, plan.reason, plan.level, plan.result,
+                          plan.prediction)
         out.diagnostics = self._diagnostics(plan, plan.result, safe)
         return out
 
@@ -707,12 +708,12 @@ class Navigator:
             'mode': self._mode,
             'state': plan.state.value,
             'reason': plan.reason,
-            'success': str(bool(r is not None and getattr(r, 'success', False))).lower(),
+            'success': 'true' if plan.prediction is not None else 'false',
             'status': str(getattr(r, 'status', '')) if r is not None else '',
             'solve_ms': num(getattr(r, 'solve_time_ms', None), '.2f'),
             'solve_ms_p50': num(self._solve_times.percentile(50), '.2f'),
             'solve_ms_p95': num(self._solve_times.percentile(95), '.2f'),
-            'iterations': str(int(getattr(r, 'iterations', 0))) if r is not None else '0',
+            'iterations': num(getattr(r, 'iterations', 0), '.0f'),
             'cost': num(getattr(r, 'cost', None), '.4g'),
             'progress_m': num(getattr(r, 'progress_m', None)),
             'contour_error_m': num(getattr(r, 'contour_error_m', None)),

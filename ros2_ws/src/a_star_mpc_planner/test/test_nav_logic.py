@@ -113,7 +113,7 @@ def test_navigating_publishes_the_first_predicted_velocity():
     np.testing.assert_allclose(call.state, [0, 0, 0, 0, 0, 0])
     np.testing.assert_allclose(call.path, STRAIGHT_PATH)
     assert call.goal_yaw is None and call.goal_yaw_weight == 0.0
-    assert out.diagnostics['success'] == 'true'
+    assert out.diagnostics['success'] == 'true' and out.prediction.shape == (6, 7)
     assert out.diagnostics['distance_to_goal_m'] == '3.000'
     assert 'tracking' not in built      # the other tracker is built on first use only
 
@@ -302,6 +302,7 @@ def test_tracker_exception_and_non_finite_prediction_are_failures():
     assert out.command[0] == pytest.approx(0.24)
     out = nav.cycle(0.2)
     assert out.command[0] == pytest.approx(0.144) and nav.counters['solve_failures'] == 2
+    assert out.prediction is None and out.diagnostics['success'] == 'false'
 
 
 def test_mode_switch_and_tracker_config_change_take_effect_next_cycle():
