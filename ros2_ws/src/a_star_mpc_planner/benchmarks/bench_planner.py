@@ -236,13 +236,15 @@ def main():
     print(f'{args.maps} maps {SIZE}x{SIZE} at {RES} m, seed {args.seed}; '
           f'{failures} without a path; mean path length {np.mean(lengths):.1f} m; '
           f'load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores')
-    baseline = np.median(times['python'])
+    baseline = np.median(times['python']) if times['python'] else math.nan
     rows = [('pure-Python A* (baseline)', 'python'), ('scipy csgraph Dijkstra + graph', 'scipy'),
             *[(name, name) for name in extra],
             ('numba A* search only', 'search'), ('plan_path (whole pipeline)', 'plan'),
             ('costmap build (EDT, separate)', 'costmap')]
     print(f'{"":32s} {"n":>3s} {"p50 ms":>9s} {"p95 ms":>9s} {"p50 / baseline p50":>19s}')
     for label, key in rows:
+        if not times[key]:
+            continue
         p50, p95 = percentiles(times[key])
         print(f'{label:32s} {len(times[key]):3d} {p50:9.1f} {p95:9.1f} {p50 / baseline:19.4f}')
     print('cuts a diagonal between two lethal cells: numba A* '
