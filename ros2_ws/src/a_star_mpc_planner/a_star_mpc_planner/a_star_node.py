@@ -52,6 +52,7 @@ class AStarNode(Node):
         self._obstacles = (-math.inf, np.zeros((0, 2)))   # (receipt time, points in map frame)
         self._path = np.zeros((0, 2))
         self._last_warning = {}
+        self._live_costmap_shown = False   # the last published costmap had live points
         self._status = {'state': 'IDLE', 'reason': 'no goal yet', 'plans': 0, 'failures': 0}
 
         self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
@@ -94,6 +95,7 @@ class AStarNode(Node):
             self.get_logger().warning('map origin is rotated: rotation ignored', once=True)
         self._map_msg, self._costmap = msg, costmap
         self._publish_costmap(costmap)
+        self._live_costmap_shown = False
         self._replan('new map')
 
     def _on_odom(self, msg: Odometry):
@@ -179,8 +181,9 @@ class AStarNode(Node):
                 self._warn('plan', f'planning raised {type(exc).__name__}: {exc}')
                 result = None
             self._publish_result(result, trigger)
-            if costmap is not self._costmap:
-                self._publish_costmap(costmap)
+            if costmap is not self._costmap or self._live_costmap_shown:
+                self._publish_costmap(costmap)    # with live points, or back without them
+                self._live_costmap_shown = costmap is not self._costmap
         self._state_pub.publish(String(data=self._status['state']))
         self._diag_pub.publish(self._diagnostics())
 
