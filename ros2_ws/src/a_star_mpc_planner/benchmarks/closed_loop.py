@@ -17,6 +17,7 @@ Solve times are wall-clock, quoted with the tracking MPC's p50 as the in-run bas
 """
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -85,8 +86,7 @@ def certificate(world, costmap_cfg, goal_tolerance, tracker_cfg):
 
 def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
     """One closed-loop run; returns its figures and trajectory."""
-    navigator = Navigator(node_cfg.__class__(**{**node_cfg.__dict__, 'mpc_mode': mode}),
-                          tracker_cfgs)
+    navigator = Navigator(dataclasses.replace(node_cfg, mpc_mode=mode), tracker_cfgs)
     sim = Simulator(sim_cfg, world=world)
     base = Costmap.from_occupancy(world.map.data, world.map.resolution, world.map.origin_xy,
                                   costmap_cfg)
@@ -96,7 +96,7 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
     navigator.on_goal(0.0, *world.goal, frame_id='map')
     path, last_plan, last_scan, hits = None, -math.inf, -math.inf, np.zeros((0, 2))
     errors, clearances, solve_ms, states, speeds = [], [], [], [], []
-    replans, reached_at = 0, None
+    replans, blocked_replans, reached_at = 0, 0, None
     while sim.time_s < timeout_s:
         now = sim.time_s
         navigator.on_odom(now, sim.odometry(), 'map', 'base_link')
@@ -108,6 +108,7 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
             plan = plan_path(base.with_points(hits), sim.state[:2], world.goal[:2])
             path, last_plan, replans = (plan.path if plan.success else np.zeros((0, 2)),
                                         now, replans + 1)
+            blocked_replans += int(blocked)
         navigator.on_path(now, path, 'map')
         out = navigator.cycle(now)
         if out.result is not None:
@@ -136,6 +137,9 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
         'solve_failures': navigator.counters['solve_failures'],
         'solves': navigator.counters['solves'],
         'replans': replans,
+        'blocked_replans': blocked_replans,
+        'obstacles_appeared': sum(1 for o in sim.obstacles if o.visible
+                                  and o.spec.appear_within_m + o.spec.appear_time_s > 0.0),
         'max_speed': max(speeds) if speeds else 0.0,
     }
 
@@ -174,7 +178,10 @@ def main(argv=None):
             row['wall_s'] = time.perf_counter() - t0
             rows.append(row)
             print(f'  {mode:<10} T = {row["time_to_goal_s"]:.2f} s  T/T* = '
-                  f'{row["t_over_t_star"]:.3f}  ({row["wall_s"]:.1f} s wall)', flush=True)
+                  f'{row["t_over_t_star"]:.3f}  replans {row["replans"]} '
+                  f'({row["blocked_replans"]} for a blocking obstacle; '
+                  f'{row["obstacles_appeared"]} appeared)  ({row["wall_s"]:.1f} s wall)',
+                  flush=True)
     print_table(rows)
     if args.json:
         with open(args.json, 'w') as f:
