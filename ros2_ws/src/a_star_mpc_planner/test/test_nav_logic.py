@@ -11,7 +11,7 @@ from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
 from a_star_mpc_planner.nav_logic import (AdaptiveVxLimit, clamp_command, ERROR,
                                           goal_heading_weight, mpc_node_parameter_groups,
                                           MPCNodeConfig, Navigator, NavState, OK, SoftHold,
-                                          WARN)
+                                          WARN, wrap_angle)
 import numpy as np
 import pytest
 
@@ -352,3 +352,30 @@ def test_params_file_matches_the_node_parameters():
     values = load_node_params(DEFAULT_PARAMS, 'mpc_node')
     assert yaml_mismatches(values, list(specs.values())) == []
     assert values['mpc_mode'] == 'contouring' and values['odom_topic'] == 'odom'
+
+
+@pytest.mark.parametrize('mode', ['contouring', 'tracking'])
+def test_real_tracker_arrives_aligned_with_the_goal_heading(mode):
+    """Closed loop on the plant model: the section 4 ramp turns the robot on the way in."""
+    from a_star_mpc_planner.mpc_model import simulate_step
+    from a_star_mpc_planner.mpc_tracker import MPCConfig
+    from a_star_mpc_planner.mpcc_tracker import MPCCConfig
+    cfg = MPCNodeConfig(mpc_mode=mode, require_goal_heading=True)
+    nav = Navigator(cfg, {'contouring': MPCCConfig(), 'tracking': MPCConfig()})
+    path = np.column_stack([np.linspace(0.0, 2.0, 41), np.zeros(41)])
+    nav.on_goal(0.0, 2.0, 0.0, math.pi / 2, 'map')
+    state, states = np.zeros(6), []
+    for k in range(150):
+        nav.on_odom(0.1 * k, state, 'map', 'base_link')
+        nav.on_path(0.1 * k, path, 'map')
+        out = nav.cycle(0.1 * k)
+        states.append(out.state)
+        if out.state is NavState.GOAL_REACHED:
+            break
+        state = simulate_step(state, out.command, nav.tracker().config)
+    assert states[-1] is NavState.GOAL_REACHED, states[-5:]
+    assert math.hypot(state[0] - 2.0, state[1]) <= cfg.goal_xy_tolerance
+    assert abs(wrap_angle(state[2] - math.pi / 2)) <= cfg.goal_yaw_tolerance
+    # an in-place turn of 90 degrees would take over 15 ALIGNING cycles at mpc_omega_max
+    assert states.count(NavState.ALIGNING) < 12, states.count(NavState.ALIGNING)
+    assert not nav.cycle(0.1 * k + 0.1).command.any()
