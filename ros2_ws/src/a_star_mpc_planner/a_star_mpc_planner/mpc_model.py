@@ -26,9 +26,13 @@ from .config_fields import param, param_specs
 BACKENDS = ('fatrop', 'ipopt')
 # Far sentinel for unused obstacle slots: its barrier term is exp(-alpha * 1e3) ~ 0.
 SENTINEL_DISTANCE_M = 1.0e3
-# Cache of compiled solver code (jit); keyed by a hash of the structural configuration.
+# Cache of compiled solver code (jit); keyed by a hash of the NLP and solver options.
 CACHE_DIR = os.path.join(os.path.expanduser(os.environ.get('XDG_CACHE_HOME', '~/.cache')),
                          'a_star_mpc_planner')
+# Fatrop has no dual warm start; from a shifted primal guess a small initial barrier
+# parameter and bound push halve its iterations (benchmarks/bench_controllers.py).
+FATROP_WARM_OPTIONS = {'mu_init': 1e-3, 'bound_push': 1e-8, 'bound_frac': 1e-8}
+JIT_FLAGS = ('-O1',)          # -O1 compiles several times faster than -O3 for these sizes
 
 
 @dataclass
@@ -413,47 +417,59 @@ class StagewiseNlp:
         self.backend = config.backend
         self.max_iter = config.max_iter
         self._solvers = {}
-        key = hashlib.sha1(repr((name, nlp['x'].shape, str(cost)[:2000], self.ng,
-                                 structural_key(config, SHARED_STRUCTURAL_FIELDS))
-                                ).encode()).hexdigest()[:16]
+        self._fingerprint = None
         if config.backend == 'fatrop':
             opts = {'structure_detection': 'auto', 'equality': [True] * self.ng,
                     'expand': True, 'print_time': False, 'debug': False,
                     'fatrop': {'print_level': 0, 'max_iter': config.max_iter,
                                'tol': config.tol, 'tol_acceptable': config.acceptable_tol,
                                'acceptable_iter': config.acceptable_iter}}
-            self._add_jit(opts, config, key)
-            self._solvers['cold'] = ca.nlpsol(name, 'fatrop', nlp, opts)
-            self._solvers['warm'] = self._solvers['cold']
+            self._solvers['cold'] = self._make_solver(name, 'fatrop', nlp, opts, config.jit)
+            warm = dict(opts, fatrop=dict(opts['fatrop'], **FATROP_WARM_OPTIONS))
+            self._solvers['warm'] = self._make_solver(name + '_warm', 'fatrop', nlp, warm,
+                                                      config.jit)
         else:
             base = {'print_level': 0, 'sb': 'yes', 'max_iter': config.max_iter,
                     'tol': config.tol, 'acceptable_tol': config.acceptable_tol,
                     'acceptable_iter': config.acceptable_iter,
                     'max_cpu_time': config.max_cpu_time}
+            # primal-dual warm start: multipliers passed back in, barrier restarted small
             warm = dict(base, warm_start_init_point='yes', mu_init=1e-3,
                         mu_strategy='adaptive', warm_start_bound_push=1e-6,
                         warm_start_mult_bound_push=1e-6, warm_start_slack_bound_push=1e-6)
             for mode, ipopt in (('cold', base), ('warm', warm)):
                 opts = {'expand': True, 'print_time': False, 'ipopt': ipopt}
-                self._add_jit(opts, config, key + mode)
-                self._solvers[mode] = ca.nlpsol(f'{name}_{mode}', 'ipopt', nlp, opts)
+                self._solvers[mode] = self._make_solver(f'{name}_{mode}', 'ipopt', nlp, opts,
+                                                        config.jit)
 
-    @staticmethod
-    def _add_jit(opts: dict, config: TrackerConfig, key: str) -> None:
-        if not config.jit:
-            return
+    def _make_solver(self, name: str, plugin: str, nlp: dict, opts: dict, jit: bool):
+        """
+        Build ``nlpsol``; with ``jit``, compile it to C once and reuse it from disk.
+
+        The cache file is the serialised solver with its compiled code embedded, keyed
+        by a hash of the NLP expression, the options and the casadi version.
+        """
+        if not jit:
+            return ca.nlpsol(name, plugin, nlp, opts)
+        if self._fingerprint is None:
+            graph = ca.Function('nlp', [nlp['x'], nlp['p']], [nlp['f'], nlp['g']])
+            self._fingerprint = hashlib.sha1(graph.serialize().encode()).hexdigest()
+        key = hashlib.sha1(repr((ca.__version__, plugin, sorted(opts.items()), JIT_FLAGS,
+                                 self._fingerprint)).encode()).hexdigest()[:20]
+        path = os.path.join(CACHE_DIR, f'{name}_{key}.casadi')
+        if os.path.exists(path):
+            try:
+                return ca.Function.load(path)
+            except RuntimeError:
+                pass                                 # unreadable cache entry: rebuild it
+        opts = dict(opts, jit=True, compiler='shell', jit_serialize='embed',
+                    jit_options={'flags': list(JIT_FLAGS), 'verbose': False})
+        solver = ca.nlpsol(name, plugin, nlp, opts)
         os.makedirs(CACHE_DIR, exist_ok=True)
-        opts.update({'jit': True, 'compiler': 'shell', 'jit_name': f'nlp_{key}',
-                     'jit_options': {'flags': ['-O1'], 'verbose': False,
-                                     'directory': CACHE_DIR, 'temp_suffix': False,
-                                     'cleanup': False}})
-
-    def stage_slices(self):
-        """(start, stop) of x_k in w for k = 0..N, and of u_k for k = 0..N-1."""
-        step = self.nx + self.nu
-        xs = [(k * step, k * step + self.nx) for k in range(self.N + 1)]
-        us = [(k * step + self.nx, (k + 1) * step) for k in range(self.N)]
-        return xs, us
+        tmp = f'{path}.{os.getpid()}.tmp'
+        solver.save(tmp)
+        os.replace(tmp, path)                        # atomic: concurrent builders are safe
+        return solver
 
     def unpack(self, w: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """(N+1, nx) states and (N, nu) controls of a stage-wise vector."""

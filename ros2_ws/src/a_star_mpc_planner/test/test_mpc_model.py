@@ -137,3 +137,25 @@ def test_config_validate():
     assert TrackerConfig().validate() == []
     assert TrackerConfig(backend='nope').validate()
     assert any('acceptable_tol' in p for p in TrackerConfig(acceptable_tol=1e-4).validate())
+
+
+def test_jit_solver_is_compiled_once_and_reused_from_disk(tmp_path, monkeypatch):
+    """A small jit tracker: the first build compiles and saves, the next one loads."""
+    from a_star_mpc_planner import mpc_model
+    from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
+    monkeypatch.setattr(mpc_model, 'CACHE_DIR', str(tmp_path))
+    config = MPCConfig(N=5, max_obs_constraints=1, jit=True)
+    first = MPCTracker(config)
+    cached = sorted(p.name for p in tmp_path.iterdir())
+    assert len(cached) == 2 and all(n.endswith('.casadi') for n in cached)  # cold + warm
+    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})      # forget the in-memory build
+    second = MPCTracker(config)
+    assert sorted(p.name for p in tmp_path.iterdir()) == cached
+    assert second.build_time_s < first.build_time_s
+    path = [(0.0, 0.0), (2.0, 0.0)]
+    a, b = (t.solve(np.zeros(6), path, [[1.0, 1.0]]) for t in (first, second))
+    assert a.success and b.success
+    np.testing.assert_allclose(a.u_opt, b.u_opt, atol=1e-9)
+    changed = MPCConfig(N=6, max_obs_constraints=1, jit=True)   # another key, new files
+    MPCTracker(changed)
+    assert len(list(tmp_path.iterdir())) == 4

@@ -1,0 +1,293 @@
+#!/usr/bin/env python3
+"""
+Speed of the MPCC backends against a plain Opti (MX) + IPOPT baseline, same run.
+
+Closed loop, warm-started, N=50, 14 obstacle slots, an S-curve path (~8 m, 170+ steps)
+with obstacle points beside it. Per variant: p50/p95/max solve ms, cold-solve ms,
+build s, success %, mean iterations, time-to-goal; timings also as ratios to the
+baseline. ``--scenarios`` adds T/T* (T* = path length / vx_max) on a corner, a hairpin
+and the S-curve, with and without the stage-theta reward extension.
+
+    python benchmarks/bench_controllers.py [--steps 250] [--no-jit] [--scenarios]
+
+jit variants compile C once (minutes) and then load from ~/.cache/a_star_mpc_planner.
+"""
+
+import argparse
+from dataclasses import dataclass, replace
+import math
+import os
+import sys
+import time
+
+import casadi as ca
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from a_star_mpc_planner.mpc_model import (closed_loop, cold_guess_states, fit_path,  # noqa
+                                          lag_gains, select_obstacles, SolveInputs,
+                                          stop_short_distance)
+from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker  # noqa: E402
+
+
+@dataclass
+class BaselineResult:
+    """The fields of MPCCResult that the benchmark reads."""
+
+    success: bool
+    x_pred: np.ndarray
+    u_opt: np.ndarray
+    solve_time_ms: float
+    iterations: int
+    status: str
+
+
+class OptiBaseline:
+    """
+    Reference MPCC kept only here: a straightforward Opti (MX) + IPOPT, spec section 7.
+
+    Same formulation, path fit, obstacle selection and cold guess as the product (so the
+    closed loops are comparable); warm start = previous primal solution shifted.
+    """
+
+    def __init__(self, config: MPCCConfig):
+        self.config = cfg = config
+        N, M, d, dt = cfg.N, cfg.max_obs_constraints, cfg.poly_degree, cfg.dt
+        lag_v, lag_w = lag_gains(dt, cfg.tau_v, cfg.tau_w)
+        opti = ca.Opti()
+        X, U = opti.variable(7, N + 1), opti.variable(4, N)
+        self.x0, self.cx, self.cy = opti.parameter(7), opti.parameter(d + 1), \
+            opti.parameter(d + 1)
+        self.L, self.s_max = opti.parameter(), opti.parameter()
+        self.obs = opti.parameter(M, 2)
+
+        def path_errors(x):
+            tau = x[6] / self.L
+            xr = sum(self.cx[j] * tau ** j for j in range(d + 1))
+            yr = sum(self.cy[j] * tau ** j for j in range(d + 1))
+            dxr = sum(j * self.cx[j] * tau ** (j - 1) for j in range(1, d + 1)) / self.L
+            dyr = sum(j * self.cy[j] * tau ** (j - 1) for j in range(1, d + 1)) / self.L
+            norm = ca.sqrt(dxr ** 2 + dyr ** 2 + 1e-9)
+            c, s = dxr / norm, dyr / norm
+            ex, ey = x[0] - xr, x[1] - yr
+            return s * ex - c * ey, c * ex + s * ey, c, s
+
+        def barrier(x):
+            total = 0
+            for i in range(M):
+                dist = ca.sqrt((x[0] - self.obs[i, 0]) ** 2 + (x[1] - self.obs[i, 1]) ** 2
+                               + 1e-9)
+                total += (0.5 * cfg.W_obs_sigmoid
+                          * (1 - ca.tanh(0.5 * cfg.obs_alpha * (dist - cfg.obs_r)))
+                          + 2 * cfg.W_obs_sigmoid * ca.fmax(0, cfg.obs_r - dist) ** 2)
+            return total
+
+        R = ca.DM([cfg.R_vx, cfg.R_vy, cfg.R_omega, cfg.R_vtheta])
+        J = 0
+        for k in range(N):
+            x, u = X[:, k], U[:, k]
+            e_c, e_l, c, s = path_errors(x)
+            J += (cfg.w_contour * e_c ** 2 + cfg.w_lag * e_l ** 2
+                  + cfg.Q_yaw_align * (1 - (ca.cos(x[2]) * c + ca.sin(x[2]) * s))
+                  - cfg.q_progress * u[3] * dt - cfg.q_progress_stage * x[6] * dt
+                  + ca.sumsqr(ca.sqrt(R) * u) + barrier(x))
+            if k >= 1:
+                J += cfg.R_jerk * ca.sumsqr(u - U[:, k - 1])
+            vx = (1 - lag_v) * x[3] + lag_v * u[0]
+            vy = (1 - lag_v) * x[4] + lag_v * u[1]
+            wz = (1 - lag_w) * x[5] + lag_w * u[2]
+            opti.subject_to(X[:, k + 1] == ca.vertcat(
+                x[0] + (vx * ca.cos(x[2]) - vy * ca.sin(x[2])) * dt,
+                x[1] + (vx * ca.sin(x[2]) + vy * ca.cos(x[2])) * dt,
+                x[2] + wz * dt, vx, vy, wz, x[6] + u[3] * dt))
+        e_c, e_l, _, _ = path_errors(X[:, N])
+        J += (2 * cfg.w_contour * e_c ** 2 + cfg.w_lag * e_l ** 2
+              - cfg.q_progress_terminal * X[6, N] - cfg.q_progress_stage * X[6, N] * dt
+              + barrier(X[:, N]))
+        opti.minimize(J)
+        opti.subject_to(X[:, 0] == self.x0)
+        opti.subject_to(opti.bounded(0, U[0, :], cfg.vx_max))
+        opti.subject_to(opti.bounded(-cfg.vy_max, U[1, :], cfg.vy_max))
+        opti.subject_to(opti.bounded(-cfg.omega_max, U[2, :], cfg.omega_max))
+        opti.subject_to(opti.bounded(0, U[3, :], cfg.vtheta_max))
+        opti.subject_to(opti.bounded(0, X[6, 1:], self.s_max))
+        opti.solver('ipopt', {'print_time': False}, {
+            'print_level': 0, 'sb': 'yes', 'max_iter': cfg.max_iter, 'tol': cfg.tol,
+            'acceptable_tol': cfg.acceptable_tol, 'acceptable_iter': cfg.acceptable_iter,
+            'max_cpu_time': cfg.max_cpu_time})
+        self.opti, self.X, self.U = opti, X, U
+        self._prev = None
+
+    def reset(self):
+        """Drop the warm start."""
+        self._prev = None
+
+    def solve(self, state, path, obstacles=None, goal_yaw=None, goal_yaw_weight=0.0):
+        """Solve once (the goal-heading term is not used by the benchmark)."""
+        start = time.perf_counter()
+        cfg, state = self.config, np.asarray(state, dtype=float)
+        fit = fit_path(state[:2], state[2], np.asarray(path, float), cfg.poly_degree,
+                       cfg.fit_window_m, cfg.vtheta_max * cfg.N * cfg.dt,
+                       cfg.fit_near_weight_m, corner_window_m=cfg.fit_corner_window_m)
+        obs, used = select_obstacles(state[:2], obstacles, cfg.max_obs_constraints)
+        opti = self.opti
+        opti.set_value(self.x0, np.concatenate([state, [0.0]]))
+        opti.set_value(self.cx, fit.cx)
+        opti.set_value(self.cy, fit.cy)
+        opti.set_value(self.L, fit.length)
+        opti.set_value(self.s_max, fit.s_max)
+        opti.set_value(self.obs, obs)
+        if self._prev is not None:
+            x, u = self._prev
+            x = np.hstack([x[:, 1:], x[:, -1:]])
+            u = np.hstack([u[:, 1:], u[:, -1:]])
+            x[6] = np.clip(x[6] - x[6, 0], 0.0, fit.s_max)
+        else:
+            stop = stop_short_distance(fit, obs, used, cfg.obs_r + 0.1)
+            theta = np.minimum(np.arange(cfg.N + 1) * cfg.dt * cfg.vtheta_max,
+                               min(stop, fit.s_max))
+            phys, u3 = cold_guess_states(SolveInputs(state, fit, obs, used, 0.0, 0.0),
+                                         theta, cfg.dt, cfg.vx_max)
+            x = np.vstack([phys.T, theta])
+            u = np.vstack([u3.T, np.diff(theta) / cfg.dt])
+        x[:, 0] = np.concatenate([state, [0.0]])
+        opti.set_initial(self.X, x)
+        opti.set_initial(self.U, u)
+        try:
+            sol = opti.solve()
+            x, u = np.asarray(sol.value(self.X)), np.asarray(sol.value(self.U))
+            stats = sol.stats()
+            ok = True
+        except RuntimeError:
+            stats = opti.stats()
+            ok = False
+        iters = int(stats.get('iter_count', 0))
+        ms = (time.perf_counter() - start) * 1e3
+        if not ok:
+            self._prev = None
+            return BaselineResult(False, np.tile(np.append(state, 0.0), (cfg.N + 1, 1)),
+                                  np.zeros((cfg.N, 4)), ms, iters, stats['return_status'])
+        self._prev = (x, u)
+        return BaselineResult(True, x.T, u.T, ms, iters, stats['return_status'])
+
+
+def s_curve(length_x=7.5, amplitude=0.8, n=90):
+    """S-curve path and obstacle points 0.55-0.9 m beside it (both sides)."""
+    x = np.linspace(0.0, length_x, n)
+    path = np.column_stack([x, amplitude * np.sin(2 * np.pi * x / length_x)])
+    tangent = np.gradient(path, axis=0)
+    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    obstacles = []
+    for i, (side, offset) in zip(range(8, n - 8, 6), [(1, 0.6), (-1, 0.75), (1, 0.9),
+                                                      (-1, 0.55), (1, 0.7), (-1, 0.8),
+                                                      (1, 0.65), (-1, 0.6), (1, 0.85),
+                                                      (-1, 0.7), (1, 0.6), (-1, 0.9),
+                                                      (1, 0.75)]):
+        centre = path[i] + side * offset * normal[i]
+        along = tangent[i] / np.linalg.norm(tangent[i])
+        obstacles.extend(centre + t * along for t in np.linspace(-0.3, 0.3, 7))
+    return path, np.array(obstacles)
+
+
+def path_length(path):
+    """Arc length of a polyline."""
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+
+
+def run_variant(name, make, path, obstacles, steps):
+    """Build, time three cold solves, then run the closed loop; return the figures."""
+    t0 = time.perf_counter()
+    tracker = make()
+    build_s = time.perf_counter() - t0
+    start = np.array([0.0, 0.0, math.atan2(path[1, 1], path[1, 0]), 0.0, 0.0, 0.0])
+    cold = []
+    for _ in range(3):
+        tracker.reset()
+        cold.append(tracker.solve(start, path, obstacles).solve_time_ms)
+    tracker.reset()
+    run = closed_loop(tracker, start, path, obstacles, steps=steps)
+    ms = np.array([r.solve_time_ms for r in run.results])
+    return {
+        'name': name, 'build_s': build_s, 'cold_ms': float(np.median(cold)),
+        'p50': float(np.percentile(ms, 50)), 'p95': float(np.percentile(ms, 95)),
+        'max': float(ms.max()), 'success': 100.0 * np.mean([r.success for r in run.results]),
+        'iters': float(np.mean([r.iterations for r in run.results])),
+        'ttg': run.time_to_goal_s, 'steps': len(run.results),
+        'dmin': run.min_obstacle_distance_m,
+    }
+
+
+def print_table(rows):
+    """Print the figures, with timings as ratios to the first row (the baseline)."""
+    base = rows[0]
+    print(f'{"variant":28s} {"p50":>7s} {"p95":>7s} {"max":>7s} {"cold":>7s} {"build":>7s} '
+          f'{"succ%":>6s} {"iter":>5s} {"T_goal":>7s} {"steps":>5s} {"dmin":>5s} '
+          f'{"base/p50":>8s} {"T/T_base":>8s}')
+    for r in rows:
+        print(f'{r["name"]:28s} {r["p50"]:7.2f} {r["p95"]:7.2f} {r["max"]:7.2f} '
+              f'{r["cold_ms"]:7.2f} {r["build_s"]:7.2f} {r["success"]:6.1f} '
+              f'{r["iters"]:5.2f} {r["ttg"]:7.2f} {r["steps"]:5d} {r["dmin"]:5.2f} '
+              f'{base["p50"] / r["p50"]:8.2f} {r["ttg"] / base["ttg"]:8.3f}')
+    print('timings in ms (build in s); base/p50 = baseline p50 / variant p50')
+
+
+def scenarios(steps):
+    """T/T* of the default MPCC, with and without the stage-theta reward extension."""
+    corner = np.vstack([np.column_stack([np.linspace(0, 2.5, 26), np.zeros(26)]),
+                        np.column_stack([np.full(25, 2.5), np.linspace(0.1, 2.5, 25)])])
+    th = np.linspace(-np.pi / 2, np.pi / 2, 30)
+    hairpin = np.vstack([np.column_stack([np.linspace(0, 2, 21), np.full(21, -0.6)]),
+                         np.column_stack([2 + 0.6 * np.cos(th), 0.6 * np.sin(th)])[1:],
+                         np.column_stack([np.linspace(2, 0, 21), np.full(21, 0.6)])[1:]])
+    s_path, _ = s_curve()
+    print(f'\n{"scenario":10s} {"q_progress_stage":>16s} {"T":>6s} {"T*":>6s} {"T/T*":>6s}')
+    for q_stage in (MPCCConfig().q_progress_stage, 0.0):
+        tracker = MPCCTracker(MPCCConfig(q_progress_stage=q_stage))
+        for name, path in (('corner', corner), ('hairpin', hairpin), ('s_curve', s_path)):
+            tracker.reset()
+            yaw = math.atan2(path[1, 1] - path[0, 1], path[1, 0] - path[0, 0])
+            run = closed_loop(tracker, [path[0, 0], path[0, 1], yaw, 0, 0, 0], path,
+                              steps=steps)
+            t_star = path_length(path) / tracker.config.vx_max
+            t = run.time_to_goal_s
+            print(f'{name:10s} {q_stage:16.1f} {t:6.1f} {t_star:6.1f} {t / t_star:6.2f}'
+                  + ('' if run.reached else '  (goal not reached within 5 cm)'))
+
+
+def main():
+    """Run the variants and print the table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    ap.add_argument('--steps', type=int, default=250, help='closed-loop step cap')
+    ap.add_argument('--no-jit', action='store_true', help='skip the jit variants')
+    ap.add_argument('--scenarios', action='store_true', help='also print T/T* table')
+    args = ap.parse_args()
+    cfg = MPCCConfig(N=50, max_obs_constraints=14)
+    path, obstacles = s_curve()
+    print(f'S-curve {path_length(path):.2f} m, {len(obstacles)} obstacle points, N={cfg.N}, '
+          f'{cfg.max_obs_constraints} slots, default backend={cfg.backend} jit={cfg.jit}, '
+          f'load average {os.getloadavg()[0]:.2f}')
+    variants = [('baseline Opti MX + IPOPT', lambda: OptiBaseline(cfg)),
+                (f'default ({cfg.backend}{", jit" if cfg.jit else ""})',
+                 lambda: MPCCTracker(cfg))]
+    for backend in ('fatrop', 'ipopt'):
+        for jit in (False, True):
+            if (backend, jit) == (cfg.backend, cfg.jit) or (jit and args.no_jit):
+                continue
+            variants.append((f'{backend}{" jit" if jit else ""}',
+                             lambda b=backend, j=jit: MPCCTracker(replace(cfg, backend=b,
+                                                                          jit=j))))
+    rows = []
+    for name, make in variants:
+        rows.append(run_variant(name, make, path, obstacles, args.steps))
+        print(f'  done: {name} ({rows[-1]["p50"]:.2f} ms p50)', flush=True)
+    print_table(rows)
+    print(f'T* = {path_length(path) / cfg.vx_max:.2f} s (length / vx_max); '
+          f'load average now {os.getloadavg()[0]:.2f}')
+    if args.scenarios:
+        scenarios(args.steps)
+
+
+if __name__ == '__main__':
+    main()
