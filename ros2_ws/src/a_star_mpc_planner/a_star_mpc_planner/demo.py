@@ -399,23 +399,29 @@ def _drive(args, rec, executor, supervisor, goal) -> int:
               f'{os.path.join(args.output, "logs")}', file=sys.stderr)
         return EXIT_NO_START
     rec.send_goal(goal)
-    last_print = [0.0]
+    # On a terminal the progress line rewrites itself; in a log it is a line every 5 s.
+    tty = sys.stdout.isatty()
+    interval = 0.5 if tty else 5.0
+    last_print, last_goal = [-math.inf], [time.monotonic()]
 
     def progress():
         now = time.monotonic()
-        if rec.state in ('IDLE', 'UNKNOWN') and now - rec.goal_sent_at > 1.0 \
-                and now - last_print[0] > 0.9:
+        if rec.state in ('IDLE', 'UNKNOWN') and now - last_goal[0] > 1.0:
             rec.send_goal(goal)           # not taken yet: say it again (repeats are ignored)
-        if now - last_print[0] >= 0.5 and rec.odom:
+            last_goal[0] = now
+        if now - last_print[0] >= interval and rec.odom:
             last_print[0] = now
             _, x, y, v = rec.odom[-1]
-            print(f'\r  t={now - rec.goal_sent_at:6.1f} s  distance to goal '
-                  f'{math.hypot(goal[0] - x, goal[1] - y):5.2f} m  v={v:4.2f} m/s  '
-                  f'{rec.state:<13} solves={len(rec.solve_ms):<5d}', end='', flush=True)
+            print(f'{chr(13) if tty else ""}  t={now - rec.goal_sent_at:6.1f} s  distance to '
+                  f'goal {math.hypot(goal[0] - x, goal[1] - y):5.2f} m  v={v:4.2f} m/s  '
+                  f'{rec.state:<13} solves={len(rec.solve_ms):<5d}', end='' if tty else '\n',
+                  flush=True)
     done = _spin_until(executor, lambda: rec.reached_at is not None or supervisor.dead(),
                        args.timeout, progress)
+    last_print[0] = -math.inf
     progress()
-    print()
+    if tty:
+        print()
     if supervisor.dead():
         print(f'demo: node(s) exited early: {", ".join(supervisor.dead())}', file=sys.stderr)
         return EXIT_NO_GOAL
