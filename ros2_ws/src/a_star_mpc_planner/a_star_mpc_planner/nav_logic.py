@@ -310,6 +310,28 @@ class TrackerBank:
         """Whether ``mode``'s tracker exists already."""
         return mode in self._trackers
 
+    def pending_rebuilds(self) -> List[str]:
+        """
+        Return the structural fields that queued configs change in built trackers.
+
+        A change of any of the tracker's ``STRUCTURAL_FIELDS`` rebuilds its NLP in
+        ``update_config`` (seconds); the others only change NLP parameters.
+        """
+        with self._lock:
+            pending = dict(self._pending)
+        changed = set()
+        for mode, config in pending.items():
+            tracker = self._trackers.get(mode)
+            for name in getattr(tracker, 'STRUCTURAL_FIELDS', ()):
+                if getattr(tracker.config, name, None) != getattr(config, name, None):
+                    changed.add(name)
+        return sorted(changed)
+
+    def apply_pending(self) -> None:
+        """Hand every queued config to its built tracker (cycle thread only)."""
+        for mode in list(self._trackers):
+            self.get(mode)
+
     def get(self, mode: str):
         """Return the tracker of ``mode``, built or updated as needed (cycle thread only)."""
         with self._lock:
@@ -398,6 +420,7 @@ class Navigator:
         # cycle bookkeeping (cycle thread)
         self._was_driving = False
         self._aligning = False
+        self._rebuild_announced = False
         self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
                          'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0}
 
@@ -564,6 +587,9 @@ class Navigator:
             self._apply_config()
             cfg = self._config
             plan = self._plan(now, cfg)
+        rebuild = self._update_trackers(plan)
+        if rebuild is not None:
+            return rebuild
         if plan.state not in (NavState.NAVIGATING, NavState.ALIGNING):
             self._was_driving = False
             self._soft_hold.clear()
@@ -577,6 +603,33 @@ class Navigator:
             wz = min(omega_max, max(-omega_max, cfg.align_yaw_gain * yaw_error))
             return self._finish(plan, np.array([0.0, 0.0, wz]))
         return self._finish(plan, self._solve(plan, cfg, period_s))
+
+    def _update_trackers(self, plan: _Plan) -> Optional[CycleOutput]:
+        """
+        Apply queued tracker configs; a rebuild is announced by one zero cycle first.
+
+        An NLP rebuild blocks this thread for seconds, so the cycle before it publishes
+        zero (STOPPED, the reason names the fields) and the next cycle rebuilds.
+        """
+        structural = self._bank.pending_rebuilds()
+        if structural and not self._rebuild_announced:
+            self._rebuild_announced = True
+            return self._hold(plan, 'rebuilding the tracker NLP ('
+                              + ', '.join(structural) + ' changed)', WARN)
+        self._rebuild_announced = False
+        try:
+            self._bank.apply_pending()
+        except Exception as exc:    # a config the tracker refuses: hold zero, say why
+            return self._hold(plan, f'tracker config refused: {exc}', ERROR)
+        if structural:
+            self._was_driving = False           # the rebuilt NLP starts cold
+        return None
+
+    def _hold(self, plan: _Plan, reason: str, level: int) -> CycleOutput:
+        plan.state, plan.reason, plan.level = NavState.STOPPED, reason, level
+        self._was_driving = False
+        self._soft_hold.clear()
+        return self._finish(plan, np.zeros(3))
 
     def _plan(self, now: float, cfg: MPCNodeConfig) -> _Plan:
         """Pick this cycle's state from the inputs (called under the lock)."""

@@ -284,6 +284,22 @@ def test_vx_max_parameter_change_caps_the_next_commands(ros):
     assert spin_until(executor, lambda: any(c[0] > 0.2 for c in robot.cmds_since(t1)), 3.0)
 
 
+def test_horizon_change_rebuilds_after_a_zero_command(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    t0 = time.monotonic()
+    try:
+        assert robot.set_params(executor, mpc_N=30)[0].successful
+        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 31
+                          and robot.last('state') == 'NAVIGATING', 20.0)
+        assert any('rebuilding the tracker NLP (N changed)' in d[2]
+                   for d in robot.diags if d[0] > t0)
+        assert (0.0, 0.0, 0.0) in robot.cmds_since(t0)   # the hold before the blocking rebuild
+    finally:
+        assert robot.set_params(executor, mpc_N=50)[0].successful
+        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 51, 20.0)
+
+
 def test_mpc_mode_switch_at_run_time(ros):
     executor = ros[0]
     robot = drive(ros)

@@ -24,6 +24,7 @@ class LimitsConfig:
     vy_max: float = 0.2
     omega_max: float = 1.0
     Q_goal_yaw: float = 40.0
+    N: int = 10
 
 
 class ScriptedTracker:
@@ -33,6 +34,8 @@ class ScriptedTracker:
     Each script entry is a command (vx, vy, wz) for a successful solve, or None
     for a failed one; the last entry repeats.
     """
+
+    STRUCTURAL_FIELDS = ('N',)
 
     def __init__(self, config, script=((0.4, 0.0, 0.0),)):
         self.config, self.script = config, list(script)
@@ -60,9 +63,10 @@ class ScriptedTracker:
         self.resets += 1
 
     def update_config(self, config):
+        rebuilt = config.N != self.config.N
         self.config = config
         self.updates.append(config)
-        return False
+        return rebuilt
 
 
 DEFAULT_PARAMS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
@@ -321,6 +325,24 @@ def test_mode_switch_and_tracker_config_change_take_effect_next_cycle():
     nav.set_node_config(replace(nav.config, mpc_mode='contouring'))
     assert nav.cycle(0.3).command[0] == pytest.approx(0.4)
     assert len(built['contouring'].calls) == 2
+
+
+def test_structural_change_holds_zero_one_cycle_before_the_rebuild():
+    nav, built = make_navigator()
+    feed(nav, 0.0)
+    nav.cycle(0.0)
+    nav.tracker('tracking')
+    nav.set_tracker_config('contouring', LimitsConfig(N=20))
+    nav.set_tracker_config('tracking', LimitsConfig(vx_max=0.3, N=20))
+    out = nav.cycle(0.1)
+    assert out.state is NavState.STOPPED and 'N changed' in out.reason
+    assert not out.command.any() and not built['contouring'].updates
+    out = nav.cycle(0.2)                              # rebuilt (both), driving again
+    assert out.state is NavState.NAVIGATING and out.command[0] == pytest.approx(0.4)
+    assert built['contouring'].config.N == 20 and built['tracking'].config.N == 20
+    assert built['contouring'].resets == 2            # the rebuilt NLP starts cold
+    nav.set_tracker_config('contouring', LimitsConfig(N=20, vx_max=0.35))
+    assert nav.cycle(0.3).command[0] == pytest.approx(0.35)   # no rebuild: no hold
 
 
 def test_deadline_misses_are_counted():
