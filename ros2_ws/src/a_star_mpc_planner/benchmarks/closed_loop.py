@@ -151,10 +151,18 @@ def main(argv=None):
     parser.add_argument('--modes', nargs='*', default=['contouring', 'tracking'])
     parser.add_argument('--timeout', type=float, default=90.0, help='sim seconds per run')
     parser.add_argument('--json', default='', help='also write the rows to this file')
+    parser.add_argument('--set', nargs='*', default=[], metavar='GROUP.FIELD=VALUE',
+                        help='override a config field, GROUP one of contouring, tracking, '
+                             'sim, node (e.g. contouring.Q_yaw_align=0)')
+    parser.add_argument('--no-certificate', action='store_true', help='skip T*')
     args = parser.parse_args(argv)
     worlds = args.worlds or builtin_world_names()
-    tracker_cfgs = {'contouring': MPCCConfig(), 'tracking': MPCConfig()}
-    node_cfg, sim_cfg, costmap_cfg = MPCNodeConfig(), SimConfig(), CostmapConfig()
+    configs = {'contouring': MPCCConfig(), 'tracking': MPCConfig(), 'sim': SimConfig(),
+               'node': MPCNodeConfig()}
+    for item in args.set:
+        configs = apply_override(configs, item, parser)
+    tracker_cfgs = {mode: configs[mode] for mode in ('contouring', 'tracking')}
+    node_cfg, sim_cfg, costmap_cfg = configs['node'], configs['sim'], CostmapConfig()
     if (sim_cfg.tau_v, sim_cfg.tau_w) != (tracker_cfgs['contouring'].tau_v,
                                           tracker_cfgs['contouring'].tau_w):
         print('note: simulator lag constants differ from the trackers\' model')
@@ -162,13 +170,21 @@ def main(argv=None):
     for name in worlds:
         world = load_world(resolve_world(name))
         t0 = time.perf_counter()
-        cert, cert_facing, plan = certificate(world, costmap_cfg, node_cfg.goal_xy_tolerance,
-                                              tracker_cfgs['contouring'])
+        if args.no_certificate:
+            cert, cert_facing, plan = None, None, None
+        else:
+            cert, cert_facing, plan = certificate(world, costmap_cfg,
+                                                  node_cfg.goal_xy_tolerance,
+                                                  tracker_cfgs['contouring'])
         t_star = cert.t_star if cert is not None and cert.success else float('nan')
         t_face = (cert_facing.t_star if cert_facing is not None and cert_facing.success
                   else float('nan'))
-        print(f'{name}: A* path {plan.length_m:.2f} m, T* = {t_star:.2f} s, without crabbing '
-              f'{t_face:.2f} s ({time.perf_counter() - t0:.1f} s to solve)', flush=True)
+        if plan is not None:
+            print(f'{name}: A* path {plan.length_m:.2f} m, T* = {t_star:.2f} s, without '
+                  f'crabbing {t_face:.2f} s ({time.perf_counter() - t0:.1f} s to solve)',
+                  flush=True)
+        else:
+            print(f'{name}:', flush=True)
         for mode in args.modes:
             t0 = time.perf_counter()
             row = run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, args.timeout)
@@ -187,6 +203,19 @@ def main(argv=None):
         with open(args.json, 'w') as f:
             json.dump(rows, f, indent=2)
     return 0
+
+
+def apply_override(configs, item, parser):
+    """Return ``configs`` with one ``GROUP.FIELD=VALUE`` override applied (typed as the field)."""
+    try:
+        key, text = item.split('=', 1)
+        group, name = key.split('.', 1)
+        current = getattr(configs[group], name)
+    except (ValueError, KeyError, AttributeError):
+        parser.error(f'--set {item!r}: expected GROUP.FIELD=VALUE with a known group and field')
+    kind = type(current)
+    value = (text.lower() in ('1', 'true', 'yes')) if kind is bool else kind(text)
+    return {**configs, group: dataclasses.replace(configs[group], **{name: value})}
 
 
 def print_table(rows):
