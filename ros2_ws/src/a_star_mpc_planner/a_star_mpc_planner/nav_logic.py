@@ -275,9 +275,11 @@ class SolveTimes:
         if math.isfinite(ms):
             self._ms.append(float(ms))
 
-    def percentile(self, q: float) -> float:
-        """Return the q-th percentile [ms] (NaN when empty)."""
-        return float(np.percentile(self._ms, q)) if self._ms else float('nan')
+    def percentiles(self, qs: Sequence[float]) -> List[float]:
+        """Return the percentiles ``qs`` [ms] (NaN when empty)."""
+        if not self._ms:
+            return [float('nan')] * len(qs)
+        return [float(v) for v in np.percentile(self._ms, qs)]
 
 
 class TrackerBank:
@@ -757,6 +759,7 @@ class Navigator:
                 return 'nan'
 
         r = result
+        p50, p95 = self._solve_times.percentiles((50, 95))
         values = {
             'mode': self._mode,
             'state': plan.state.value,
@@ -764,8 +767,8 @@ class Navigator:
             'success': 'true' if plan.prediction is not None else 'false',
             'status': str(getattr(r, 'status', '')) if r is not None else '',
             'solve_ms': num(getattr(r, 'solve_time_ms', None), '.2f'),
-            'solve_ms_p50': num(self._solve_times.percentile(50), '.2f'),
-            'solve_ms_p95': num(self._solve_times.percentile(95), '.2f'),
+            'solve_ms_p50': num(p50, '.2f'),
+            'solve_ms_p95': num(p95, '.2f'),
             'iterations': num(getattr(r, 'iterations', 0), '.0f'),
             'cost': num(getattr(r, 'cost', None), '.4g'),
             'progress_m': num(getattr(r, 'progress_m', None)),

@@ -11,7 +11,7 @@ from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
 from a_star_mpc_planner.nav_logic import (AdaptiveVxLimit, clamp_command, ERROR,
                                           goal_heading_weight, mpc_node_parameter_groups,
                                           MPCNodeConfig, Navigator, NavState, OK, SoftHold,
-                                          WARN, wrap_angle)
+                                          SolveTimes, WARN, wrap_angle)
 import numpy as np
 import pytest
 
@@ -343,6 +343,15 @@ def test_structural_change_holds_zero_one_cycle_before_the_rebuild():
     assert built['contouring'].resets == 2            # the rebuilt NLP starts cold
     nav.set_tracker_config('contouring', LimitsConfig(N=20, vx_max=0.35))
     assert nav.cycle(0.3).command[0] == pytest.approx(0.35)   # no rebuild: no hold
+
+
+def test_solve_time_percentiles_over_a_sliding_window():
+    times = SolveTimes(window=100)
+    assert all(math.isnan(v) for v in times.percentiles((50, 95)))
+    for ms in range(1, 201):                     # only 101..200 stay in the window
+        times.add(float(ms))
+    times.add(float('nan'))
+    assert times.percentiles((50, 95)) == pytest.approx([150.5, 195.05])
 
 
 def test_deadline_misses_are_counted():
