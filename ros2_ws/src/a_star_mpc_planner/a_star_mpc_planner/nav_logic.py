@@ -241,6 +241,11 @@ class AdaptiveVxLimit:
         self.ceiling = self.value = float(ceiling)
 
     @property
+    def window(self) -> int:
+        """Return the number of solves the failure rate is taken over."""
+        return self._outcomes.maxlen
+
+    @property
     def failure_rate(self) -> float:
         """Failure fraction in the window (0 when empty)."""
         return (1.0 - sum(self._outcomes) / len(self._outcomes)) if self._outcomes else 0.0
@@ -269,6 +274,11 @@ class SolveTimes:
 
     def __init__(self, window: int):
         self._ms = deque(maxlen=window)
+
+    @property
+    def window(self) -> int:
+        """Return the number of solves kept."""
+        return self._ms.maxlen
 
     def add(self, ms: float) -> None:
         """Add one solve time [ms]."""
@@ -461,12 +471,12 @@ class Navigator:
         cfg = self._config
         self._soft_hold.decay, self._soft_hold.max_cycles = (cfg.soft_hold_decay,
                                                              cfg.soft_hold_cycles)
-        if cfg.diagnostics_window != self._solve_times._ms.maxlen:
+        if cfg.diagnostics_window != self._solve_times.window:
             self._solve_times = SolveTimes(cfg.diagnostics_window)
         tracker_cfg = self._bank.config(cfg.mpc_mode)
         a = self._adaptive
         if (cfg.mpc_mode != self._mode or tracker_cfg.vx_max != a.ceiling
-                or cfg.adaptive_window != a._outcomes.maxlen
+                or cfg.adaptive_window != a.window
                 or (a.high, a.low, a.shrink, a.grow, a.floor_ratio) != (
                     cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
                     cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow, cfg.adaptive_vx_floor_ratio)):
