@@ -313,28 +313,33 @@ class Simulator:
         inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
         hit = np.zeros_like(inside)
         hit[inside] = self._wall_mask[rows[inside], cols[inside]]
-        any_hit = hit.any(axis=1)
-        first = np.argmax(hit, axis=1)
-        for i in np.nonzero(any_hit)[0]:
-            r, c = rows[i, first[i]], cols[i, first[i]]
-            ranges[i] = self._slab_entry(origin, directions[i], ox + c * res, oy + r * res,
-                                         res, t[first[i]])
+        any_hit = np.nonzero(hit.any(axis=1))[0]
+        first = np.argmax(hit[any_hit], axis=1)
+        rows_hit, cols_hit = rows[any_hit, first], cols[any_hit, first]
+        ranges[any_hit] = _slab_entry(origin, directions[any_hit], ox + cols_hit * res,
+                                      oy + rows_hit * res, res, t[first])
         return ranges
 
-    @staticmethod
-    def _slab_entry(origin, direction, x0, y0, size, fallback):
-        """Distance at which a ray enters the square [x0, x0+size] x [y0, y0+size]."""
-        t_near, t_far = -math.inf, math.inf
-        for o, d, lo in ((origin[0], direction[0], x0), (origin[1], direction[1], y0)):
-            if abs(d) < 1e-12:
-                if not lo <= o <= lo + size:
-                    return fallback
-                continue
-            t1, t2 = (lo - o) / d, (lo + size - o) / d
-            t_near, t_far = max(t_near, min(t1, t2)), min(t_far, max(t1, t2))
-        if t_near > t_far or t_far < 0.0:
-            return fallback
-        return max(t_near, 0.0)
+
+def _slab_entry(origin, directions, x0, y0, size, fallback):
+    """Distance at which each ray enters its square [x0, x0+size] x [y0, y0+size] (slab test).
+
+    ``fallback`` (the sampled range) is kept where the ray misses its square numerically.
+    """
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t_near = np.full(len(directions), -np.inf)
+        t_far = np.full(len(directions), np.inf)
+        miss = np.zeros(len(directions), dtype=bool)
+        for axis, lo in ((0, x0), (1, y0)):
+            o, d = origin[axis], directions[:, axis]
+            flat = np.abs(d) < 1e-12
+            miss |= flat & ((o < lo) | (o > lo + size))
+            t1 = np.where(flat, -np.inf, (lo - o) / d)
+            t2 = np.where(flat, np.inf, (lo + size - o) / d)
+            t_near = np.maximum(t_near, np.minimum(t1, t2))
+            t_far = np.minimum(t_far, np.maximum(t1, t2))
+    miss |= (t_near > t_far) | (t_far < 0.0)
+    return np.where(miss, fallback, np.maximum(t_near, 0.0))
 
 
 def run_steps(sim: Simulator, commands: Sequence[Sequence[float]], control_dt: float):
