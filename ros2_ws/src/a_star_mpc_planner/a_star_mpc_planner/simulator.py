@@ -322,7 +322,8 @@ class Simulator:
 
 
 def _slab_entry(origin, directions, x0, y0, size, fallback):
-    """Distance at which each ray enters its square [x0, x0+size] x [y0, y0+size] (slab test).
+    """
+    Distance at which each ray enters its square [x0, x0+size] x [y0, y0+size] (slab test).
 
     ``fallback`` (the sampled range) is kept where the ray misses its square numerically.
     """
