@@ -48,7 +48,7 @@ class TimeOptimalConfig:
     corridor_m: float = param(0.05, 'allowed distance from the path [m]', min=1e-3, max=2.0)
     goal_tolerance_m: float = param(0.0, 'arrival radius round the path end [m] (0: exact)',
                                     min=0.0, max=2.0)
-    step_s: float = param(0.05, 'target time step of the discretisation [s]', min=1e-3,
+    step_s: float = param(0.1, 'target time step of the discretisation [s]', min=1e-3,
                           max=1.0)
     min_intervals: int = param(40, 'fewest time intervals N', min=4, max=100000)
     max_intervals: int = param(600, 'most time intervals N', min=4, max=100000)
