@@ -1,5 +1,7 @@
 """sim_node over real DDS: map, odometry at rate, lidar cloud, commands, collisions."""
 
+import os
+import py_compile
 import subprocess
 import sys
 import time
@@ -13,7 +15,8 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
-from ros_test_utils import DEFAULT_PARAMS, node_process, ros_context, spin_for, spin_until
+from ros_test_utils import (DEFAULT_PARAMS, node_process, PACKAGE_DIR, ros_context, spin_for,
+                            spin_until)
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, String
 
@@ -141,3 +144,9 @@ def test_unknown_world_exits_with_a_clear_error():
                          timeout=60)
     assert out.returncode != 0
     assert "unknown world 'no_such_world'" in out.stderr
+
+
+def test_full_stack_launch_file_compiles(tmp_path):
+    # PyPI has no ROS launch here, so the launch file can only be checked to compile.
+    py_compile.compile(os.path.join(PACKAGE_DIR, 'launch', 'full_stack.launch.py'),
+                       cfile=str(tmp_path / 'launch.pyc'), doraise=True)
