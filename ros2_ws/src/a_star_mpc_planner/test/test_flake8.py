@@ -10,7 +10,8 @@ import pytest
 
 
 def _serial_ament_config(tmp_path):
-    """Return ament's flake8 config with ``jobs = 1``.
+    """
+    Return ament's flake8 config with ``jobs = 1``.
 
     flake8 forks worker processes by default; forking a pytest process that has
     already run DDS and numba threads can crash the child, so check serially.
