@@ -90,31 +90,36 @@ class MPCTracker(TrackerBase):
         layout.add('ref', N + 1, 4)                        # x_r, y_r, cos(phi), sin(phi)
         layout.add('obs', M, 2)
         p, P = layout.build()
+        # One stage written once as casadi Functions, then applied per stage.
+        x, u, r = ca.SX.sym('x', _NXA), ca.SX.sym('u', NU), ca.SX.sym('ref', 4)
+        barrier_sum = obstacle_cost(x[0], x[1], P['obs'], P['W_obs'], P['alpha'], P['r'])
+        distance_sq = (x[0] - r[0]) ** 2 + (x[1] - r[1]) ** 2    # to r_k = p(s_k)
+        cos_yaw_err = ca.cos(x[2]) * r[2] + ca.sin(x[2]) * r[3]  # cos(yaw - phi_k)
+        beta = P['goal_blend']                                   # 0 in transit
+        stage = ca.Function('stage', [x, u, r, p], [
+            P['Q_pos'] * distance_sq
+            + P['Q_yaw'] * ((1 - beta) * (1 - cos_yaw_err)
+                            + beta * (1 - ca.cos(x[2] - P['yaw_goal'])))
+            + ca.dot(P['R'], u ** 2)
+            + barrier_sum])
+        jerk = ca.Function('jerk', [x, u, p], [P['R_jerk'] * ca.sumsqr(u - x[NX:])])
+        terminal = ca.Function('terminal', [x, r, p], [
+            P['Q_pos_T'] * distance_sq
+            + P['w_goal'] * (1 - ca.cos(x[2] - P['yaw_goal']))
+            + barrier_sum])
+        dynamics = ca.Function('f', [x, u], [ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),
+                                                        u)])
+
         X = [ca.SX.sym(f'x{k}', _NXA) for k in range(N + 1)]
         U = [ca.SX.sym(f'u{k}', NU) for k in range(N)]
         ref = P['ref']
-
-        def barrier_sum(x):
-            return obstacle_cost(x[0], x[1], P['obs'], P['W_obs'], P['alpha'], P['r'])
-
-        cost = 0
+        cost = terminal(X[N], ref[N, :].T, p)
         gaps = [X[0] - P['x0']]
         for k in range(N):
-            x, u, u_prev = X[k], U[k], X[k][NX:]
-            cos_yaw_err = ca.cos(x[2]) * ref[k, 2] + ca.sin(x[2]) * ref[k, 3]
-            beta = P['goal_blend']                                 # 0 in transit
-            cost += (P['Q_pos'] * ((x[0] - ref[k, 0]) ** 2 + (x[1] - ref[k, 1]) ** 2)
-                     + P['Q_yaw'] * ((1 - beta) * (1 - cos_yaw_err)
-                                     + beta * (1 - ca.cos(x[2] - P['yaw_goal'])))
-                     + ca.dot(P['R'], u ** 2)
-                     + barrier_sum(x))
+            cost += stage(X[k], U[k], ref[k, :].T, p)
             if k >= 1:
-                cost += P['R_jerk'] * ca.sumsqr(u - u_prev)
-            gaps.append(X[k + 1] - ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt), u))
-        x = X[N]
-        cost += (P['Q_pos_T'] * ((x[0] - ref[N, 0]) ** 2 + (x[1] - ref[N, 1]) ** 2)
-                 + P['w_goal'] * (1 - ca.cos(x[2] - P['yaw_goal']))
-                 + barrier_sum(x))
+                cost += jerk(X[k], U[k], p)
+            gaps.append(X[k + 1] - dynamics(X[k], U[k]))
         nlp = StagewiseNlp(_NXA, NU, N, X, U, p, cost, gaps, config, 'mpc')
         return nlp, layout
 

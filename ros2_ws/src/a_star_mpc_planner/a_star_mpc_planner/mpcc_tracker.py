@@ -120,42 +120,42 @@ class MPCCTracker(TrackerBase):
             layout.add(name, size)
         layout.add('obs', M, 2)
         p, P = layout.build()
+        # One stage written once as casadi Functions of (x, u, p), then applied per stage.
+        x, u = ca.SX.sym('x', _NXA), ca.SX.sym('u', NU)
+        e_c, e_l, cos_phi, sin_phi = _path_errors(x[0], x[1], P['cx'], P['cy'], P['L'], x[6])
+        barrier_sum = obstacle_cost(x[0], x[1], P['obs'], P['W_obs'], P['alpha'], P['r'])
+        cos_yaw_err = ca.cos(x[2]) * cos_phi + ca.sin(x[2]) * sin_phi     # cos(yaw - phi)
+        beta = P['goal_blend']                                   # extension, 0 in transit
+        stage = ca.Function('stage', [x, u, p], [
+            P['w_c'] * e_c ** 2                                  # stay on the path
+            + P['w_l'] * e_l ** 2                                # theta stays honest
+            + P['Q_psi'] * ((1 - beta) * (1 - cos_yaw_err)       # face the tangent
+                            + beta * (1 - ca.cos(x[2] - P['yaw_goal'])))
+            - P['q'] * u[3] * dt                                 # reward progress speed
+            - P['q_stage'] * x[6] * dt                           # extension: reward theta_k
+            + ca.dot(P['R'], u ** 2)                             # u' R u
+            + barrier_sum])                                      # obstacle barrier
+        jerk = ca.Function('jerk', [x, u, p], [P['R_jerk'] * ca.sumsqr(u - x[NX:])])
+        terminal = ca.Function('terminal', [x, p], [
+            2 * P['w_c'] * e_c ** 2 + P['w_l'] * e_l ** 2
+            - P['q_T'] * x[6]                                    # pull theta_N to s_max
+            - P['q_stage'] * x[6] * dt
+            + P['w_goal'] * (1 - ca.cos(x[2] - P['yaw_goal']))   # face the goal heading
+            + barrier_sum])
+        dynamics = ca.Function('f', [x, u], [ca.vertcat(
+            *lag_step(x, u, lag_v, lag_w, dt),                   # spec section 2
+            x[6] + u[3] * dt,                                    # theta+ = theta + v_th dt
+            u)])                                                 # previous control
+
         X = [ca.SX.sym(f'x{k}', _NXA) for k in range(N + 1)]
         U = [ca.SX.sym(f'u{k}', NU) for k in range(N)]
-
-        def errors(x):
-            return _path_errors(x[0], x[1], P['cx'], P['cy'], P['L'], x[6])
-
-        def barrier_sum(x):
-            return obstacle_cost(x[0], x[1], P['obs'], P['W_obs'], P['alpha'], P['r'])
-
-        cost = 0
-        gaps = [X[0] - P['x0']]                                    # x_0 = [state, theta=0]
+        cost = terminal(X[N], p)
+        gaps = [X[0] - P['x0']]                                  # x_0 = [state, theta=0]
         for k in range(N):
-            x, u, u_prev = X[k], U[k], X[k][NX:]
-            e_c, e_l, cos_phi, sin_phi = errors(x)
-            cos_yaw_err = ca.cos(x[2]) * cos_phi + ca.sin(x[2]) * sin_phi   # cos(yaw - phi)
-            beta = P['goal_blend']                                 # extension, 0 in transit
-            cost += (P['w_c'] * e_c ** 2                           # stay on the path
-                     + P['w_l'] * e_l ** 2                         # theta stays honest
-                     + P['Q_psi'] * ((1 - beta) * (1 - cos_yaw_err)   # face the tangent
-                                     + beta * (1 - ca.cos(x[2] - P['yaw_goal'])))
-                     - P['q'] * u[3] * dt                          # reward progress speed
-                     - P['q_stage'] * x[6] * dt                    # extension: reward theta_k
-                     + ca.dot(P['R'], u ** 2)                      # u' R u
-                     + barrier_sum(x))                             # obstacle barrier
+            cost += stage(X[k], U[k], p)
             if k >= 1:
-                cost += P['R_jerk'] * ca.sumsqr(u - u_prev)        # smoothness ||du||^2
-            phys = lag_step(x, u, lag_v, lag_w, dt)                # spec section 2
-            x_next = ca.vertcat(*phys, x[6] + u[3] * dt, u)        # theta+ = theta + v_th dt
-            gaps.append(X[k + 1] - x_next)
-        x = X[N]
-        e_c, e_l, _, _ = errors(x)
-        cost += (2 * P['w_c'] * e_c ** 2 + P['w_l'] * e_l ** 2
-                 - P['q_T'] * x[6]                                 # pull theta_N to s_max
-                 - P['q_stage'] * x[6] * dt
-                 + P['w_goal'] * (1 - ca.cos(x[2] - P['yaw_goal']))  # face the goal
-                 + barrier_sum(x))
+                cost += jerk(X[k], U[k], p)                      # ||u_k - u_{k-1}||^2
+            gaps.append(X[k + 1] - dynamics(X[k], U[k]))
         nlp = StagewiseNlp(_NXA, NU, N, X, U, p, cost, gaps, config, 'mpcc')
         return nlp, layout
 
