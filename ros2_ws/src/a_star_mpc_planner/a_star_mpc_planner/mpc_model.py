@@ -660,10 +660,23 @@ class TrackerBase:
             return None, 'bad_path: expected (K, 2) or (K, 3) points'
         if not np.all(np.isfinite(pts[:, :2])):
             return None, 'non_finite_input: path'
-        weight = 0.0 if goal_yaw is None else float(goal_yaw_weight)
-        yaw_goal = 0.0 if goal_yaw is None else float(goal_yaw)
-        if not (math.isfinite(weight) and math.isfinite(yaw_goal)) or weight < 0.0:
+        try:
+            weight = 0.0 if goal_yaw is None else float(goal_yaw_weight)
+            yaw_goal = 0.0 if goal_yaw is None else float(goal_yaw)
+        except (TypeError, ValueError):
+            return None, 'bad_goal_yaw: goal_yaw and goal_yaw_weight must be numbers'
+        if not (math.isfinite(weight) and math.isfinite(yaw_goal)):
             return None, 'non_finite_input: goal_yaw / goal_yaw_weight'
+        if weight < 0.0:
+            return None, 'bad_goal_yaw: goal_yaw_weight must be >= 0'
+        if obstacles is not None:
+            try:
+                obstacles = np.asarray(obstacles, dtype=float)
+            except (TypeError, ValueError):
+                return None, 'bad_obstacles: expected (M, 2) points'
+            if obstacles.size and (obstacles.ndim != 2 or obstacles.shape[1] < 2):
+                return None, 'bad_obstacles: expected (M, 2) points'
+            obstacles = obstacles[:, :2] if obstacles.size else None
         degree, window, near, corner = self._fit_settings()
         fit = fit_path(x[:2], x[2], pts, degree, window, self._reach_m(), near,
                        corner_window_m=corner)

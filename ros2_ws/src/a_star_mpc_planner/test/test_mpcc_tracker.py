@@ -173,6 +173,24 @@ def test_bad_goal_yaw_fails_cleanly(tracker):
     res = tracker.solve(AT_ORIGIN, STRAIGHT, goal_yaw=np.nan, goal_yaw_weight=1.0)
     assert_finite_failure(res, tracker.config.N)
     assert res.status.startswith('non_finite_input')
+    res = tracker.solve(AT_ORIGIN, STRAIGHT, goal_yaw=1.0, goal_yaw_weight=-1.0)
+    assert_finite_failure(res, tracker.config.N)
+    assert res.status.startswith('bad_goal_yaw')
+
+
+@pytest.mark.parametrize('obstacles', ['abc', np.ones((3, 1)), np.ones((2, 2, 2))])
+def test_bad_obstacles_fail_cleanly(tracker, obstacles):
+    res = tracker.solve(AT_ORIGIN, STRAIGHT, obstacles)
+    assert_finite_failure(res, tracker.config.N)
+    assert res.status.startswith('bad_obstacles'), res.status
+
+
+def test_obstacles_with_a_z_column_and_empty_obstacles(tracker):
+    res = tracker.solve(AT_ORIGIN, STRAIGHT, np.array([[3.0, 1.5, 0.2]]))
+    assert res.success
+    np.testing.assert_allclose(res.obstacles_used, [[3.0, 1.5]])
+    res = tracker.solve(AT_ORIGIN, STRAIGHT, np.zeros((0, 2)))
+    assert res.success and res.obstacles_used.shape == (0, 2)
 
 
 def test_non_finite_obstacle_points_are_ignored(tracker):
