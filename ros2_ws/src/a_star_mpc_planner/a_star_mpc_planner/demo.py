@@ -38,6 +38,8 @@ from .ros_msgs import path_to_array, pointcloud2_to_xy, quaternion_from_yaw
 
 NODES = ('sim_node', 'a_star_node', 'mpc_node')
 EXIT_OK, EXIT_NO_GOAL, EXIT_COLLISION, EXIT_NO_START = 0, 1, 2, 3
+# Give up early when the planner has failed for this long without a success in between [s].
+PLANNER_FAILED_GIVE_UP_S = 10.0
 _LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -65,6 +67,7 @@ class Recorder(Node):
         self.state, self.diag, self.grid, self.costmap = 'UNKNOWN', {}, None, None
         self.clearance, self.collisions, self.reached_at = math.inf, [], None
         self.goal_sent_at = None
+        self.planner_state, self.planner_reason, self.planner_failed_since = '', '', None
         self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
         self.create_subscription(Path, 'a_star/path', self._on_path, 10)
@@ -73,6 +76,7 @@ class Recorder(Node):
         self.create_subscription(PointCloud2, 'obstacles', self._on_cloud,
                                  qos_profile_sensor_data)
         self.create_subscription(DiagnosticArray, 'mpc/diagnostics', self._on_diag, 10)
+        self.create_subscription(DiagnosticArray, 'a_star/diagnostics', self._on_planner, 10)
         self.create_subscription(String, 'navigation/state', self._on_state, 10)
         self.create_subscription(String, 'sim/collision', self._on_collision, 10)
         self.create_subscription(Float64, 'sim/clearance', self._on_clearance, 10)
@@ -115,6 +119,21 @@ class Recorder(Node):
             if math.isfinite(ms) and values.get('state') in ('NAVIGATING', 'ALIGNING'):
                 self.solve_ms.append(ms)
             self.failures = int(_float(values.get('solve_failures', 0)))
+
+    def _on_planner(self, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            self.planner_state = values.get('state', '')
+            self.planner_reason = status.message
+            if self.planner_state != 'FAILED':
+                self.planner_failed_since = None
+            elif self.planner_failed_since is None and self.goal_sent_at is not None:
+                self.planner_failed_since = time.monotonic()
+
+    def planner_gave_up(self) -> bool:
+        """Tell whether the planner has been failing for PLANNER_FAILED_GIVE_UP_S."""
+        return (self.planner_failed_since is not None
+                and time.monotonic() - self.planner_failed_since > PLANNER_FAILED_GIVE_UP_S)
 
     def _on_state(self, msg):
         self.state = msg.data
@@ -220,6 +239,8 @@ def summarize(rec: Recorder, world_name, mode, goal, timeout_s) -> dict:
         'collision_reports': rec.collisions,
         'replans': len(rec.paths),
         'final_state': rec.state,
+        'planner_state': rec.planner_state,
+        'planner_reason': rec.planner_reason,
     }
 
 
@@ -416,14 +437,18 @@ def _drive(args, rec, executor, supervisor, goal) -> int:
                   f'goal {math.hypot(goal[0] - x, goal[1] - y):5.2f} m  v={v:4.2f} m/s  '
                   f'{rec.state:<13} solves={len(rec.solve_ms):<5d}', end='' if tty else '\n',
                   flush=True)
-    done = _spin_until(executor, lambda: rec.reached_at is not None or supervisor.dead(),
-                       args.timeout, progress)
+    done = _spin_until(executor, lambda: (rec.reached_at is not None or supervisor.dead()
+                                          or rec.planner_gave_up()), args.timeout, progress)
     last_print[0] = -math.inf
     progress()
     if tty:
         print()
     if supervisor.dead():
         print(f'demo: node(s) exited early: {", ".join(supervisor.dead())}', file=sys.stderr)
+        return EXIT_NO_GOAL
+    if rec.planner_gave_up():
+        print(f'demo: the planner found no path for {PLANNER_FAILED_GIVE_UP_S:.0f} s: '
+              f'{rec.planner_reason}', file=sys.stderr)
         return EXIT_NO_GOAL
     if not done:
         print(f'demo: goal not reached within {args.timeout:.0f} s', file=sys.stderr)
