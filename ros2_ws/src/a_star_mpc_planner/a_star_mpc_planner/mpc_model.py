@@ -816,3 +816,40 @@ def closed_loop(tracker, state, path, obstacles=None, steps=150, goal_tol=0.05,
         obs = np.asarray(obstacles, dtype=float).reshape(-1, 2)
         dmin = float(np.min(np.linalg.norm(states[:, None, :2] - obs[None], axis=2)))
     return ClosedLoopRun(states, results, reached, t_goal, dmin)
+
+
+def precompile(params_file: str = '', node_name: str = 'mpc_node') -> List[str]:
+    """
+    Build both trackers with ``jit`` on, so their compiled solvers land in the cache.
+
+    Run once per robot configuration (e.g. at deploy time), so that a node started
+    with ``mpc_jit: true`` loads the compiled solvers in about a second instead of
+    compiling for minutes. Values come from ``params_file`` (the node's section) over
+    the dataclass defaults. Returns one summary line per tracker.
+    """
+    from dataclasses import replace
+    from .config_fields import apply_params, load_node_params
+    from .mpc_tracker import MPCConfig, MPCTracker
+    from .mpcc_tracker import MPCCConfig, MPCCTracker
+    values = load_node_params(params_file, node_name) if params_file else {}
+    specs = tracker_param_specs()
+    lines = []
+    for key, cls, tracker_cls in (('contouring', MPCCConfig, MPCCTracker),
+                                  ('tracking', MPCConfig, MPCTracker)):
+        config = replace(apply_params(cls(), specs[key], values), jit=True)
+        started = time.perf_counter()
+        tracker_cls(config)
+        lines.append(f'{key}: backend={config.backend} N={config.N} ready in '
+                     f'{time.perf_counter() - started:.1f} s (cache {CACHE_DIR})')
+    return lines
+
+
+if __name__ == '__main__':
+    import argparse
+    parser = argparse.ArgumentParser(description='Compile the jit tracker solvers into the '
+                                     'on-disk cache.')
+    parser.add_argument('--params-file', default='', help='ROS params file (optional)')
+    parser.add_argument('--node-name', default='mpc_node')
+    args = parser.parse_args()
+    for line in precompile(args.params_file, args.node_name):
+        print(line)

@@ -1,5 +1,6 @@
 """Shared tracker model: lag model, path fit, obstacle selection, barrier, parameters."""
 
+from dataclasses import replace
 import math
 import os
 
@@ -139,23 +140,27 @@ def test_config_validate():
     assert any('acceptable_tol' in p for p in TrackerConfig(acceptable_tol=1e-4).validate())
 
 
-def test_jit_solver_is_compiled_once_and_reused_from_disk(tmp_path, monkeypatch):
-    """A small jit tracker: the first build compiles and saves, the next one loads."""
+def test_jit_solvers_are_precompiled_once_and_reused_from_disk(tmp_path, monkeypatch):
+    """precompile() fills the cache; a jit tracker then loads it instead of compiling."""
     from a_star_mpc_planner import mpc_model
     from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
-    monkeypatch.setattr(mpc_model, 'CACHE_DIR', str(tmp_path))
+    cache = tmp_path / 'cache'
+    monkeypatch.setattr(mpc_model, 'CACHE_DIR', str(cache))
+    params = tmp_path / 'params.yaml'
+    params.write_text('/**/mpc_node:\n  ros__parameters:\n    mpc_N: 5\n'
+                      '    mpc_max_obs_constraints: 1\n')
+    lines = mpc_model.precompile(str(params))
+    assert len(lines) == 2 and all('N=5' in line for line in lines)
+    cached = sorted(p.name for p in cache.iterdir())
+    assert len(cached) == 4 and all(n.endswith('.casadi') for n in cached)  # 2 x cold/warm
+    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})      # forget the in-memory builds
     config = MPCConfig(N=5, max_obs_constraints=1, jit=True)
-    first = MPCTracker(config)
-    cached = sorted(p.name for p in tmp_path.iterdir())
-    assert len(cached) == 2 and all(n.endswith('.casadi') for n in cached)  # cold + warm
-    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})      # forget the in-memory build
-    second = MPCTracker(config)
-    assert sorted(p.name for p in tmp_path.iterdir()) == cached
-    assert second.build_time_s < first.build_time_s
+    loaded = MPCTracker(config)
+    assert sorted(p.name for p in cache.iterdir()) == cached  # nothing recompiled
+    plain = MPCTracker(replace(config, jit=False))
     path = [(0.0, 0.0), (2.0, 0.0)]
-    a, b = (t.solve(np.zeros(6), path, [[1.0, 1.0]]) for t in (first, second))
+    a, b = (t.solve(np.zeros(6), path, [[1.0, 1.0]]) for t in (loaded, plain))
     assert a.success and b.success
-    np.testing.assert_allclose(a.u_opt, b.u_opt, atol=1e-9)
-    changed = MPCConfig(N=6, max_obs_constraints=1, jit=True)   # another key, new files
-    MPCTracker(changed)
-    assert len(list(tmp_path.iterdir())) == 4
+    np.testing.assert_allclose(a.u_opt, b.u_opt, atol=1e-6)
+    MPCTracker(replace(config, max_obs_constraints=0))        # another NLP, its own files
+    assert len(list(cache.iterdir())) == 6
