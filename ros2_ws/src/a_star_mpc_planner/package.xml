@@ -22,7 +22,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pil</exec_depend>
-  <!-- casadi has no rosdep key; it is installed from PyPI (see requirements.txt). -->
+  <!-- casadi and numba have no rosdep keys; they come from PyPI (see requirements.txt). -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 
