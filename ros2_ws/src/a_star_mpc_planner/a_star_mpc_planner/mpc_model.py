@@ -32,7 +32,7 @@ CACHE_DIR = os.path.join(os.path.expanduser(os.environ.get('XDG_CACHE_HOME', '~/
 # Fatrop has no dual warm start; from a shifted primal guess a small initial barrier
 # parameter and bound push halve its iterations (benchmarks/bench_controllers.py).
 FATROP_WARM_OPTIONS = {'mu_init': 1e-3, 'bound_push': 1e-8, 'bound_frac': 1e-8}
-JIT_FLAGS = ('-O1',)          # -O1 compiles several times faster than -O3 for these sizes
+JIT_FLAGS = ('-O1',)          # at N=50: -O0 10 s / 9.3 ms, -O1 39 s / 6.4 ms, -O3 60 s / 6.1 ms
 
 
 @dataclass
@@ -103,6 +103,19 @@ def tracker_param_specs() -> Dict[str, tuple]:
         'contouring': param_specs(MPCCConfig, 'mpcc_', exclude=TrackerConfig) + shared,
         'tracking': param_specs(MPCConfig, 'mpc_', exclude=TrackerConfig) + shared,
     }
+
+
+def graph_symbols(config, layout: 'ParamLayout', p, views):
+    """
+    Symbols of the whole-horizon graph: SX (expanded) normally, MX when ``config.jit``.
+
+    The per-stage casadi Functions are written with the SX ``p``; with MX the graph
+    calls them N times with its own MX parameter. Returns ``(sym, p_graph, views)``.
+    """
+    if not config.jit:
+        return ca.SX, p, views
+    p_graph, graph_views = layout.build(ca.MX)
+    return ca.MX, p_graph, graph_views
 
 
 def structural_key(config, structural_fields: Sequence[str]) -> Tuple:
@@ -361,9 +374,9 @@ class ParamLayout:
         self._blocks.append((name, (rows, cols)))
         self.size += rows * cols
 
-    def build(self):
-        """Return the parameter symbol and a dict of named sub-symbols."""
-        p = ca.SX.sym('p', self.size)
+    def build(self, sym=ca.SX):
+        """Return the parameter symbol (``sym``: SX or MX) and a dict of named views."""
+        p = sym.sym('p', self.size)
         views, offset = {}, 0
         for name, (rows, cols) in self._blocks:
             n = rows * cols
@@ -418,9 +431,12 @@ class StagewiseNlp:
         self.max_iter = config.max_iter
         self._solvers = {}
         self._fingerprint = None
+        # SX graph: expanded, evaluated by casadi's VM. MX graph (jit): N calls of one
+        # per-stage function, so the generated C is small and compiles 3-4x faster.
+        expand = not isinstance(nlp['x'], ca.MX)
         if config.backend == 'fatrop':
             opts = {'structure_detection': 'auto', 'equality': [True] * self.ng,
-                    'expand': True, 'print_time': False, 'debug': False,
+                    'expand': expand, 'print_time': False, 'debug': False,
                     'fatrop': {'print_level': 0, 'max_iter': config.max_iter,
                                'tol': config.tol, 'tol_acceptable': config.acceptable_tol,
                                'acceptable_iter': config.acceptable_iter}}
@@ -438,7 +454,7 @@ class StagewiseNlp:
                         mu_strategy='adaptive', warm_start_bound_push=1e-6,
                         warm_start_mult_bound_push=1e-6, warm_start_slack_bound_push=1e-6)
             for mode, ipopt in (('cold', base), ('warm', warm)):
-                opts = {'expand': True, 'print_time': False, 'ipopt': ipopt}
+                opts = {'expand': expand, 'print_time': False, 'ipopt': ipopt}
                 self._solvers[mode] = self._make_solver(f'{name}_{mode}', 'ipopt', nlp, opts,
                                                         config.jit)
 

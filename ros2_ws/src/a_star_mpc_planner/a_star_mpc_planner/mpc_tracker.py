@@ -16,9 +16,9 @@ import casadi as ca
 import numpy as np
 
 from .config_fields import param
-from .mpc_model import (cold_guess_states, held_state, lag_gains, lag_step, obstacle_cost,
-                        ParamLayout, SolveInputs, StagewiseNlp, stop_short_distance,
-                        TrackerBase, TrackerConfig)
+from .mpc_model import (cold_guess_states, graph_symbols, held_state, lag_gains, lag_step,
+                        obstacle_cost, ParamLayout, SolveInputs, StagewiseNlp,
+                        stop_short_distance, TrackerBase, TrackerConfig)
 
 NX, NU = 6, 3
 _NXA = NX + NU                # stage state incl. the previous control
@@ -110,17 +110,18 @@ class MPCTracker(TrackerBase):
         dynamics = ca.Function('f', [x, u], [ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),
                                                         u)])
 
-        X = [ca.SX.sym(f'x{k}', _NXA) for k in range(N + 1)]
-        U = [ca.SX.sym(f'u{k}', NU) for k in range(N)]
-        ref = P['ref']
-        cost = terminal(X[N], ref[N, :].T, p)
-        gaps = [X[0] - P['x0']]
+        sym, p_graph, G = graph_symbols(config, layout, p, P)
+        X = [sym.sym(f'x{k}', _NXA) for k in range(N + 1)]
+        U = [sym.sym(f'u{k}', NU) for k in range(N)]
+        ref = G['ref']
+        cost = terminal(X[N], ref[N, :].T, p_graph)
+        gaps = [X[0] - G['x0']]
         for k in range(N):
-            cost += stage(X[k], U[k], ref[k, :].T, p)
+            cost += stage(X[k], U[k], ref[k, :].T, p_graph)
             if k >= 1:
-                cost += jerk(X[k], U[k], p)
+                cost += jerk(X[k], U[k], p_graph)
             gaps.append(X[k + 1] - dynamics(X[k], U[k]))
-        nlp = StagewiseNlp(_NXA, NU, N, X, U, p, cost, gaps, config, 'mpc')
+        nlp = StagewiseNlp(_NXA, NU, N, X, U, p_graph, cost, gaps, config, 'mpc')
         return nlp, layout
 
     def _reference_arclength(self, inputs: SolveInputs) -> np.ndarray:

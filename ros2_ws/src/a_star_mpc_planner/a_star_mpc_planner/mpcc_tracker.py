@@ -16,9 +16,10 @@ import casadi as ca
 import numpy as np
 
 from .config_fields import param
-from .mpc_model import (cold_guess_states, held_state, lag_gains, lag_step, obstacle_cost,
-                        ParamLayout, poly_expr, SHARED_STRUCTURAL_FIELDS, SolveInputs,
-                        StagewiseNlp, stop_short_distance, TrackerBase, TrackerConfig)
+from .mpc_model import (cold_guess_states, graph_symbols, held_state, lag_gains, lag_step,
+                        obstacle_cost, ParamLayout, poly_expr, SHARED_STRUCTURAL_FIELDS,
+                        SolveInputs, StagewiseNlp, stop_short_distance, TrackerBase,
+                        TrackerConfig)
 
 NX, NU = 7, 4                 # spec state / control sizes
 _NXA = NX + NU                # stage state incl. the previous control
@@ -147,16 +148,17 @@ class MPCCTracker(TrackerBase):
             x[6] + u[3] * dt,                                    # theta+ = theta + v_th dt
             u)])                                                 # previous control
 
-        X = [ca.SX.sym(f'x{k}', _NXA) for k in range(N + 1)]
-        U = [ca.SX.sym(f'u{k}', NU) for k in range(N)]
-        cost = terminal(X[N], p)
-        gaps = [X[0] - P['x0']]                                  # x_0 = [state, theta=0]
+        sym, p_graph, G = graph_symbols(config, layout, p, P)
+        X = [sym.sym(f'x{k}', _NXA) for k in range(N + 1)]
+        U = [sym.sym(f'u{k}', NU) for k in range(N)]
+        cost = terminal(X[N], p_graph)
+        gaps = [X[0] - G['x0']]                                  # x_0 = [state, theta=0]
         for k in range(N):
-            cost += stage(X[k], U[k], p)
+            cost += stage(X[k], U[k], p_graph)
             if k >= 1:
-                cost += jerk(X[k], U[k], p)                      # ||u_k - u_{k-1}||^2
+                cost += jerk(X[k], U[k], p_graph)                      # ||u_k - u_{k-1}||^2
             gaps.append(X[k + 1] - dynamics(X[k], U[k]))
-        nlp = StagewiseNlp(_NXA, NU, N, X, U, p, cost, gaps, config, 'mpcc')
+        nlp = StagewiseNlp(_NXA, NU, N, X, U, p_graph, cost, gaps, config, 'mpcc')
         return nlp, layout
 
     def _initial_state(self, inputs: SolveInputs) -> np.ndarray:
