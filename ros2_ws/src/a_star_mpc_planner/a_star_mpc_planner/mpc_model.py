@@ -75,7 +75,8 @@ class TrackerConfig:
     warm_start: bool = param(True, 'warm-start each solve from the previous one, shifted')
     backend: str = param('fatrop', 'NLP solver: fatrop (structure-exploiting) or ipopt',
                          choices=BACKENDS)
-    jit: bool = param(False, 'compile the NLP to C (slow first build; cached on disk)')
+    jit: bool = param(False, 'compile the NLP to C (first build ~40 s, then cached on disk)',
+                      read_only=True)
 
     def validate(self) -> List[str]:
         """Cross-field problems (an empty list when the config is usable)."""
