@@ -89,7 +89,7 @@ class MPCTracker(TrackerBase):
             layout.add(name, size)
         layout.add('ref', N + 1, 4)                        # x_r, y_r, cos(phi), sin(phi)
         layout.add('obs', M, 2)
-        p, P = layout.build()
+        p, P = layout.build()                   # P: named views of the NLP parameter p
         # One stage written once as casadi Functions, then applied per stage.
         x, u, r = ca.SX.sym('x', _NXA), ca.SX.sym('u', NU), ca.SX.sym('ref', 4)
         barrier_sum = obstacle_cost(x[0], x[1], P['obs'], P['W_obs'], P['alpha'], P['r'])
@@ -110,12 +110,12 @@ class MPCTracker(TrackerBase):
         dynamics = ca.Function('f', [x, u], [ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),
                                                         u)])
 
-        sym, p_graph, G = graph_symbols(config, layout, p, P)
+        sym, p_graph, graph_params = graph_symbols(config, layout, p, P)
         X = [sym.sym(f'x{k}', _NXA) for k in range(N + 1)]
         U = [sym.sym(f'u{k}', NU) for k in range(N)]
-        ref = G['ref']
+        ref = graph_params['ref']
         cost = terminal(X[N], ref[N, :].T, p_graph)
-        gaps = [X[0] - G['x0']]
+        gaps = [X[0] - graph_params['x0']]
         for k in range(N):
             cost += stage(X[k], U[k], ref[k, :].T, p_graph)
             if k >= 1:

@@ -120,7 +120,7 @@ class MPCCTracker(TrackerBase):
                            ('goal_blend', 1)):
             layout.add(name, size)
         layout.add('obs', M, 2)
-        p, P = layout.build()
+        p, P = layout.build()                   # P: named views of the NLP parameter p
         # One stage written once as casadi Functions of (x, u, p), then applied per stage.
         x, u = ca.SX.sym('x', _NXA), ca.SX.sym('u', NU)
         e_c, e_l, cos_phi, sin_phi = _path_errors(x[0], x[1], P['cx'], P['cy'], P['L'], x[6])
@@ -148,15 +148,15 @@ class MPCCTracker(TrackerBase):
             x[6] + u[3] * dt,                                    # theta+ = theta + v_th dt
             u)])                                                 # previous control
 
-        sym, p_graph, G = graph_symbols(config, layout, p, P)
+        sym, p_graph, graph_params = graph_symbols(config, layout, p, P)
         X = [sym.sym(f'x{k}', _NXA) for k in range(N + 1)]
         U = [sym.sym(f'u{k}', NU) for k in range(N)]
         cost = terminal(X[N], p_graph)
-        gaps = [X[0] - G['x0']]                                  # x_0 = [state, theta=0]
+        gaps = [X[0] - graph_params['x0']]                       # x_0 = [state, theta=0]
         for k in range(N):
             cost += stage(X[k], U[k], p_graph)
             if k >= 1:
-                cost += jerk(X[k], U[k], p_graph)                      # ||u_k - u_{k-1}||^2
+                cost += jerk(X[k], U[k], p_graph)                # ||u_k - u_{k-1}||^2
             gaps.append(X[k + 1] - dynamics(X[k], U[k]))
         nlp = StagewiseNlp(_NXA, NU, N, X, U, p_graph, cost, gaps, config, 'mpcc')
         return nlp, layout
