@@ -33,6 +33,7 @@ from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, Rel
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, String
 
+from .geometry import distance_to_polyline
 from .map_io import builtin_world_names, load_world, MapFormatError, resolve_world
 from .ros_msgs import path_to_array, pointcloud2_to_xy, quaternion_from_yaw
 
@@ -189,19 +190,6 @@ class Supervisor:
                 proc.wait()
         for log in self.logs.values():
             log.close()
-
-
-def distance_to_polyline(point, path) -> float:
-    """Distance from ``point`` to the polyline ``path`` (K, 2); inf for an empty path."""
-    if len(path) == 0:
-        return math.inf
-    if len(path) == 1:
-        return float(np.hypot(*(np.asarray(point) - path[0])))
-    a, b = path[:-1], path[1:]
-    ab = b - a
-    t = np.clip(np.einsum('kj,kj->k', point - a, ab) / np.maximum(
-        np.einsum('kj,kj->k', ab, ab), 1e-18), 0.0, 1.0)
-    return float(np.min(np.hypot(*(a + t[:, None] * ab - point).T)))
 
 
 def summarize(rec: Recorder, world_name, mode, goal, timeout_s) -> dict:

@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 
 from .config_fields import param
+from .geometry import distance_to_polyline
 from .mpc_model import lag_step
 
 
@@ -153,15 +154,6 @@ def _path_guess(x_start, ref, s_grid, heading, t_guess, n):
     return states, controls, s_nodes
 
 
-def _distance_to_polyline(points: np.ndarray, path: np.ndarray) -> np.ndarray:
-    a, b = path[:-1], path[1:]
-    ab = b - a
-    t = np.einsum('pkj,kj->pk', points[:, None, :] - a[None], ab) / np.maximum(
-        np.einsum('kj,kj->k', ab, ab), 1e-18)[None]
-    proj = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
-    return np.min(np.linalg.norm(points[:, None, :] - proj, axis=2), axis=1)
-
-
 def _failure(status: str, length: float, start: Sequence[float], t0: float):
     return TimeOptimalResult(False, float('nan'), np.array([list(start)[:6]]),
                              np.zeros((0, 3)), length, status, time.perf_counter() - t0,
@@ -243,7 +235,7 @@ def solve_time_optimal(path, start_state: Optional[Sequence[float]] = None,
     if best is None:
         return _failure('IPOPT found no solution', length, x_start, t0)
     t_star, states, controls, status = best
-    deviation = float(_distance_to_polyline(states[1:, :2], ref).max())
+    deviation = float(distance_to_polyline(states[1:, :2], ref).max())
     return TimeOptimalResult(True, t_star, states, controls, length, status,
                              time.perf_counter() - t0, deviation)
 

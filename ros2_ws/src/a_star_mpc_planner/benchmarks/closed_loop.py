@@ -31,23 +31,13 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from a_star_mpc_planner.a_star import AStarNodeConfig, plan_path, points_near_path  # noqa: E402
 from a_star_mpc_planner.a_star import PlannerConfig  # noqa: E402
 from a_star_mpc_planner.costmap import Costmap, CostmapConfig  # noqa: E402
+from a_star_mpc_planner.geometry import distance_to_polyline  # noqa: E402
 from a_star_mpc_planner.map_io import builtin_world_names, load_world, resolve_world  # noqa
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
 from a_star_mpc_planner.nav_logic import MPCNodeConfig, Navigator, NavState  # noqa: E402
 from a_star_mpc_planner.simulator import SimConfig, Simulator  # noqa: E402
 from a_star_mpc_planner.time_optimal import solve_time_optimal, TimeOptimalConfig  # noqa
-
-
-def distance_to_path(point, path) -> float:
-    """Distance from ``point`` to the polyline ``path`` (K, 2)."""
-    if len(path) == 1:
-        return float(np.hypot(*(np.asarray(point) - path[0])))
-    a, b = path[:-1], path[1:]
-    ab = b - a
-    t = np.clip(np.einsum('kj,kj->k', point - a, ab) / np.maximum(
-        np.einsum('kj,kj->k', ab, ab), 1e-18), 0.0, 1.0)
-    return float(np.min(np.hypot(*(a + t[:, None] * ab - point).T)))
 
 
 def static_obstacle_points(world, resolution):
@@ -117,7 +107,7 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
             reached_at = now
             break
         if len(path):
-            errors.append(distance_to_path(sim.state[:2], path))
+            errors.append(distance_to_polyline(sim.state[:2], path))
         sim.set_command(*out.command)
         sim.step(period)
         clearances.append(sim.clearance())

@@ -5,9 +5,7 @@ import os
 import subprocess
 import sys
 
-from a_star_mpc_planner.demo import distance_to_polyline, EXIT_NO_START
-import numpy as np
-import pytest
+from a_star_mpc_planner.demo import EXIT_NO_START
 
 
 def test_demo_reaches_the_goal_in_the_open_room(tmp_path):
@@ -37,10 +35,3 @@ def test_demo_refuses_an_unknown_world(tmp_path):
                            '--output', str(tmp_path)], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == EXIT_NO_START and "unknown world 'nope'" in proc.stderr
-
-
-def test_distance_to_polyline():
-    path = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
-    assert distance_to_polyline(np.array([1.0, 0.5]), path) == pytest.approx(0.5)
-    assert distance_to_polyline(np.array([3.0, 3.0]), path) == pytest.approx(np.sqrt(2.0))
-    assert distance_to_polyline(np.array([0.0, 0.0]), np.zeros((0, 2))) == np.inf
