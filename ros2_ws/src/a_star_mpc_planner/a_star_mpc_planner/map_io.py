@@ -268,7 +268,7 @@ def worlds_dir() -> str:
             path = os.path.join(get_package_share_directory('a_star_mpc_planner'), 'worlds')
             if os.path.isdir(path):
                 return path
-        except PackageNotFoundError:
+        except (PackageNotFoundError, OSError):   # not installed / AMENT_PREFIX_PATH unset
             pass
     except ImportError:
         pass
