@@ -8,15 +8,17 @@ Code shared by the two trackers (MPCC and tracking MPC); numpy + casadi, no ROS.
 * obstacle selection, nearest point per angular sector (:func:`select_obstacles`);
 * the obstacle barrier B(d), spec appendix A.5 (:func:`barrier`);
 * :class:`StagewiseNlp`: an NLP whose variables are ordered stage by stage
-  (x0, u0, x1, u1, ..., xN) and its solver (IPOPT or Fatrop), built once.
+  (x0, u0, x1, u1, ..., xN) and its solvers (IPOPT or Fatrop), built once, compiled
+  to C and cached on disk as ``jit`` asks (:func:`build_stagewise_nlp`).
 """
 
 from dataclasses import dataclass
 import hashlib
 import math
 import os
+import platform
 import time
-from typing import Dict, List, Sequence, Tuple
+from typing import Callable, Dict, List, Sequence, Tuple
 
 import casadi as ca
 import numpy as np
@@ -24,6 +26,9 @@ import numpy as np
 from .config_fields import param, param_specs
 
 BACKENDS = ('fatrop', 'ipopt')
+# jit: 'off' never compiles; 'on' compiles on a cache miss (27-39 s at N=50); 'auto' uses
+# the compiled solvers when the cache has them, else the non-jit ones (no compile).
+JIT_MODES = ('off', 'auto', 'on')
 # Far sentinel for unused obstacle slots: its barrier term is exp(-alpha * 1e3) ~ 0.
 SENTINEL_DISTANCE_M = 1.0e3
 # Cache of compiled solver code (jit); keyed by a hash of the NLP and solver options.
@@ -75,8 +80,10 @@ class TrackerConfig:
     warm_start: bool = param(True, 'warm-start each solve from the previous one, shifted')
     backend: str = param('fatrop', 'NLP solver: fatrop (structure-exploiting) or ipopt',
                          choices=BACKENDS)
-    jit: bool = param(False, 'compile the NLP to C (first build ~40 s, then cached on disk)',
-                      read_only=True)
+    jit: str = param('auto', 'compiled (C) solver: auto = if already in the on-disk cache '
+                     '(fill it with python -m a_star_mpc_planner.mpc_model), else not '
+                     'compiled; on = compile when missing (~40 s once); off = never',
+                     choices=JIT_MODES, read_only=True)
 
     def validate(self) -> List[str]:
         """Cross-field problems (an empty list when the config is usable)."""
@@ -104,19 +111,6 @@ def tracker_param_specs() -> Dict[str, tuple]:
         'contouring': param_specs(MPCCConfig, 'mpcc_', exclude=TrackerConfig) + shared,
         'tracking': param_specs(MPCConfig, 'mpc_', exclude=TrackerConfig) + shared,
     }
-
-
-def graph_symbols(config, layout: 'ParamLayout', p, views):
-    """
-    Symbols of the whole-horizon graph: SX (expanded) normally, MX when ``config.jit``.
-
-    The per-stage casadi Functions are written with the SX ``p``; with MX the graph
-    calls them N times with its own MX parameter. Returns ``(sym, p_graph, views)``.
-    """
-    if not config.jit:
-        return ca.SX, p, views
-    p_graph, graph_views = layout.build(ca.MX)
-    return ca.MX, p_graph, graph_views
 
 
 def structural_key(config, structural_fields: Sequence[str]) -> Tuple:
@@ -410,16 +404,27 @@ class NlpSolution:
     iterations: int
 
 
+class SolverNotCached(LookupError):
+    """A compiled solver was asked for from the cache only, and the cache lacks it."""
+
+
 class StagewiseNlp:
     """
     An OCP posed as an NLP with stage-wise variables w = [x0, u0, x1, u1, ..., xN].
 
     g = [x0 - x0_param, x1 - f(x0,u0), ..., xN - f(x_{N-1},u_{N-1})] (all equalities),
     which is the structure Fatrop detects automatically. IPOPT gets the same NLP.
+    Two solver instances: 'cold' and 'warm' (warm-start options).
+
+    ``compiled``: False builds the solvers for casadi's VM (the graph should be the
+    expanded SX one). 'on' loads compiled solvers from :data:`CACHE_DIR`, compiling
+    the missing ones (the graph should be MX, see :func:`build_stagewise_nlp`);
+    'cached' loads them only, raising :class:`SolverNotCached` before building
+    anything when one is missing or unreadable.
     """
 
     def __init__(self, nx: int, nu: int, N: int, states, controls, p, cost, gaps,
-                 config: TrackerConfig, name: str):
+                 config: TrackerConfig, name: str, compiled=False):
         self.nx, self.nu, self.N = nx, nu, N
         w = []
         for k in range(N):
@@ -430,63 +435,54 @@ class StagewiseNlp:
         self.ng = nlp['g'].shape[0]
         self.backend = config.backend
         self.max_iter = config.max_iter
-        self._solvers = {}
-        self._fingerprint = None
         # SX graph: expanded, evaluated by casadi's VM. MX graph (jit): N calls of one
         # per-stage function, so the generated C is small and compiles 3-4x faster.
-        expand = not isinstance(nlp['x'], ca.MX)
+        specs = self._solver_specs(config, name, expand=not compiled)
+        self.variant = 'jit' if compiled else 'sx'
+        self.origin = {}                             # mode -> 'vm', 'cache' or 'compiled'
+        if not compiled:
+            self._solvers = {mode: ca.nlpsol(solver_name, self.backend, nlp, opts)
+                             for mode, (solver_name, opts) in specs.items()}
+            self.origin = {mode: 'vm' for mode in specs}
+            return
+        paths = cache_paths(nlp, self.backend, specs)
+        missing = [path for path in paths.values() if not os.path.exists(path)]
+        if compiled == 'cached' and missing:          # check all before loading any
+            raise SolverNotCached(', '.join(missing))
+        loaded = {mode: _load_cached(path) for mode, path in paths.items()}
+        if compiled == 'cached' and any(s is None for s in loaded.values()):
+            raise SolverNotCached('unreadable: ' + ', '.join(
+                path for mode, path in paths.items() if loaded[mode] is None))
+        self._solvers = {}
+        for mode, (solver_name, opts) in specs.items():
+            if loaded[mode] is not None:
+                self._solvers[mode], self.origin[mode] = loaded[mode], 'cache'
+            else:
+                self._solvers[mode] = _compile_to_cache(solver_name, self.backend, nlp,
+                                                        opts, paths[mode])
+                self.origin[mode] = 'compiled'
+
+    def _solver_specs(self, config: TrackerConfig, name: str, expand: bool) -> dict:
+        """{'cold': (solver name, options), 'warm': (...)} for ``config.backend``."""
         if config.backend == 'fatrop':
             opts = {'structure_detection': 'auto', 'equality': [True] * self.ng,
                     'expand': expand, 'print_time': False, 'debug': False,
                     'fatrop': {'print_level': 0, 'max_iter': config.max_iter,
                                'tol': config.tol, 'tol_acceptable': config.acceptable_tol,
                                'acceptable_iter': config.acceptable_iter}}
-            self._solvers['cold'] = self._make_solver(name, 'fatrop', nlp, opts, config.jit)
             warm = dict(opts, fatrop=dict(opts['fatrop'], **FATROP_WARM_OPTIONS))
-            self._solvers['warm'] = self._make_solver(name + '_warm', 'fatrop', nlp, warm,
-                                                      config.jit)
-        else:
-            base = {'print_level': 0, 'sb': 'yes', 'max_iter': config.max_iter,
-                    'tol': config.tol, 'acceptable_tol': config.acceptable_tol,
-                    'acceptable_iter': config.acceptable_iter,
-                    'max_cpu_time': config.max_cpu_time}
-            # primal-dual warm start: multipliers passed back in, barrier restarted small
-            warm = dict(base, warm_start_init_point='yes', mu_init=1e-3,
-                        mu_strategy='adaptive', warm_start_bound_push=1e-6,
-                        warm_start_mult_bound_push=1e-6, warm_start_slack_bound_push=1e-6)
-            for mode, ipopt in (('cold', base), ('warm', warm)):
-                opts = {'expand': expand, 'print_time': False, 'ipopt': ipopt}
-                self._solvers[mode] = self._make_solver(f'{name}_{mode}', 'ipopt', nlp, opts,
-                                                        config.jit)
-
-    def _make_solver(self, name: str, plugin: str, nlp: dict, opts: dict, jit: bool):
-        """
-        Build ``nlpsol``; with ``jit``, compile it to C once and reuse it from disk.
-
-        The cache file is the serialised solver with its compiled code embedded, keyed
-        by a hash of the NLP expression, the options and the casadi version.
-        """
-        if not jit:
-            return ca.nlpsol(name, plugin, nlp, opts)
-        if self._fingerprint is None:
-            graph = ca.Function('nlp', [nlp['x'], nlp['p']], [nlp['f'], nlp['g']])
-            self._fingerprint = hashlib.sha1(graph.serialize().encode()).hexdigest()
-        key = hashlib.sha1(repr((ca.__version__, plugin, sorted(opts.items()), JIT_FLAGS,
-                                 self._fingerprint)).encode()).hexdigest()[:20]
-        path = os.path.join(CACHE_DIR, f'{name}_{key}.casadi')
-        if os.path.exists(path):
-            try:
-                return ca.Function.load(path)
-            except RuntimeError:
-                pass                                 # unreadable cache entry: rebuild it
-        opts = dict(opts, jit=True, compiler='shell', jit_serialize='embed',
-                    jit_options={'flags': list(JIT_FLAGS), 'verbose': False})
-        solver = ca.nlpsol(name, plugin, nlp, opts)
-        os.makedirs(CACHE_DIR, exist_ok=True)
-        tmp = f'{path}.{os.getpid()}.tmp'
-        solver.save(tmp)
-        os.replace(tmp, path)                        # atomic: concurrent builders are safe
-        return solver
+            return {'cold': (name, opts), 'warm': (name + '_warm', warm)}
+        base = {'print_level': 0, 'sb': 'yes', 'max_iter': config.max_iter,
+                'tol': config.tol, 'acceptable_tol': config.acceptable_tol,
+                'acceptable_iter': config.acceptable_iter,
+                'max_cpu_time': config.max_cpu_time}
+        # primal-dual warm start: multipliers passed back in, barrier restarted small
+        warm = dict(base, warm_start_init_point='yes', mu_init=1e-3,
+                    mu_strategy='adaptive', warm_start_bound_push=1e-6,
+                    warm_start_mult_bound_push=1e-6, warm_start_slack_bound_push=1e-6)
+        return {mode: (f'{name}_{mode}', {'expand': expand, 'print_time': False,
+                                          'ipopt': ipopt})
+                for mode, ipopt in (('cold', base), ('warm', warm))}
 
     def unpack(self, w: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """(N+1, nx) states and (N, nu) controls of a stage-wise vector."""
@@ -533,6 +529,81 @@ class StagewiseNlp:
                            int(stats.get('iter_count', 0)))
 
 
+def cache_paths(nlp: dict, plugin: str, specs: dict) -> Dict[str, str]:
+    """
+    Cache file of each compiled solver in ``specs`` ({mode: (name, options)}).
+
+    The key hashes the serialised NLP graph, the solver and its options, the jit
+    compiler flags, the casadi version and the CPU architecture; computing it
+    compiles nothing.
+    """
+    graph = ca.Function('nlp', [nlp['x'], nlp['p']], [nlp['f'], nlp['g']])
+    fingerprint = hashlib.sha1(graph.serialize().encode()).hexdigest()
+    paths = {}
+    for mode, (name, opts) in specs.items():
+        key = hashlib.sha1(repr((ca.__version__, platform.machine(), plugin,
+                                 sorted(opts.items()), JIT_FLAGS,
+                                 fingerprint)).encode()).hexdigest()[:20]
+        paths[mode] = os.path.join(CACHE_DIR, f'{name}_{key}.casadi')
+    return paths
+
+
+def _load_cached(path: str):
+    """Return the solver saved at ``path``, or None when it is missing or unreadable."""
+    if not os.path.exists(path):
+        return None
+    try:
+        return ca.Function.load(path)
+    except Exception:                                # unreadable entry: treated as missing
+        return None
+
+
+def _compile_to_cache(name: str, plugin: str, nlp: dict, opts: dict, path: str):
+    """Build ``nlpsol`` compiled to C and save it, binary embedded, to ``path``."""
+    opts = dict(opts, jit=True, compiler='shell', jit_serialize='embed',
+                jit_options={'flags': list(JIT_FLAGS), 'verbose': False})
+    solver = ca.nlpsol(name, plugin, nlp, opts)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = f'{path}.{os.getpid()}.tmp'
+    try:
+        solver.save(tmp)
+        os.replace(tmp, path)                        # atomic: concurrent builders are safe
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return solver
+
+
+def build_stagewise_nlp(config: TrackerConfig, nx: int, nu: int, layout: 'ParamLayout',
+                        horizon: Callable, name: str) -> StagewiseNlp:
+    """
+    Build a tracker's NLP and its solvers in the variant ``config.jit`` asks for.
+
+    ``horizon(sym, p, views)`` returns ``(X, U, cost, gaps)`` of the whole horizon with
+    ``sym`` (ca.SX or ca.MX) variables and the parameter ``p`` (its named ``views``);
+    the per-stage casadi Functions inside it are built once, with SX.
+
+    * 'off': the expanded SX graph, evaluated by casadi's VM;
+    * 'on': an MX graph of N per-stage calls (small C code), compiled to C, from the
+      on-disk cache or compiled now (27-39 s at N=50);
+    * 'auto': the compiled solvers when the cache has them, else the SX graph at once
+      (the cache key is computed from the MX graph; nothing is compiled).
+
+    The result's ``variant`` says which one was built ('jit' or 'sx').
+    """
+    if config.jit in ('on', 'auto'):
+        p_mx, views_mx = layout.build(ca.MX)
+        X, U, cost, gaps = horizon(ca.MX, p_mx, views_mx)
+        try:
+            return StagewiseNlp(nx, nu, config.N, X, U, p_mx, cost, gaps, config, name,
+                                compiled='on' if config.jit == 'on' else 'cached')
+        except SolverNotCached:
+            pass
+    p, views = layout.build(ca.SX)
+    X, U, cost, gaps = horizon(ca.SX, p, views)
+    return StagewiseNlp(nx, nu, config.N, X, U, p, cost, gaps, config, name)
+
+
 def shift_stagewise(values: np.ndarray, block_sizes: Sequence[int]) -> np.ndarray:
     """Shift a vector made of repeating stage blocks by one stage (last block repeated)."""
     out = np.array(values, dtype=float, copy=True)
@@ -572,9 +643,11 @@ class TrackerBase:
     """
 
     CONFIG_CLS = TrackerConfig
+    RESULT_CLS = None         # the result dataclass (MPCCResult / MPCResult)
     STRUCTURAL_FIELDS: Tuple[str, ...] = SHARED_STRUCTURAL_FIELDS
     NX = 6                    # stage state size (incl. previous control)
     NU = 3
+    RESULT_NX = 6             # columns of the result's x_pred
 
     def __init__(self, config=None):
         self.config = config if config is not None else self.CONFIG_CLS()
@@ -651,6 +724,21 @@ class TrackerBase:
             nlp, layout = self._build(self.config)
             _BUILD_CACHE[key] = (nlp, layout, time.perf_counter() - started)
         self._nlp, self._layout, self.build_time_s = _BUILD_CACHE[key]
+
+    @property
+    def solver_variant(self) -> str:
+        """Return 'jit' (compiled C solvers) or 'sx' (casadi's VM on the expanded graph)."""
+        return self._nlp.variant
+
+    @property
+    def solver_summary(self) -> str:
+        """One line for logs, e.g. 'fatrop jit (cache)' or 'fatrop sx (jit auto: not cached)'."""
+        nlp = self._nlp
+        if nlp.variant == 'jit':
+            how = '/'.join(sorted(set(nlp.origin.values())))
+        else:
+            how = 'jit auto: not cached' if self.config.jit == 'auto' else 'jit off'
+        return f'{nlp.backend} {nlp.variant} ({how})'
 
     def _reach_m(self) -> float:
         """Farthest theta reachable in one horizon (bounds s_max)."""
@@ -751,7 +839,17 @@ class TrackerBase:
         raise NotImplementedError
 
     def _failure(self, state, status, start, iterations=0, inputs=None):
-        raise NotImplementedError
+        """Return a failed result: the state held at rest, zero controls, and why."""
+        n = self.config.N
+        ms = (time.perf_counter() - start) * 1e3
+        obstacles = (inputs.obstacles[:inputs.n_obstacles].copy() if inputs is not None
+                     else np.zeros((0, 2)))
+        ref = (inputs.fit.point(0.0) if inputs is not None
+               else held_state(state, 1, 6)[0, :2])
+        return self.RESULT_CLS(False, held_state(state, n + 1, self.RESULT_NX),
+                               np.zeros((n, self.NU)), math.inf, ms, iterations, status,
+                               obstacles_used=obstacles, ref_point=ref,
+                               path_status=inputs.fit.status if inputs is not None else '')
 
 
 def held_state(state, n_rows: int, n_cols: int) -> np.ndarray:
@@ -837,12 +935,14 @@ def closed_loop(tracker, state, path, obstacles=None, steps=150, goal_tol=0.05,
 
 def precompile(params_file: str = '', node_name: str = 'mpc_node') -> List[str]:
     """
-    Build both trackers with ``jit`` on, so their compiled solvers land in the cache.
+    Fill the on-disk cache with the compiled solvers a node would use.
 
-    Run once per robot configuration (e.g. at deploy time), so that a node started
-    with ``mpc_jit: true`` loads the compiled solvers in about a second instead of
-    compiling for minutes. Values come from ``params_file`` (the node's section) over
-    the dataclass defaults. Returns one summary line per tracker.
+    Builds both trackers, each with its 'cold' and 'warm' solvers, with the config a
+    node reads from ``params_file`` (its section, over the dataclass defaults) and
+    ``jit`` forced 'on', so that a node with ``mpc_jit: auto`` (the default) then loads
+    them in well under a second. Run once per robot configuration: at set-up
+    (scripts/env.sh build_ws) or deploy time. A no-op (a second or two) when cached;
+    trackers whose ``mpc_jit`` is 'off' are skipped. Returns one summary per tracker.
     """
     from dataclasses import replace
     from .config_fields import apply_params, load_node_params
@@ -853,20 +953,23 @@ def precompile(params_file: str = '', node_name: str = 'mpc_node') -> List[str]:
     lines = []
     for key, cls, tracker_cls in (('contouring', MPCCConfig, MPCCTracker),
                                   ('tracking', MPCConfig, MPCTracker)):
-        config = replace(apply_params(cls(), specs[key], values), jit=True)
+        config = apply_params(cls(), specs[key], values)
+        if config.jit == 'off':
+            lines.append(f'{key}: mpc_jit off, nothing to compile')
+            continue
         started = time.perf_counter()
-        tracker_cls(config)
-        lines.append(f'{key}: backend={config.backend} N={config.N} ready in '
-                     f'{time.perf_counter() - started:.1f} s (cache {CACHE_DIR})')
+        tracker = tracker_cls(replace(config, jit='on'))
+        lines.append(f'{key} N={config.N} {tracker.solver_summary} in '
+                     f'{time.perf_counter() - started:.1f} s')
     return lines
 
 
 if __name__ == '__main__':
     import argparse
-    parser = argparse.ArgumentParser(description='Compile the jit tracker solvers into the '
-                                     'on-disk cache.')
+    parser = argparse.ArgumentParser(description='Compile the tracker solvers into the '
+                                     'on-disk jit cache (a no-op when cached).')
     parser.add_argument('--params-file', default='', help='ROS params file (optional)')
     parser.add_argument('--node-name', default='mpc_node')
     args = parser.parse_args()
-    for line in precompile(args.params_file, args.node_name):
-        print(line)
+    print(f'jit solvers: {"; ".join(precompile(args.params_file, args.node_name))} '
+          f'(cache {CACHE_DIR})')

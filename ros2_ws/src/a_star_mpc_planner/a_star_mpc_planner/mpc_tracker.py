@@ -9,16 +9,15 @@ s_k = min(v_ref k dt, s_max) is sampled from the fitted path each solve.
 
 from dataclasses import dataclass, field
 import math
-import time
 from typing import List, Tuple
 
 import casadi as ca
 import numpy as np
 
 from .config_fields import param
-from .mpc_model import (cold_guess_states, graph_symbols, held_state, lag_gains, lag_step,
-                        obstacle_cost, ParamLayout, SolveInputs, StagewiseNlp,
-                        stop_short_distance, TrackerBase, TrackerConfig)
+from .mpc_model import (build_stagewise_nlp, cold_guess_states, lag_gains, lag_step,
+                        obstacle_cost, ParamLayout, SolveInputs, stop_short_distance,
+                        TrackerBase, TrackerConfig)
 
 NX, NU = 6, 3
 _NXA = NX + NU                # stage state incl. the previous control
@@ -70,7 +69,8 @@ class MPCTracker(TrackerBase):
     """Reference-tracking MPC with the shared lag model and obstacle barrier."""
 
     CONFIG_CLS = MPCConfig
-    NX, NU = _NXA, NU
+    RESULT_CLS = MPCResult
+    NX, NU, RESULT_NX = _NXA, NU, NX
 
     def _reach_m(self) -> float:
         return self.config.v_ref * self.config.N * self.config.dt
@@ -110,19 +110,20 @@ class MPCTracker(TrackerBase):
         dynamics = ca.Function('f', [x, u], [ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),
                                                         u)])
 
-        sym, p_graph, graph_params = graph_symbols(config, layout, p, P)
-        X = [sym.sym(f'x{k}', _NXA) for k in range(N + 1)]
-        U = [sym.sym(f'u{k}', NU) for k in range(N)]
-        ref = graph_params['ref']
-        cost = terminal(X[N], ref[N, :].T, p_graph)
-        gaps = [X[0] - graph_params['x0']]
-        for k in range(N):
-            cost += stage(X[k], U[k], ref[k, :].T, p_graph)
-            if k >= 1:
-                cost += jerk(X[k], U[k], p_graph)
-            gaps.append(X[k + 1] - dynamics(X[k], U[k]))
-        nlp = StagewiseNlp(_NXA, NU, N, X, U, p_graph, cost, gaps, config, 'mpc')
-        return nlp, layout
+        def horizon(sym, p_graph, views):
+            """Build the whole horizon from the stage functions (SX expanded, MX jit)."""
+            X = [sym.sym(f'x{k}', _NXA) for k in range(N + 1)]
+            U = [sym.sym(f'u{k}', NU) for k in range(N)]
+            ref = views['ref']
+            cost = terminal(X[N], ref[N, :].T, p_graph)
+            gaps = [X[0] - views['x0']]
+            for k in range(N):
+                cost += stage(X[k], U[k], ref[k, :].T, p_graph)
+                if k >= 1:
+                    cost += jerk(X[k], U[k], p_graph)
+                gaps.append(X[k + 1] - dynamics(X[k], U[k]))
+            return X, U, cost, gaps
+        return build_stagewise_nlp(config, _NXA, NU, layout, horizon, 'mpc'), layout
 
     def _reference_arclength(self, inputs: SolveInputs) -> np.ndarray:
         """
@@ -189,14 +190,3 @@ class MPCTracker(TrackerBase):
                          float(np.max(np.abs(e_c))), float(np.max(np.abs(e_l))),
                          inputs.obstacles[:inputs.n_obstacles].copy(), ref[min(1, len(ref) - 1)],
                          fit.status)
-
-    def _failure(self, state, status, start, iterations=0, inputs=None) -> MPCResult:
-        n = self.config.N
-        ms = (time.perf_counter() - start) * 1e3
-        obstacles = (inputs.obstacles[:inputs.n_obstacles].copy() if inputs is not None
-                     else np.zeros((0, 2)))
-        ref = (inputs.fit.point(0.0) if inputs is not None
-               else held_state(state, 1, 6)[0, :2])
-        return MPCResult(False, held_state(state, n + 1, NX), np.zeros((n, NU)), math.inf,
-                         ms, iterations, status, obstacles_used=obstacles, ref_point=ref,
-                         path_status=inputs.fit.status if inputs is not None else '')

@@ -8,18 +8,15 @@ stage-wise, as Fatrop needs); results expose only the spec's 7 states and 4 cont
 """
 
 from dataclasses import dataclass, field
-import math
-import time
 from typing import List, Tuple
 
 import casadi as ca
 import numpy as np
 
 from .config_fields import param
-from .mpc_model import (cold_guess_states, graph_symbols, held_state, lag_gains, lag_step,
+from .mpc_model import (build_stagewise_nlp, cold_guess_states, lag_gains, lag_step,
                         obstacle_cost, ParamLayout, poly_expr, SHARED_STRUCTURAL_FIELDS,
-                        SolveInputs, StagewiseNlp, stop_short_distance, TrackerBase,
-                        TrackerConfig)
+                        SolveInputs, stop_short_distance, TrackerBase, TrackerConfig)
 
 NX, NU = 7, 4                 # spec state / control sizes
 _NXA = NX + NU                # stage state incl. the previous control
@@ -98,8 +95,9 @@ class MPCCTracker(TrackerBase):
     """Contouring MPC: minimum-time progress along the fitted path, with obstacle barrier."""
 
     CONFIG_CLS = MPCCConfig
+    RESULT_CLS = MPCCResult
     STRUCTURAL_FIELDS = SHARED_STRUCTURAL_FIELDS + ('poly_degree',)
-    NX, NU = _NXA, NU
+    NX, NU, RESULT_NX = _NXA, NU, NX
 
     def _fit_settings(self) -> Tuple[int, float, float, float]:
         cfg = self.config
@@ -148,18 +146,19 @@ class MPCCTracker(TrackerBase):
             x[6] + u[3] * dt,                                    # theta+ = theta + v_th dt
             u)])                                                 # previous control
 
-        sym, p_graph, graph_params = graph_symbols(config, layout, p, P)
-        X = [sym.sym(f'x{k}', _NXA) for k in range(N + 1)]
-        U = [sym.sym(f'u{k}', NU) for k in range(N)]
-        cost = terminal(X[N], p_graph)
-        gaps = [X[0] - graph_params['x0']]                       # x_0 = [state, theta=0]
-        for k in range(N):
-            cost += stage(X[k], U[k], p_graph)
-            if k >= 1:
-                cost += jerk(X[k], U[k], p_graph)                # ||u_k - u_{k-1}||^2
-            gaps.append(X[k + 1] - dynamics(X[k], U[k]))
-        nlp = StagewiseNlp(_NXA, NU, N, X, U, p_graph, cost, gaps, config, 'mpcc')
-        return nlp, layout
+        def horizon(sym, p_graph, views):
+            """Build the whole horizon from the stage functions (SX expanded, MX jit)."""
+            X = [sym.sym(f'x{k}', _NXA) for k in range(N + 1)]
+            U = [sym.sym(f'u{k}', NU) for k in range(N)]
+            cost = terminal(X[N], p_graph)
+            gaps = [X[0] - views['x0']]                          # x_0 = [state, theta=0]
+            for k in range(N):
+                cost += stage(X[k], U[k], p_graph)
+                if k >= 1:
+                    cost += jerk(X[k], U[k], p_graph)            # ||u_k - u_{k-1}||^2
+                gaps.append(X[k + 1] - dynamics(X[k], U[k]))
+            return X, U, cost, gaps
+        return build_stagewise_nlp(config, _NXA, NU, layout, horizon, 'mpcc'), layout
 
     def _initial_state(self, inputs: SolveInputs) -> np.ndarray:
         prev_u = np.zeros(NU)
@@ -227,14 +226,3 @@ class MPCCTracker(TrackerBase):
                           float(np.max(np.abs(e_c))), float(np.max(np.abs(e_l))),
                           inputs.obstacles[:inputs.n_obstacles].copy(), fit.point(theta[0]),
                           fit.status)
-
-    def _failure(self, state, status, start, iterations=0, inputs=None) -> MPCCResult:
-        n = self.config.N
-        ms = (time.perf_counter() - start) * 1e3
-        obstacles = (inputs.obstacles[:inputs.n_obstacles].copy() if inputs is not None
-                     else np.zeros((0, 2)))
-        ref = (inputs.fit.point(0.0) if inputs is not None
-               else held_state(state, 1, 6)[0, :2])
-        return MPCCResult(False, held_state(state, n + 1, NX), np.zeros((n, NU)), math.inf,
-                          ms, iterations, status, obstacles_used=obstacles, ref_point=ref,
-                          path_status=inputs.fit.status if inputs is not None else '')

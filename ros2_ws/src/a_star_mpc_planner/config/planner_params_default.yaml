@@ -29,7 +29,7 @@
     mpc_max_obs_constraints: 14
     # trackers, shared: solver (control-grade termination, spec section 7) and backend
     mpc_backend: fatrop
-    mpc_jit: false
+    mpc_jit: auto  # 'off' | auto | 'on' (quote off/on: bare, YAML reads them as booleans)
     mpc_max_iter: 100
     mpc_tol: 0.001
     mpc_acceptable_tol: 0.01

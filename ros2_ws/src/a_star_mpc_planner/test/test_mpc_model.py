@@ -138,29 +138,86 @@ def test_config_validate():
     assert TrackerConfig().validate() == []
     assert TrackerConfig(backend='nope').validate()
     assert any('acceptable_tol' in p for p in TrackerConfig(acceptable_tol=1e-4).validate())
+    assert TrackerConfig(jit='sometimes').validate() and TrackerConfig(jit=True).validate()
+    assert TrackerConfig(jit='off').validate() == []
 
 
-def test_jit_solvers_are_precompiled_once_and_reused_from_disk(tmp_path, monkeypatch):
-    """precompile() fills the cache; a jit tracker then loads it instead of compiling."""
+@pytest.fixture
+def jit_cache(tmp_path, monkeypatch):
+    """Point the jit cache at an empty temp directory and forget in-memory builds."""
     from a_star_mpc_planner import mpc_model
-    from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
     cache = tmp_path / 'cache'
     monkeypatch.setattr(mpc_model, 'CACHE_DIR', str(cache))
-    params = tmp_path / 'params.yaml'
+    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})
+    return cache
+
+
+def forbid_compiling(monkeypatch):
+    """Make any jit compile fail the test."""
+    from a_star_mpc_planner import mpc_model
+
+    def compile_to_cache(*args, **kwargs):
+        raise AssertionError('compiled a solver')
+    monkeypatch.setattr(mpc_model, '_compile_to_cache', compile_to_cache)
+
+
+def test_jit_auto_with_an_empty_cache_builds_the_sx_solver_at_once(jit_cache, monkeypatch):
+    from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
+    forbid_compiling(monkeypatch)
+    assert MPCCConfig().jit == 'auto'
+    tracker = MPCCTracker(MPCCConfig(N=5, max_obs_constraints=1))
+    assert tracker.solver_variant == 'sx'
+    assert tracker.solver_summary == 'fatrop sx (jit auto: not cached)'
+    res = tracker.solve(np.zeros(6), [(0.0, 0.0), (2.0, 0.0)], [[1.0, 1.0]])
+    assert res.success and res.u_opt[0, 0] > 0.2
+    assert not jit_cache.exists()                             # nothing written
+
+
+def test_jit_solvers_are_precompiled_once_and_reused_from_disk(jit_cache, monkeypatch):
+    """precompile() fills the cache; 'on' and 'auto' then load it, 'off' never uses it."""
+    from a_star_mpc_planner import mpc_model
+    from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
+    params = jit_cache.parent / 'params.yaml'
     params.write_text('/**/mpc_node:\n  ros__parameters:\n    mpc_N: 5\n'
                       '    mpc_max_obs_constraints: 1\n')
     lines = mpc_model.precompile(str(params))
-    assert len(lines) == 2 and all('N=5' in line for line in lines)
-    cached = sorted(p.name for p in cache.iterdir())
+    assert len(lines) == 2 and all('N=5 fatrop jit (compiled)' in line for line in lines)
+    cached = sorted(p.name for p in jit_cache.iterdir())
     assert len(cached) == 4 and all(n.endswith('.casadi') for n in cached)  # 2 x cold/warm
+    assert any(n.startswith('mpcc_warm_') for n in cached)
+    assert any(n.startswith('mpc_warm_') for n in cached)
+    forbid_compiling(monkeypatch)
     monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})      # forget the in-memory builds
-    config = MPCConfig(N=5, max_obs_constraints=1, jit=True)
-    loaded = MPCTracker(config)
-    assert sorted(p.name for p in cache.iterdir()) == cached  # nothing recompiled
-    plain = MPCTracker(replace(config, jit=False))
+    config = MPCConfig(N=5, max_obs_constraints=1)
+    trackers = {jit: MPCTracker(replace(config, jit=jit)) for jit in ('on', 'auto', 'off')}
+    assert trackers['on'].solver_summary == 'fatrop jit (cache)'
+    assert trackers['auto'].solver_summary == 'fatrop jit (cache)'
+    assert trackers['off'].solver_summary == 'fatrop sx (jit off)'
+    assert sorted(p.name for p in jit_cache.iterdir()) == cached  # nothing recompiled
     path = [(0.0, 0.0), (2.0, 0.0)]
-    a, b = (t.solve(np.zeros(6), path, [[1.0, 1.0]]) for t in (loaded, plain))
-    assert a.success and b.success
-    np.testing.assert_allclose(a.u_opt, b.u_opt, atol=1e-6)
-    MPCTracker(replace(config, max_obs_constraints=0))        # another NLP, its own files
-    assert len(list(cache.iterdir())) == 6
+    results = {jit: t.solve(np.zeros(6), path, [[1.0, 1.0]]) for jit, t in trackers.items()}
+    assert all(r.success for r in results.values())
+    np.testing.assert_allclose(results['auto'].u_opt, results['off'].u_opt, atol=1e-6)
+    np.testing.assert_allclose(results['on'].u_opt, results['off'].u_opt, atol=1e-6)
+    # another NLP has another key: auto finds nothing for it and does not compile
+    assert MPCTracker(replace(config, max_obs_constraints=0)).solver_variant == 'sx'
+
+
+def test_unreadable_cache_entry_auto_falls_back_and_on_rebuilds_it(jit_cache, monkeypatch):
+    from a_star_mpc_planner import mpc_model
+    from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
+    config = MPCConfig(N=5, max_obs_constraints=1, jit='on')
+    MPCTracker(config)
+    warm = next(p for p in jit_cache.iterdir() if p.name.startswith('mpc_warm_'))
+    warm.write_bytes(b'truncated')
+    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})
+    with monkeypatch.context() as banned:
+        forbid_compiling(banned)
+        assert MPCTracker(replace(config, jit='auto')).solver_variant == 'sx'
+    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})
+    rebuilt = MPCTracker(config)
+    assert rebuilt.solver_summary == 'fatrop jit (cache/compiled)'  # cold loaded, warm rebuilt
+    assert len(list(jit_cache.iterdir())) == 2                # replaced, no temp files left
+    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})
+    forbid_compiling(monkeypatch)
+    assert MPCTracker(replace(config, jit='auto')).solver_summary == 'fatrop jit (cache)'

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from a_star_mpc_planner.geometry import distance_to_polyline
 from a_star_mpc_planner.mpc_model import closed_loop
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCResult, MPCCTracker
 
@@ -18,12 +19,6 @@ def wall(start, end, step=0.05):
     start, end = np.asarray(start, float), np.asarray(end, float)
     n = int(np.ceil(np.linalg.norm(end - start) / step)) + 1
     return np.linspace(start, end, n)
-
-
-def distance_to_polyline(points, path):
-    """Distance of each point to a densely sampled polyline."""
-    dense = np.vstack([np.linspace(path[i], path[i + 1], 30) for i in range(len(path) - 1)])
-    return np.min(np.linalg.norm(points[:, None, :] - dense[None], axis=2), axis=1)
 
 
 @pytest.fixture(scope='module')
