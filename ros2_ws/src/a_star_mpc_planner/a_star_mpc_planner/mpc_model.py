@@ -12,11 +12,13 @@ Code shared by the two trackers (MPCC and tracking MPC); numpy + casadi, no ROS.
   to C and cached on disk as ``jit`` asks (:func:`build_stagewise_nlp`).
 """
 
+import atexit
 from dataclasses import dataclass
 import hashlib
 import math
 import os
 import platform
+import tempfile
 import time
 from typing import Callable, Dict, List, Sequence, Tuple
 
@@ -559,10 +561,23 @@ def _load_cached(path: str):
 
 
 def _compile_to_cache(name: str, plugin: str, nlp: dict, opts: dict, path: str):
-    """Build ``nlpsol`` compiled to C and save it, binary embedded, to ``path``."""
+    """
+    Build ``nlpsol`` compiled to C and save it, binary embedded, to ``path``.
+
+    casadi writes the generated C to the working directory (and leaves it there), so
+    the compile runs in a private temporary directory; the compiler's objects, and
+    the binary extracted when a cached solver is loaded, go to the system temp dir.
+    """
     opts = dict(opts, jit=True, compiler='shell', jit_serialize='embed',
-                jit_options={'flags': list(JIT_FLAGS), 'verbose': False})
-    solver = ca.nlpsol(name, plugin, nlp, opts)
+                jit_options={'flags': list(JIT_FLAGS), 'verbose': False,
+                             'directory': tempfile.gettempdir() + os.sep})
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory(prefix='a_star_mpc_jit_') as work:
+        os.chdir(work)
+        try:
+            solver = ca.nlpsol(name, plugin, nlp, opts)
+        finally:
+            os.chdir(cwd)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     tmp = f'{path}.{os.getpid()}.tmp'
     try:
@@ -631,6 +646,9 @@ class SolveInputs:
 
 
 _BUILD_CACHE: Dict[Tuple, tuple] = {}
+# A loaded jit solver deletes its extracted binary (system temp dir) when destroyed;
+# at interpreter exit only an explicit release destroys it.
+atexit.register(_BUILD_CACHE.clear)
 
 
 class TrackerBase:

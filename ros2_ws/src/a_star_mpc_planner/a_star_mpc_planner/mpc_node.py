@@ -63,9 +63,10 @@ class MPCNode(Node):
         self._nav = Navigator(cfg, {m: self._params.config(m) for m in MODES})
         for mode in (cfg.mpc_mode,) + tuple(m for m in MODES if m != cfg.mpc_mode):
             started = time.perf_counter()
-            self._nav.tracker(mode)              # both cached: a mode switch is immediate
+            tracker = self._nav.tracker(mode)    # both cached: a mode switch is immediate
             self.get_logger().info(f'{mode} tracker ready in '
-                                   f'{time.perf_counter() - started:.1f} s')
+                                   f'{time.perf_counter() - started:.1f} s, solver '
+                                   f'{getattr(tracker, "solver_summary", "?")}')
         self._params.on_change(self._on_params)
         self._last_warn = {}
         self._halt_lock = threading.Lock()     # no command after the final zero

@@ -322,6 +322,10 @@ class TrackerBank:
         """Whether ``mode``'s tracker exists already."""
         return mode in self._trackers
 
+    def built_tracker(self, mode: str):
+        """Return ``mode``'s tracker if built (no config applied), else None."""
+        return self._trackers.get(mode)
+
     def pending_rebuilds(self) -> List[str]:
         """
         Return the structural fields that queued configs change in built trackers.
@@ -772,6 +776,7 @@ class Navigator:
         p50, p95 = self._solve_times.percentiles((50, 95))
         values = {
             'mode': self._mode,
+            'solver': str(getattr(self._bank.built_tracker(self._mode), 'solver_summary', '')),
             'state': plan.state.value,
             'reason': plan.reason,
             'success': 'true' if plan.prediction is not None else 'false',

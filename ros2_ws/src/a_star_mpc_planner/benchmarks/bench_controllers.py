@@ -10,7 +10,11 @@ and the S-curve, with and without the stage-theta reward extension.
 
     python benchmarks/bench_controllers.py [--steps 250] [--no-jit] [--scenarios]
 
-jit variants compile C once (minutes) and then load from ~/.cache/a_star_mpc_planner.
+The product's default is ``mpc_jit: auto``; its row is labelled with what it resolved to
+(compiled solvers from the cache, or the non-jit SX ones when the cache lacks them).
+'jit' variants (mpc_jit 'on') compile C once (~30 s each at N=50) and then load from
+the cache (~/.cache/a_star_mpc_planner or $XDG_CACHE_HOME; filled by
+``python -m a_star_mpc_planner.mpc_model``).
 """
 
 import argparse
@@ -25,9 +29,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from a_star_mpc_planner.mpc_model import (closed_loop, cold_guess_states, fit_path,  # noqa
-                                          lag_gains, select_obstacles, SolveInputs,
-                                          stop_short_distance)
+from a_star_mpc_planner.mpc_model import (BACKENDS, closed_loop, cold_guess_states,  # noqa
+                                          fit_path, lag_gains, select_obstacles,
+                                          SolveInputs, stop_short_distance)
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker  # noqa: E402
 
 
@@ -210,7 +214,8 @@ def run_variant(name, make, path, obstacles, steps):
     run = closed_loop(tracker, start, path, obstacles, steps=steps)
     ms = np.array([r.solve_time_ms for r in run.results])
     return {
-        'name': name, 'build_s': build_s, 'cold_ms': float(np.median(cold)),
+        'name': name, 'solver': getattr(tracker, 'solver_summary', ''), 'build_s': build_s,
+        'cold_ms': float(np.median(cold)),
         'p50': float(np.percentile(ms, 50)), 'p95': float(np.percentile(ms, 95)),
         'max': float(ms.max()), 'success': 100.0 * np.mean([r.success for r in run.results]),
         'iters': float(np.mean([r.iterations for r in run.results])),
@@ -222,11 +227,11 @@ def run_variant(name, make, path, obstacles, steps):
 def print_table(rows):
     """Print the figures, with timings as ratios to the first row (the baseline)."""
     base = rows[0]
-    print(f'{"variant":28s} {"p50":>7s} {"p95":>7s} {"max":>7s} {"cold":>7s} {"build":>7s} '
+    print(f'{"variant":30s} {"p50":>7s} {"p95":>7s} {"max":>7s} {"cold":>7s} {"build":>7s} '
           f'{"succ%":>6s} {"iter":>5s} {"T_goal":>7s} {"steps":>5s} {"dmin":>5s} '
           f'{"base/p50":>8s} {"T/T_base":>8s}')
     for r in rows:
-        print(f'{r["name"]:28s} {r["p50"]:7.2f} {r["p95"]:7.2f} {r["max"]:7.2f} '
+        print(f'{r["name"]:30s} {r["p50"]:7.2f} {r["p95"]:7.2f} {r["max"]:7.2f} '
               f'{r["cold_ms"]:7.2f} {r["build_s"]:7.2f} {r["success"]:6.1f} '
               f'{r["iters"]:5.2f} {r["ttg"]:7.2f} {r["steps"]:5d} {r["dmin"]:5.2f} '
               f'{base["p50"] / r["p50"]:8.2f} {r["ttg"] / base["ttg"]:8.3f}')
@@ -269,19 +274,21 @@ def main():
           f'{cfg.max_obs_constraints} slots, default backend={cfg.backend} jit={cfg.jit}, '
           f'load average {os.getloadavg()[0]:.2f}')
     variants = [('baseline Opti MX + IPOPT', lambda: OptiBaseline(cfg)),
-                (f'default ({cfg.backend}{", jit" if cfg.jit else ""})',
-                 lambda: MPCCTracker(cfg))]
-    for backend in ('fatrop', 'ipopt'):
-        for jit in (False, True):
-            if (backend, jit) == (cfg.backend, cfg.jit) or (jit and args.no_jit):
+                ('default', lambda: MPCCTracker(cfg))]
+    for backend in BACKENDS:
+        for jit in ('off', 'on'):
+            if jit == 'on' and args.no_jit:
                 continue
-            variants.append((f'{backend}{" jit" if jit else ""}',
+            variants.append((f'{backend} {"jit" if jit == "on" else "sx"} (jit {jit})',
                              lambda b=backend, j=jit: MPCCTracker(replace(cfg, backend=b,
                                                                           jit=j))))
     rows = []
     for name, make in variants:
         rows.append(run_variant(name, make, path, obstacles, args.steps))
-        print(f'  done: {name} ({rows[-1]["p50"]:.2f} ms p50)', flush=True)
+        if name == 'default':
+            print(f'  the default (jit {cfg.jit}) resolved to: {rows[-1]["solver"]}')
+            rows[-1]['name'] = 'default = ' + rows[-1]['solver'].split(' (')[0]
+        print(f'  done: {rows[-1]["name"]} ({rows[-1]["p50"]:.2f} ms p50)', flush=True)
     print_table(rows)
     print(f'T* = {path_length(path) / cfg.vx_max:.2f} s (length / vx_max); '
           f'load average now {os.getloadavg()[0]:.2f}')
