@@ -656,8 +656,9 @@ class TrackerBase:
     Solve flow shared by both trackers: input checks, path fit, obstacles, warm start.
 
     A subclass provides the formulation: ``_build(config)`` returning
-    ``(StagewiseNlp, ParamLayout)``, and the hooks ``_param_values``, ``_bounds``,
-    ``_cold_guess``, ``_rebase`` and ``_result``.
+    ``(StagewiseNlp, ParamLayout)`` (see :func:`build_stagewise_nlp`), the hooks
+    ``_param_values``, ``_bounds``, ``_cold_guess``, ``_rebase`` and ``_result``, and
+    ``RESULT_CLS`` / ``RESULT_NX`` for the failure result built here.
     """
 
     CONFIG_CLS = TrackerConfig
