@@ -85,7 +85,7 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
     lidar_period = 1.0 / 10.0
     navigator.on_goal(0.0, *world.goal, frame_id='map')
     path, last_plan, last_scan, hits = None, -math.inf, -math.inf, np.zeros((0, 2))
-    errors, clearances, solve_ms, states, speeds = [], [], [], [], []
+    errors, clearances, solve_ms, states, speeds, crab = [], [], [], [], [], []
     replans, blocked_replans, reached_at = 0, 0, None
     while sim.time_s < timeout_s:
         now = sim.time_s
@@ -113,6 +113,8 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
         clearances.append(sim.clearance())
         states.append(sim.state.copy())
         speeds.append(float(np.hypot(*sim.state[3:5])))
+        if speeds[-1] > 0.1:   # crab angle: body-frame velocity direction vs the heading
+            crab.append(abs(math.degrees(math.atan2(sim.state[4], sim.state[3]))))
     errors = np.array(errors) if errors else np.array([np.nan])
     return {
         'world': world.name, 'mode': mode,
@@ -131,6 +133,7 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
         'obstacles_appeared': sum(1 for o in sim.obstacles if o.visible
                                   and o.spec.appear_within_m + o.spec.appear_time_s > 0.0),
         'max_speed': max(speeds) if speeds else 0.0,
+        'crab_mean_deg': float(np.mean(crab)) if crab else 0.0,
     }
 
 
@@ -212,16 +215,17 @@ def print_table(rows):
     """Print the per-run table, the mode comparison and the in-run solve-time baseline."""
     head = (f'{"world":<19}{"mode":<11}{"goal":>5}{"T [s]":>8}{"T* [s]":>8}{"T/T*":>7}'
             f'{"T/T*nc":>7}{"e_c rms":>9}{"e_c max":>9}{"min clr":>9}{"coll":>5}{"p50 ms":>8}'
-            f'{"p95 ms":>8}{"fail":>6}')
+            f'{"p95 ms":>8}{"fail":>6}{"crab°":>7}')
     print('\n' + head + '\n' + '-' * len(head))
-    print('(T/T*nc: against T* for a robot that never crabs, vy_max = 0)')
+    print('(T/T*nc: against T* for a robot that never crabs, vy_max = 0; crab°: mean angle '
+          'between heading and direction of travel while moving)')
     for r in rows:
         print(f'{r["world"]:<19}{r["mode"]:<11}{"yes" if r["reached"] else "NO":>5}'
               f'{r["time_to_goal_s"]:>8.2f}{r["t_star_s"]:>8.2f}{r["t_over_t_star"]:>7.3f}'
               f'{r["time_to_goal_s"] / r["t_star_no_crab_s"]:>7.3f}'
               f'{r["contour_rms_m"]:>9.3f}{r["contour_max_m"]:>9.3f}'
               f'{r["min_clearance_m"]:>9.3f}{r["collisions"]:>5d}{r["solve_ms_p50"]:>8.1f}'
-              f'{r["solve_ms_p95"]:>8.1f}{r["solve_failures"]:>6d}')
+              f'{r["solve_ms_p95"]:>8.1f}{r["solve_failures"]:>6d}{r["crab_mean_deg"]:>7.1f}')
     by = {(r['world'], r['mode']): r for r in rows}
     pairs = [(w, by[(w, 'contouring')], by[(w, 'tracking')]) for w, m in by
              if m == 'contouring' and (w, 'tracking') in by]
