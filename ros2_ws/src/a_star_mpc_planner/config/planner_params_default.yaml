@@ -43,7 +43,7 @@
     mpcc_q_progress: 2.0
     mpcc_q_progress_terminal: 60.0
     mpcc_q_progress_stage: 20.0
-    mpcc_Q_yaw_align: 40.0
+    mpcc_Q_yaw_align: 5.0
     mpcc_Q_goal_yaw: 40.0
     mpcc_R_vtheta: 0.1
     # MPCC: local path fit (degree, window, near-end weighting, shorter window at sharp turns)
