@@ -4,8 +4,10 @@ mpc_node: runs the MPCC (or the tracking MPC) on a robot.
 A thin rclpy shell around :class:`a_star_mpc_planner.nav_logic.Navigator`:
 messages become numpy arrays, parameters become config dataclasses (through
 :class:`ParameterRegistry`), and each timer cycle's decision is published.
-The timer has its own callback group and the node spins in a
-MultiThreadedExecutor, so subscriptions keep flowing during a solve.
+The ROS timer only wakes a dedicated control thread, which runs the solve and
+publishes; the executor thread is left to the subscriptions, so they keep
+flowing during a solve. (rclpy's MultiThreadedExecutor busy-waits while a
+callback group is occupied: it burned a core and starved the solve of the GIL.)
 """
 
 import functools
@@ -20,9 +22,8 @@ from geometry_msgs.msg import Point, PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
                        ReliabilityPolicy)
@@ -93,8 +94,12 @@ class MPCNode(Node):
             self._inputs.append(self.create_subscription(
                 LaserScan, cfg.scan_topic, self._on_scan, qos_profile_sensor_data))
         self._period = 1.0 / cfg.mpc_rate_hz
-        self._timer = self.create_timer(self._period, self._on_timer,
-                                        callback_group=MutuallyExclusiveCallbackGroup())
+        self._tick = threading.Event()           # set by the timer, taken by the control thread
+        self._running = True
+        self._timer = self.create_timer(self._period, self._tick.set)
+        self._control_thread = threading.Thread(target=self._control_loop, daemon=True,
+                                                name='mpc_control')
+        self._control_thread.start()
         self.get_logger().info(
             f'mpc_node running {cfg.mpc_mode} at {cfg.mpc_rate_hz:g} Hz; inputs: '
             + ', '.join(s.topic_name for s in self._inputs)
@@ -149,6 +154,14 @@ class MPCNode(Node):
                                'effective next cycle')
 
     # ------------------------------------------------------------------ control cycle
+    def _control_loop(self):
+        while True:
+            self._tick.wait()
+            self._tick.clear()
+            if not self._running:
+                return
+            self._on_timer()
+
     def _on_timer(self):
         try:
             self._control_cycle()
@@ -192,6 +205,8 @@ class MPCNode(Node):
     def stop_robot(self, timeout_s: float = 1.0):
         """Stop the control loop, publish one zero command, wait (bounded) for delivery."""
         self._timer.cancel()
+        self._running = False
+        self._tick.set()
         with self._halt_lock:
             self._halted = True
             self.publish_command(np.zeros(3))
@@ -259,7 +274,7 @@ def main(args=None):
         print(f'mpc_node: failed to start: {reason}', file=sys.stderr)
         rclpy.try_shutdown()
         sys.exit(1)
-    executor = MultiThreadedExecutor(num_threads=2)
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         executor.spin()
