@@ -95,7 +95,6 @@ class MPCNode(Node):
                 LaserScan, cfg.scan_topic, self._on_scan, qos_profile_sensor_data))
         self._period = 1.0 / cfg.mpc_rate_hz
         self._tick = threading.Event()           # set by the timer, taken by the control thread
-        self._running = True
         self._timer = self.create_timer(self._period, self._tick.set)
         self._control_thread = threading.Thread(target=self._control_loop, daemon=True,
                                                 name='mpc_control')
@@ -158,11 +157,11 @@ class MPCNode(Node):
         while True:
             self._tick.wait()
             self._tick.clear()
-            if not self._running:
+            if self._halted:
                 return
-            self._on_timer()
+            self._run_cycle()
 
-    def _on_timer(self):
+    def _run_cycle(self):
         try:
             self._control_cycle()
         except Exception as exc:   # never let the loop die: hold zero and say why
@@ -205,11 +204,10 @@ class MPCNode(Node):
     def stop_robot(self, timeout_s: float = 1.0):
         """Stop the control loop, publish one zero command, wait (bounded) for delivery."""
         self._timer.cancel()
-        self._running = False
-        self._tick.set()
         with self._halt_lock:
             self._halted = True
             self.publish_command(np.zeros(3))
+        self._tick.set()                         # wakes the control thread, which then exits
         self._cmd_pub.wait_for_all_acked(Duration(seconds=timeout_s))
 
     def _diagnostics(self, out) -> DiagnosticArray:
