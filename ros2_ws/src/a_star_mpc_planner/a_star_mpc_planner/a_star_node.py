@@ -20,19 +20,18 @@ import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 
 from .a_star import (a_star_node_parameter_groups, path_is_collision_free, plan_path,
                      points_near_path)
 from .costmap import Costmap
-from .ros_msgs import array_to_path, pointcloud2_to_xy, transform_points_2d, yaw_from_quaternion
+from .ros_msgs import (array_to_path, LATCHED_QOS, pointcloud2_to_xy, transform_points_2d,
+                       yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
 
 THROTTLE_S = 5.0
-_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 _LEVEL = {'PLANNED': DiagnosticStatus.OK, 'IDLE': DiagnosticStatus.OK,
           'WAITING': DiagnosticStatus.WARN, 'FAILED': DiagnosticStatus.ERROR}
 
@@ -56,11 +55,11 @@ class AStarNode(Node):
         self._status = {'state': 'IDLE', 'reason': 'no goal yet', 'plans': 0, 'failures': 0}
 
         self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
-        self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, _LATCHED)
+        self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, LATCHED_QOS)
         self._state_pub = self.create_publisher(String, cfg.state_topic, 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, cfg.diagnostics_topic, 10)
         self._inputs = [
-            self.create_subscription(OccupancyGrid, cfg.map_topic, self._on_map, _LATCHED),
+            self.create_subscription(OccupancyGrid, cfg.map_topic, self._on_map, LATCHED_QOS),
             self.create_subscription(Odometry, cfg.odom_topic, self._on_odom,
                                      qos_profile_sensor_data),
             self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, 10),

@@ -29,20 +29,18 @@ import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, String
 
 from .geometry import distance_to_polyline
 from .map_io import builtin_world_names, load_world, MapFormatError, resolve_world
-from .ros_msgs import path_to_array, pointcloud2_to_xy, quaternion_from_yaw
+from .ros_msgs import LATCHED_QOS, path_to_array, pointcloud2_to_xy, quaternion_from_yaw
 
 NODES = ('sim_node', 'a_star_node', 'mpc_node')
 EXIT_OK, EXIT_NO_GOAL, EXIT_COLLISION, EXIT_NO_START = 0, 1, 2, 3
 # Give up early when the planner has failed for this long without a success in between [s].
 PLANNER_FAILED_GIVE_UP_S = 10.0
-_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def default_params_file() -> str:
@@ -72,8 +70,8 @@ class Recorder(Node):
         self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
         self.create_subscription(Path, 'a_star/path', self._on_path, 10)
-        self.create_subscription(OccupancyGrid, 'map', self._on_map, _LATCHED)
-        self.create_subscription(OccupancyGrid, 'a_star/costmap', self._on_costmap, _LATCHED)
+        self.create_subscription(OccupancyGrid, 'map', self._on_map, LATCHED_QOS)
+        self.create_subscription(OccupancyGrid, 'a_star/costmap', self._on_costmap, LATCHED_QOS)
         self.create_subscription(PointCloud2, 'obstacles', self._on_cloud,
                                  qos_profile_sensor_data)
         self.create_subscription(DiagnosticArray, 'mpc/diagnostics', self._on_diag, 10)

@@ -25,22 +25,19 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Bool, ColorRGBA, Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .nav_logic import mpc_node_parameter_groups, MODES, Navigator, NavState
-from .ros_msgs import (array_to_path, laserscan_to_xy, path_to_array, pointcloud2_to_xy,
-                       yaw_from_quaternion)
+from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, path_to_array,
+                       pointcloud2_to_xy, yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
 
 WARN_PERIOD_S = 5.0          # throttle for repeated warnings
 MARKER_RANGE_M = 100.0       # obstacle slots farther than this are solver sentinels
-_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _guarded(callback):
@@ -88,7 +85,7 @@ class MPCNode(Node):
             self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, 10),
             self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
                                      qos_profile_sensor_data),
-            self.create_subscription(Bool, cfg.estop_topic, self._on_estop, _LATCHED),
+            self.create_subscription(Bool, cfg.estop_topic, self._on_estop, LATCHED_QOS),
         ]
         if cfg.scan_topic:
             self._inputs.append(self.create_subscription(

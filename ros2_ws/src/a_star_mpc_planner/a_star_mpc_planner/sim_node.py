@@ -17,17 +17,13 @@ import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, Header, String
 
 from .map_io import load_world, MapFormatError, resolve_world
-from .ros_msgs import quaternion_from_yaw, xy_to_pointcloud2
+from .ros_msgs import LATCHED_QOS, quaternion_from_yaw, xy_to_pointcloud2
 from .ros_params import ParameterError, ParameterRegistry
 from .simulator import sim_node_param_groups, Simulator
-
-_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class SimNode(Node):
@@ -47,7 +43,7 @@ class SimNode(Node):
         cmd_type = TwistStamped if cfg.use_twist_stamped else Twist
         self.create_subscription(cmd_type, cfg.cmd_vel_topic, self._on_cmd, 10)
         self._odom_pub = self.create_publisher(Odometry, cfg.odom_topic, 10)
-        self._map_pub = self.create_publisher(OccupancyGrid, cfg.map_topic, _LATCHED)
+        self._map_pub = self.create_publisher(OccupancyGrid, cfg.map_topic, LATCHED_QOS)
         self._cloud_pub = self.create_publisher(PointCloud2, cfg.obstacles_topic, 10)
         self._collision_pub = self.create_publisher(String, cfg.collision_topic, 10)
         self._clearance_pub = self.create_publisher(Float64, cfg.clearance_topic, 10)
