@@ -3,7 +3,10 @@
 # and exports the ROS environment. Safe to source twice.
 # shellcheck shell=bash
 REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-WS="$REPO_ROOT/ros2_ws"
+# The repository is the package; colcon's build/, install/ and log/ go to an ignored
+# dot-folder so that nothing (the linters, pytest) ever sees them in the package tree.
+WS="$REPO_ROOT/.colcon"
+INSTALL="$WS/install"
 VENV="${A_STAR_MPC_VENV:-$REPO_ROOT/.venv}"
 PYTHON="${PYTHON:-python3}"
 
@@ -36,18 +39,27 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export PYTHONUNBUFFERED=1
 
+# colcon on this repository with the build, install and log bases in $WS.
+ws_colcon() {
+  local verb="$1"; shift
+  local where=(--build-base "$WS/build" --install-base "$INSTALL" --paths "$REPO_ROOT")
+  [ "$verb" = test-result ] && where=(--test-result-base "$WS/build")
+  (cd "$REPO_ROOT" && colcon --log-base "$WS/log" "$verb" "${where[@]}" "$@")
+}
+
 build_ws() {
-  (cd "$WS" && colcon build --symlink-install --event-handlers console_cohesion- \
-      --cmake-args -DBUILD_TESTING=ON >/dev/null 2>"$WS/build.err" || { cat "$WS/build.err"; return 1; })
+  mkdir -p "$WS"
+  ws_colcon build --symlink-install --event-handlers console_cohesion- \
+      >/dev/null 2>"$WS/build.err" || { cat "$WS/build.err"; return 1; }
   # install/setup.bash is not 'set -u' safe
   set +u
   # shellcheck disable=SC1091
-  . "$WS/install/setup.bash"
+  . "$INSTALL/setup.bash"
   set -u
   # Compile the trackers' jit solvers for the default params into the on-disk cache, so
   # mpc_jit 'auto' finds them: once per machine (~1-2 min), then a 1-2 s no-op. A failure
   # (no C compiler, ...) only warns: 'auto' then runs the non-jit solvers.
-  local share="$WS/install/a_star_mpc_planner/share/a_star_mpc_planner" out
+  local share="$INSTALL/a_star_mpc_planner/share/a_star_mpc_planner" out
   if out="$(python -m a_star_mpc_planner.mpc_model \
       --params-file "$share/config/planner_params_default.yaml" 2>&1)"; then
     echo "[setup] ${out##*$'\n'}"

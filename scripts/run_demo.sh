@@ -8,4 +8,4 @@ set -euo pipefail
 . "$(dirname "$0")/env.sh"
 build_ws
 cd "$REPO_ROOT"
-exec "$WS/install/a_star_mpc_planner/lib/a_star_mpc_planner/demo" "$@"
+exec "$INSTALL/a_star_mpc_planner/lib/a_star_mpc_planner/demo" "$@"

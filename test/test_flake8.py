@@ -7,6 +7,7 @@ import os
 import ament_flake8
 from ament_flake8.main import main_with_errors
 import pytest
+from ros_test_utils import LINTED_PATHS
 
 
 def _serial_ament_config(tmp_path):
@@ -29,7 +30,8 @@ def _serial_ament_config(tmp_path):
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8(tmp_path):
-    rc, errors = main_with_errors(argv=['--config', _serial_ament_config(tmp_path)])
+    argv = ['--config', _serial_ament_config(tmp_path), *LINTED_PATHS]
+    rc, errors = main_with_errors(argv=argv)
     assert rc == 0, \
         'Found %d code style errors / warnings:\n' % len(errors) + \
         '\n'.join(errors)

@@ -15,7 +15,7 @@ def share(subdir, pattern='*'):
 setup(
     name=package_name,
     version='0.1.0',
-    packages=find_packages(exclude=['test', 'benchmarks']),
+    packages=find_packages(include=[package_name, package_name + '.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -3,6 +3,12 @@
 import numpy as np
 
 
+def wrap_angle(angle):
+    """Angle(s) wrapped to [-pi, pi); works on floats and numpy arrays."""
+    wrapped = np.mod(np.asarray(angle, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+    return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
+
+
 def distance_to_polyline(points, path) -> np.ndarray:
     """
     Distance from each point to the polyline ``path`` (K, 2).

@@ -18,6 +18,9 @@ from rclpy.executors import SingleThreadedExecutor
 
 PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_PARAMS = os.path.join(PACKAGE_DIR, 'config', 'planner_params_default.yaml')
+# What the linters check: the package's Python, never .venv/ or colcon's .colcon/.
+LINTED_PATHS = [os.path.join(PACKAGE_DIR, p) for p in (
+    'a_star_mpc_planner', 'test', 'benchmarks', 'launch', 'worlds', 'setup.py')]
 
 
 @contextmanager
