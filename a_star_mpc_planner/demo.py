@@ -17,6 +17,7 @@ import argparse
 import json
 import math
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -41,6 +42,9 @@ NODES = ('sim_node', 'a_star_node', 'mpc_node')
 EXIT_OK, EXIT_NO_GOAL, EXIT_COLLISION, EXIT_NO_START = 0, 1, 2, 3
 # Give up early when the planner has failed for this long without a success in between [s].
 PLANNER_FAILED_GIVE_UP_S = 10.0
+# ROS recommends domains 0-101; 0 is the default of every robot and `ros2` tool, so the
+# demo picks its own among 1-101 unless told (--domain): it must never drive a real robot.
+DEMO_DOMAINS = range(1, 102)
 
 
 def default_params_file() -> str:
@@ -332,10 +336,21 @@ def _parse_args(argv):
     parser.add_argument('--params-file', default=None)
     parser.add_argument('--output', default='demo_output')
     parser.add_argument('--no-plot', action='store_true')
+    parser.add_argument('--domain', type=int, default=None, choices=range(0, 233),
+                        metavar='ID', help='ROS_DOMAIN_ID of the demo (default: a random '
+                        'one in 1-101 other than the inherited ROS_DOMAIN_ID, so that a '
+                        'robot or map on the default domain is never reached)')
     args = parser.parse_args(argv)
     if args.goal is not None and len(args.goal) not in (2, 3):
         parser.error('--goal takes X Y or X Y YAW')
     return args
+
+
+def choose_domain(requested, inherited) -> int:
+    """Return ``requested``, else a random demo domain other than ``inherited``."""
+    if requested is not None:
+        return requested
+    return random.SystemRandom().choice([d for d in DEMO_DOMAINS if str(d) != inherited])
 
 
 def _spin_until(executor, predicate, timeout_s, on_tick=None):
@@ -362,8 +377,12 @@ def run(args) -> int:
     params = args.params_file or default_params_file()
     os.makedirs(args.output, exist_ok=True)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    # Set before rclpy.init and the node processes: all of them run in this domain.
+    domain = choose_domain(args.domain, os.environ.get('ROS_DOMAIN_ID'))
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
     print(f'demo: world {world.name!r}, mode {args.mode}, goal ({goal[0]:.2f}, '
-          f'{goal[1]:.2f}, {goal[2]:.2f}), params {params}')
+          f'{goal[1]:.2f}, {goal[2]:.2f}), params {params}, ROS_DOMAIN_ID {domain} '
+          f'(--domain to choose)')
     supervisor = Supervisor(params, os.path.abspath(world_path), args.mode,
                             os.path.join(args.output, 'logs'))
     context = rclpy.Context()

@@ -25,15 +25,25 @@ LINTED_PATHS = [os.path.join(PACKAGE_DIR, p) for p in (
 
 @contextmanager
 def ros_context():
-    """Yield an initialised rclpy context and its executor; shut both down on exit."""
+    """
+    Yield an initialised rclpy context and its executor; on exit destroy it all.
+
+    Add every node made in the context to the executor: on exit each one is destroyed
+    (rclpy's shutdown alone leaves nodes, and their latched publishers, alive in this
+    process for later tests to receive), then the context.
+    """
     context = rclpy.Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
     try:
         yield context, executor
     finally:
+        nodes = executor.get_nodes()
         executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
         rclpy.shutdown(context=context)
+        context.destroy()
 
 
 def spin_until(executor, predicate, timeout_s, step_s=0.02):

@@ -2,19 +2,53 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
+import threading
 
 from a_star_mpc_planner.demo import EXIT_NO_START
+from a_star_mpc_planner.ros_msgs import LATCHED_QOS
+from nav_msgs.msg import OccupancyGrid, Odometry
+import pytest
+import rclpy
+from ros_test_utils import ros_context
+from std_msgs.msg import Header
 
 
-def test_demo_reaches_the_goal_in_the_open_room(tmp_path):
+@pytest.fixture
+def decoy_robot():
+    """A latched 4 m x 4 m walled box on /map and a robot's /odom, in the inherited domain."""
+    with ros_context() as (context, executor):
+        node = rclpy.create_node('decoy_robot', context=context)
+        executor.add_node(node)
+        grid = OccupancyGrid(header=Header(frame_id='map'))
+        grid.info.resolution, grid.info.width, grid.info.height = 0.05, 80, 80
+        grid.info.origin.orientation.w = 1.0
+        grid.data = [100 if min(i % 80, i // 80) in (0, 79) or max(i % 80, i // 80) == 79
+                     else 0 for i in range(80 * 80)]
+        node.create_publisher(OccupancyGrid, 'map', LATCHED_QOS).publish(grid)
+        odom_pub = node.create_publisher(Odometry, 'odom', 10)
+        node.create_timer(0.05, lambda: odom_pub.publish(Odometry(
+            header=Header(frame_id='map'), child_frame_id='base_link')))
+        spinner = threading.Thread(target=executor.spin, daemon=True)
+        spinner.start()
+        yield int(os.environ['ROS_DOMAIN_ID'])
+        executor.shutdown()                  # ends spin(); then ros_context destroys it all
+        spinner.join(timeout=5.0)
+
+
+def test_demo_reaches_the_goal_in_the_open_room(tmp_path, decoy_robot):
     out = tmp_path / 'demo_output'
     # Held to a timeout: 60 s to start, 60 s to drive the 7.2 m diagonal (~17 s at 0.45 m/s).
+    # The decoy publishes its map and odometry in this process's domain throughout; the
+    # demo must not see them.
     proc = subprocess.run(
         [sys.executable, '-m', 'a_star_mpc_planner.demo', '--world', 'open_room',
          '--output', str(out), '--timeout', '60', '--startup-timeout', '60'],
         capture_output=True, text=True, timeout=170, env=dict(os.environ))
+    domain = re.search(r'ROS_DOMAIN_ID (\d+)', proc.stdout)
+    assert domain and int(domain.group(1)) != decoy_robot, proc.stdout[-2000:]
     logs = '\n'.join(f'--- {f}\n' + (out / 'logs' / f).read_text()[-2000:]
                      for f in sorted(os.listdir(out / 'logs'))) if (out / 'logs').is_dir() else ''
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:] + logs
