@@ -1,0 +1,581 @@
+"""
+Moving-obstacle tracker: lidar points to tracked, predicted discs (plain numpy/scipy, no ROS).
+
+Each scan (obstacle points in the fixed map/odom frame, plus a timestamp) goes through:
+
+1. Cleaning: non-finite rows are dropped; points on static map structure (a
+   :class:`StaticMapMask` or any callable ``points (M, 2) -> bool (M,)``) are kept for the
+   barrier but never tracked, so walls never become moving obstacles.
+2. Clustering: points closer than ``cluster_distance_m`` are connected (``cKDTree`` pairs
+   and connected components); clusters with fewer than ``min_cluster_points`` or wider than
+   ``max_cluster_radius_m`` are not tracked. A cluster gives a centre and an extent radius;
+   with the sensor position known, the centre is moved away from the sensor because a lidar
+   sees only the near side of a disc.
+3. Association: clusters are matched to the tracks' predicted positions
+   (``linear_sum_assignment`` on the distances) within a gate of ``gate_distance_m``
+   widened by the track's position uncertainty.
+4. Estimation: each track runs a constant-velocity Kalman filter, state ``[x, y, vx, vy]``,
+   white-noise acceleration process noise and position measurement noise. A cluster
+   partly hidden behind a nearer point (known only with the sensor position) keeps its
+   track alive without updating it. Unmatched clusters start tracks; a track unseen for
+   ``track_timeout_s`` is deleted; a track is confirmed after ``confirm_hits`` hits.
+   Track ids are never reused.
+5. Classification: a confirmed track is moving when its speed, less
+   ``moving_confidence_sigma`` standard deviations, exceeds ``moving_speed_mps``.
+
+:meth:`MovingObstacleTracker.update` returns the points that are not on a moving track
+(static structure and static clusters), for the existing point barrier.
+:meth:`MovingObstacleTracker.predict` gives each moving track's positions over a horizon
+with a radius inflated by its position uncertainty, and :func:`pack_obstacle_slots` packs
+them into a fixed number of NLP parameter slots.
+
+Bad input never raises: non-finite points are dropped, an empty scan only ages the tracks,
+a scan with a non-finite timestamp or the same timestamp as the last is ignored, a
+timestamp earlier than the last resets the tracker (as after a bag loop or a simulator
+restart) and the scan starts it afresh, and a long gap deletes the tracks by timeout.
+
+Run ``python -m a_star_mpc_planner.moving_obstacles`` for the per-scan update time.
+"""
+
+from dataclasses import dataclass
+import itertools
+import math
+from typing import Callable, List, Optional, Sequence, Tuple
+
+import numpy as np
+from scipy import ndimage
+from scipy.optimize import linear_sum_assignment
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from .config_fields import param
+
+# Far sentinel for unused obstacle slots, as mpc_model.SENTINEL_DISTANCE_M.
+SENTINEL_DISTANCE_M = 1.0e3
+
+StaticMask = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class MovingObstacleConfig:
+    """Clustering, tracking, moving/static classification and prediction of moving obstacles."""
+
+    static_margin_m: float = param(
+        0.15, 'A point this close to an occupied map cell is static structure [m]',
+        min=0.0, max=2.0)
+    cluster_distance_m: float = param(
+        0.3, 'Points closer than this belong to the same cluster [m]', min=0.01, max=2.0)
+    min_cluster_points: int = param(
+        3, 'Clusters with fewer points are not tracked (they stay barrier points)',
+        min=1, max=1000)
+    max_cluster_radius_m: float = param(
+        1.0, 'Clusters wider than this radius are not tracked (unmapped walls) [m]',
+        min=0.05, max=10.0)
+    near_side_offset: float = param(
+        math.pi / 4.0, 'Cluster centre moved away from the sensor by this times its half '
+        'width (a lidar sees a disc\'s near side; pi/4 for a disc; 0 = centroid)',
+        min=0.0, max=2.0)
+    min_radius_m: float = param(
+        0.1, 'Smallest extent radius of a tracked obstacle [m]', min=0.0, max=5.0)
+    radius_smoothing: float = param(
+        0.3, 'Weight of the newest cluster radius in a track\'s smoothed extent (1 = newest)',
+        min=0.01, max=1.0)
+    gate_distance_m: float = param(
+        0.6, 'A cluster farther than this (plus the uncertainty term) from a track\'s '
+        'predicted position cannot update it [m]', min=0.01, max=5.0)
+    gate_k_sigma: float = param(
+        2.0, 'Gate widening: this times the std dev of the predicted position, largest '
+        'direction (a track coasting through an occlusion keeps its id)', min=0.0, max=10.0)
+    max_gate_distance_m: float = param(
+        1.5, 'Cap on the widened gate [m]', min=0.01, max=10.0)
+    measurement_sigma_m: float = param(
+        0.05, 'Std dev of a cluster centre measurement [m]', min=1e-4, max=2.0)
+    accel_sigma_mps2: float = param(
+        0.5, 'Process noise: std dev of white-noise acceleration [m/s^2]', min=1e-3, max=20.0)
+    initial_speed_sigma_mps: float = param(
+        1.0, 'Std dev of a new track\'s velocity (it starts at zero) [m/s]',
+        min=0.01, max=10.0)
+    occlusion_gap_rad: float = param(
+        0.035, 'A cluster with a nearer point within this bearing of its edges is occluded: '
+        'it keeps its track alive but does not update it (about 2 beams of 360) [rad]',
+        min=0.0, max=0.5)
+    confirm_hits: int = param(
+        3, 'Scans with a matched cluster before a track is confirmed', min=1, max=100)
+    track_timeout_s: float = param(
+        0.5, 'A track unseen for longer than this is deleted [s]', min=0.01, max=10.0)
+    moving_speed_mps: float = param(
+        0.15, 'Speed a confirmed track must exceed (with confidence) to be moving [m/s]',
+        min=0.0, max=10.0)
+    moving_confidence_sigma: float = param(
+        1.0, 'Moving when speed - this * speed std dev > moving_speed_mps', min=0.0, max=10.0)
+    prediction_k_sigma: float = param(
+        2.0, 'Predicted radius = extent + this * sqrt(largest position covariance '
+        'eigenvalue)', min=0.0, max=10.0)
+    max_inflation_m: float = param(
+        0.5, 'Cap on the uncertainty added to a predicted radius [m]', min=0.0, max=10.0)
+
+
+class StaticMapMask:
+    """
+    Tell whether points lie on static map structure (within a margin of an occupied cell).
+
+    ``occupied`` is a bool (H, W) grid with row 0 at the bottom (the OccupancyGrid
+    convention); cell ``(row, col)`` spans ``origin + (col, row) * resolution`` onwards.
+    A point is static when its cell's centre is within ``margin_m`` of an occupied cell's
+    centre. Points off the grid or non-finite are not static.
+    """
+
+    def __init__(self, occupied: np.ndarray, origin_xy: Sequence[float], resolution: float,
+                 margin_m: float = 0.15):
+        occupied = np.asarray(occupied, dtype=bool)
+        if occupied.ndim != 2:
+            raise ValueError(f'occupied grid must be 2-D (H, W), got shape {occupied.shape}')
+        if not (math.isfinite(resolution) and resolution > 0.0):
+            raise ValueError(f'resolution must be finite and > 0, got {resolution!r}')
+        self.origin_xy = (float(origin_xy[0]), float(origin_xy[1]))
+        self.resolution = float(resolution)
+        if occupied.size == 0 or not occupied.any():
+            self.static = np.zeros(occupied.shape, dtype=bool)
+        else:
+            distance = ndimage.distance_transform_edt(~occupied, sampling=self.resolution)
+            self.static = distance <= margin_m
+
+    @classmethod
+    def from_occupancy(cls, data, origin_xy: Sequence[float], resolution: float,
+                       margin_m: float = 0.15, occupied_threshold: int = 65) -> 'StaticMapMask':
+        """Build the mask of an OccupancyGrid's (H, W) data (values >= threshold occupied)."""
+        grid = np.asarray(data)
+        return cls(grid >= occupied_threshold, origin_xy, resolution, margin_m)
+
+    def __call__(self, points_xy) -> np.ndarray:
+        """Tell for each point (M, 2) whether it lies on static structure."""
+        p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        with np.errstate(invalid='ignore'):
+            cols = np.floor((p[:, 0] - self.origin_xy[0]) / self.resolution)
+            rows = np.floor((p[:, 1] - self.origin_xy[1]) / self.resolution)
+        height, width = self.static.shape
+        on_grid = (np.isfinite(cols) & np.isfinite(rows) & (cols >= 0) & (cols < width)
+                   & (rows >= 0) & (rows < height))
+        out = np.zeros(len(p), dtype=bool)
+        out[on_grid] = self.static[rows[on_grid].astype(np.int64),
+                                   cols[on_grid].astype(np.int64)]
+        return out
+
+
+@dataclass
+class Cluster:
+    """A group of nearby points: estimated centre, extent radius and the point indices."""
+
+    centre: np.ndarray        # (2,)
+    radius: float
+    indices: np.ndarray       # (K,) into the points given to cluster_points
+    occluded: bool = False    # partly hidden behind a nearer point (see occluded_clusters)
+
+
+def cluster_points(points_xy: np.ndarray, distance_m: float, min_points: int = 1,
+                   sensor_xy: Optional[Sequence[float]] = None,
+                   near_side_offset: float = 0.0) -> List[Cluster]:
+    """
+    Group finite points (M, 2) into clusters of points linked by gaps below ``distance_m``.
+
+    Clusters with fewer than ``min_points`` are dropped. With ``sensor_xy``, a cluster's
+    centre is its centroid moved away from the sensor by ``near_side_offset`` times its half
+    width across the line of sight; its radius is the largest distance from that centre.
+    """
+    points = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    n = len(points)
+    if n == 0:
+        return []
+    pairs = cKDTree(points).query_pairs(distance_m, output_type='ndarray')
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    order = np.argsort(labels, kind='stable')
+    starts = np.flatnonzero(np.diff(labels[order], prepend=-1))
+    clusters = []
+    for indices in np.split(order, starts[1:]):
+        if len(indices) >= min_points:
+            centre, radius = _disc_of(points[indices], sensor_xy, near_side_offset)
+            clusters.append(Cluster(centre, radius, indices))
+    return clusters
+
+
+def occluded_clusters(clusters: Sequence[Cluster], points_xy: np.ndarray,
+                      sensor_xy: Sequence[float], gap_rad: float) -> np.ndarray:
+    """
+    Flag the clusters that nearer points may partly hide from the sensor.
+
+    A cluster's bearing span from ``sensor_xy`` is widened by ``gap_rad`` on each side; a
+    point in that span closer than the cluster's farthest point may hide part of it, so
+    its centre is unreliable. ``indices`` of the clusters refer to ``points_xy``; returns
+    a bool per cluster.
+    """
+    out = np.zeros(len(clusters), dtype=bool)
+    if not clusters:
+        return out
+    offset = np.asarray(points_xy, dtype=float) - np.asarray(sensor_xy, dtype=float)[:2]
+    ranges = np.hypot(offset[:, 0], offset[:, 1])
+    bearings = np.arctan2(offset[:, 1], offset[:, 0])
+    for i, cluster in enumerate(clusters):
+        mid = math.atan2(*(cluster.centre - np.asarray(sensor_xy, dtype=float)[:2])[::-1])
+        relative = np.angle(np.exp(1j * (bearings - mid)))
+        own = relative[cluster.indices]
+        candidates = ((relative >= own.min() - gap_rad) & (relative <= own.max() + gap_rad)
+                      & (ranges < ranges[cluster.indices].max()))
+        candidates[cluster.indices] = False
+        out[i] = bool(candidates.any())
+    return out
+
+
+def _disc_of(points: np.ndarray, sensor_xy, near_side_offset: float) -> Tuple[np.ndarray, float]:
+    """Estimate the centre and radius of a cluster seen from ``sensor_xy`` (None: centroid)."""
+    centre = points.mean(axis=0)
+    if sensor_xy is not None and near_side_offset > 0.0:
+        sight = centre - np.asarray(sensor_xy, dtype=float)[:2]
+        length = math.hypot(sight[0], sight[1])
+        if math.isfinite(length) and length > 1e-9:
+            sight /= length
+            across = (points - centre) @ np.array([-sight[1], sight[0]])
+            half_width = 0.5 * float(across.max() - across.min())
+            centre = centre + near_side_offset * half_width * sight
+    radius = float(np.sqrt(((points - centre) ** 2).sum(axis=1).max()))
+    return centre, radius
+
+
+@dataclass
+class Track:
+    """One tracked obstacle: Kalman state ``[x, y, vx, vy]``, covariance and bookkeeping."""
+
+    id: int
+    state: np.ndarray         # (4,) [x, y, vx, vy]
+    covariance: np.ndarray    # (4, 4)
+    radius: float             # smoothed extent [m]
+    first_seen_s: float
+    last_seen_s: float
+    hits: int = 1
+    confirmed: bool = False
+    moving: bool = False
+
+    @property
+    def position(self) -> np.ndarray:
+        """Estimated (x, y) [m]."""
+        return self.state[:2].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Estimated (vx, vy) [m/s]."""
+        return self.state[2:].copy()
+
+    @property
+    def speed(self) -> float:
+        """Estimated speed [m/s]."""
+        return float(math.hypot(self.state[2], self.state[3]))
+
+    @property
+    def speed_sigma(self) -> float:
+        """Std dev of the speed along the estimated direction (largest one when at rest)."""
+        velocity_cov = self.covariance[2:, 2:]
+        speed = self.speed
+        if speed < 1e-9:
+            return math.sqrt(max(float(np.linalg.eigvalsh(velocity_cov)[-1]), 0.0))
+        direction = self.state[2:] / speed
+        return math.sqrt(max(float(direction @ velocity_cov @ direction), 0.0))
+
+
+def _transition(dt: float) -> np.ndarray:
+    f = np.eye(4)
+    f[0, 2] = f[1, 3] = dt
+    return f
+
+
+def _process_noise(dt: float, accel_sigma: float) -> np.ndarray:
+    """Return the white-noise acceleration noise over ``dt``: q [[dt^3/3, dt^2/2], [., dt]]."""
+    q = accel_sigma * accel_sigma
+    per_axis = q * np.array([[dt ** 3 / 3.0, dt ** 2 / 2.0], [dt ** 2 / 2.0, dt]])
+    return np.kron(per_axis, np.eye(2))
+
+
+class MovingObstacleTracker:
+    """
+    Track obstacle clusters over scans; report moving ones and predict them over a horizon.
+
+    Feed every scan to :meth:`update`; read :attr:`tracks`, :meth:`moving_tracks` and
+    :meth:`predict`. A static mask (callable, e.g. :class:`StaticMapMask`) keeps map
+    structure out of the tracks; set it with ``static_mask=`` or :meth:`set_static_map`.
+    """
+
+    def __init__(self, config: Optional[MovingObstacleConfig] = None,
+                 static_mask: Optional[StaticMask] = None):
+        self.config = config or MovingObstacleConfig()
+        self.static_mask = static_mask
+        self.tracks: List[Track] = []
+        self.stamp_s: Optional[float] = None
+        self._ids = itertools.count()
+
+    def set_static_map(self, occupied: np.ndarray, origin_xy: Sequence[float],
+                       resolution: float) -> None:
+        """Use an occupancy grid (bool (H, W), row 0 at the bottom) as the static mask."""
+        self.static_mask = StaticMapMask(occupied, origin_xy, resolution,
+                                         self.config.static_margin_m)
+
+    def reset(self) -> None:
+        """Forget all tracks and the last timestamp (ids keep counting up)."""
+        self.tracks = []
+        self.stamp_s = None
+
+    def moving_tracks(self) -> List[Track]:
+        """Return the confirmed tracks classified as moving."""
+        return [t for t in self.tracks if t.moving]
+
+    def update(self, points_xy, stamp_s: float,
+               sensor_xy: Optional[Sequence[float]] = None) -> np.ndarray:
+        """
+        Process one scan of obstacle points (M, 2) taken at ``stamp_s`` [s].
+
+        ``sensor_xy`` (the lidar's position, same frame) improves the cluster centres.
+        Return the finite points not on a moving track (K, 2), for the point barrier.
+        """
+        points = _finite_points(points_xy)
+        stamp = float(stamp_s) if _is_number(stamp_s) else math.nan
+        if not math.isfinite(stamp) or (self.stamp_s is not None and stamp == self.stamp_s):
+            return self._points_off_moving_tracks(points)
+        if self.stamp_s is not None and stamp < self.stamp_s:
+            self.reset()
+        if sensor_xy is not None:
+            sensor_xy = np.asarray(sensor_xy, dtype=float).reshape(-1)[:2]
+            if sensor_xy.size < 2 or not np.all(np.isfinite(sensor_xy)):
+                sensor_xy = None
+        if self.stamp_s is not None:
+            self._predict_tracks(stamp - self.stamp_s)
+        self.stamp_s = stamp
+        self.tracks = [t for t in self.tracks
+                       if stamp - t.last_seen_s <= self.config.track_timeout_s]
+        clusters = self._clusters(points, sensor_xy)
+        matched = self._associate(clusters)
+        for track_index, cluster_index in matched:
+            self._correct(self.tracks[track_index], clusters[cluster_index], stamp)
+        unmatched = set(range(len(clusters))) - {c for _, c in matched}
+        for cluster_index in sorted(unmatched):
+            self.tracks.append(self._new_track(clusters[cluster_index], stamp))
+        for track in self.tracks:
+            self._classify(track)
+        on_moving = np.zeros(len(points), dtype=bool)
+        for track_index, cluster_index in matched:
+            if self.tracks[track_index].moving:
+                on_moving[clusters[cluster_index].indices] = True
+        return points[~on_moving]
+
+    def predict(self, n_steps: int, dt: float, stamp_s: Optional[float] = None) -> np.ndarray:
+        """
+        Predict the moving tracks over ``n_steps`` stages of ``dt`` [s]: (n, N+1, 3) [x, y, r].
+
+        Stage 0 is the last scan's time, or ``stamp_s`` when it is later. Positions follow
+        each track's constant velocity; the radius is the extent plus ``prediction_k_sigma``
+        times the root of the largest eigenvalue of the predicted position covariance, the
+        addition capped at ``max_inflation_m`` and made non-decreasing over the stages.
+        """
+        n_steps = int(n_steps)
+        if n_steps < 0 or not (math.isfinite(dt) and dt >= 0.0):
+            raise ValueError(f'need n_steps >= 0 and a finite dt >= 0, got {n_steps}, {dt}')
+        moving = self.moving_tracks()
+        out = np.zeros((len(moving), n_steps + 1, 3))
+        if not moving:
+            return out
+        lead = 0.0
+        if stamp_s is not None and _is_number(stamp_s) and math.isfinite(stamp_s):
+            lead = max(0.0, float(stamp_s) - self.stamp_s)
+        cfg = self.config
+        t = lead + dt * np.arange(n_steps + 1)
+        q = cfg.accel_sigma_mps2 ** 2
+        for i, track in enumerate(moving):
+            p, v = track.state[:2], track.state[2:]
+            out[i, :, :2] = p + t[:, None] * v
+            cov = track.covariance
+            cross = cov[:2, 2:] + cov[2:, :2]
+            pos_cov = (cov[:2, :2] + t[:, None, None] * cross
+                       + (t ** 2)[:, None, None] * cov[2:, 2:]
+                       + (q * t ** 3 / 3.0)[:, None, None] * np.eye(2))
+            a, b, c = pos_cov[:, 0, 0], pos_cov[:, 0, 1], pos_cov[:, 1, 1]
+            largest = 0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b)
+            inflation = np.minimum(cfg.prediction_k_sigma * np.sqrt(np.maximum(largest, 0.0)),
+                                   cfg.max_inflation_m)
+            out[i, :, 2] = track.radius + np.maximum.accumulate(inflation)
+        return out
+
+    # -- steps of update ------------------------------------------------------------------
+    def _trackable(self, points: np.ndarray) -> np.ndarray:
+        """Tell for each point whether it is off static structure."""
+        if self.static_mask is None or len(points) == 0:
+            return np.ones(len(points), dtype=bool)
+        return ~np.asarray(self.static_mask(points), dtype=bool).reshape(len(points))
+
+    def _clusters(self, points: np.ndarray, sensor_xy) -> List[Cluster]:
+        """Cluster the points off static structure; indices refer to ``points``."""
+        cfg = self.config
+        trackable = np.flatnonzero(self._trackable(points))
+        clusters = cluster_points(points[trackable], cfg.cluster_distance_m,
+                                  cfg.min_cluster_points, sensor_xy, cfg.near_side_offset)
+        clusters = [c for c in clusters if c.radius <= cfg.max_cluster_radius_m]
+        for cluster in clusters:
+            cluster.indices = trackable[cluster.indices]
+        if sensor_xy is not None:
+            hidden = occluded_clusters(clusters, points, sensor_xy, cfg.occlusion_gap_rad)
+            for cluster, occluded in zip(clusters, hidden):
+                cluster.occluded = bool(occluded)
+        return clusters
+
+    def _predict_tracks(self, dt: float) -> None:
+        f = _transition(dt)
+        q = _process_noise(dt, self.config.accel_sigma_mps2)
+        for track in self.tracks:
+            track.state = f @ track.state
+            track.covariance = f @ track.covariance @ f.T + q
+
+    def _associate(self, clusters: List[Cluster]) -> List[Tuple[int, int]]:
+        """Match tracks to clusters: (track, cluster) index pairs, least total distance in gate."""
+        if not self.tracks or not clusters:
+            return []
+        predicted = np.array([t.state[:2] for t in self.tracks])
+        centres = np.array([c.centre for c in clusters])
+        distance = np.hypot(*(predicted[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
+        cfg = self.config
+        sigma = np.sqrt([max(float(np.linalg.eigvalsh(t.covariance[:2, :2])[-1]), 0.0)
+                         for t in self.tracks])
+        gate = np.minimum(cfg.gate_distance_m + cfg.gate_k_sigma * sigma,
+                          cfg.max_gate_distance_m)[:, None]
+        inside = distance <= gate
+        rows, cols = linear_sum_assignment(np.where(inside, distance, 1e6))
+        keep = inside[rows, cols]
+        return list(zip(rows[keep].tolist(), cols[keep].tolist()))
+
+    def _correct(self, track: Track, cluster: Cluster, stamp: float) -> None:
+        """Kalman-update ``track`` with the cluster centre (an occluded one keeps it alive)."""
+        track.last_seen_s = stamp
+        if cluster.occluded:
+            return
+        cov = track.covariance
+        innovation_cov = cov[:2, :2] + self.config.measurement_sigma_m ** 2 * np.eye(2)
+        gain = np.linalg.solve(innovation_cov, cov[:2, :]).T          # P H^T S^-1, (4, 2)
+        track.state = track.state + gain @ (cluster.centre - track.state[:2])
+        cov = cov - gain @ cov[:2, :]
+        track.covariance = 0.5 * (cov + cov.T)
+        w = self.config.radius_smoothing
+        track.radius = max(self.config.min_radius_m,
+                           (1.0 - w) * track.radius + w * cluster.radius)
+        track.hits += 1
+        track.confirmed = track.confirmed or track.hits >= self.config.confirm_hits
+
+    def _new_track(self, cluster: Cluster, stamp: float) -> Track:
+        cfg = self.config
+        covariance = np.diag([cfg.measurement_sigma_m ** 2] * 2
+                             + [cfg.initial_speed_sigma_mps ** 2] * 2)
+        return Track(id=next(self._ids), state=np.r_[cluster.centre, 0.0, 0.0],
+                     covariance=covariance, radius=max(cfg.min_radius_m, cluster.radius),
+                     first_seen_s=stamp, last_seen_s=stamp,
+                     confirmed=cfg.confirm_hits <= 1)
+
+    def _classify(self, track: Track) -> None:
+        cfg = self.config
+        confident_speed = track.speed - cfg.moving_confidence_sigma * track.speed_sigma
+        track.moving = track.confirmed and confident_speed > cfg.moving_speed_mps
+
+    def _points_off_moving_tracks(self, points: np.ndarray) -> np.ndarray:
+        """Return the points not in a cluster near a moving track (for an ignored scan)."""
+        moving = self.moving_tracks()
+        if not moving or len(points) == 0:
+            return points
+        on_moving = np.zeros(len(points), dtype=bool)
+        for cluster in self._clusters(points, None):
+            if any(math.hypot(*(cluster.centre - t.state[:2])) <= self.config.gate_distance_m
+                   for t in moving):
+                on_moving[cluster.indices] = True
+        return points[~on_moving]
+
+
+def pack_obstacle_slots(predictions: np.ndarray, slots: int,
+                        robot_xy: Sequence[float] = (0.0, 0.0)) -> Tuple[np.ndarray, int]:
+    """
+    Pack predictions (n, N+1, 3) into ``slots`` fixed slots: (slots, N+1, 3) and the count used.
+
+    When there are more tracks than slots, those coming closest to ``robot_xy`` (least
+    distance minus radius over the horizon) are kept. Unused slots hold a far sentinel,
+    ``SENTINEL_DISTANCE_M`` from the robot in x and y with radius 0.
+    """
+    predictions = np.asarray(predictions, dtype=float)
+    stages = predictions.shape[1] if predictions.ndim == 3 else 1
+    robot = np.asarray(robot_xy, dtype=float).reshape(-1)[:2]
+    out = np.zeros((slots, stages, 3))
+    out[:, :, :2] = robot + SENTINEL_DISTANCE_M
+    if predictions.ndim != 3 or len(predictions) == 0 or slots == 0:
+        return out, 0
+    gap = (np.hypot(predictions[..., 0] - robot[0], predictions[..., 1] - robot[1])
+           - predictions[..., 2]).min(axis=1)
+    chosen = np.argsort(gap, kind='stable')[:slots]
+    out[:len(chosen)] = predictions[chosen]
+    return out, len(chosen)
+
+
+def _finite_points(points_xy) -> np.ndarray:
+    """Return the finite rows of (M, >=2) points as (K, 2) floats (empty if unusable)."""
+    try:
+        p = np.asarray(points_xy, dtype=float)
+    except (TypeError, ValueError):
+        return np.zeros((0, 2))
+    if p.ndim == 1 and p.size % 2 == 0:
+        p = p.reshape(-1, 2)
+    if p.ndim != 2 or p.shape[1] < 2:
+        return np.zeros((0, 2))
+    p = p[:, :2]
+    return p[np.isfinite(p).all(axis=1)]
+
+
+def _is_number(value) -> bool:
+    try:
+        float(value)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _benchmark(scans: int = 300, beams: int = 360) -> Tuple[float, float]:
+    """Time update() and predict(50, 0.1) on 3 people walking in a mapped room; mean ms each."""
+    import time
+    room, resolution = 8.0, 0.05
+    cells = int(room / resolution)
+    occupied = np.zeros((cells, cells), dtype=bool)
+    occupied[[0, -1], :] = occupied[:, [0, -1]] = True
+    tracker = MovingObstacleTracker()
+    tracker.set_static_map(occupied, (0.0, 0.0), resolution)
+    sensor = np.array([4.0, 4.0])
+    angles = np.linspace(-math.pi, math.pi, beams, endpoint=False)
+    directions = np.column_stack([np.cos(angles), np.sin(angles)])
+    inner = room - resolution
+    with np.errstate(divide='ignore'):
+        to_walls = np.min(np.abs(np.where(directions > 0, inner - sensor, resolution - sensor)
+                                 / directions), axis=1)
+    starts = np.array([[2.0, 1.5], [6.0, 2.0], [1.5, 6.0]])
+    velocities = np.array([[0.8, 0.3], [-0.5, 0.6], [0.6, -0.7]])
+    update_s = predict_s = 0.0
+    for k in range(scans):
+        walked = 4.0 - abs(0.1 * k % 8.0 - 4.0)            # there and back, 4 s each way
+        ranges = to_walls.copy()
+        for centre in starts + velocities * walked:
+            oc = sensor - centre
+            b = directions @ oc
+            disc = b * b - (oc @ oc - 0.25 ** 2)
+            hit = -b - np.sqrt(np.maximum(disc, 0.0))
+            ranges = np.where((disc >= 0.0) & (hit > 0.0), np.minimum(ranges, hit), ranges)
+        points = sensor + directions * ranges[:, None]
+        start = time.perf_counter()
+        tracker.update(points, 0.1 * k, sensor_xy=sensor)
+        middle = time.perf_counter()
+        tracker.predict(50, 0.1)
+        update_s += middle - start
+        predict_s += time.perf_counter() - middle
+    return 1e3 * update_s / scans, 1e3 * predict_s / scans
+
+
+if __name__ == '__main__':
+    update_ms, predict_ms = _benchmark()
+    print(f'360-beam scans, 3 people: update {update_ms:.3f} ms per scan, '
+          f'predict(N=50) {predict_ms:.3f} ms')

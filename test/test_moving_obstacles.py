@@ -1,0 +1,259 @@
+"""Moving-obstacle tracker: crossing people, walls and boxes, prediction, bad input."""
+
+import math
+
+from a_star_mpc_planner.map_io import ObstacleSpec, occupancy_from_rectangles, World
+from a_star_mpc_planner.moving_obstacles import (
+    cluster_points, MovingObstacleConfig, MovingObstacleTracker, pack_obstacle_slots,
+    SENTINEL_DISTANCE_M, StaticMapMask)
+from a_star_mpc_planner.simulator import SimConfig, Simulator
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+
+SCAN_DT = 0.1
+
+
+def simulated_world(obstacles, rectangles=(), size=(10.0, 8.0), start=(2.0, 4.0, 0.0),
+                    lidar_noise=0.0):
+    """Build a simulator with a 360-beam lidar in a walled room with disc obstacles."""
+    occupancy = occupancy_from_rectangles(size, 0.05, rectangles)
+    world = World('test', occupancy, start, start, obstacles=list(obstacles))
+    return Simulator(SimConfig(physics_dt=0.01, lidar_noise=lidar_noise), world=world)
+
+
+def mask_of(sim):
+    return StaticMapMask(sim.map.occupied_mask(), sim.map.origin_xy, sim.map.resolution,
+                         MovingObstacleConfig().static_margin_m)
+
+
+def run_scans(sim, tracker, duration_s, command=(0.0, 0.0, 0.0), every_scan=None):
+    """Scan at 10 Hz from t = 0 to ``duration_s`` inclusive, updating the tracker."""
+    sim.set_command(*command)
+    for k in range(int(round(duration_s / SCAN_DT)) + 1):
+        if k:
+            sim.step(SCAN_DT)
+        static_points = tracker.update(sim.scan().hits_xy, sim.time_s, sensor_xy=sim.state[:2])
+        if every_scan is not None:
+            every_scan(static_points)
+
+
+def nearest_track(tracker, xy):
+    return min(tracker.tracks, key=lambda t: math.hypot(*(t.position - np.asarray(xy))))
+
+
+@pytest.mark.parametrize('lidar_noise', [0.0, 0.01])
+def test_crossing_people_velocities_and_ids(lidar_noise):
+    # A moves +y at x = 4.0, B moves -y at x = 4.7; both cross the robot's line y = 4 at
+    # t = 0.5 s, where A hides B from the robot at (2, 4).
+    speed = 0.8
+    a = ObstacleSpec(0.25, np.array([[4.0, 3.6], [4.0, 7.0]]), speed=speed)
+    b = ObstacleSpec(0.25, np.array([[4.7, 4.4], [4.7, 1.0]]), speed=speed)
+    sim = simulated_world([a, b], lidar_noise=lidar_noise)
+    tracker = MovingObstacleTracker(static_mask=mask_of(sim))
+    ids_seen = []
+
+    def record_ids(_):
+        if sim.time_s > 0.35:      # confirmed by then
+            ids_seen.append((nearest_track(tracker, sim.obstacles[0].xy).id,
+                             nearest_track(tracker, sim.obstacles[1].xy).id))
+
+    run_scans(sim, tracker, 1.0, every_scan=record_ids)
+    track_a = nearest_track(tracker, sim.obstacles[0].xy)
+    track_b = nearest_track(tracker, sim.obstacles[1].xy)
+    np.testing.assert_allclose(track_a.velocity, [0.0, speed], atol=0.1)
+    np.testing.assert_allclose(track_b.velocity, [0.0, -speed], atol=0.1)
+    assert track_a.moving and track_b.moving
+    assert {t.id for t in tracker.moving_tracks()} == {track_a.id, track_b.id}
+    assert track_a.id != track_b.id
+    assert set(ids_seen) == {(track_a.id, track_b.id)}   # same ids before and after crossing
+    # Walls are on the mask: the only tracks are the two people.
+    assert len(tracker.tracks) == 2
+
+
+def test_moving_track_points_leave_the_barrier_points():
+    person = ObstacleSpec(0.25, np.array([[4.0, 2.5], [4.0, 7.0]]), speed=0.8)
+    sim = simulated_world([person])
+    tracker = MovingObstacleTracker(static_mask=mask_of(sim))
+    kept = []
+    run_scans(sim, tracker, 1.0, every_scan=kept.append)
+    hits = sim.scan().hits_xy
+    on_person = np.hypot(*(hits - sim.obstacles[0].xy).T) < 0.3
+    assert on_person.sum() >= 3
+    # After the last scan: walls kept, the person's points removed.
+    assert not np.any(np.hypot(*(kept[-1] - sim.obstacles[0].xy).T) < 0.3)
+    assert len(kept[-1]) == (~on_person).sum()
+
+
+def test_wall_on_static_mask_gives_no_track_while_driving_past():
+    # A short wall (pillar) on the map; the robot drives past it, so its visible side
+    # changes; with the mask no track is ever made.
+    sim = simulated_world([], rectangles=[(4.0, 5.0, 4.6, 5.2)], start=(2.0, 4.0, 0.0))
+    tracker = MovingObstacleTracker(static_mask=mask_of(sim))
+    run_scans(sim, tracker, 3.0, command=(0.5, 0.0, 0.0),
+              every_scan=lambda _: tracker.tracks and pytest.fail('a wall was tracked'))
+    assert tracker.moving_tracks() == []
+
+
+def test_unmapped_static_box_is_tracked_but_not_moving():
+    # The box is in the scans but not on the map given to the mask.
+    sim = simulated_world([], rectangles=[(4.0, 5.0, 4.4, 5.4)])
+    empty_room = occupancy_from_rectangles((10.0, 8.0), 0.05, [])
+    mask = StaticMapMask(empty_room.occupied_mask(), (0.0, 0.0), 0.05)
+    tracker = MovingObstacleTracker(static_mask=mask)
+    moving_seen = []
+    run_scans(sim, tracker, 3.0, command=(0.2, 0.0, 0.0),
+              every_scan=lambda _: moving_seen.extend(tracker.moving_tracks()))
+    assert moving_seen == []
+    box = nearest_track(tracker, (4.2, 5.2))
+    assert box.confirmed and not box.moving and box.speed < 0.1
+
+
+def test_static_map_mask_margin_and_off_map_points():
+    occupied = np.zeros((20, 20), dtype=bool)
+    occupied[10, :] = True                                 # wall at y in [1.0, 1.1)
+    mask = StaticMapMask(occupied, (0.0, 0.0), 0.1, margin_m=0.15)
+    points = [[0.5, 1.05], [0.5, 1.15], [0.5, 1.3], [5.0, 1.05], [np.nan, 1.05]]
+    assert mask(points).tolist() == [True, True, False, False, False]
+
+
+def test_clusters_split_by_gap_and_drop_small_ones():
+    line = np.column_stack([np.arange(0.0, 0.5, 0.05), np.zeros(10)])
+    points = np.vstack([line, line + [2.0, 0.0], [[5.0, 5.0]]])
+    clusters = cluster_points(points, distance_m=0.2, min_points=3)
+    assert sorted(len(c.indices) for c in clusters) == [10, 10]
+    np.testing.assert_allclose(sorted(c.centre[0] for c in clusters), [0.225, 2.225])
+
+
+def test_near_side_points_give_the_disc_centre():
+    # Points a lidar at the origin sees on a disc of radius 0.3 at (3, 0).
+    centre, radius = np.array([3.0, 0.0]), 0.3
+    sim_rays = np.linspace(-0.2, 0.2, 401)
+    directions = np.column_stack([np.cos(sim_rays), np.sin(sim_rays)])
+    b = directions @ -centre
+    disc = b * b - (centre @ centre - radius ** 2)
+    ok = disc >= 0
+    points = directions[ok] * (-b[ok] - np.sqrt(disc[ok]))[:, None]
+    (cluster,) = cluster_points(points, 0.2, 3, sensor_xy=(0.0, 0.0),
+                                near_side_offset=math.pi / 4)
+    np.testing.assert_allclose(cluster.centre, centre, atol=0.02)
+    assert cluster.radius == pytest.approx(radius, abs=0.03)
+
+
+def disc_scan(centre, radius=0.25, sensor=(0.0, 0.0), rays=720):
+    """Near-side points of a disc seen from ``sensor``."""
+    angles = np.linspace(-math.pi, math.pi, rays, endpoint=False)
+    directions = np.column_stack([np.cos(angles), np.sin(angles)])
+    oc = np.asarray(sensor) - np.asarray(centre)
+    b = directions @ oc
+    disc = b * b - (oc @ oc - radius ** 2)
+    ok = disc >= 0
+    return np.asarray(sensor) + directions[ok] * (-b[ok] - np.sqrt(disc[ok]))[:, None]
+
+
+def constant_velocity_tracker(velocity=(0.5, -0.3), scans=15):
+    tracker = MovingObstacleTracker()
+    for k in range(scans):
+        centre = np.array([3.0, 1.0]) + np.asarray(velocity) * SCAN_DT * k
+        tracker.update(disc_scan(centre), SCAN_DT * k, sensor_xy=(0.0, 0.0))
+    return tracker
+
+
+def test_prediction_follows_constant_velocity_with_growing_radius():
+    tracker = constant_velocity_tracker()
+    (track,) = tracker.moving_tracks()
+    n, dt = 20, 0.1
+    predicted = tracker.predict(n, dt)
+    assert predicted.shape == (1, n + 1, 3)
+    k = np.arange(n + 1)[:, None]
+    np.testing.assert_allclose(predicted[0, :, :2], track.position + track.velocity * k * dt)
+    np.testing.assert_allclose(track.velocity, [0.5, -0.3], atol=0.05)
+    radii = predicted[0, :, 2]
+    assert np.all(np.diff(radii) >= 0.0) and radii[-1] > radii[0]
+    assert radii[0] >= track.radius
+    cfg = tracker.config
+    assert radii.max() <= track.radius + cfg.max_inflation_m + 1e-12
+
+
+def test_prediction_from_a_later_stamp_starts_ahead():
+    tracker = constant_velocity_tracker()
+    (track,) = tracker.moving_tracks()
+    later = tracker.predict(5, 0.1, stamp_s=tracker.stamp_s + 0.25)
+    np.testing.assert_allclose(later[0, 0, :2], track.position + 0.25 * track.velocity)
+
+
+def test_pack_slots_keeps_nearest_and_fills_far_sentinels():
+    tracker = constant_velocity_tracker()
+    predicted = tracker.predict(10, 0.1)
+    packed, used = pack_obstacle_slots(predicted, slots=3, robot_xy=(1.0, 2.0))
+    assert packed.shape == (3, 11, 3) and used == 1
+    np.testing.assert_array_equal(packed[0], predicted[0])
+    np.testing.assert_array_equal(packed[1:, :, 0], 1.0 + SENTINEL_DISTANCE_M)
+    np.testing.assert_array_equal(packed[1:, :, 1], 2.0 + SENTINEL_DISTANCE_M)
+    assert np.all(packed[1:, :, 2] == 0.0)
+    far = predicted + [10.0, 0.0, 0.0]
+    packed, used = pack_obstacle_slots(np.concatenate([far, predicted]), 1)
+    assert used == 1
+    np.testing.assert_array_equal(packed[0], predicted[0])
+    empty, used = pack_obstacle_slots(tracker.predict(0, 0.1)[:0], 2)
+    assert empty.shape == (2, 1, 3) and used == 0
+
+
+def test_unseen_track_times_out_and_ids_are_not_reused():
+    tracker = constant_velocity_tracker()
+    old_id = tracker.tracks[0].id
+    tracker.update(np.zeros((0, 2)), tracker.stamp_s + 1.0)
+    assert tracker.tracks == []
+    tracker.update(disc_scan((3.0, 1.0)), tracker.stamp_s + 0.1)
+    assert [t.id for t in tracker.tracks] == [old_id + 1]
+
+
+def test_nan_empty_and_malformed_scans_do_not_raise():
+    tracker = constant_velocity_tracker()
+    stamp = tracker.stamp_s
+    points = disc_scan((3.0 + 0.5 * SCAN_DT * 15, 1.0 - 0.3 * SCAN_DT * 15))
+    with_nans = np.vstack([points, [[np.nan, 1.0], [np.inf, -np.inf]]])
+    kept = tracker.update(with_nans, stamp + 0.1, sensor_xy=(0.0, 0.0))
+    assert np.all(np.isfinite(kept))
+    assert len(tracker.moving_tracks()) == 1
+    for bad in (np.zeros((0, 2)), [], None, np.full((5, 2), np.nan), 'scan', [[1.0]],
+                np.zeros((4, 3))):
+        out = tracker.update(bad, stamp + 0.2)
+        assert out.ndim == 2 and out.shape[1] == 2
+    tracker.update(points, math.nan)
+    tracker.update(points, None)
+    assert len(tracker.tracks) == 1
+
+
+def test_repeated_stamp_is_ignored_and_backwards_time_resets():
+    tracker = constant_velocity_tracker()
+    before = [(t.id, t.state.copy()) for t in tracker.tracks]
+    tracker.update(disc_scan((5.0, 5.0)), tracker.stamp_s)          # same stamp: ignored
+    assert [(t.id, t.state.tolist()) for t in tracker.tracks] == \
+        [(i, s.tolist()) for i, s in before]
+    tracker.update(disc_scan((3.0, 1.0)), 0.05)                      # backwards: reset
+    assert tracker.stamp_s == 0.05
+    assert len(tracker.tracks) == 1 and tracker.tracks[0].id > before[0][0]
+    assert tracker.moving_tracks() == []
+
+
+def test_huge_time_gap_deletes_tracks_instead_of_extrapolating():
+    tracker = constant_velocity_tracker()
+    tracker.update(disc_scan((3.0, 1.0)), tracker.stamp_s + 1e9)
+    assert len(tracker.tracks) == 1 and tracker.tracks[0].hits == 1
+    assert np.all(np.isfinite(tracker.tracks[0].state))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True, width=32),
+                          st.lists(st.one_of(st.floats(-20, 20, width=32), st.just(math.nan)),
+                                   min_size=0, max_size=60)),
+                min_size=1, max_size=8))
+def test_arbitrary_scans_never_raise_and_predict_finite(scans):
+    tracker = MovingObstacleTracker()
+    for stamp, coords in scans:
+        points = np.array(coords[:len(coords) // 2 * 2], dtype=float).reshape(-1, 2)
+        kept = tracker.update(points, stamp)
+        assert kept.ndim == 2 and kept.shape[1] == 2 and np.all(np.isfinite(kept))
+    predicted = tracker.predict(10, 0.1)
+    assert predicted.shape[1:] == (11, 3) and np.all(np.isfinite(predicted))
