@@ -18,7 +18,7 @@ from std_msgs.msg import Header
 
 @pytest.fixture
 def decoy_robot():
-    """A latched 4 m x 4 m walled box on /map and a robot's /odom, in the inherited domain."""
+    """Publish a latched 4 m x 4 m box on /map and a robot's /odom in the inherited domain."""
     with ros_context() as (context, executor):
         node = rclpy.create_node('decoy_robot', context=context)
         executor.add_node(node)
