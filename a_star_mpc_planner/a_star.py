@@ -37,6 +37,7 @@ from scipy.spatial import cKDTree
 
 from .config_fields import param, param_specs
 from .costmap import Costmap, CostmapConfig
+from .geometry import arc_lengths, points_at_arc_length
 
 SQRT2 = math.sqrt(2.0)
 # 8-connected moves (d_row, d_col): 4 straight, then 4 diagonal.
@@ -352,12 +353,11 @@ def _polyline_cost(lethal, cost, uv):
 
 def _resample(path: np.ndarray, spacing: float) -> np.ndarray:
     """Points along ``path`` at equal arc-length steps of at most ``spacing``."""
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    s = arc_lengths(path)
     if s[-1] <= 0.0:
         return path[:1].copy()
     stations = np.linspace(0.0, s[-1], int(math.ceil(s[-1] / spacing)) + 1)
-    return np.column_stack([np.interp(stations, s, path[:, 0]),
-                            np.interp(stations, s, path[:, 1])])
+    return points_at_arc_length(path, stations, s)
 
 
 def _resample_keeping_vertices(path: np.ndarray, spacing: float) -> np.ndarray:

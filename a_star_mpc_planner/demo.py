@@ -36,6 +36,7 @@ from std_msgs.msg import Float64, String
 from .geometry import distance_to_polyline
 from .map_io import builtin_world_names, load_world, MapFormatError, resolve_world
 from .ros_msgs import LATCHED_QOS, path_to_array, pointcloud2_to_xy, quaternion_from_yaw
+from .trackers.registry import MODES
 
 NODES = ('sim_node', 'a_star_node', 'mpc_node')
 EXIT_OK, EXIT_NO_GOAL, EXIT_COLLISION, EXIT_NO_START = 0, 1, 2, 3
@@ -323,7 +324,7 @@ def _parse_args(argv):
     parser.add_argument('--world', default='open_room',
                         help=f'built-in world ({", ".join(builtin_world_names())}) '
                              'or a *.world.yaml path')
-    parser.add_argument('--mode', default='contouring', choices=('contouring', 'tracking'))
+    parser.add_argument('--mode', default='contouring', choices=MODES)
     parser.add_argument('--goal', nargs='+', type=float, metavar='X Y [YAW]',
                         help="goal in the map frame (default: the world's)")
     parser.add_argument('--timeout', type=float, default=120.0,

@@ -9,6 +9,23 @@ def wrap_angle(angle):
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 
 
+def arc_lengths(path) -> np.ndarray:
+    """Cumulative arc length (K,) at each vertex of the polyline ``path`` (K, 2+)."""
+    steps = np.diff(np.asarray(path, dtype=float)[:, :2], axis=0)
+    return np.concatenate([[0.0], np.cumsum(np.hypot(steps[:, 0], steps[:, 1]))])
+
+
+def points_at_arc_length(path, s, arc=None) -> np.ndarray:
+    """
+    Points (..., 2) of the polyline ``path`` at arc lengths ``s`` (clamped to its ends).
+
+    ``arc``: the path's :func:`arc_lengths`, when the caller already has them.
+    """
+    path = np.asarray(path, dtype=float)
+    arc = arc_lengths(path) if arc is None else arc
+    return np.stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])], axis=-1)
+
+
 def distance_to_polyline(points, path) -> np.ndarray:
     """
     Distance from each point to the polyline ``path`` (K, 2).

@@ -24,8 +24,8 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .config_fields import param, param_specs
-
-MODES = ('contouring', 'tracking')
+from .trackers import registry
+from .trackers.registry import MODES
 
 # A goal closer than this (position [m] and yaw [rad]) to the current one is "the same goal".
 SAME_GOAL_EPS = 1e-3
@@ -137,22 +137,13 @@ def mpc_node_parameter_groups() -> Dict[str, tuple]:
     ``'node'`` is :class:`MPCNodeConfig`; ``'contouring'`` and ``'tracking'`` are
     the two trackers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
     """
-    from .mpc_model import tracker_param_specs
-    from .mpc_tracker import MPCConfig
-    from .mpcc_tracker import MPCCConfig
-    tracker_specs = tracker_param_specs()
-    return {
-        'node': (MPCNodeConfig(), param_specs(MPCNodeConfig)),
-        'contouring': (MPCCConfig(), tracker_specs['contouring']),
-        'tracking': (MPCConfig(), tracker_specs['tracking']),
-    }
+    return {'node': (MPCNodeConfig(), param_specs(MPCNodeConfig)),
+            **registry.parameter_groups()}
 
 
 def default_tracker_factories() -> Dict[str, Callable]:
     """Map each mode to the tracker class built from its config."""
-    from .mpc_tracker import MPCTracker
-    from .mpcc_tracker import MPCCTracker
-    return {'contouring': MPCCTracker, 'tracking': MPCTracker}
+    return registry.tracker_factories()
 
 
 # --------------------------------------------------------------------------- small helpers
@@ -795,4 +786,6 @@ class Navigator:
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
         }
         values.update({k: str(v) for k, v in self.counters.items()})
+        values.update({f'cost_{name}': num(value, '.4g')
+                       for name, value in getattr(r, 'cost_terms', {}).items()})
         return values

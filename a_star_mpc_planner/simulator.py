@@ -26,7 +26,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .config_fields import param
+from .geometry import arc_lengths, points_at_arc_length
 from .map_io import ObstacleSpec, OccupancyMap, World
+from .trackers.lag_model import lag_factor
 
 
 @dataclass
@@ -94,8 +96,7 @@ class DiscObstacle:
     def __post_init__(self):
         """Start at the first waypoint; precompute the arc length along the waypoints."""
         self.xy = np.array(self.spec.waypoints[0], dtype=float)
-        seg = np.diff(self.spec.waypoints, axis=0)
-        self._arc = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+        self._arc = arc_lengths(self.spec.waypoints)
 
     def update(self, time_s: float, robot_xy: np.ndarray) -> None:
         """Move along the waypoints (ping-pong at ``speed``) and check the appear triggers."""
@@ -109,13 +110,7 @@ class DiscObstacle:
             return
         s = math.fmod(spec.speed * time_s, 2.0 * cum[-1])
         s = s if s <= cum[-1] else 2.0 * cum[-1] - s
-        self.xy = np.array([np.interp(s, cum, spec.waypoints[:, 0]),
-                            np.interp(s, cum, spec.waypoints[:, 1])])
-
-
-def lag_factor(step_s: float, tau_s: float) -> float:
-    """Exact-ZOH first-order lag factor ``1 - exp(-step / tau)`` (spec §2)."""
-    return 1.0 - math.exp(-step_s / tau_s)
+        self.xy = points_at_arc_length(spec.waypoints, s, cum)
 
 
 def ray_circle_distances(origin: np.ndarray, directions: np.ndarray, centre: np.ndarray,

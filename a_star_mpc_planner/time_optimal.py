@@ -7,7 +7,7 @@ time-optimality certificate for the closed-loop runs (``T_closed_loop / T*``)::
     min  T
     over T, x_0..x_N, u_0..u_{N-1}, s_0..s_N          h = T / N
     s.t. x_0 = start state [px, py, yaw, vx, vy, wz]
-         x_{k+1} = f(x_k, u_k; h)                     spec §2 lag model (mpc_model.lag_step)
+         x_{k+1} = f(x_k, u_k; h)                     spec §2 lag model (trackers.lag_model)
          0 <= vx_cmd <= vx_max, |vy_cmd| <= vy_max, |wz_cmd| <= omega_max
          |p_k - r(s_k)| <= corridor, k >= 1           lateral deviation in a small corridor
          0 <= s_k <= s_{k+1} <= L                      progress along the path, monotone
@@ -33,8 +33,8 @@ import casadi as ca
 import numpy as np
 
 from .config_fields import param
-from .geometry import distance_to_polyline
-from .mpc_model import lag_step
+from .geometry import arc_lengths, distance_to_polyline, points_at_arc_length
+from .trackers.lag_model import lag_factor, lag_step
 
 
 @dataclass
@@ -58,7 +58,7 @@ class TimeOptimalConfig:
 
     @classmethod
     def from_tracker(cls, tracker_config, **overrides) -> 'TimeOptimalConfig':
-        """Take the limits and lag constants of a tracker config (``mpc_model.TrackerConfig``)."""
+        """Take the limits and lag constants of a tracker config (``trackers.base.TrackerConfig``)."""
         values = {name: getattr(tracker_config, name)
                   for name in ('vx_max', 'vy_max', 'omega_max', 'tau_v', 'tau_w')}
         values.update(overrides)
@@ -95,10 +95,10 @@ def _resample(path: np.ndarray, step: float):
     seg = np.hypot(*np.diff(path, axis=0).T)
     keep = np.concatenate([[True], seg > 1e-9])
     path = path[keep]
-    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    cum = arc_lengths(path)
     n = max(4, int(math.ceil(cum[-1] / step)) + 1)
     s = np.linspace(0.0, cum[-1], n)
-    return np.column_stack([np.interp(s, cum, path[:, 0]), np.interp(s, cum, path[:, 1])]), s
+    return points_at_arc_length(path, s, cum), s
 
 
 def _rollout_guess(cfg, x_start, ref, s_grid, heading, h, n, crab_angle):
@@ -108,8 +108,7 @@ def _rollout_guess(cfg, x_start, ref, s_grid, heading, h, n, crab_angle):
     It moves along the path at a guessed speed with its body velocity ``crab_angle`` off
     the heading (yaw = path heading - crab_angle), steering back onto the path.
     """
-    from .mpc_model import lag_gains
-    lag_v, lag_w = lag_gains(h, cfg.tau_v, cfg.tau_w)
+    lag_v, lag_w = lag_factor(h, cfg.tau_v), lag_factor(h, cfg.tau_w)
     speed = 0.9 * (math.hypot(cfg.vx_max, cfg.vy_max) if crab_angle else cfg.vx_max)
     length = float(s_grid[-1])
     x = np.array(x_start, dtype=float)

@@ -14,7 +14,7 @@ The product's default is ``mpc_jit: auto``; its row is labelled with what it res
 (compiled solvers from the cache, or the non-jit SX ones when the cache lacks them).
 'jit' variants (mpc_jit 'on') compile C once (~30 s each at N=50) and then load from
 the cache (~/.cache/a_star_mpc_planner or $XDG_CACHE_HOME; filled by
-``python -m a_star_mpc_planner.mpc_model``).
+``python -m a_star_mpc_planner.trackers.precompile``).
 """
 
 import argparse
@@ -27,12 +27,17 @@ import time
 import casadi as ca
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path[:0] = [ROOT, os.path.join(ROOT, 'test')]     # the package, the tracker harness
 
-from a_star_mpc_planner.mpc_model import (BACKENDS, closed_loop, cold_guess_states,  # noqa
-                                          fit_path, lag_gains, select_obstacles,
-                                          SolveInputs, stop_short_distance)
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker  # noqa: E402
+from a_star_mpc_planner.trackers.base import cold_guess_states, SolveInputs  # noqa: E402
+from a_star_mpc_planner.trackers.lag_model import lag_factor  # noqa: E402
+from a_star_mpc_planner.trackers.obstacles import (select_obstacles,  # noqa: E402
+                                                   stop_short_distance)
+from a_star_mpc_planner.trackers.path_fit import fit_path  # noqa: E402
+from a_star_mpc_planner.trackers.stagewise_nlp import BACKENDS  # noqa: E402
+from tracker_harness import closed_loop  # noqa: E402
 
 
 @dataclass
@@ -58,7 +63,7 @@ class OptiBaseline:
     def __init__(self, config: MPCCConfig):
         self.config = cfg = config
         N, M, d, dt = cfg.N, cfg.max_obs_constraints, cfg.poly_degree, cfg.dt
-        lag_v, lag_w = lag_gains(dt, cfg.tau_v, cfg.tau_w)
+        lag_v, lag_w = lag_factor(dt, cfg.tau_v), lag_factor(dt, cfg.tau_w)
         opti = ca.Opti()
         X, U = opti.variable(7, N + 1), opti.variable(4, N)
         self.x0, self.cx, self.cy = opti.parameter(7), opti.parameter(d + 1), \

@@ -388,9 +388,9 @@ def test_params_file_matches_the_node_parameters():
 @pytest.mark.parametrize('mode', ['contouring', 'tracking'])
 def test_real_tracker_arrives_aligned_with_the_goal_heading(mode):
     """Closed loop on the plant model: the section 4 ramp turns the robot on the way in."""
-    from a_star_mpc_planner.mpc_model import simulate_step
     from a_star_mpc_planner.mpc_tracker import MPCConfig
     from a_star_mpc_planner.mpcc_tracker import MPCCConfig
+    from tracker_harness import simulate_step
     cfg = MPCNodeConfig(mpc_mode=mode, require_goal_heading=True)
     nav = Navigator(cfg, {'contouring': MPCCConfig(), 'tracking': MPCConfig()})
     path = np.column_stack([np.linspace(0.0, 2.0, 41), np.zeros(41)])

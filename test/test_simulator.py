@@ -3,8 +3,9 @@
 import math
 
 from a_star_mpc_planner.map_io import ObstacleSpec, occupancy_from_rectangles, World
-from a_star_mpc_planner.simulator import (lag_factor, ray_circle_distances, run_steps,
+from a_star_mpc_planner.simulator import (ray_circle_distances, run_steps,
                                           SimConfig, Simulator)
+from a_star_mpc_planner.trackers.lag_model import lag_factor
 import numpy as np
 import pytest
 

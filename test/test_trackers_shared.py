@@ -1,4 +1,4 @@
-"""Shared tracker model: lag model, path fit, obstacle selection, barrier, parameters."""
+"""The trackers' shared parts: lag model, path fit, obstacles, barrier, parameters, jit cache."""
 
 from dataclasses import replace
 import math
@@ -9,10 +9,16 @@ import numpy as np
 import pytest
 
 from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
-from a_star_mpc_planner.mpc_model import (barrier, fit_path, lag_gains, select_obstacles,
-                                          SENTINEL_DISTANCE_M, shift_stagewise,
-                                          simulate_step, stop_short_distance,
-                                          tracker_param_specs, TrackerConfig)
+from a_star_mpc_planner.trackers import base, stagewise_nlp
+from a_star_mpc_planner.trackers.base import TrackerConfig
+from a_star_mpc_planner.trackers.lag_model import lag_factor
+from a_star_mpc_planner.trackers.obstacles import (barrier, select_obstacles,
+                                                   SENTINEL_DISTANCE_M, stop_short_distance)
+from a_star_mpc_planner.trackers.path_fit import fit_path
+from a_star_mpc_planner.trackers.precompile import precompile
+from a_star_mpc_planner.trackers.registry import tracker_param_specs
+from a_star_mpc_planner.trackers.stagewise_nlp import shift_stagewise
+from tracker_harness import simulate_step
 
 PARAMS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                       'config', 'planner_params_default.yaml')
@@ -39,7 +45,7 @@ def test_shared_specs_are_identical_in_both_groups():
 
 def test_lag_model_matches_the_exact_first_order_response():
     cfg = TrackerConfig()
-    lag_v, _ = lag_gains(cfg.dt, cfg.tau_v, cfg.tau_w)
+    lag_v = lag_factor(cfg.dt, cfg.tau_v)
     x = np.zeros(6)
     for _ in range(10):
         x = simulate_step(x, np.array([0.4, 0.0, 0.0]), cfg)
@@ -145,20 +151,18 @@ def test_config_validate():
 @pytest.fixture
 def jit_cache(tmp_path, monkeypatch):
     """Point the jit cache at an empty temp directory and forget in-memory builds."""
-    from a_star_mpc_planner import mpc_model
     cache = tmp_path / 'cache'
-    monkeypatch.setattr(mpc_model, 'CACHE_DIR', str(cache))
-    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})
+    monkeypatch.setattr(stagewise_nlp, 'CACHE_DIR', str(cache))
+    monkeypatch.setattr(base, '_BUILD_CACHE', {})
     return cache
 
 
 def forbid_compiling(monkeypatch):
     """Make any jit compile fail the test."""
-    from a_star_mpc_planner import mpc_model
 
     def compile_to_cache(*args, **kwargs):
         raise AssertionError('compiled a solver')
-    monkeypatch.setattr(mpc_model, '_compile_to_cache', compile_to_cache)
+    monkeypatch.setattr(stagewise_nlp, '_compile_to_cache', compile_to_cache)
 
 
 def test_jit_auto_with_an_empty_cache_builds_the_sx_solver_at_once(jit_cache, monkeypatch):
@@ -175,19 +179,18 @@ def test_jit_auto_with_an_empty_cache_builds_the_sx_solver_at_once(jit_cache, mo
 
 def test_jit_solvers_are_precompiled_once_and_reused_from_disk(jit_cache, monkeypatch):
     """precompile() fills the cache; 'on' and 'auto' then load it, 'off' never uses it."""
-    from a_star_mpc_planner import mpc_model
     from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
     params = jit_cache.parent / 'params.yaml'
     params.write_text('/**/mpc_node:\n  ros__parameters:\n    mpc_N: 5\n'
                       '    mpc_max_obs_constraints: 1\n')
-    lines = mpc_model.precompile(str(params))
+    lines = precompile(str(params))
     assert len(lines) == 2 and all('N=5 fatrop jit (compiled)' in line for line in lines)
     cached = sorted(p.name for p in jit_cache.iterdir())
     assert len(cached) == 4 and all(n.endswith('.casadi') for n in cached)  # 2 x cold/warm
     assert any(n.startswith('mpcc_warm_') for n in cached)
     assert any(n.startswith('mpc_warm_') for n in cached)
     forbid_compiling(monkeypatch)
-    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})      # forget the in-memory builds
+    monkeypatch.setattr(base, '_BUILD_CACHE', {})      # forget the in-memory builds
     config = MPCConfig(N=5, max_obs_constraints=1)
     trackers = {jit: MPCTracker(replace(config, jit=jit)) for jit in ('on', 'auto', 'off')}
     assert trackers['on'].solver_summary == 'fatrop jit (cache)'
@@ -204,20 +207,19 @@ def test_jit_solvers_are_precompiled_once_and_reused_from_disk(jit_cache, monkey
 
 
 def test_unreadable_cache_entry_auto_falls_back_and_on_rebuilds_it(jit_cache, monkeypatch):
-    from a_star_mpc_planner import mpc_model
     from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
     config = MPCConfig(N=5, max_obs_constraints=1, jit='on')
     MPCTracker(config)
     warm = next(p for p in jit_cache.iterdir() if p.name.startswith('mpc_warm_'))
     warm.write_bytes(b'truncated')
-    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})
+    monkeypatch.setattr(base, '_BUILD_CACHE', {})
     with monkeypatch.context() as banned:
         forbid_compiling(banned)
         assert MPCTracker(replace(config, jit='auto')).solver_variant == 'sx'
-    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})
+    monkeypatch.setattr(base, '_BUILD_CACHE', {})
     rebuilt = MPCTracker(config)
     assert rebuilt.solver_summary == 'fatrop jit (cache/compiled)'  # cold loaded, warm rebuilt
     assert len(list(jit_cache.iterdir())) == 2                # replaced, no temp files left
-    monkeypatch.setattr(mpc_model, '_BUILD_CACHE', {})
+    monkeypatch.setattr(base, '_BUILD_CACHE', {})
     forbid_compiling(monkeypatch)
     assert MPCTracker(replace(config, jit='auto')).solver_summary == 'fatrop jit (cache)'

@@ -1,0 +1,544 @@
+"""
+What both trackers share: the config fields, the OCP's common parts, and the solve flow.
+
+A tracker's state is ``[px, py, yaw, vx, vy, wz] + EXTRA_STATES`` and its control
+``[vx_cmd, vy_cmd, wz_cmd] + EXTRA_CONTROLS``; each stage also carries the previous
+control (so the jerk term is stage-wise, as Fatrop needs). :class:`TrackerBase` writes
+once the lag dynamics, the control bounds, the path errors e_c / e_l, the yaw term with
+its goal-heading blend, the effort, jerk and barrier terms, the terminal goal heading,
+the cold guess and the result; a tracker adds its extra states, its parameters and its
+own cost terms (:mod:`.mpcc`, :mod:`.tracking`).
+"""
+
+import atexit
+from dataclasses import dataclass, field, replace
+import math
+import time
+from typing import Dict, List, NamedTuple, Sequence, Tuple
+
+import casadi as ca
+import numpy as np
+
+from ..config_fields import param, param_specs
+from ..geometry import wrap_angle
+from .lag_model import lag_factor, lag_step
+from .obstacles import obstacle_cost, select_obstacles
+from .ocp import OcpDefinition, OcpInstance, OcpSolution, ParamLayout, shift_trajectory
+from .path_fit import fit_path, path_errors, PathFit
+from .stagewise_nlp import BACKENDS, build_stagewise_nlp, JIT_MODES
+
+PHYSICAL_NX, PHYSICAL_NU = 6, 3   # [px, py, yaw, vx, vy, wz], [vx, vy, wz]_cmd
+
+
+@dataclass
+class TrackerConfig:
+    """Fields shared by the MPCC and the tracking MPC (ROS names: ``mpc_`` + field)."""
+
+    N: int = param(50, 'horizon length [steps]', min=5, max=200)
+    dt: float = param(0.1, 'horizon step [s]', min=0.01, max=1.0)
+    tau_v: float = param(0.15, 'translational actuator lag time constant [s]', min=1e-3,
+                         max=5.0)
+    tau_w: float = param(0.10, 'rotational actuator lag time constant [s]', min=1e-3,
+                         max=5.0)
+    vx_max: float = param(0.45, 'max forward body velocity [m/s] (no reversing)', min=0.0,
+                          max=5.0)
+    vy_max: float = param(0.20, 'max lateral body velocity [m/s] (holonomic crab-walk)',
+                          min=0.0, max=5.0)
+    omega_max: float = param(1.0, 'max yaw rate [rad/s]', min=0.0, max=10.0)
+    R_vx: float = param(0.5, 'effort weight on the forward velocity command', min=0.0,
+                        max=1e4)
+    R_vy: float = param(2.0, 'effort weight on the lateral velocity command', min=0.0,
+                        max=1e4)
+    R_omega: float = param(0.5, 'effort weight on the yaw-rate command', min=0.0, max=1e4)
+    R_jerk: float = param(2.0, 'weight on the change of command between steps', min=0.0,
+                          max=1e4)
+    W_obs_sigmoid: float = param(100.0, 'obstacle barrier weight W (per point, per step)',
+                                 min=0.0, max=1e5)
+    obs_alpha: float = param(40.0, 'obstacle barrier sharpness alpha [1/m]', min=0.1,
+                             max=100.0)
+    obs_r: float = param(0.30, 'obstacle barrier radius r, robot centre to point [m]',
+                         min=0.0, max=5.0)
+    max_obs_constraints: int = param(14, 'obstacle points in the barrier (one per sector)',
+                                     min=0, max=64)
+    max_iter: int = param(100, 'solver iteration cap', min=1, max=10000)
+    tol: float = param(1e-3, 'solver KKT tolerance (control-grade)', min=1e-12, max=1.0)
+    acceptable_tol: float = param(1e-2, 'early-accept KKT tolerance', min=1e-12, max=10.0)
+    acceptable_iter: int = param(3, 'iterations at acceptable_tol before early accept',
+                                 min=0, max=1000)
+    max_cpu_time: float = param(0.3, 'IPOPT hang guard [s] (not a per-cycle budget)',
+                                min=0.001, max=60.0)
+    warm_start: bool = param(True, 'warm-start each solve from the previous one, shifted')
+    backend: str = param('fatrop', 'NLP solver: fatrop (structure-exploiting) or ipopt',
+                         choices=BACKENDS)
+    jit: str = param('auto', 'compiled (C) solver: auto = if already in the on-disk cache '
+                     '(fill it with python -m a_star_mpc_planner.trackers.precompile), else '
+                     'not '
+                     'compiled; on = compile when missing (~40 s once); off = never',
+                     choices=JIT_MODES, read_only=True)
+
+    def validate(self) -> List[str]:
+        """Cross-field problems (an empty list when the config is usable)."""
+        problems = []
+        for spec in param_specs(type(self)):
+            reason = spec.validate(getattr(self, spec.field_name))
+            if reason:
+                problems.append(reason)
+        if self.acceptable_tol < self.tol:
+            problems.append(f'acceptable_tol ({self.acceptable_tol}) must be >= tol '
+                            f'({self.tol})')
+        return problems
+
+
+def structural_key(config, structural_fields: Sequence[str]) -> Tuple:
+    """Return the values of the fields that shape the NLP (a change needs a rebuild)."""
+    return tuple((name, getattr(config, name)) for name in structural_fields)
+
+
+# Shared structural fields: change the NLP's size or the solver's fixed options.
+SHARED_STRUCTURAL_FIELDS = ('N', 'dt', 'tau_v', 'tau_w', 'max_obs_constraints', 'max_iter',
+                            'tol', 'acceptable_tol', 'acceptable_iter', 'max_cpu_time',
+                            'backend', 'jit')
+
+
+@dataclass
+class TrackerResult:
+    """One solve. On failure: success False, zero controls, held state."""
+
+    success: bool
+    x_pred: np.ndarray        # (N+1, 6 + extra states)
+    u_opt: np.ndarray         # (N, 3 + extra controls)
+    cost: float
+    solve_time_ms: float
+    iterations: int
+    status: str
+    progress_m: float = 0.0   # how far along the path the plan gets
+    contour_error_m: float = 0.0  # max |e_c| to the reference over the horizon
+    lag_error_m: float = 0.0  # max |e_l| to the reference over the horizon
+    obstacles_used: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    ref_point: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    path_status: str = ''     # how the path fit read the path ('ok' or the degenerate case)
+    cost_terms: Dict[str, float] = field(default_factory=dict)  # each term's horizon sum
+
+
+@dataclass
+class SolveInputs:
+    """Validated per-solve data handed to a tracker's formulation."""
+
+    state: np.ndarray         # (6,) [px, py, yaw, vx, vy, wz]
+    fit: PathFit
+    obstacles: np.ndarray     # (M, 2) incl. sentinels
+    n_obstacles: int          # real points among them
+    goal_yaw: float
+    goal_yaw_weight: float
+
+
+class StageReference(NamedTuple):
+    """Symbolic reference of one stage: point, unit tangent, and the errors from it."""
+
+    x: object
+    y: object
+    cos_phi: object
+    sin_phi: object
+    e_c: object               # contouring (lateral) error
+    e_l: object               # lag (longitudinal) error
+
+
+_BUILD_CACHE: Dict[Tuple, tuple] = {}
+# A loaded jit solver deletes its extracted binary (system temp dir) when destroyed;
+# at interpreter exit only an explicit release destroys it.
+atexit.register(_BUILD_CACHE.clear)
+
+
+class TrackerBase:
+    """
+    Solve flow shared by both trackers: input checks, path fit, obstacles, warm start.
+
+    A subclass names its extra states and controls, its solver (``NAME``), its config
+    fields for the yaw weight and extra effort weights, and provides the hooks below:
+    parameters, reference, cost terms, extra dynamics, bounds and guess, result figures.
+    """
+
+    CONFIG_CLS = TrackerConfig
+    RESULT_CLS = TrackerResult
+    NAME = ''                 # solver name (jit cache file prefix)
+    STRUCTURAL_FIELDS: Tuple[str, ...] = SHARED_STRUCTURAL_FIELDS
+    EXTRA_STATES: Tuple[str, ...] = ()
+    EXTRA_CONTROLS: Tuple[str, ...] = ()
+    YAW_WEIGHT_FIELD = ''     # config field weighting the yaw term
+    EXTRA_EFFORT_FIELDS: Tuple[str, ...] = ()   # config fields: effort on extra controls
+    REF_POINT_STAGE = 0       # the stage whose reference point the result reports
+
+    def __init__(self, config=None):
+        self.config = config if config is not None else self.CONFIG_CLS()
+        problems = self.config.validate()
+        if problems:
+            raise ValueError('invalid tracker config: ' + '; '.join(problems))
+        self._limits = {'vx_max': self.config.vx_max, 'vy_max': self.config.vy_max,
+                        'omega_max': self.config.omega_max}
+        self._warm = None
+        self._build_solver()
+
+    @classmethod
+    def sizes(cls) -> Tuple[int, int, int]:
+        """(result states, controls, stage states incl. the previous control)."""
+        nx_result = PHYSICAL_NX + len(cls.EXTRA_STATES)
+        nu = PHYSICAL_NU + len(cls.EXTRA_CONTROLS)
+        return nx_result, nu, nx_result + nu
+
+    @property
+    def nx_result(self) -> int:
+        """Columns of the result's x_pred."""
+        return self.sizes()[0]
+
+    @property
+    def nu(self) -> int:
+        """Columns of the result's u_opt."""
+        return self.sizes()[1]
+
+    # -- public API --------------------------------------------------------------------
+    def update_velocity_limits(self, vx_max=None, vy_max=None, omega_max=None) -> None:
+        """
+        Change the velocity limits for the next solve (no rebuild); None keeps one.
+
+        Negative or non-finite values are ignored.
+        """
+        for name, value in (('vx_max', vx_max), ('vy_max', vy_max),
+                            ('omega_max', omega_max)):
+            if value is not None and math.isfinite(value) and value >= 0.0:
+                self._limits[name] = float(value)
+
+    def reset(self) -> None:
+        """Drop the warm start: the next solve starts from the cold guess."""
+        self._warm = None
+
+    def update_config(self, config) -> bool:
+        """
+        Adopt ``config``; returns True if the NLP had to be rebuilt.
+
+        Weights and limits are NLP parameters or per-solve bounds and take effect at the
+        next solve; structural fields (see ``STRUCTURAL_FIELDS``) rebuild the NLP.
+        """
+        problems = config.validate()
+        if problems:
+            raise ValueError('invalid tracker config: ' + '; '.join(problems))
+        old = self.config
+        self.config = config
+        for name in self._limits:
+            if getattr(old, name) != getattr(config, name):
+                self._limits[name] = getattr(config, name)
+        if structural_key(old, self.STRUCTURAL_FIELDS) == structural_key(
+                config, self.STRUCTURAL_FIELDS):
+            return False
+        self._warm = None
+        self._build_solver()
+        return True
+
+    def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None,
+              goal_yaw_weight=0.0):
+        """One receding-horizon solve; never raises (see the result's ``status``)."""
+        start = time.perf_counter()
+        try:
+            inputs, problem = self._check_inputs(state, path, obstacle_points_2d, goal_yaw,
+                                                 goal_yaw_weight)
+            if problem:
+                return self._failure(state, problem, start)
+            return self._solve(inputs, start)
+        except Exception as exc:                     # last-resort guard: never raise
+            return self._failure(state, f'internal_error: {type(exc).__name__}: {exc}',
+                                 start)
+
+    # -- shared flow -------------------------------------------------------------------
+    @property
+    def solver_variant(self) -> str:
+        """Return 'jit' (compiled C solvers) or 'sx' (casadi's VM on the expanded graph)."""
+        return self._nlp.variant
+
+    @property
+    def solver_summary(self) -> str:
+        """One line for logs, e.g. 'fatrop jit (cache)' or 'fatrop sx (jit auto: not cached)'."""
+        nlp = self._nlp
+        if nlp.variant == 'jit':
+            how = '/'.join(sorted(set(nlp.origin.values())))
+        else:
+            how = 'jit auto: not cached' if self.config.jit == 'auto' else 'jit off'
+        return f'{nlp.backend} {nlp.variant} ({how})'
+
+    def _check_inputs(self, state, path, obstacles, goal_yaw, goal_yaw_weight):
+        try:
+            x = np.asarray(state, dtype=float).reshape(6)
+        except (TypeError, ValueError):
+            return None, 'bad_state: expected 6 values [px, py, yaw, vx, vy, wz]'
+        if not np.all(np.isfinite(x)):
+            return None, 'non_finite_input: state'
+        try:
+            pts = np.asarray(path if path is not None else [], dtype=float)
+        except (TypeError, ValueError):
+            return None, 'bad_path: not a sequence of (x, y[, yaw]) points'
+        if pts.size == 0:
+            return None, 'empty_path'
+        if pts.ndim != 2 or pts.shape[1] not in (2, 3):
+            return None, 'bad_path: expected (K, 2) or (K, 3) points'
+        if not np.all(np.isfinite(pts[:, :2])):
+            return None, 'non_finite_input: path'
+        try:
+            weight = 0.0 if goal_yaw is None else float(goal_yaw_weight)
+            yaw_goal = 0.0 if goal_yaw is None else float(goal_yaw)
+        except (TypeError, ValueError):
+            return None, 'bad_goal_yaw: goal_yaw and goal_yaw_weight must be numbers'
+        if not (math.isfinite(weight) and math.isfinite(yaw_goal)):
+            return None, 'non_finite_input: goal_yaw / goal_yaw_weight'
+        if weight < 0.0:
+            return None, 'bad_goal_yaw: goal_yaw_weight must be >= 0'
+        if obstacles is not None:
+            try:
+                obstacles = np.asarray(obstacles, dtype=float)
+            except (TypeError, ValueError):
+                return None, 'bad_obstacles: expected (M, 2) points'
+            if obstacles.size and (obstacles.ndim != 2 or obstacles.shape[1] < 2):
+                return None, 'bad_obstacles: expected (M, 2) points'
+            obstacles = obstacles[:, :2] if obstacles.size else None
+        degree, window, near, corner = self._fit_settings()
+        fit = fit_path(x[:2], x[2], pts, degree, window, self._reach_m(), near,
+                       corner_window_m=corner)
+        obs, n_used = select_obstacles(x[:2], obstacles, self.config.max_obs_constraints)
+        return SolveInputs(x, fit, obs, n_used, yaw_goal, weight), None
+
+    # -- the OCP, built once per structure ---------------------------------------------
+    def _build_solver(self) -> None:
+        key = (type(self).__name__, structural_key(self.config, self.STRUCTURAL_FIELDS))
+        if key not in _BUILD_CACHE:
+            ocp, layout = self._build_ocp(self.config)
+            _BUILD_CACHE[key] = (build_stagewise_nlp(self.config, ocp, self.NAME), ocp,
+                                 layout)
+        self._nlp, self._ocp, self._layout = _BUILD_CACHE[key]
+
+    @classmethod
+    def _build_ocp(cls, config) -> Tuple[OcpDefinition, ParamLayout]:
+        """The shared dynamics, parameters and cost terms plus the tracker's own."""
+        N, dt = config.N, config.dt
+        nx_result, nu, nx = cls.sizes()
+        layout = ParamLayout()
+        for name, size in (('Q_yaw', 1), ('R', nu), ('W_obs', 1), ('alpha', 1), ('r', 1),
+                           ('yaw_goal', 1), ('w_goal', 1), ('goal_blend', 1)):
+            layout.add(name, size)
+        layout.add('R_jerk', 1, per_stage=True)             # 0 at k = 0: no u_{-1}
+        layout.add('obs', config.max_obs_constraints, 2)
+        cls._add_params(layout, config)
+        p, P = layout.build()                   # P: named views of the stage parameters
+        x, u = ca.SX.sym('x', nx), ca.SX.sym('u', nu)
+        xr, yr, cos_phi, sin_phi = cls._reference(x, P)
+        ref = StageReference(xr, yr, cos_phi, sin_phi,
+                             *path_errors(x[0], x[1], xr, yr, cos_phi, sin_phi))
+        barrier = obstacle_cost(x[0], x[1], P['obs'], P['W_obs'], P['alpha'], P['r'])
+        off_goal_yaw = 1 - ca.cos(x[2] - P['yaw_goal'])
+        cos_yaw_err = ca.cos(x[2]) * cos_phi + ca.sin(x[2]) * sin_phi     # cos(yaw - phi)
+        beta = P['goal_blend']                                   # extension, 0 in transit
+        stage = cls._stage_terms(x, u, P, ref, dt)
+        stage.update({
+            'yaw': P['Q_yaw'] * ((1 - beta) * (1 - cos_yaw_err) + beta * off_goal_yaw),
+            'effort': ca.dot(P['R'], u ** 2),                    # u' R u
+            'jerk': P['R_jerk'] * ca.sumsqr(u - x[nx_result:]),  # ||u_k - u_{k-1}||^2
+            'barrier': barrier})                                 # obstacle barrier
+        terminal = cls._terminal_terms(x, P, ref, dt)
+        terminal.update({'goal_heading': P['w_goal'] * off_goal_yaw, 'barrier': barrier})
+        lag_v, lag_w = lag_factor(dt, config.tau_v), lag_factor(dt, config.tau_w)
+        x_next = ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),  # spec section 2
+                            *cls._extra_dynamics(x, u, dt),
+                            u)                                   # previous control
+        return OcpDefinition.from_terms(x, u, p, x_next, stage, terminal, N, dt), layout
+
+    # -- one solve ---------------------------------------------------------------------
+    def _solve(self, inputs: SolveInputs, start: float):
+        cfg = self.config
+        params = self._layout.pack(self._param_values(inputs), cfg.N + 1)
+        x0 = np.concatenate([inputs.state, np.zeros(self.sizes()[2] - PHYSICAL_NX)])
+        warm = self._warm if cfg.warm_start else None
+        if warm is not None:
+            x, u = self._rebase(*shift_trajectory(warm.x, warm.u), inputs)
+        else:
+            x, u = self._cold_guess(inputs)
+        x[0] = x0
+        problem = OcpInstance(x0, params, *self._bounds(inputs), x, u)
+        sol = self._nlp.solve(problem, warm)
+        if not sol.success and warm is not None:     # retry once from the cold guess
+            x, u = self._cold_guess(inputs)
+            x[0] = x0
+            sol = self._nlp.solve(replace(problem, x_guess=x, u_guess=u))
+        if not sol.success:
+            self._warm = None
+            return self._failure(inputs.state, f'solver_failed: {sol.status}', start,
+                                 sol.iterations, inputs)
+        self._warm = sol
+        return self._result(inputs, sol, params, (time.perf_counter() - start) * 1e3)
+
+    def _param_values(self, inputs: SolveInputs) -> dict:
+        cfg = self.config
+        values = {'Q_yaw': getattr(cfg, self.YAW_WEIGHT_FIELD),
+                  'R': [cfg.R_vx, cfg.R_vy, cfg.R_omega]
+                  + [getattr(cfg, name) for name in self.EXTRA_EFFORT_FIELDS],
+                  'R_jerk': np.r_[0.0, np.full(cfg.N, cfg.R_jerk)],
+                  'W_obs': cfg.W_obs_sigmoid, 'alpha': cfg.obs_alpha, 'r': cfg.obs_r,
+                  'yaw_goal': inputs.goal_yaw, 'w_goal': inputs.goal_yaw_weight,
+                  'goal_blend': self._goal_blend(inputs), 'obs': inputs.obstacles}
+        values.update(self._tracker_param_values(inputs))
+        return values
+
+    def _goal_blend(self, inputs: SolveInputs) -> float:
+        """Extension: beta = w_goal / Q_goal_yaw moves the stage yaw target to the goal."""
+        if self.config.Q_goal_yaw <= 0.0:
+            return 0.0
+        return float(min(1.0, inputs.goal_yaw_weight / self.config.Q_goal_yaw))
+
+    def _bounds(self, inputs: SolveInputs):
+        """Box constraints (spec section 5) per stage: lbx, ubx (N+1, nx), lbu, ubu (N, nu)."""
+        lim, n = self._limits, self.config.N
+        nx_result, _, nx = self.sizes()
+        x_lo, x_hi = np.full(nx, -np.inf), np.full(nx, np.inf)
+        extra_x_lo, extra_x_hi, extra_u_lo, extra_u_hi = self._extra_bounds(inputs)
+        x_lo[PHYSICAL_NX:nx_result], x_hi[PHYSICAL_NX:nx_result] = extra_x_lo, extra_x_hi
+        u_lo = np.r_[0.0, -lim['vy_max'], -lim['omega_max'], extra_u_lo]
+        u_hi = np.r_[lim['vx_max'], lim['vy_max'], lim['omega_max'], extra_u_hi]
+        return (np.tile(x_lo, (n + 1, 1)), np.tile(x_hi, (n + 1, 1)),
+                np.tile(u_lo, (n, 1)), np.tile(u_hi, (n, 1)))
+
+    def _cold_guess(self, inputs: SolveInputs):
+        """Follow the fit at the tracker's guessed arc lengths (they stop short of obstacles)."""
+        cfg = self.config
+        nx_result, _, nx = self.sizes()
+        s = self._guess_arclength(inputs)
+        phys, u_phys = cold_guess_states(inputs, s, cfg.dt, self._limits['vx_max'])
+        extra_x, extra_u = self._extra_guess(s)
+        x = np.zeros((cfg.N + 1, nx))
+        x[:, :PHYSICAL_NX], x[:, PHYSICAL_NX:nx_result] = phys, extra_x
+        u = np.hstack([u_phys, extra_u])
+        x[1:, nx_result:] = u
+        return x, u
+
+    def _result(self, inputs: SolveInputs, sol: OcpSolution, params: np.ndarray,
+                solve_ms: float):
+        fit, x, u = inputs.fit, sol.x, sol.u
+        pos, tan = self._reference_track(inputs, x)
+        e_c, e_l = path_errors(x[:, 0], x[:, 1], pos[:, 0], pos[:, 1], tan[:, 0], tan[:, 1])
+        return self.RESULT_CLS(
+            True, x[:, :self.nx_result].copy(), u.copy(), sol.cost, solve_ms, sol.iterations,
+            sol.status, self._progress_m(inputs, x), float(np.max(np.abs(e_c))),
+            float(np.max(np.abs(e_l))), inputs.obstacles[:inputs.n_obstacles].copy(),
+            pos[min(self.REF_POINT_STAGE, len(pos) - 1)], fit.status,
+            self._ocp.cost_terms(x, u, params))
+
+    # -- formulation hooks -------------------------------------------------------------
+    @classmethod
+    def _add_params(cls, layout: ParamLayout, config) -> None:
+        """Add the tracker's own parameter blocks to the stage layout."""
+        raise NotImplementedError
+
+    @staticmethod
+    def _reference(x, P) -> tuple:
+        """Symbolic reference of a stage: (x_r, y_r, cos_phi, sin_phi)."""
+        raise NotImplementedError
+
+    @staticmethod
+    def _stage_terms(x, u, P, ref: StageReference, dt: float) -> Dict[str, object]:
+        """The tracker's own named stage cost terms."""
+        raise NotImplementedError
+
+    @staticmethod
+    def _terminal_terms(x, P, ref: StageReference, dt: float) -> Dict[str, object]:
+        """The tracker's own named terminal cost terms."""
+        raise NotImplementedError
+
+    @staticmethod
+    def _extra_dynamics(x, u, dt: float) -> list:
+        """Next values of the extra states."""
+        return []
+
+    def _tracker_param_values(self, inputs: SolveInputs) -> dict:
+        """Values of the blocks added by :meth:`_add_params`."""
+        raise NotImplementedError
+
+    def _reach_m(self) -> float:
+        """Farthest arc length the horizon may use (bounds the fit's s_max)."""
+        raise NotImplementedError
+
+    def _fit_settings(self) -> Tuple[int, float, float, float]:
+        """(poly degree, fit window, near-end weighting length, corner window) [m]."""
+        raise NotImplementedError
+
+    def _extra_bounds(self, inputs: SolveInputs):
+        """(lower, upper) bounds of the extra states, then of the extra controls."""
+        return (), (), (), ()
+
+    def _guess_arclength(self, inputs: SolveInputs) -> np.ndarray:
+        """Arc lengths (N+1,) along the fit that the cold guess follows."""
+        raise NotImplementedError
+
+    def _extra_guess(self, s: np.ndarray):
+        """Cold guess of the extra states (N+1, .) and controls (N, .) along ``s``."""
+        n = len(s) - 1
+        return np.zeros((n + 1, 0)), np.zeros((n, 0))
+
+    def _rebase(self, x, u, inputs: SolveInputs):
+        """Adapt the shifted previous solution to this solve's path fit."""
+        return x, u
+
+    def _reference_track(self, inputs: SolveInputs, x) -> Tuple[np.ndarray, np.ndarray]:
+        """Reference points and unit tangents (N+1, 2) of the solution ``x``, numerically."""
+        raise NotImplementedError
+
+    def _progress_m(self, inputs: SolveInputs, x) -> float:
+        """How far along the path the solution gets [m]."""
+        raise NotImplementedError
+
+    def _failure(self, state, status, start, iterations=0, inputs=None):
+        """Return a failed result: the state held at rest, zero controls, and why."""
+        n = self.config.N
+        ms = (time.perf_counter() - start) * 1e3
+        obstacles = (inputs.obstacles[:inputs.n_obstacles].copy() if inputs is not None
+                     else np.zeros((0, 2)))
+        ref = (inputs.fit.point(0.0) if inputs is not None
+               else held_state(state, 1, 6)[0, :2])
+        return self.RESULT_CLS(False, held_state(state, n + 1, self.nx_result),
+                               np.zeros((n, self.nu)), math.inf, ms, iterations, status,
+                               obstacles_used=obstacles, ref_point=ref,
+                               path_status=inputs.fit.status if inputs is not None else '')
+
+
+def held_state(state, n_rows: int, n_cols: int) -> np.ndarray:
+    """(n_rows, n_cols) prediction holding ``state`` (zeros where it is non-finite)."""
+    out = np.zeros((n_rows, n_cols))
+    try:
+        x = np.asarray(state, dtype=float).reshape(-1)[:6]
+        x = np.where(np.isfinite(x), x, 0.0)
+        out[:, :len(x)] = x
+        out[:, 3:6] = 0.0                            # a held robot is at rest
+    except (TypeError, ValueError):
+        pass
+    return out
+
+
+def cold_guess_states(inputs: SolveInputs, thetas: np.ndarray, dt: float,
+                      vx_max: float) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Physical states (N+1, 6) and commands (N, 3) that follow the fit at ``thetas``.
+
+    Yaw follows the path tangent (unwrapped near the robot's yaw); speeds follow the
+    theta increments, so a guess that stops short of an obstacle also stops the robot.
+    """
+    fit = inputs.fit
+    n = len(thetas) - 1
+    pos = fit.point(thetas)
+    tangent = fit.tangent(thetas)
+    yaw = np.arctan2(tangent[:, 1], tangent[:, 0])
+    yaw = inputs.state[2] + wrap_angle(yaw - inputs.state[2])
+    if fit.s_max <= 0.0:
+        pos[:] = inputs.state[:2]
+        yaw[:] = inputs.state[2]
+    x = np.zeros((n + 1, 6))
+    x[:, 0:2] = pos
+    x[:, 2] = yaw
+    speed = np.minimum(np.diff(thetas) / dt, vx_max)
+    x[1:, 3] = speed
+    x[1:, 5] = np.diff(yaw) / dt
+    x[0] = inputs.state
+    u = np.column_stack([speed, np.zeros(n), x[1:, 5]])
+    return x, u

@@ -1,0 +1,80 @@
+"""Obstacles: the points the barrier sees, the barrier B(d) (spec A.5), and stop-short."""
+
+import math
+from typing import Sequence, Tuple
+
+import casadi as ca
+import numpy as np
+
+from .path_fit import PathFit
+
+# Far sentinel for unused obstacle slots: its barrier term is exp(-alpha * 1e3) ~ 0.
+SENTINEL_DISTANCE_M = 1.0e3
+
+
+def select_obstacles(position: Sequence[float], points, slots: int) -> Tuple[np.ndarray, int]:
+    """
+    Pick at most ``slots`` points covering every direction around the robot.
+
+    The circle is cut into ``slots`` angular sectors and the nearest point in each
+    sector is taken; leftover slots go to the nearest remaining points. Returns a
+    (slots, 2) array (unused slots hold far sentinels) and the number of real points.
+    Non-finite rows are ignored.
+    """
+    pos = np.asarray(position, dtype=float)[:2]
+    out = np.tile(pos + SENTINEL_DISTANCE_M, (slots, 1))
+    if points is None or slots == 0:
+        return out, 0
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if len(pts) == 0:
+        return out, 0
+    rel = pts - pos
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    sector = ((np.arctan2(rel[:, 1], rel[:, 0]) + math.pi) / (2 * math.pi) * slots).astype(int)
+    sector = np.minimum(sector, slots - 1)
+    order = np.lexsort((dist, sector))               # by sector, then distance
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = sector[order][1:] != sector[order][:-1]
+    chosen = list(order[first])
+    if len(chosen) < slots:
+        rest = order[~first]
+        rest = rest[np.argsort(dist[rest])][:slots - len(chosen)]
+        chosen.extend(rest)
+    chosen = np.array(chosen[:slots], dtype=int)
+    out[:len(chosen)] = pts[chosen]
+    return out, len(chosen)
+
+
+def barrier(d, weight, alpha, radius):
+    """B(d) = W/2 (1 - tanh(alpha/2 (d - r))) + 2 W max(0, r - d)^2 (spec A.5)."""
+    return (0.5 * weight * (1.0 - ca.tanh(0.5 * alpha * (d - radius)))
+            + 2.0 * weight * ca.fmax(0.0, radius - d) ** 2)
+
+
+def obstacle_cost(px, py, obstacles, weight, alpha, radius):
+    """Sum of the barrier over the (M, 2) symbolic obstacle points at position (px, py)."""
+    total = 0
+    for i in range(obstacles.shape[0]):
+        d = ca.sqrt((px - obstacles[i, 0]) ** 2 + (py - obstacles[i, 1]) ** 2 + 1e-9)
+        total = total + barrier(d, weight, alpha, radius)
+    return total
+
+
+def stop_short_distance(fit: PathFit, obstacles: np.ndarray, n_used: int,
+                        clearance: float) -> float:
+    """
+    Arc length along the fit where it first comes within ``clearance`` of an obstacle.
+
+    Used by the cold guess so the initial plan stops short of obstacles on the path.
+    Returns ``fit.s_max`` when the path is clear.
+    """
+    if n_used == 0 or fit.s_max <= 0.0:
+        return fit.s_max
+    s = np.linspace(0.0, fit.s_max, 60)
+    p = fit.point(s)
+    d = np.min(np.linalg.norm(p[:, None, :] - obstacles[None, :n_used, :], axis=2), axis=1)
+    hit = np.nonzero(d < clearance)[0]
+    if len(hit) == 0:
+        return fit.s_max
+    return float(max(0.0, s[hit[0]] - 0.5 * clearance))

@@ -1,0 +1,137 @@
+"""
+A tracker's optimal control problem, described independently of the solver that solves it.
+
+:class:`OcpDefinition` is the structure (sizes and casadi Functions, built once per
+structural config); :class:`OcpInstance` is one solve's numbers (initial state, per-stage
+parameters, bounds, initial guess). A backend takes the definition once and then solves
+instances; :mod:`.stagewise_nlp` is the casadi one (Fatrop or IPOPT)::
+
+    min   sum_{k<N} stage_cost(x_k, u_k, p_k) + terminal_cost(x_N, p_N)
+    s.t.  x_0 = x0,  x_{k+1} = dynamics(x_k, u_k),
+          lbx_k <= x_k <= ubx_k (k <= N),  lbu_k <= u_k <= ubu_k (k < N)
+
+Every stage has the same parameter layout (:class:`ParamLayout`, n_p entries); what
+varies along the horizon (a tracking reference, a weight that is zero at k = 0) is a
+per-stage block. Costs are sums of named terms, so the terms' values on a solution can
+be reported (:meth:`OcpDefinition.cost_terms`).
+"""
+
+from dataclasses import dataclass
+from typing import Dict, List, Tuple
+
+import casadi as ca
+import numpy as np
+
+
+class ParamLayout:
+    """Named blocks of one stage's parameter vector p_k, so packing cannot drift from building."""
+
+    def __init__(self):
+        self._blocks: List[Tuple[str, Tuple[int, int], bool]] = []
+        self.size = 0
+
+    def add(self, name: str, rows: int, cols: int = 1, per_stage: bool = False):
+        """Reserve a block of rows x cols entries; ``per_stage``: its value varies with k."""
+        self._blocks.append((name, (rows, cols), per_stage))
+        self.size += rows * cols
+
+    def build(self):
+        """Return the stage parameter symbol p (SX) and a dict of its named views."""
+        p = ca.SX.sym('p', self.size)
+        views, offset = {}, 0
+        for name, (rows, cols), _ in self._blocks:
+            n = rows * cols
+            block = p[offset:offset + n]
+            views[name] = ca.reshape(block, cols, rows).T if cols > 1 else block
+            offset += n
+        return p, views
+
+    def pack(self, values: Dict[str, object], n_stages: int) -> np.ndarray:
+        """
+        Return the (n_stages, size) parameters from named values (matrices row-major).
+
+        A per-stage block takes an array whose first axis is the stage; any other block
+        takes one value, the same at every stage.
+        """
+        out = np.zeros((n_stages, self.size))
+        offset = 0
+        for name, (rows, cols), per_stage in self._blocks:
+            n = rows * cols
+            value = np.asarray(values[name], dtype=float)
+            out[:, offset:offset + n] = (value.reshape(n_stages, n) if per_stage
+                                         else value.reshape(1, n))
+            offset += n
+        return out
+
+
+@dataclass(frozen=True)
+class OcpDefinition:
+    """The structure of an OCP: sizes and the casadi Functions of one stage."""
+
+    nx: int
+    nu: int
+    N: int
+    dt: float
+    n_p: int
+    dynamics: ca.Function         # (x, u) -> x_next
+    stage_cost: ca.Function       # (x, u, p_k) -> scalar
+    terminal_cost: ca.Function    # (x, p_N) -> scalar
+    stage_terms: ca.Function      # (x, u, p_k) -> the stage's named terms
+    terminal_terms: ca.Function   # (x, p_N) -> the terminal's named terms
+    stage_term_names: Tuple[str, ...]
+    terminal_term_names: Tuple[str, ...]
+
+    @classmethod
+    def from_terms(cls, x, u, p, x_next, stage_terms: Dict[str, ca.SX],
+                   terminal_terms: Dict[str, ca.SX], N: int, dt: float) -> 'OcpDefinition':
+        """Build the Functions from SX symbols and named cost terms (the costs are the sums)."""
+        def function(name, args, terms):
+            return ca.Function(name, args, [ca.vertcat(*terms.values())])
+        return cls(x.shape[0], u.shape[0], N, dt, p.shape[0],
+                   ca.Function('f', [x, u], [x_next]),
+                   ca.Function('stage', [x, u, p], [sum(stage_terms.values())]),
+                   ca.Function('terminal', [x, p], [sum(terminal_terms.values())]),
+                   function('stage_terms', [x, u, p], stage_terms),
+                   function('terminal_terms', [x, p], terminal_terms),
+                   tuple(stage_terms), tuple(terminal_terms))
+
+    def cost_terms(self, x: np.ndarray, u: np.ndarray, params: np.ndarray) -> Dict[str, float]:
+        """Each named term summed over the horizon (stages and terminal) at (x, u)."""
+        stages = np.asarray(self.stage_terms.map(self.N)(x[:-1].T, u.T, params[:-1].T))
+        terminal = np.asarray(self.terminal_terms(x[-1], params[-1])).ravel()
+        totals = dict(zip(self.stage_term_names, stages.sum(axis=1)))
+        for name, value in zip(self.terminal_term_names, terminal):
+            totals[name] = totals.get(name, 0.0) + value
+        return {name: float(value) for name, value in totals.items()}
+
+
+@dataclass
+class OcpInstance:
+    """One solve's numbers for an :class:`OcpDefinition`."""
+
+    x0: np.ndarray                # (nx,) the initial state, an equality
+    params: np.ndarray            # (N+1, n_p) per-stage parameters
+    lbx: np.ndarray               # (N+1, nx) state bounds
+    ubx: np.ndarray
+    lbu: np.ndarray               # (N, nu) control bounds
+    ubu: np.ndarray
+    x_guess: np.ndarray           # (N+1, nx) initial guess
+    u_guess: np.ndarray           # (N, nu)
+
+
+@dataclass
+class OcpSolution:
+    """A backend's answer: the trajectory, its cost, and whether to trust it."""
+
+    x: np.ndarray                 # (N+1, nx)
+    u: np.ndarray                 # (N, nu)
+    cost: float
+    success: bool
+    status: str
+    iterations: int
+    duals: tuple = ()             # backend-specific data for a warm start
+
+
+def shift_trajectory(x: np.ndarray, u: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Shift a solution one stage ahead (the last stage repeated): the warm-start guess."""
+    return np.vstack([x[1:], x[-1:]]), np.vstack([u[1:], u[-1:]])

@@ -1,0 +1,161 @@
+"""The local path fit p(theta) of MPCC_spec section 3, and the errors from it (section 4)."""
+
+from dataclasses import dataclass
+import math
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+
+from ..geometry import arc_lengths, points_at_arc_length
+
+
+@dataclass
+class PathFit:
+    """Local path p(theta) = sum_j c_j (theta/L)^j, theta from the robot's closest point."""
+
+    cx: np.ndarray            # (d+1,) x coefficients in normalised arc length tau
+    cy: np.ndarray            # (d+1,) y coefficients
+    length: float             # L: arc length of the fitted window [m]
+    s_max: float              # upper bound of theta [m]
+    status: str               # 'ok' or the degenerate case handled
+    closest: np.ndarray       # (2,) closest point on the path
+    remaining: float          # path length from the closest point to the end [m]
+    fit_error_m: float        # max distance of the fit from the path samples in the window
+
+    def point(self, theta) -> np.ndarray:
+        """p(theta), shape (..., 2)."""
+        tau = np.asarray(theta, dtype=float) / self.length
+        return np.stack([np.polynomial.polynomial.polyval(tau, self.cx),
+                         np.polynomial.polynomial.polyval(tau, self.cy)], axis=-1)
+
+    def tangent(self, theta) -> np.ndarray:
+        """Return the unit tangent t(theta), shape (..., 2)."""
+        tau = np.asarray(theta, dtype=float) / self.length
+        d = np.stack([np.polynomial.polynomial.polyval(tau, np.polynomial.polynomial.polyder(
+            self.cx)), np.polynomial.polynomial.polyval(tau, np.polynomial.polynomial.polyder(
+                self.cy))], axis=-1)
+        return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-9)
+
+
+def _line_fit(point: np.ndarray, direction: np.ndarray, degree: int, status: str,
+              remaining: float) -> PathFit:
+    """Fit a line through ``point`` along ``direction``, theta pinned at 0 (hold it)."""
+    length = 1.0
+    cx = np.zeros(degree + 1)
+    cy = np.zeros(degree + 1)
+    cx[0], cy[0] = point
+    if degree >= 1:
+        cx[1], cy[1] = direction * length
+    return PathFit(cx, cy, length, 0.0, status, point.copy(), remaining, 0.0)
+
+
+def _shorten_at_corner(pts, cum, s0, length, corner_window_m, turn_rad=math.pi / 4):
+    """Cut the fit window ``corner_window_m`` past the first sharp turn (> ``turn_rad``)."""
+    s = np.linspace(s0, s0 + length, 60)
+    xy = points_at_arc_length(pts, s, cum)
+    d = np.diff(xy, axis=0)
+    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    turned = np.nonzero(np.abs(heading - heading[0]) > turn_rad)[0]
+    if len(turned) == 0:
+        return length
+    return float(min(length, s[turned[0]] - s0 + corner_window_m))
+
+
+def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m: float,
+             reach_m: float, near_weight_m: float = 0.0, samples: int = 40,
+             corner_window_m: float = 0.0) -> PathFit:
+    """
+    Fit the path ahead of the robot by normalised arc length (weighted Vandermonde LSQ).
+
+    ``path``: (K, 2) or (K, 3) points (a third column, yaw, is ignored), assumed finite.
+    The fit starts at the path's closest point to ``position`` and spans at most
+    ``window_m`` of path; theta is bounded by ``s_max = min(remaining, reach_m)``.
+    ``near_weight_m`` > 0 weights samples by exp(-s / near_weight_m) so the fit is exact
+    near the robot; ``corner_window_m`` > 0 ends the window that far past the first
+    turn sharper than 45 degrees (one cubic cannot hold a sharp corner over a long
+    window). Degenerate cases (one point, all duplicates, path
+    behind the robot) give a straight fit with s_max = 0: the robot holds the point.
+    """
+    pos = np.asarray(position, dtype=float)[:2]
+    pts = np.asarray(path, dtype=float).reshape(len(path), -1)[:, :2]
+    heading = np.array([math.cos(yaw), math.sin(yaw)])
+    seg = np.diff(pts, axis=0)
+    keep = np.concatenate([[True], np.linalg.norm(seg, axis=1) > 1e-6])
+    pts = pts[keep]                                  # drop duplicate points
+    if len(pts) == 1:
+        to_goal = pts[0] - pos
+        dist = float(np.linalg.norm(to_goal))
+        if dist < 1e-3:
+            return _line_fit(pts[0], heading, degree, 'at_goal', 0.0)
+        pts = np.vstack([pos, pts[0]])               # one point: a line robot -> goal
+        single = True
+    else:
+        single = False
+    seg = np.diff(pts, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    cum = arc_lengths(pts)
+    # closest point on each segment
+    t = np.clip(np.einsum('ij,ij->i', pos - pts[:-1], seg) / seg_len ** 2, 0.0, 1.0)
+    proj = pts[:-1] + t[:, None] * seg
+    i = int(np.argmin(np.linalg.norm(proj - pos, axis=1)))
+    s0 = cum[i] + t[i] * seg_len[i]
+    remaining = float(cum[-1] - s0)
+    closest = proj[i]
+    if remaining < 1e-3:
+        status = 'path_behind_robot' if not single else 'at_goal'
+        return _line_fit(pts[-1], seg[-1] / seg_len[-1], degree, status, 0.0)
+    length = float(min(remaining, window_m))
+    if corner_window_m > 0.0:
+        length = _shorten_at_corner(pts, cum, s0, length, corner_window_m)
+    s = np.linspace(0.0, length, samples)
+    xs, ys = points_at_arc_length(pts, s0 + s, cum).T
+    tau = s / length
+    vander = np.vander(tau, degree + 1, increasing=True)
+    weights = np.exp(-s / near_weight_m) if near_weight_m > 0 else np.ones_like(s)
+    weights[0] = 10.0 * weights.max()                # pin the start at the closest point
+    sw = np.sqrt(weights)[:, None]
+    coef = np.linalg.lstsq(vander * sw, np.column_stack([xs, ys]) * sw, rcond=None)[0]
+    fitted = vander @ coef
+    fit_error = float(np.max(np.hypot(fitted[:, 0] - xs, fitted[:, 1] - ys)))
+    if single:
+        status = 'single_point_goal'
+    elif len(keep) < degree + 1 or keep.sum() < len(keep):
+        status = 'short_or_duplicate_path_resampled'
+    else:
+        status = 'ok'
+    return PathFit(coef[:, 0].copy(), coef[:, 1].copy(), length,
+                   float(min(length, reach_m)), status, closest, remaining, fit_error)
+
+
+def poly_expr(coef, theta, length):
+    """p(theta) and dp/dtheta for symbolic coefficients (casadi), tau = theta / L."""
+    tau = theta / length
+    value = coef[0]
+    deriv = 0
+    power = 1
+    for j in range(1, coef.shape[0]):
+        deriv = deriv + j * coef[j] * power / length
+        power = power * tau
+        value = value + coef[j] * power
+    return value, deriv
+
+
+def path_errors(px, py, ref_x, ref_y, cos_phi, sin_phi):
+    """
+    Contouring and lag errors (spec section 4) of (px, py) from a reference point.
+
+    ``(cos_phi, sin_phi)`` is the path's unit tangent there. Works on casadi symbols and
+    on numpy arrays. Returns ``(e_c, e_l)``: lateral (perpendicular to the path, positive
+    to the right) and longitudinal (along the path).
+    """
+    ex, ey = px - ref_x, py - ref_y
+    return sin_phi * ex - cos_phi * ey, cos_phi * ex + sin_phi * ey
+
+
+def poly_path_reference(cx, cy, length, theta):
+    """Symbolic p(theta) and its unit tangent: ``(xr, yr, cos_phi, sin_phi)`` (spec A.3)."""
+    xr, dxr = poly_expr(cx, theta, length)
+    yr, dyr = poly_expr(cy, theta, length)
+    norm = ca.sqrt(dxr ** 2 + dyr ** 2 + 1e-9)
+    return xr, yr, dxr / norm, dyr / norm
