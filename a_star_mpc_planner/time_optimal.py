@@ -58,7 +58,7 @@ class TimeOptimalConfig:
 
     @classmethod
     def from_tracker(cls, tracker_config, **overrides) -> 'TimeOptimalConfig':
-        """Take the limits and lag constants of a tracker config (``trackers.base.TrackerConfig``)."""
+        """Take the limits and lag constants of a tracker config (``TrackerConfig``)."""
         values = {name: getattr(tracker_config, name)
                   for name in ('vx_max', 'vy_max', 'omega_max', 'tau_v', 'tau_w')}
         values.update(overrides)

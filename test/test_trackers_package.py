@@ -17,7 +17,7 @@ def module_name(path):
 
 
 def package_modules():
-    """{module name: file path} of every module in a_star_mpc_planner."""
+    """Return {module name: file path} of every module in a_star_mpc_planner."""
     out = {}
     for folder, _, files in os.walk(PACKAGE_DIR):
         for name in files:

@@ -223,3 +223,18 @@ def test_unreadable_cache_entry_auto_falls_back_and_on_rebuilds_it(jit_cache, mo
     monkeypatch.setattr(base, '_BUILD_CACHE', {})
     forbid_compiling(monkeypatch)
     assert MPCTracker(replace(config, jit='auto')).solver_summary == 'fatrop jit (cache)'
+
+
+@pytest.mark.parametrize('mode, own_terms', [
+    ('contouring', {'contour', 'lag', 'progress'}), ('tracking', {'position'})])
+def test_cost_terms_are_named_and_add_up_to_the_cost(mode, own_terms):
+    from a_star_mpc_planner.trackers.registry import make_tracker, TRACKERS
+    tracker = make_tracker(mode, TRACKERS[mode].config_cls(N=10, jit='off'))
+    path = [(0.0, 0.0), (1.0, 0.3), (3.0, 0.0)]
+    res = tracker.solve(np.zeros(6), path, [[1.0, 0.6]], goal_yaw=0.5, goal_yaw_weight=5.0)
+    assert res.success, res.status
+    shared = {'yaw', 'effort', 'jerk', 'barrier', 'goal_heading'}
+    assert set(res.cost_terms) == shared | own_terms
+    assert sum(res.cost_terms.values()) == pytest.approx(res.cost, rel=1e-9, abs=1e-9)
+    assert res.cost_terms['barrier'] > 0.0 and res.cost_terms['goal_heading'] > 0.0
+    assert tracker.solve(np.zeros(6), None).cost_terms == {}     # failure: no terms

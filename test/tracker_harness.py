@@ -21,7 +21,7 @@ def simulate_step(state: np.ndarray, command: np.ndarray, config) -> np.ndarray:
 
 
 def node_command(result) -> np.ndarray:
-    """The command the node publishes for a solve: x_pred[1, 3:6] (zero on failure)."""
+    """Return the command the node publishes for a solve: x_pred[1, 3:6] (zero on failure)."""
     return np.asarray(result.x_pred[1, 3:6], dtype=float) if result.success else np.zeros(3)
 
 

@@ -180,7 +180,7 @@ class TrackerBase:
 
     @classmethod
     def sizes(cls) -> Tuple[int, int, int]:
-        """(result states, controls, stage states incl. the previous control)."""
+        """Return (result states, controls, stage states incl. the previous control)."""
         nx_result = PHYSICAL_NX + len(cls.EXTRA_STATES)
         nu = PHYSICAL_NU + len(cls.EXTRA_CONTROLS)
         return nx_result, nu, nx_result + nu
@@ -314,7 +314,7 @@ class TrackerBase:
 
     @classmethod
     def _build_ocp(cls, config) -> Tuple[OcpDefinition, ParamLayout]:
-        """The shared dynamics, parameters and cost terms plus the tracker's own."""
+        """Describe the OCP: the shared dynamics, parameters and cost terms, then the tracker's."""
         N, dt = config.N, config.dt
         nx_result, nu, nx = cls.sizes()
         layout = ParamLayout()
@@ -439,12 +439,12 @@ class TrackerBase:
 
     @staticmethod
     def _stage_terms(x, u, P, ref: StageReference, dt: float) -> Dict[str, object]:
-        """The tracker's own named stage cost terms."""
+        """Return the tracker's own named stage cost terms."""
         raise NotImplementedError
 
     @staticmethod
     def _terminal_terms(x, P, ref: StageReference, dt: float) -> Dict[str, object]:
-        """The tracker's own named terminal cost terms."""
+        """Return the tracker's own named terminal cost terms."""
         raise NotImplementedError
 
     @staticmethod
@@ -482,7 +482,7 @@ class TrackerBase:
         return x, u
 
     def _reference_track(self, inputs: SolveInputs, x) -> Tuple[np.ndarray, np.ndarray]:
-        """Reference points and unit tangents (N+1, 2) of the solution ``x``, numerically."""
+        """Return the reference points and unit tangents (N+1, 2) of the solution ``x``."""
         raise NotImplementedError
 
     def _progress_m(self, inputs: SolveInputs, x) -> float:

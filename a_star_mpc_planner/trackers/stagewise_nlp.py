@@ -37,7 +37,7 @@ class SolverNotCached(LookupError):
 
 def horizon_nlp(ocp: OcpDefinition, sym) -> dict:
     """
-    The whole horizon as an nlpsol problem, with ``sym`` (ca.SX or ca.MX) variables.
+    Pose the whole horizon as an nlpsol problem, with ``sym`` (ca.SX or ca.MX) variables.
 
     w = [x0, u0, ..., xN]; p = [x0 (the initial state), p_0, ..., p_N];
     g = [x0 - x0_param, x1 - f(x0, u0), ..., xN - f(x_{N-1}, u_{N-1})] (all equalities).
