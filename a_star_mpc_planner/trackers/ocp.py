@@ -17,6 +17,7 @@ be reported (:meth:`OcpDefinition.cost_terms`).
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Dict, List, Tuple
 
 import casadi as ca
@@ -95,9 +96,14 @@ class OcpDefinition:
                    function('terminal_terms', [x, p], terminal_terms),
                    tuple(stage_terms), tuple(terminal_terms))
 
+    @cached_property
+    def _stage_terms_map(self) -> ca.Function:
+        """Return the stage terms evaluated on all N stages at once."""
+        return self.stage_terms.map(self.N)
+
     def cost_terms(self, x: np.ndarray, u: np.ndarray, params: np.ndarray) -> Dict[str, float]:
         """Each named term summed over the horizon (stages and terminal) at (x, u)."""
-        stages = np.asarray(self.stage_terms.map(self.N)(x[:-1].T, u.T, params[:-1].T))
+        stages = np.asarray(self._stage_terms_map(x[:-1].T, u.T, params[:-1].T))
         terminal = np.asarray(self.terminal_terms(x[-1], params[-1])).ravel()
         totals = dict(zip(self.stage_term_names, stages.sum(axis=1)))
         for name, value in zip(self.terminal_term_names, terminal):
