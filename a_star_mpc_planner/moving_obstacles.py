@@ -50,9 +50,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .config_fields import param
+from .trackers.obstacles import SENTINEL_DISTANCE_M
 
-# Far sentinel for unused obstacle slots, as mpc_model.SENTINEL_DISTANCE_M.
-SENTINEL_DISTANCE_M = 1.0e3
 
 StaticMask = Callable[[np.ndarray], np.ndarray]
 
