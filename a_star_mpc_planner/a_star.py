@@ -35,7 +35,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .config_fields import param, param_specs
+from .config_fields import param
 from .costmap import Costmap, CostmapConfig
 
 SQRT2 = math.sqrt(2.0)
@@ -385,42 +385,6 @@ def _to_grid(costmap: Costmap, xy: np.ndarray) -> np.ndarray:
 
 def _from_grid(costmap: Costmap, uv: np.ndarray) -> np.ndarray:
     return uv * costmap.resolution + np.asarray(costmap.origin_xy)
-
-
-# --- a_star_node's parameters (kept here, without rclpy, so tests can check the YAML) ---
-
-@dataclass(frozen=True)
-class AStarNodeConfig:
-    """Topics and timing of ``a_star_node``."""
-
-    map_topic: str = param('map', 'OccupancyGrid input (transient-local)', read_only=True)
-    odom_topic: str = param('odom', 'Odometry input: the start of each plan', read_only=True)
-    goal_topic: str = param('goal_pose', 'PoseStamped goal input', read_only=True)
-    obstacles_topic: str = param(
-        'obstacles', 'PointCloud2 live obstacles (odometry frame or its child frame)',
-        read_only=True)
-    path_topic: str = param('a_star/path', 'nav_msgs/Path output (empty on failure)',
-                            read_only=True)
-    costmap_topic: str = param('a_star/costmap', 'Inflated OccupancyGrid output '
-                               '(transient-local)', read_only=True)
-    state_topic: str = param('a_star/state', 'std_msgs/String planner state output',
-                             read_only=True)
-    diagnostics_topic: str = param('a_star/diagnostics', 'DiagnosticArray output',
-                                   read_only=True)
-    replan_rate_hz: float = param(
-        1.0, 'Periodic replanning rate [Hz]; goal, map and blocking-obstacle changes '
-        'replan at once', min=0.05, max=50.0)
-    obstacle_timeout: float = param(
-        1.0, 'Live obstacle points older than this are forgotten [s]', min=0.0, max=60.0)
-
-
-def a_star_node_parameter_groups() -> dict:
-    """``{key: (config, specs)}`` of every parameter a_star_node declares (no prefixes)."""
-    return {
-        'costmap': (CostmapConfig(), param_specs(CostmapConfig)),
-        'planner': (PlannerConfig(), param_specs(PlannerConfig)),
-        'node': (AStarNodeConfig(), param_specs(AStarNodeConfig)),
-    }
 
 
 def main():

@@ -1,14 +1,14 @@
 """
 a_star_node: plans the A* path that mpc_node follows.
 
-A thin rclpy shell around :mod:`a_star_mpc_planner.costmap` and
-:mod:`a_star_mpc_planner.a_star`: the map becomes a :class:`Costmap`, odometry the start,
-``goal_pose`` the goal and live obstacle points are marked on a copy of the costmap.
-It replans at ``replan_rate_hz`` and at once on a new goal, a new map, or live obstacles that
-block the current path; a failed plan publishes an empty path (mpc_node stops on it).
+A thin rclpy shell around :class:`a_star_mpc_planner.replanner.Replanner`, which owns the
+policy: the map becomes a :class:`Costmap`, odometry the start, ``goal_pose`` the goal and
+live obstacle points are handed over in the map frame. It replans at ``replan_rate_hz`` and at
+once on a new goal, a new map, or live obstacles that block the current path; a failed plan
+publishes an empty path (mpc_node stops on it). A goal moved out of the lethal zone is
+logged once and reported in the diagnostics (WARN, with the goal requested and used).
 """
 
-from array import array
 import math
 import sys
 import time
@@ -24,11 +24,11 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 
-from .a_star import (a_star_node_parameter_groups, path_is_collision_free, plan_path,
-                     points_near_path)
+from .a_star import plan_path
 from .costmap import Costmap
-from .ros_msgs import (array_to_path, LATCHED_QOS, pointcloud2_to_xy, transform_points_2d,
-                       yaw_from_quaternion)
+from .replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
+from .ros_msgs import (array_to_path, LATCHED_QOS, occupancy_grid, pointcloud2_to_xy,
+                       transform_points_2d, yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
 
 THROTTLE_S = 5.0
@@ -44,15 +44,11 @@ class AStarNode(Node):
         self._params = ParameterRegistry(self, a_star_node_parameter_groups())
         self._params.on_change(self._on_params)
         cfg = self._params.config('node')
+        self._replanner = Replanner(cfg, self._params.config('planner'))
         self._map_msg = None          # last valid OccupancyGrid
-        self._costmap = None          # its Costmap (without live points)
         self._odom = None             # (x, y, yaw), frame_id, child_frame_id
-        self._goal = None             # (2,) in the map frame
-        self._obstacles = (-math.inf, np.zeros((0, 2)))   # (receipt time, points in map frame)
-        self._path = np.zeros((0, 2))
         self._last_warning = {}
-        self._live_costmap_shown = False   # the last published costmap had live points
-        self._status = {'state': 'IDLE', 'reason': 'no goal yet', 'plans': 0, 'failures': 0}
+        self._goal_move_text = ''     # the diagnostics' message while the goal is moved
 
         self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
         self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, LATCHED_QOS)
@@ -66,7 +62,7 @@ class AStarNode(Node):
             self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
                                      qos_profile_sensor_data),
         ]
-        self._timer = self.create_timer(1.0 / cfg.replan_rate_hz, self._on_timer)
+        self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
         started = time.perf_counter()
         plan_path(Costmap.from_occupancy(np.zeros((4, 4), np.int8), 1.0, (0.0, 0.0)),
                   (0.5, 0.5), (3.5, 2.5))        # compiles or loads the numba kernels
@@ -92,10 +88,10 @@ class AStarNode(Node):
             return
         if abs(yaw_from_quaternion(info.origin.orientation)) > 1e-6:
             self.get_logger().warning('map origin is rotated: rotation ignored', once=True)
-        self._map_msg, self._costmap = msg, costmap
+        self._map_msg = msg
         self._publish_costmap(costmap)
-        self._live_costmap_shown = False
-        self._replan('new map')
+        self._replanner.on_map(costmap)
+        self._update()
 
     def _on_odom(self, msg: Odometry):
         p = msg.pose.pose
@@ -107,10 +103,9 @@ class AStarNode(Node):
             self.get_logger().warning(
                 f'odometry in frame "{msg.header.frame_id}", the map is in '
                 f'"{self._map_frame()}": used as if they were the same (no tf here)', once=True)
-        first = self._odom is None
         self._odom = (pose, msg.header.frame_id, msg.child_frame_id)
-        if first and self._goal is not None:
-            self._replan('first odometry')
+        self._replanner.on_pose(pose[:2])
+        self._update()
 
     def _on_goal(self, msg: PoseStamped):
         goal = np.array([msg.pose.position.x, msg.pose.position.y])
@@ -121,9 +116,8 @@ class AStarNode(Node):
             self._warn('goal_frame', f'goal in frame "{msg.header.frame_id}", not the map frame '
                        f'"{self._map_frame()}": ignored')
             return
-        if self._goal is None or not np.allclose(goal, self._goal, atol=1e-6):
-            self._goal = goal
-            self._replan('new goal')
+        self._replanner.on_goal(goal)
+        self._update()
 
     def _on_obstacles(self, msg: PointCloud2):
         try:
@@ -145,93 +139,71 @@ class AStarNode(Node):
                 f'obstacles in frame "{frame}", neither the odometry frame "{odom_frame}" '
                 f'nor the robot frame "{robot_frame}": ignored', once=True)
             return
-        self._obstacles = (time.monotonic(), points)
-        if self._costmap is not None and points_near_path(self._costmap, self._path, points):
-            if not path_is_collision_free(self._costmap.with_points(points), self._path):
-                self._replan('obstacle on the path')
+        self._replanner.on_obstacles(time.monotonic(), points)
+        self._update()
 
     def _on_params(self, changed: set):
+        self._replanner.config = self._params.config('node')
+        self._replanner.planner_config = self._params.config('planner')
         if 'node' in changed:
             self._timer.cancel()
-            self._timer = self.create_timer(
-                1.0 / self._params.config('node').replan_rate_hz, self._on_timer)
+            self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
         if 'costmap' in changed and self._map_msg is not None:
             self._on_map(self._map_msg)          # re-inflate, then replan
         else:
-            self._replan('parameters changed')
+            self._replanner.request('parameters changed')
+            self._update()
 
     def _on_timer(self):
-        self._replan('periodic')
+        self._update()
 
-    # ------------------------------------------------------------------ planning
-    def _replan(self, trigger: str):
-        missing = [name for name, value in (('map', self._costmap), ('odometry', self._odom))
-                   if value is None]
-        if self._goal is None:
-            self._set_status('IDLE', 'no goal yet', trigger)
-        elif missing:
-            self._set_status('WAITING', 'waiting for ' + ' and '.join(missing), trigger)
-        else:
-            costmap = self._costmap_with_live_obstacles()
-            try:
-                result = plan_path(costmap, self._odom[0][:2], self._goal,
-                                   self._params.config('planner'))
-            except Exception as exc:     # a planner bug must not kill the node
-                self._warn('plan', f'planning raised {type(exc).__name__}: {exc}')
-                result = None
-            self._publish_result(result, trigger)
-            if costmap is not self._costmap or self._live_costmap_shown:
-                self._publish_costmap(costmap)    # with live points, or back without them
-                self._live_costmap_shown = costmap is not self._costmap
-        self._state_pub.publish(String(data=self._status['state']))
+    # ------------------------------------------------------------------ outputs
+    def _update(self):
+        """Let the replanner replan if one is due, and publish what it gave."""
+        outcome = self._replanner.update(time.monotonic())
+        if outcome is None:
+            return
+        if outcome.planned:
+            self._publish_plan(outcome)
+        self._state_pub.publish(String(data=outcome.state))
         self._diag_pub.publish(self._diagnostics())
 
-    def _costmap_with_live_obstacles(self) -> Costmap:
-        received, points = self._obstacles
-        if points.shape[0] == 0 or (time.monotonic() - received
-                                    > self._params.config('node').obstacle_timeout):
-            return self._costmap
-        return self._costmap.with_points(points)
-
-    def _publish_result(self, result, trigger: str):
+    def _publish_plan(self, outcome: PlanOutcome):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
-        self._status['plans'] += 1
-        if result is None or not result.success:
-            reason = result.reason if result is not None else 'planner error (see log)'
-            self._path = np.zeros((0, 2))
+        if outcome.state == 'FAILED':
             self._path_pub.publish(Path(header=header))
-            self._status['failures'] += 1
-            self._set_status('FAILED', reason, trigger, result)
-            self._warn('plan', f'planning failed ({trigger}): {reason}')
-            return
-        self._path = result.path
-        self._path_pub.publish(array_to_path(_with_headings(result.path), header))
-        self._set_status('PLANNED', '', trigger, result)
-
-    def _set_status(self, state: str, reason: str, trigger: str, result=None):
-        self._status.update(state=state, reason=reason, trigger=trigger)
-        if result is not None:
-            self._status.update(
-                success=result.success, plan_ms=round(result.plan_ms, 2),
-                length_m=round(result.length_m, 3), path_points=int(result.path.shape[0]),
-                start_moved_m=round(result.start_moved_m, 3),
-                goal_moved_m=round(result.goal_moved_m, 3), expanded_cells=result.expanded_cells)
+            self._warn('plan', f'planning failed ({outcome.trigger}): {outcome.reason}')
+        else:
+            self._path_pub.publish(array_to_path(_with_headings(outcome.path), header))
+        move = outcome.goal_move
+        self._goal_move_text = '' if move is None else (
+            f'goal ({move.requested[0]:.2f}, {move.requested[1]:.2f}) is in the lethal zone: '
+            f'moved {move.shift_m:.2f} m to ({move.used[0]:.2f}, {move.used[1]:.2f})')
+        if outcome.goal_move_is_new:
+            self.get_logger().warning(self._goal_move_text + '; the path ends there')
+        if outcome.costmap_changed:
+            self._publish_costmap(outcome.costmap)   # with live points, or back without them
 
     def _publish_costmap(self, costmap: Costmap):
-        grid = OccupancyGrid(header=Header(stamp=self.get_clock().now().to_msg(),
-                                           frame_id=self._map_frame()),
-                             info=self._map_msg.info)
-        grid.data = array('b', costmap.to_occupancy().tobytes())
-        self._costmap_pub.publish(grid)
+        origin = self._map_msg.info.origin
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
+        self._costmap_pub.publish(occupancy_grid(
+            costmap.to_occupancy(), costmap.resolution,
+            (origin.position.x, origin.position.y, yaw_from_quaternion(origin.orientation)),
+            header))
 
     def _diagnostics(self) -> DiagnosticArray:
-        state = self._status['state']
-        status = DiagnosticStatus(level=_LEVEL[state], name='a_star_node: planner',
-                                  hardware_id=self.get_fully_qualified_name(),
-                                  message=self._status['reason'] or state)
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in self._status.items()]
+        status = self._replanner.status
+        state = status['state']
+        level, message = _LEVEL[state], status['reason'] or state
+        if state == 'PLANNED' and self._goal_move_text:
+            level, message = DiagnosticStatus.WARN, self._goal_move_text
+        diagnostic = DiagnosticStatus(level=level, name='a_star_node: planner',
+                                      hardware_id=self.get_fully_qualified_name(),
+                                      message=message)
+        diagnostic.values = [KeyValue(key=k, value=str(v)) for k, v in status.items()]
         return DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
-                               status=[status])
+                               status=[diagnostic])
 
     def _map_frame(self) -> str:
         frame = self._map_msg.header.frame_id if self._map_msg is not None else ''

@@ -5,11 +5,12 @@ Conversions between ROS messages and numpy arrays, shared by every node.
 Every reader drops non-finite values and reports how many it dropped.
 """
 
+from array import array
 import math
 from typing import Optional, Sequence, Tuple
 
 from geometry_msgs.msg import PoseStamped, Quaternion
-from nav_msgs.msg import Path
+from nav_msgs.msg import OccupancyGrid, Path
 import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import LaserScan, PointCloud2, PointField
@@ -76,6 +77,20 @@ def xy_to_pointcloud2(points: np.ndarray, header: Header) -> PointCloud2:
     msg.fields = [PointField(name=n, offset=4 * i, datatype=_FLOAT32, count=1)
                   for i, n in enumerate('xyz')]
     msg.data = xyz.tobytes()
+    return msg
+
+
+def occupancy_grid(cells: np.ndarray, resolution: float, origin_xy_yaw: Sequence[float],
+                   header: Header) -> OccupancyGrid:
+    """Build a nav_msgs/OccupancyGrid from (H, W) int8 cells, row 0 at the origin."""
+    cells = np.ascontiguousarray(cells, dtype=np.int8)
+    msg = OccupancyGrid(header=header)
+    msg.info.resolution = float(resolution)
+    msg.info.height, msg.info.width = (int(v) for v in cells.shape)
+    msg.info.origin.position.x = float(origin_xy_yaw[0])
+    msg.info.origin.position.y = float(origin_xy_yaw[1])
+    msg.info.origin.orientation = quaternion_from_yaw(float(origin_xy_yaw[2]))
+    msg.data = array('b', cells.tobytes())
     return msg
 
 

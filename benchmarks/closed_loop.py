@@ -3,9 +3,9 @@
 Scenario benchmark: every built-in world, both modes, in process, with a T* certificate.
 
 The loop is mpc_node's own logic (:class:`nav_logic.Navigator`: state machine, goal
-tolerance, soft-hold, clamp) driving the simulator, with the A* core replanning as
-a_star_node does (every ``replan_rate_hz`` and at once when a lidar point comes near the
-path). No DDS, no wall clock: time is the simulator's, so runs are deterministic.
+tolerance, soft-hold, clamp) driving the simulator, with a_star_node's own policy
+(:class:`replanner.Replanner`: every ``replan_rate_hz`` and at once when lidar points block
+the path). No DDS, no wall clock: time is the simulator's, so runs are deterministic.
 
 Per run it prints the time to goal T, T* (the minimum time along the run's first A* path
 under the same model and limits, :mod:`time_optimal`), T / T*, the contour error
@@ -28,14 +28,14 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from a_star_mpc_planner.a_star import AStarNodeConfig, plan_path, points_near_path  # noqa: E402
-from a_star_mpc_planner.a_star import PlannerConfig  # noqa: E402
+from a_star_mpc_planner.a_star import plan_path, PlannerConfig  # noqa: E402
 from a_star_mpc_planner.costmap import Costmap, CostmapConfig  # noqa: E402
 from a_star_mpc_planner.geometry import distance_to_polyline  # noqa: E402
 from a_star_mpc_planner.map_io import builtin_world_names, load_world, resolve_world  # noqa
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
 from a_star_mpc_planner.nav_logic import MPCNodeConfig, Navigator, NavState  # noqa: E402
+from a_star_mpc_planner.replanner import Replanner  # noqa: E402
 from a_star_mpc_planner.simulator import SimConfig, Simulator  # noqa: E402
 from a_star_mpc_planner.time_optimal import solve_time_optimal, TimeOptimalConfig  # noqa
 
@@ -80,25 +80,29 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
     sim = Simulator(sim_cfg, world=world)
     base = Costmap.from_occupancy(world.map.data, world.map.resolution, world.map.origin_xy,
                                   costmap_cfg)
+    replanner = Replanner()
+    replanner.on_map(base)
+    replanner.on_goal(world.goal[:2])
     period = 1.0 / node_cfg.mpc_rate_hz
-    replan_period = 1.0 / AStarNodeConfig().replan_rate_hz
     lidar_period = 1.0 / 10.0
     navigator.on_goal(0.0, *world.goal, frame_id='map')
-    path, last_plan, last_scan, hits = None, -math.inf, -math.inf, np.zeros((0, 2))
+    last_scan = -math.inf
     errors, clearances, solve_ms, states, speeds, crab = [], [], [], [], [], []
     replans, blocked_replans, reached_at = 0, 0, None
     while sim.time_s < timeout_s:
         now = sim.time_s
-        navigator.on_odom(now, sim.odometry(), 'map', 'base_link')
+        odometry = sim.odometry()
+        navigator.on_odom(now, odometry, 'map', 'base_link')
+        replanner.on_pose(odometry[:2])
         if now - last_scan >= lidar_period - 1e-9:
             hits, last_scan = sim.scan().hits_xy, now
             navigator.on_obstacles(now, hits, 'map')
-        blocked = path is not None and points_near_path(base, path, hits)
-        if path is None or blocked or now - last_plan >= replan_period - 1e-9:
-            plan = plan_path(base.with_points(hits), sim.state[:2], world.goal[:2])
-            path, last_plan, replans = (plan.path if plan.success else np.zeros((0, 2)),
-                                        now, replans + 1)
-            blocked_replans += int(blocked)
+            replanner.on_obstacles(now, hits)
+        outcome = replanner.update(now)
+        if outcome is not None and outcome.planned:
+            replans += 1
+            blocked_replans += int(outcome.trigger == 'obstacle on the path')
+        path = replanner.path
         navigator.on_path(now, path, 'map')
         out = navigator.cycle(now)
         if out.result is not None:
