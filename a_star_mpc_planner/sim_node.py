@@ -13,7 +13,6 @@ import time
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
-import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -21,9 +20,10 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, Header, String
 
 from .map_io import load_world, MapFormatError, resolve_world
-from .ros_msgs import LATCHED_QOS, quaternion_from_yaw, xy_to_pointcloud2
+from .ros_msgs import LATCHED_QOS, occupancy_grid, quaternion_from_yaw, xy_to_pointcloud2
 from .ros_params import ParameterError, ParameterRegistry
-from .simulator import sim_node_param_groups, Simulator
+from .sim_node_config import sim_node_param_groups
+from .simulator import Simulator
 
 
 class SimNode(Node):
@@ -113,15 +113,9 @@ class SimNode(Node):
 
     def _map_msg(self) -> OccupancyGrid:
         grid = self.world.map
-        msg = OccupancyGrid()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self._params.config('node').map_frame
-        msg.info.resolution = float(grid.resolution)
-        msg.info.height, msg.info.width = (int(v) for v in grid.data.shape)
-        msg.info.origin.position.x, msg.info.origin.position.y = grid.origin_xy
-        msg.info.origin.orientation = quaternion_from_yaw(float(grid.origin[2]))
-        msg.data = np.asarray(grid.data, dtype=np.int8).ravel().tolist()
-        return msg
+        header = Header(stamp=self.get_clock().now().to_msg(),
+                        frame_id=self._params.config('node').map_frame)
+        return occupancy_grid(grid.data, grid.resolution, grid.origin, header)
 
 
 def main(args=None):

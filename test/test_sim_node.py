@@ -8,7 +8,7 @@ import time
 
 from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
 from a_star_mpc_planner.ros_msgs import pointcloud2_to_xy
-from a_star_mpc_planner.simulator import sim_node_param_groups
+from a_star_mpc_planner.sim_node_config import sim_node_param_groups
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
