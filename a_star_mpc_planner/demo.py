@@ -34,7 +34,8 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, String
 
 from .geometry import distance_to_polyline
-from .map_io import builtin_world_names, load_world, MapFormatError, resolve_world
+from .map_io import (builtin_world_names, load_world, MapFormatError, package_path,
+                     resolve_world)
 from .ros_msgs import LATCHED_QOS, path_to_array, pointcloud2_to_xy, quaternion_from_yaw
 
 NODES = ('sim_node', 'a_star_node', 'mpc_node')
@@ -45,16 +46,7 @@ PLANNER_FAILED_GIVE_UP_S = 10.0
 
 def default_params_file() -> str:
     """Return the installed planner_params_default.yaml, else the source tree's."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory('a_star_mpc_planner'), 'config',
-                            'planner_params_default.yaml')
-        if os.path.isfile(path):
-            return path
-    except Exception:  # PackageNotFoundError, or no ament index at all
-        pass
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
-                        'planner_params_default.yaml')
+    return package_path('config', 'planner_params_default.yaml')
 
 
 class Recorder(Node):

@@ -259,20 +259,21 @@ def load_world(world_path: str) -> World:
                  map_yaml_path=map_path)
 
 
+def package_path(*parts: str) -> str:
+    """Return a file or folder the package ships: in its installed share, else the source tree."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = os.path.join(get_package_share_directory('a_star_mpc_planner'), *parts)
+        if os.path.exists(path):
+            return path
+    except Exception:   # ImportError, PackageNotFoundError, or AMENT_PREFIX_PATH unset
+        pass
+    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), *parts)
+
+
 def worlds_dir() -> str:
     """Return the built-in worlds' directory (installed share, else the source tree)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory, \
-            PackageNotFoundError
-        try:
-            path = os.path.join(get_package_share_directory('a_star_mpc_planner'), 'worlds')
-            if os.path.isdir(path):
-                return path
-        except (PackageNotFoundError, OSError):   # not installed / AMENT_PREFIX_PATH unset
-            pass
-    except ImportError:
-        pass
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'worlds')
+    return package_path('worlds')
 
 
 def builtin_world_names(directory: Optional[str] = None) -> List[str]:

@@ -1,10 +1,12 @@
 """Map (map_server PGM + YAML) and world loading, including clear errors on bad files."""
 
 import os
+import subprocess
+import sys
 
 from a_star_mpc_planner.map_io import (builtin_world_names, FREE, load_map, load_world,
                                        MapFormatError, OCCUPIED, occupancy_from_rectangles,
-                                       resolve_world, save_map, UNKNOWN)
+                                       package_path, resolve_world, save_map, UNKNOWN)
 import numpy as np
 from PIL import Image
 import pytest
@@ -112,3 +114,16 @@ def test_builtin_worlds_load_and_are_consistent():
     appearing = load_world(resolve_world('appearing_obstacle', WORLDS))
     assert appearing.obstacles[0].appear_within_m > 0.0
     assert load_world(resolve_world('open_room', WORLDS)).obstacles[0].speed > 0.0
+
+
+def test_package_path_finds_shipped_files_installed_or_not():
+    params = package_path('config', 'planner_params_default.yaml')
+    assert os.path.isfile(params) and os.path.isdir(package_path('worlds'))
+    # Without an ament index (a plain source checkout), the source tree's files.
+    env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
+    code = ('from a_star_mpc_planner.map_io import package_path, worlds_dir; '
+            'print(package_path("config", "planner_params_default.yaml")); print(worlds_dir())')
+    out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
+                         cwd=os.path.dirname(WORLDS), check=True).stdout.split()
+    assert out == [os.path.join(os.path.dirname(WORLDS), 'config',
+                                'planner_params_default.yaml'), WORLDS]

@@ -2,10 +2,13 @@
 
 import math
 
-from a_star_mpc_planner.ros_msgs import (array_to_path, path_to_array, pointcloud2_to_xy,
-                                         quaternion_from_yaw, transform_points_2d,
-                                         xy_to_pointcloud2, yaw_from_quaternion)
+from a_star_mpc_planner.ros_msgs import (array_to_path, occupancy_grid, path_to_array,
+                                         pointcloud2_to_xy, quaternion_from_yaw,
+                                         transform_points_2d, xy_to_pointcloud2,
+                                         yaw_from_quaternion)
+from nav_msgs.msg import OccupancyGrid
 import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Header
 
 
@@ -37,3 +40,15 @@ def test_yaw_quaternion_round_trip():
 def test_body_points_to_parent_frame():
     out = transform_points_2d(np.array([[1.0, 0.0]]), (2.0, 3.0, math.pi / 2))
     np.testing.assert_allclose(out, [[2.0, 4.0]], atol=1e-12)
+
+
+def test_occupancy_grid_keeps_cells_row_major_geometry_and_header():
+    cells = np.array([[0, 100, -1], [50, 0, 0]], dtype=np.int8)     # 2 rows, 3 columns
+    msg = occupancy_grid(cells, 0.05, (1.5, -2.0, 0.3), Header(frame_id='map'))
+    msg = deserialize_message(serialize_message(msg), OccupancyGrid)    # as DDS carries it
+    assert (msg.info.height, msg.info.width) == (2, 3)
+    assert msg.header.frame_id == 'map'
+    assert math.isclose(msg.info.resolution, 0.05, rel_tol=1e-6)
+    assert (msg.info.origin.position.x, msg.info.origin.position.y) == (1.5, -2.0)
+    assert math.isclose(yaw_from_quaternion(msg.info.origin.orientation), 0.3)
+    np.testing.assert_array_equal(np.asarray(msg.data, dtype=np.int8).reshape(2, 3), cells)
