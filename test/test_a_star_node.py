@@ -25,6 +25,7 @@ RES = 0.05
 START = (1.0, 2.5, math.pi / 2)      # x, y, yaw of the robot (yaw tests the body frame)
 GOAL = (9.0, 2.5)
 BOXED_GOAL = (7.65, 0.85)            # inside a closed box: unreachable
+NEAR_WALL_GOAL = (5.0, 4.775)        # 0.2 m from the top wall's cell centres (y 4.975)
 # A 0.3 m cluster of live obstacle points on the straight path, in the map frame.
 CLUSTER = np.array([[5.0 + dx, 2.5 + dy] for dx in (-0.15, 0.0, 0.15)
                     for dy in (-0.15, 0.0, 0.15)])
@@ -183,6 +184,47 @@ def test_bad_goals_are_ignored_and_the_node_keeps_planning(planner):
     # The ignored goals never became the goal: no plan towards them.
     assert not any(_ends_at(path_to_array(p)[0][:, :2], (3.0, 3.0))
                    for p in client.paths)
+
+
+def test_a_goal_near_a_wall_is_moved_and_the_move_reported(planner):
+    client, _ = planner
+    since_paths, since_diag = len(client.paths), len(client.diagnostics)
+    client.send_goal(*NEAR_WALL_GOAL)
+
+    def values(d):
+        return {kv.key: kv.value for kv in d.status[0].values}
+
+    def moved(d):
+        v = values(d)
+        return v.get('goal_requested') == '5.000, 4.775' and float(v['goal_moved_m']) > 0.0
+    assert spin_until(client.executor, lambda: any(
+        moved(d) for d in client.diagnostics[since_diag:]), 10.0), 'no goal move reported'
+    report = next(d for d in client.diagnostics[since_diag:] if moved(d))
+    status, v = report.status[0], values(report)
+    assert status.level == DiagnosticStatus.WARN and v['state'] == 'PLANNED'
+    assert status.hardware_id == '/a_star_node'
+    used = np.array([float(c) for c in v['goal_used'].split(',')])
+    shift = float(v['goal_moved_m'])
+    assert shift == pytest.approx(np.hypot(*(used - NEAR_WALL_GOAL)), abs=2e-3)
+    assert shift <= 0.3 and used[1] < NEAR_WALL_GOAL[1]     # within goal_tolerance, off the wall
+    assert f'moved {shift:.2f} m' in status.message
+    # The path ends where the goal moved to, not at the goal sent.
+    assert client.wait_for_path(lambda p, _: _ends_at(p, used, tol=2e-3), 5.0, since_paths)
+    path = next(path_to_array(m)[0][:, :2] for m in reversed(client.paths) if m.poses)
+
+    def move_logs():
+        return [log.msg for log in client.logs
+                if log.name == 'a_star_node' and 'lethal zone' in log.msg]
+    assert spin_until(client.executor, lambda: len(move_logs()) == 1, 5.0), move_logs()
+    # Another replan for the same goal (a blocking obstacle) reports it again, logs it not.
+    cluster = CLUSTER - CLUSTER.mean(axis=0) + path[len(path) // 2]     # on this path
+    client.obstacles_body = np.column_stack([cluster[:, 1] - 2.5, 1.0 - cluster[:, 0]])
+    since_diag = len(client.diagnostics)
+    assert spin_until(client.executor, lambda: any(
+        values(d).get('trigger') == 'obstacle on the path' and moved(d)
+        for d in client.diagnostics[since_diag:]), 10.0)
+    client.obstacles_body = None
+    assert move_logs() == move_logs()[:1] and 'the path ends there' in move_logs()[0]
 
 
 def test_a_live_parameter_change_reinflates_and_a_bad_value_is_refused(planner):

@@ -12,7 +12,7 @@ import pytest
 RES = 0.05
 START = (1.0, 2.5)
 GOAL = (9.0, 2.5)
-NEAR_WALL_GOAL = (5.0, 4.75)     # 0.2 m below the top wall (its cells span y 4.95..5.0)
+NEAR_WALL_GOAL = (5.0, 4.775)        # 0.2 m from the top wall's cell centres (y 4.975)
 # A 0.3 m cluster on the straight path START -> GOAL.
 CLUSTER = np.array([[5.0 + dx, 2.5 + dy] for dx in (-0.15, 0.0, 0.15)
                     for dy in (-0.15, 0.0, 0.15)])
@@ -126,7 +126,7 @@ def test_a_goal_near_a_wall_is_moved_and_reported_once_per_goal():
     assert 0.0 < move.shift_m <= 0.3                         # within goal_tolerance
     assert outcome.goal_move_is_new
     status = replanner.status
-    assert status['goal_requested'] == '5.000, 4.750'
+    assert status['goal_requested'] == '5.000, 4.775'
     assert status['goal_used'] == f'{move.used[0]:.3f}, {move.used[1]:.3f}'
     assert status['goal_moved_m'] == round(move.shift_m, 3)
     again = replanner.update(1.0)                            # periodic: still moved, not new
