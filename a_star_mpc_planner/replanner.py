@@ -105,19 +105,14 @@ class Replanner:
         self._path = np.zeros((0, 2))
         self._pending: Optional[str] = None         # the trigger of an event-driven replan
         self._last_replan = -math.inf
-        self._goal_move_reported = False              # for the current goal
+        self._goal_move_reported = False            # for the current goal
         self.status = {'state': 'IDLE', 'reason': 'no goal yet', 'plans': 0, 'failures': 0}
 
     # ------------------------------------------------------------------ inputs
     @property
     def path(self) -> np.ndarray:
-        """Return the current path (K, 2); empty before the first plan or after a failure."""
+        """Return the current (K, 2) path; empty before the first plan or after a failure."""
         return self._path
-
-    @property
-    def goal(self) -> Optional[np.ndarray]:
-        """Return the requested goal (2,), or None."""
-        return self._goal
 
     @property
     def poll_period_s(self) -> float:
