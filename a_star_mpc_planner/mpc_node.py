@@ -1,7 +1,7 @@
 """
 mpc_node: runs the MPCC (or the tracking MPC) on a robot.
 
-A thin rclpy shell around :class:`a_star_mpc_planner.nav_logic.Navigator`:
+A thin rclpy shell around :class:`a_star_mpc_planner.navigator.Navigator`:
 messages become numpy arrays, parameters become config dataclasses (through
 :class:`ParameterRegistry`), and each timer cycle's decision is published.
 The ROS timer only wakes a dedicated control thread, which runs the solve and
@@ -31,10 +31,12 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Bool, ColorRGBA, Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .nav_logic import mpc_node_parameter_groups, MODES, Navigator, NavState
+from .mpc_node_config import mpc_node_parameter_groups
+from .navigator import Navigator, NavState
 from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, path_to_array,
                        pointcloud2_to_xy, yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
+from .tracker_bank import MODES
 
 WARN_PERIOD_S = 5.0          # throttle for repeated warnings
 MARKER_RANGE_M = 100.0       # obstacle slots farther than this are solver sentinels

@@ -2,7 +2,7 @@
 """
 Scenario benchmark: every built-in world, both modes, in process, with a T* certificate.
 
-The loop is mpc_node's own logic (:class:`nav_logic.Navigator`: state machine, goal
+The loop is mpc_node's own logic (:class:`navigator.Navigator`: state machine, goal
 tolerance, soft-hold, clamp) driving the simulator, with the A* core replanning as
 a_star_node does (every ``replan_rate_hz`` and at once when a lidar point comes near the
 path). No DDS, no wall clock: time is the simulator's, so runs are deterministic.
@@ -35,7 +35,8 @@ from a_star_mpc_planner.geometry import distance_to_polyline  # noqa: E402
 from a_star_mpc_planner.map_io import builtin_world_names, load_world, resolve_world  # noqa
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
-from a_star_mpc_planner.nav_logic import MPCNodeConfig, Navigator, NavState  # noqa: E402
+from a_star_mpc_planner.mpc_node_config import MPCNodeConfig  # noqa: E402
+from a_star_mpc_planner.navigator import Navigator, NavState  # noqa: E402
 from a_star_mpc_planner.simulator import SimConfig, Simulator  # noqa: E402
 from a_star_mpc_planner.time_optimal import solve_time_optimal, TimeOptimalConfig  # noqa
 

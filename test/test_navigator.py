@@ -1,4 +1,4 @@
-"""Plain unit tests of mpc_node's state machine and safety logic (no ROS)."""
+"""Plain unit tests of mpc_node's state machine (no ROS)."""
 
 from dataclasses import dataclass, replace
 import math
@@ -8,10 +8,9 @@ import sys
 from types import SimpleNamespace
 
 from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
-from a_star_mpc_planner.nav_logic import (AdaptiveVxLimit, clamp_command, ERROR,
-                                          goal_heading_weight, mpc_node_parameter_groups,
-                                          MPCNodeConfig, Navigator, NavState, OK, SoftHold,
-                                          SolveTimes, WARN, wrap_angle)
+from a_star_mpc_planner.geometry import wrap_angle
+from a_star_mpc_planner.mpc_node_config import mpc_node_parameter_groups, MPCNodeConfig
+from a_star_mpc_planner.navigator import ERROR, goal_heading_weight, Navigator, NavState, OK, WARN
 import numpy as np
 import pytest
 
@@ -243,13 +242,7 @@ def test_goal_heading_ramp_and_aligning():
     assert nav.cycle(0.3).state is NavState.GOAL_REACHED
 
 
-def test_soft_hold_decays_the_last_good_command_then_zero():
-    hold = SoftHold(0.6, 3)
-    assert not hold.failed().any()
-    hold.good(np.array([0.5, 0.1, -0.2]))
-    for k in (1, 2, 3):
-        np.testing.assert_allclose(hold.failed(), np.array([0.5, 0.1, -0.2]) * 0.6 ** k)
-    assert not hold.failed().any() and not hold.failed().any()
+def test_soft_hold_bridges_failed_solves_with_the_decayed_command():
     nav, _ = make_navigator(script=[(0.4, 0.0, 0.0), None])
     feed(nav, 0.0)
     commands = [nav.cycle(0.01 * i).command[0] for i in range(6)]
@@ -257,24 +250,7 @@ def test_soft_hold_decays_the_last_good_command_then_zero():
     assert nav.counters['consecutive_failures'] == 5
 
 
-def test_adaptive_limit_shrinks_on_failures_and_recovers():
-    limit = AdaptiveVxLimit(0.5, window=20, high=0.3, low=0.05, shrink=0.9, grow=1.05,
-                            floor_ratio=0.3)
-    for _ in range(13):
-        assert not limit.record(True)
-    for _ in range(6):
-        assert not limit.record(False)
-    assert limit.record(False)                  # 20 solves, 35 % failed
-    assert limit.value == pytest.approx(0.45)
-    for _ in range(40):
-        limit.record(False)
-    assert limit.value == pytest.approx(0.15)   # floor = 0.3 * 0.5
-    for _ in range(20):
-        limit.record(True)
-    assert limit.value == pytest.approx(0.15 * 1.05)
-    for _ in range(100):
-        limit.record(True)
-    assert limit.value == 0.5
+def test_adaptive_limit_reaches_the_tracker_and_the_diagnostics():
     nav, built = make_navigator(script=[None])
     feed(nav, 0.0)
     for i in range(21):
@@ -284,12 +260,6 @@ def test_adaptive_limit_shrinks_on_failures_and_recovers():
 
 
 def test_final_clamp_bounds_every_command_and_counts():
-    safe, clamped = clamp_command([0.9, -0.5, 3.0], 0.5, 0.2, 1.0)
-    np.testing.assert_allclose(safe, [0.5, -0.2, 1.0])
-    assert clamped
-    safe, clamped = clamp_command([np.nan, 0.0, 0.0], 0.5, 0.2, 1.0)
-    assert clamped and not safe.any()
-    assert clamp_command([0.3, 0.1, 0.0], 0.5, 0.2, 1.0)[1] is False
     nav, _ = make_navigator(script=[(0.9, 0.0, -5.0)])
     feed(nav, 0.0)
     out = nav.cycle(0.0)
@@ -345,15 +315,6 @@ def test_structural_change_holds_zero_one_cycle_before_the_rebuild():
     assert nav.cycle(0.3).command[0] == pytest.approx(0.35)   # no rebuild: no hold
 
 
-def test_solve_time_percentiles_over_a_sliding_window():
-    times = SolveTimes(window=100)
-    assert all(math.isnan(v) for v in times.percentiles((50, 95)))
-    for ms in range(1, 201):                     # only 101..200 stay in the window
-        times.add(float(ms))
-    times.add(float('nan'))
-    assert times.percentiles((50, 95)) == pytest.approx([150.5, 195.05])
-
-
 def test_deadline_misses_are_counted():
     nav, _ = make_navigator()
     feed(nav, 0.0)
@@ -370,8 +331,9 @@ def test_node_config_defaults_are_valid_and_cross_checked():
 
 
 def test_core_does_not_import_rclpy():
-    code = ('import sys, a_star_mpc_planner.nav_logic as n; n.mpc_node_parameter_groups(); '
-            'n.default_tracker_factories(); print("rclpy" in sys.modules)')
+    code = ('import sys, a_star_mpc_planner.navigator, a_star_mpc_planner.mpc_node_config as c, '
+            'a_star_mpc_planner.tracker_bank as b; c.mpc_node_parameter_groups(); '
+            'b.default_tracker_factories(); print("rclpy" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == 'False'

@@ -1,5 +1,5 @@
 """
-The mpc_node's state machine and safety logic, in plain Python (no rclpy).
+The mpc_node's state machine, in plain Python (no rclpy).
 
 :class:`Navigator` takes inputs as numpy arrays with their arrival times,
 runs one control cycle per call of :meth:`Navigator.cycle` (picking the
@@ -13,7 +13,6 @@ States: IDLE (no goal) -> NAVIGATING -> ALIGNING (only with
 STOPPED holds zero and carries the reason.
 """
 
-from collections import deque
 from dataclasses import dataclass, field
 import enum
 import math
@@ -23,9 +22,11 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .config_fields import param, param_specs
-
-MODES = ('contouring', 'tracking')
+from .frames import body_to_fixed
+from .geometry import wrap_angle
+from .mpc_node_config import MPCNodeConfig
+from .safety_filters import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
+from .tracker_bank import default_tracker_factories, TrackerBank
 
 # A goal closer than this (position [m] and yaw [rad]) to the current one is "the same goal".
 SAME_GOAL_EPS = 1e-3
@@ -46,122 +47,6 @@ class NavState(str, enum.Enum):
     STOPPED = 'STOPPED'
 
 
-@dataclass
-class MPCNodeConfig:
-    """Parameters of mpc_node itself (the field name is the ROS name)."""
-
-    mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '
-                          'tracking = reference-tracking MPC (fall-back)', choices=MODES)
-    mpc_rate_hz: float = param(10.0, 'control loop rate [Hz]', min=1.0, max=100.0,
-                               read_only=True)
-    # goal
-    require_goal_heading: bool = param(False, 'arrive with the goal pose yaw (ramps in the '
-                                       'terminal goal-heading weight, then ALIGNING)')
-    goal_align_start_dist: float = param(1.0, 'distance to the goal over which the goal-heading '
-                                         'weight ramps from 0 to mpcc_Q_goal_yaw [m]',
-                                         min=0.01, max=50.0)
-    goal_xy_tolerance: float = param(0.10, 'goal reached within this distance [m]',
-                                     min=0.005, max=5.0)
-    goal_yaw_tolerance: float = param(0.15, 'goal heading reached within this yaw error [rad] '
-                                      '(with require_goal_heading)', min=0.005, max=math.pi)
-    align_yaw_gain: float = param(1.5, 'ALIGNING: in-place turn rate per radian of heading '
-                                  'error [1/s], capped at mpc_omega_max', min=0.05, max=20.0)
-    # input timeouts (STOPPED when exceeded)
-    odom_timeout: float = param(0.5, 'odometry older than this stops the robot [s]',
-                                min=0.01, max=60.0)
-    path_timeout: float = param(2.0, 'a path older than this stops the robot [s]',
-                                min=0.05, max=600.0)
-    obstacle_timeout: float = param(1.0, 'obstacle data older than this stops the robot when '
-                                    'require_obstacle_data is set [s]', min=0.01, max=600.0)
-    require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
-                                        'obstacle_timeout')
-    # safety
-    robot_radius: float = param(0.20, 'an obstacle point closer than this to the robot centre '
-                                'stops it with diagnostics ERROR [m]', min=0.0, max=5.0)
-    soft_hold_decay: float = param(0.6, 'failed solve: last good command times this per cycle',
-                                   min=0.0, max=1.0)
-    soft_hold_cycles: int = param(3, 'failed solves bridged by the decayed command before zero',
-                                  min=0, max=100)
-    adaptive_window: int = param(20, 'solves in the failure-rate window for adaptive vx_max',
-                                 min=1, max=1000)
-    adaptive_fail_rate_high: float = param(0.30, 'failure rate above which vx_max shrinks',
-                                           min=0.0, max=1.0)
-    adaptive_fail_rate_low: float = param(0.05, 'failure rate below which vx_max recovers',
-                                          min=0.0, max=1.0)
-    adaptive_vx_shrink: float = param(0.9, 'vx_max factor per cycle at a high failure rate',
-                                      min=0.1, max=1.0)
-    adaptive_vx_grow: float = param(1.05, 'vx_max factor per cycle at a low failure rate, up '
-                                    'to the configured mpc_vx_max', min=1.0, max=2.0)
-    adaptive_vx_floor_ratio: float = param(0.3, 'adaptive vx_max never drops below this fraction '
-                                           'of the configured mpc_vx_max', min=0.01, max=1.0)
-    diagnostics_window: int = param(100, 'solves in the sliding window of solve_ms_p50/p95',
-                                    min=1, max=100000)
-    # interface
-    use_twist_stamped: bool = param(False, 'publish cmd_vel as TwistStamped instead of Twist',
-                                    read_only=True)
-    odom_topic: str = param('odom', 'nav_msgs/Odometry input', read_only=True)
-    path_topic: str = param('a_star/path', 'nav_msgs/Path input (the A* path)', read_only=True)
-    obstacles_topic: str = param('obstacles', 'sensor_msgs/PointCloud2 obstacle points input',
-                                 read_only=True)
-    scan_topic: str = param('', 'optional sensor_msgs/LaserScan input in the robot frame '
-                            '(empty = off)', read_only=True)
-    goal_topic: str = param('goal_pose', 'geometry_msgs/PoseStamped goal input', read_only=True)
-    estop_topic: str = param('mpc/estop', 'std_msgs/Bool e-stop input (true stops)',
-                             read_only=True)
-    cmd_vel_topic: str = param('mpc/cmd_vel', 'velocity command output', read_only=True)
-    predicted_path_topic: str = param('mpc/predicted_path', 'nav_msgs/Path prediction output',
-                                      read_only=True)
-    markers_topic: str = param('mpc/markers', 'visualization_msgs/MarkerArray output',
-                               read_only=True)
-    diagnostics_topic: str = param('mpc/diagnostics', 'diagnostic_msgs/DiagnosticArray output',
-                                   read_only=True)
-    state_topic: str = param('navigation/state', 'std_msgs/String state output', read_only=True)
-
-    def validate(self) -> List[str]:
-        """Cross-field problems (empty list when consistent)."""
-        problems = []
-        if self.adaptive_fail_rate_low >= self.adaptive_fail_rate_high:
-            problems.append('adaptive_fail_rate_low must be < adaptive_fail_rate_high')
-        for f in ('odom_topic', 'path_topic', 'obstacles_topic', 'goal_topic', 'estop_topic',
-                  'cmd_vel_topic', 'predicted_path_topic', 'markers_topic',
-                  'diagnostics_topic', 'state_topic'):
-            if not getattr(self, f):
-                problems.append(f'{f} must not be empty')
-        return problems
-
-
-def mpc_node_parameter_groups() -> Dict[str, tuple]:
-    """
-    Return the mpc_node parameter groups ``{key: (config, specs)}``.
-
-    ``'node'`` is :class:`MPCNodeConfig`; ``'contouring'`` and ``'tracking'`` are
-    the two trackers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
-    """
-    from .mpc_model import tracker_param_specs
-    from .mpc_tracker import MPCConfig
-    from .mpcc_tracker import MPCCConfig
-    tracker_specs = tracker_param_specs()
-    return {
-        'node': (MPCNodeConfig(), param_specs(MPCNodeConfig)),
-        'contouring': (MPCCConfig(), tracker_specs['contouring']),
-        'tracking': (MPCConfig(), tracker_specs['tracking']),
-    }
-
-
-def default_tracker_factories() -> Dict[str, Callable]:
-    """Map each mode to the tracker class built from its config."""
-    from .mpc_tracker import MPCTracker
-    from .mpcc_tracker import MPCCTracker
-    return {'contouring': MPCCTracker, 'tracking': MPCTracker}
-
-
-# --------------------------------------------------------------------------- small helpers
-
-def wrap_angle(angle: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
                         q_goal_yaw: float) -> float:
     """
@@ -172,198 +57,6 @@ def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
     beta = min(1.0, max(0.0, 1.0 - distance_to_goal / align_start_dist))
     return beta * q_goal_yaw
 
-
-def body_to_fixed(points: np.ndarray, pose_xy_yaw: Sequence[float]) -> np.ndarray:
-    """Points given in the robot frame at pose (x, y, yaw), expressed in the fixed frame."""
-    x, y, yaw = pose_xy_yaw
-    c, s = math.cos(yaw), math.sin(yaw)
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    return np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]])
-
-
-def clamp_command(command: Sequence[float], vx_max: float, vy_max: float, omega_max: float,
-                  vx_min: float = 0.0) -> Tuple[np.ndarray, bool]:
-    """
-    Clip ``(vx, vy, wz)`` to the limits; zero it if anything is non-finite.
-
-    Returns the safe command and whether it differs from the input.
-    """
-    cmd = np.asarray(command, dtype=float).reshape(3)
-    if not np.isfinite(cmd).all():
-        return np.zeros(3), True
-    lo = np.array([vx_min, -vy_max, -omega_max])
-    hi = np.array([vx_max, vy_max, omega_max])
-    safe = np.clip(cmd, lo, hi)
-    return safe, bool(np.any(safe != cmd))
-
-
-class SoftHold:
-    """Bridge a few failed solves with the decayed last good command, then zero."""
-
-    def __init__(self, decay: float, max_cycles: int):
-        self.decay, self.max_cycles = decay, max_cycles
-        self._last_good: Optional[np.ndarray] = None
-        self._held = 0
-
-    def good(self, command: np.ndarray) -> np.ndarray:
-        """Record a successful command and return it."""
-        self._last_good, self._held = np.array(command, dtype=float), 0
-        return self._last_good.copy()
-
-    def failed(self) -> np.ndarray:
-        """Return the command for a failed solve: last good x decay^k, zero after max_cycles."""
-        if self._last_good is None or self._held >= self.max_cycles:
-            self._last_good = None
-            return np.zeros(3)
-        self._held += 1
-        return self._last_good * self.decay ** self._held
-
-    def clear(self) -> None:
-        """Forget the last good command (after a stop)."""
-        self._last_good, self._held = None, 0
-
-
-class AdaptiveVxLimit:
-    """
-    Scale vx_max from the recent solve failure rate.
-
-    Over the last ``window`` solves (once that many exist): a failure rate above
-    ``high`` multiplies the effective limit by ``shrink`` (not below
-    ``floor_ratio * ceiling``); a rate below ``low`` multiplies it by ``grow``
-    (not above ``ceiling``, the configured mpc_vx_max).
-    """
-
-    def __init__(self, ceiling: float, window: int, high: float, low: float,
-                 shrink: float, grow: float, floor_ratio: float):
-        self.high, self.low, self.shrink, self.grow = high, low, shrink, grow
-        self.floor_ratio = floor_ratio
-        self._outcomes = deque(maxlen=window)
-        self.ceiling = self.value = float(ceiling)
-
-    @property
-    def window(self) -> int:
-        """Return the number of solves the failure rate is taken over."""
-        return self._outcomes.maxlen
-
-    @property
-    def failure_rate(self) -> float:
-        """Failure fraction in the window (0 when empty)."""
-        return (1.0 - sum(self._outcomes) / len(self._outcomes)) if self._outcomes else 0.0
-
-    def set_ceiling(self, ceiling: float) -> None:
-        """Restart from a new configured limit."""
-        self.ceiling = self.value = float(ceiling)
-        self._outcomes.clear()
-
-    def record(self, success: bool) -> bool:
-        """Record one solve outcome; return True when the effective limit changed."""
-        self._outcomes.append(bool(success))
-        if len(self._outcomes) < self._outcomes.maxlen:
-            return False
-        old = self.value
-        rate = self.failure_rate
-        if rate > self.high:
-            self.value = max(self.floor_ratio * self.ceiling, self.value * self.shrink)
-        elif rate < self.low:
-            self.value = min(self.ceiling, self.value * self.grow)
-        return self.value != old
-
-
-class SolveTimes:
-    """Sliding window of solve times with percentiles."""
-
-    def __init__(self, window: int):
-        self._ms = deque(maxlen=window)
-
-    @property
-    def window(self) -> int:
-        """Return the number of solves kept."""
-        return self._ms.maxlen
-
-    def add(self, ms: float) -> None:
-        """Add one solve time [ms]."""
-        if math.isfinite(ms):
-            self._ms.append(float(ms))
-
-    def percentiles(self, qs: Sequence[float]) -> List[float]:
-        """Return the percentiles ``qs`` [ms] (NaN when empty)."""
-        if not self._ms:
-            return [float('nan')] * len(qs)
-        return [float(v) for v in np.percentile(self._ms, qs)]
-
-
-class TrackerBank:
-    """
-    Both trackers, built on first use and kept, so a mode switch is immediate.
-
-    ``factories[mode](config)`` builds a tracker. Config changes are queued by
-    :meth:`set_config` (any thread) and applied with ``update_config`` on the
-    next :meth:`get` (cycle thread).
-    """
-
-    def __init__(self, factories: Dict[str, Callable], configs: Dict[str, object]):
-        self._factories = dict(factories)
-        self._configs = dict(configs)
-        self._trackers: Dict[str, object] = {}
-        self._pending: Dict[str, object] = {}
-        self._lock = threading.Lock()
-
-    def config(self, mode: str):
-        """Return the latest config of ``mode`` (including a queued change)."""
-        with self._lock:
-            return self._pending.get(mode, self._configs[mode])
-
-    def set_config(self, mode: str, config) -> None:
-        """Queue a new config for ``mode``."""
-        with self._lock:
-            self._pending[mode] = config
-
-    def built(self, mode: str) -> bool:
-        """Whether ``mode``'s tracker exists already."""
-        return mode in self._trackers
-
-    def built_tracker(self, mode: str):
-        """Return ``mode``'s tracker if built (no config applied), else None."""
-        return self._trackers.get(mode)
-
-    def pending_rebuilds(self) -> List[str]:
-        """
-        Return the structural fields that queued configs change in built trackers.
-
-        A change of any of the tracker's ``STRUCTURAL_FIELDS`` rebuilds its NLP in
-        ``update_config`` (seconds); the others only change NLP parameters.
-        """
-        with self._lock:
-            pending = dict(self._pending)
-        changed = set()
-        for mode, config in pending.items():
-            tracker = self._trackers.get(mode)
-            for name in getattr(tracker, 'STRUCTURAL_FIELDS', ()):
-                if getattr(tracker.config, name, None) != getattr(config, name, None):
-                    changed.add(name)
-        return sorted(changed)
-
-    def apply_pending(self) -> None:
-        """Hand every queued config to its built tracker (cycle thread only)."""
-        for mode in list(self._trackers):
-            self.get(mode)
-
-    def get(self, mode: str):
-        """Return the tracker of ``mode``, built or updated as needed (cycle thread only)."""
-        with self._lock:
-            pending = self._pending.pop(mode, None)
-            if pending is not None:
-                self._configs[mode] = pending
-            config = self._configs[mode]
-        tracker = self._trackers.get(mode)
-        if tracker is None:
-            tracker = self._trackers[mode] = self._factories[mode](config)
-        elif pending is not None:
-            tracker.update_config(config)
-        return tracker
-
-
-# --------------------------------------------------------------------------- the navigator
 
 @dataclass
 class CycleOutput:

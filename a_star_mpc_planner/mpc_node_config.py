@@ -1,0 +1,115 @@
+"""
+The parameters of mpc_node: its own :class:`MPCNodeConfig` and the parameter groups.
+
+:func:`mpc_node_parameter_groups` is what the node hands to
+:class:`~a_star_mpc_planner.ros_params.ParameterRegistry`.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Dict, List
+
+from .config_fields import param, param_specs
+from .tracker_bank import MODES
+
+
+@dataclass
+class MPCNodeConfig:
+    """Parameters of mpc_node itself (the field name is the ROS name)."""
+
+    mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '
+                          'tracking = reference-tracking MPC (fall-back)', choices=MODES)
+    mpc_rate_hz: float = param(10.0, 'control loop rate [Hz]', min=1.0, max=100.0,
+                               read_only=True)
+    # goal
+    require_goal_heading: bool = param(False, 'arrive with the goal pose yaw (ramps in the '
+                                       'terminal goal-heading weight, then ALIGNING)')
+    goal_align_start_dist: float = param(1.0, 'distance to the goal over which the goal-heading '
+                                         'weight ramps from 0 to mpcc_Q_goal_yaw [m]',
+                                         min=0.01, max=50.0)
+    goal_xy_tolerance: float = param(0.10, 'goal reached within this distance [m]',
+                                     min=0.005, max=5.0)
+    goal_yaw_tolerance: float = param(0.15, 'goal heading reached within this yaw error [rad] '
+                                      '(with require_goal_heading)', min=0.005, max=math.pi)
+    align_yaw_gain: float = param(1.5, 'ALIGNING: in-place turn rate per radian of heading '
+                                  'error [1/s], capped at mpc_omega_max', min=0.05, max=20.0)
+    # input timeouts (STOPPED when exceeded)
+    odom_timeout: float = param(0.5, 'odometry older than this stops the robot [s]',
+                                min=0.01, max=60.0)
+    path_timeout: float = param(2.0, 'a path older than this stops the robot [s]',
+                                min=0.05, max=600.0)
+    obstacle_timeout: float = param(1.0, 'obstacle data older than this stops the robot when '
+                                    'require_obstacle_data is set [s]', min=0.01, max=600.0)
+    require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
+                                        'obstacle_timeout')
+    # safety
+    robot_radius: float = param(0.20, 'an obstacle point closer than this to the robot centre '
+                                'stops it with diagnostics ERROR [m]', min=0.0, max=5.0)
+    soft_hold_decay: float = param(0.6, 'failed solve: last good command times this per cycle',
+                                   min=0.0, max=1.0)
+    soft_hold_cycles: int = param(3, 'failed solves bridged by the decayed command before zero',
+                                  min=0, max=100)
+    adaptive_window: int = param(20, 'solves in the failure-rate window for adaptive vx_max',
+                                 min=1, max=1000)
+    adaptive_fail_rate_high: float = param(0.30, 'failure rate above which vx_max shrinks',
+                                           min=0.0, max=1.0)
+    adaptive_fail_rate_low: float = param(0.05, 'failure rate below which vx_max recovers',
+                                          min=0.0, max=1.0)
+    adaptive_vx_shrink: float = param(0.9, 'vx_max factor per cycle at a high failure rate',
+                                      min=0.1, max=1.0)
+    adaptive_vx_grow: float = param(1.05, 'vx_max factor per cycle at a low failure rate, up '
+                                    'to the configured mpc_vx_max', min=1.0, max=2.0)
+    adaptive_vx_floor_ratio: float = param(0.3, 'adaptive vx_max never drops below this fraction '
+                                           'of the configured mpc_vx_max', min=0.01, max=1.0)
+    diagnostics_window: int = param(100, 'solves in the sliding window of solve_ms_p50/p95',
+                                    min=1, max=100000)
+    # interface
+    use_twist_stamped: bool = param(False, 'publish cmd_vel as TwistStamped instead of Twist',
+                                    read_only=True)
+    odom_topic: str = param('odom', 'nav_msgs/Odometry input', read_only=True)
+    path_topic: str = param('a_star/path', 'nav_msgs/Path input (the A* path)', read_only=True)
+    obstacles_topic: str = param('obstacles', 'sensor_msgs/PointCloud2 obstacle points input',
+                                 read_only=True)
+    scan_topic: str = param('', 'optional sensor_msgs/LaserScan input in the robot frame '
+                            '(empty = off)', read_only=True)
+    goal_topic: str = param('goal_pose', 'geometry_msgs/PoseStamped goal input', read_only=True)
+    estop_topic: str = param('mpc/estop', 'std_msgs/Bool e-stop input (true stops)',
+                             read_only=True)
+    cmd_vel_topic: str = param('mpc/cmd_vel', 'velocity command output', read_only=True)
+    predicted_path_topic: str = param('mpc/predicted_path', 'nav_msgs/Path prediction output',
+                                      read_only=True)
+    markers_topic: str = param('mpc/markers', 'visualization_msgs/MarkerArray output',
+                               read_only=True)
+    diagnostics_topic: str = param('mpc/diagnostics', 'diagnostic_msgs/DiagnosticArray output',
+                                   read_only=True)
+    state_topic: str = param('navigation/state', 'std_msgs/String state output', read_only=True)
+
+    def validate(self) -> List[str]:
+        """Cross-field problems (empty list when consistent)."""
+        problems = []
+        if self.adaptive_fail_rate_low >= self.adaptive_fail_rate_high:
+            problems.append('adaptive_fail_rate_low must be < adaptive_fail_rate_high')
+        for f in ('odom_topic', 'path_topic', 'obstacles_topic', 'goal_topic', 'estop_topic',
+                  'cmd_vel_topic', 'predicted_path_topic', 'markers_topic',
+                  'diagnostics_topic', 'state_topic'):
+            if not getattr(self, f):
+                problems.append(f'{f} must not be empty')
+        return problems
+
+
+def mpc_node_parameter_groups() -> Dict[str, tuple]:
+    """
+    Return the mpc_node parameter groups ``{key: (config, specs)}``.
+
+    ``'node'`` is :class:`MPCNodeConfig`; ``'contouring'`` and ``'tracking'`` are
+    the two trackers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
+    """
+    from .mpc_model import tracker_param_specs
+    from .mpc_tracker import MPCConfig
+    from .mpcc_tracker import MPCCConfig
+    tracker_specs = tracker_param_specs()
+    return {
+        'node': (MPCNodeConfig(), param_specs(MPCNodeConfig)),
+        'contouring': (MPCCConfig(), tracker_specs['contouring']),
+        'tracking': (MPCConfig(), tracker_specs['tracking']),
+    }

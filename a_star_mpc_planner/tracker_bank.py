@@ -1,0 +1,86 @@
+"""
+The mpc_node's trackers by mode, in plain Python (no rclpy).
+
+:data:`MODES` names the controllers and :func:`default_tracker_factories` builds
+them; :class:`TrackerBank` keeps one built tracker per mode, so a mode switch is
+immediate, and hands queued config changes to them on the control thread.
+"""
+
+import threading
+from typing import Callable, Dict, List
+
+MODES = ('contouring', 'tracking')
+
+
+def default_tracker_factories() -> Dict[str, Callable]:
+    """Map each mode to the tracker class built from its config."""
+    from .mpc_tracker import MPCTracker
+    from .mpcc_tracker import MPCCTracker
+    return {'contouring': MPCCTracker, 'tracking': MPCTracker}
+
+
+class TrackerBank:
+    """
+    Both trackers, built on first use and kept, so a mode switch is immediate.
+
+    ``factories[mode](config)`` builds a tracker. Config changes are queued by
+    :meth:`set_config` (any thread) and applied with ``update_config`` on the
+    next :meth:`get` (cycle thread).
+    """
+
+    def __init__(self, factories: Dict[str, Callable], configs: Dict[str, object]):
+        self._factories = dict(factories)
+        self._configs = dict(configs)
+        self._trackers: Dict[str, object] = {}
+        self._pending: Dict[str, object] = {}
+        self._lock = threading.Lock()
+
+    def config(self, mode: str):
+        """Return the latest config of ``mode`` (including a queued change)."""
+        with self._lock:
+            return self._pending.get(mode, self._configs[mode])
+
+    def set_config(self, mode: str, config) -> None:
+        """Queue a new config for ``mode``."""
+        with self._lock:
+            self._pending[mode] = config
+
+    def built_tracker(self, mode: str):
+        """Return ``mode``'s tracker if built (no config applied), else None."""
+        return self._trackers.get(mode)
+
+    def pending_rebuilds(self) -> List[str]:
+        """
+        Return the structural fields that queued configs change in built trackers.
+
+        A change of any of the tracker's ``STRUCTURAL_FIELDS`` rebuilds its NLP in
+        ``update_config`` (seconds); the others only change NLP parameters.
+        """
+        with self._lock:
+            pending = dict(self._pending)
+        changed = set()
+        for mode, config in pending.items():
+            tracker = self._trackers.get(mode)
+            for name in getattr(tracker, 'STRUCTURAL_FIELDS', ()):
+                if getattr(tracker.config, name, None) != getattr(config, name, None):
+                    changed.add(name)
+        return sorted(changed)
+
+    def apply_pending(self) -> None:
+        """Hand every queued config to its built tracker (cycle thread only)."""
+        for mode in list(self._trackers):
+            self.get(mode)
+
+    def get(self, mode: str):
+        """Return the tracker of ``mode``, built or updated as needed (cycle thread only)."""
+        with self._lock:
+            pending = self._pending.pop(mode, None)
+            if pending is not None:
+                self._configs[mode] = pending
+            config = self._configs[mode]
+        tracker = self._trackers.get(mode)
+        if tracker is None:
+            tracker = self._trackers[mode] = self._factories[mode](config)
+        elif pending is not None:
+            tracker.update_config(config)
+        return tracker
