@@ -1,5 +1,5 @@
 """
-a_star_node's policy in plain Python (no rclpy), as :mod:`nav_logic` is mpc_node's.
+a_star_node's policy in plain Python (no rclpy), as :mod:`navigator` is mpc_node's.
 
 :class:`Replanner` decides when to replan (a new goal, a new map, the first pose, a live
 obstacle that blocks the current path, a requested replan, and the periodic

@@ -1,7 +1,7 @@
 """
 Closed-loop harness for the trackers (tests and benchmarks): the plant is their own model.
 
-The command rule is the node's (nav_logic ``Navigator._solve``): it publishes the
+The command rule is the node's (``navigator.Navigator._solve``): it publishes the
 predicted post-lag velocity ``x_pred[1, 3:6]``, not ``u_opt[0]``; the plant's lag then
 acts on that command.
 """

@@ -1,4 +1,4 @@
-"""The trackers package's shape: no import cycle (function-level imports too), small modules."""
+"""The package's shape: no import cycle (function-level imports too), no module over 600 lines."""
 
 import ast
 import os
@@ -98,9 +98,8 @@ def test_only_the_registry_knows_both_trackers():
     assert knowing == {'a_star_mpc_planner.trackers.registry'}
 
 
-@pytest.mark.parametrize('name', sorted(n for n in package_modules()
-                                        if n.startswith('a_star_mpc_planner.trackers')))
-def test_tracker_modules_stay_small(name):
+@pytest.mark.parametrize('name', sorted(package_modules()))
+def test_modules_stay_small(name):
     with open(package_modules()[name]) as f:
         lines = sum(1 for _ in f)
     assert lines <= MAX_LINES, f'{name}: {lines} lines (max {MAX_LINES})'
