@@ -263,6 +263,9 @@ def main(args=None):
     """Run mpc_node until Ctrl-C, then publish one zero command and exit."""
     # rclpy's own handlers would shut the context down before we can send the final zero.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # Both stop the node the same way, even when started from a shell that ignores SIGINT
+    # (a background job of a non-interactive shell inherits SIGINT ignored).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         node = MPCNode()
