@@ -27,8 +27,9 @@ from std_msgs.msg import Header, String
 from .a_star import (a_star_node_parameter_groups, path_is_collision_free, plan_path,
                      points_near_path)
 from .costmap import Costmap
-from .ros_msgs import (array_to_path, LATCHED_QOS, pointcloud2_to_xy, transform_points_2d,
-                       yaw_from_quaternion)
+from .frames import points_to_fixed_frame
+from .ros_logging import KeyedThrottle
+from .ros_msgs import array_to_path, LATCHED_QOS, pointcloud2_to_xy, yaw_from_quaternion
 from .ros_params import ParameterError, ParameterRegistry
 
 THROTTLE_S = 5.0
@@ -50,7 +51,7 @@ class AStarNode(Node):
         self._goal = None             # (2,) in the map frame
         self._obstacles = (-math.inf, np.zeros((0, 2)))   # (receipt time, points in map frame)
         self._path = np.zeros((0, 2))
-        self._last_warning = {}
+        self._warn = KeyedThrottle(self.get_logger(), THROTTLE_S)
         self._live_costmap_shown = False   # the last published costmap had live points
         self._status = {'state': 'IDLE', 'reason': 'no goal yet', 'plans': 0, 'failures': 0}
 
@@ -137,13 +138,10 @@ class AStarNode(Node):
             self._warn('obstacles', 'obstacles: no odometry yet, cannot place obstacle points')
             return
         pose, odom_frame, robot_frame = self._odom
-        frame = msg.header.frame_id
-        if frame and frame == robot_frame and frame != odom_frame:
-            points = transform_points_2d(points, pose)
-        elif frame and frame != odom_frame:
-            self.get_logger().warning(
-                f'obstacles in frame "{frame}", neither the odometry frame "{odom_frame}" '
-                f'nor the robot frame "{robot_frame}": ignored', once=True)
+        points, refused = points_to_fixed_frame(points, msg.header.frame_id, odom_frame,
+                                                robot_frame, pose)
+        if points is None:
+            self.get_logger().warning(f'obstacles: {refused}: ignored', once=True)
             return
         self._obstacles = (time.monotonic(), points)
         if self._costmap is not None and points_near_path(self._costmap, self._path, points):
@@ -236,13 +234,6 @@ class AStarNode(Node):
     def _map_frame(self) -> str:
         frame = self._map_msg.header.frame_id if self._map_msg is not None else ''
         return frame or 'map'
-
-    def _warn(self, key: str, text: str):
-        """Log a warning at most once per THROTTLE_S for each kind of problem ``key``."""
-        now = time.monotonic()
-        if now - self._last_warning.get(key, -math.inf) >= THROTTLE_S:
-            self._last_warning[key] = now
-            self.get_logger().warning(text)
 
 
 def _with_headings(path: np.ndarray) -> np.ndarray:

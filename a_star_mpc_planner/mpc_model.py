@@ -477,7 +477,7 @@ class StagewiseNlp:
         base = {'print_level': 0, 'sb': 'yes', 'max_iter': config.max_iter,
                 'tol': config.tol, 'acceptable_tol': config.acceptable_tol,
                 'acceptable_iter': config.acceptable_iter,
-                'max_cpu_time': config.max_cpu_time}
+                'max_cpu_time': config.max_cpu_time, 'max_wall_time': config.max_cpu_time}
         # primal-dual warm start: multipliers passed back in, barrier restarted small
         warm = dict(base, warm_start_init_point='yes', mu_init=1e-3,
                     mu_strategy='adaptive', warm_start_bound_push=1e-6,
@@ -722,15 +722,20 @@ class TrackerBase:
         return True
 
     def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None,
-              goal_yaw_weight=0.0):
-        """One receding-horizon solve; never raises (see the result's ``status``)."""
+              goal_yaw_weight=0.0, budget_s=None):
+        """
+        One receding-horizon solve; never raises (see the result's ``status``).
+
+        ``budget_s`` (wall time [s], None = unbounded): a failed warm solve is retried
+        cold only while the time spent so far leaves room for a second solve.
+        """
         start = time.perf_counter()
         try:
             inputs, problem = self._check_inputs(state, path, obstacle_points_2d, goal_yaw,
                                                  goal_yaw_weight)
             if problem:
                 return self._failure(state, problem, start)
-            return self._solve(inputs, start)
+            return self._solve(inputs, start, budget_s)
         except Exception as exc:                     # last-resort guard: never raise
             return self._failure(state, f'internal_error: {type(exc).__name__}: {exc}',
                                  start)
@@ -807,7 +812,7 @@ class TrackerBase:
         obs, n_used = select_obstacles(x[:2], obstacles, self.config.max_obs_constraints)
         return SolveInputs(x, fit, obs, n_used, yaw_goal, weight), None
 
-    def _solve(self, inputs: SolveInputs, start: float):
+    def _solve(self, inputs: SolveInputs, start: float, budget_s=None):
         p = self._layout.pack(self._param_values(inputs))
         lbw, ubw = self._bounds(inputs)
         nlp = self._nlp
@@ -823,7 +828,11 @@ class TrackerBase:
         x[0] = self._initial_state(inputs)
         w0 = np.clip(nlp.pack(x, u), lbw, ubw)
         sol = nlp.solve(w0, p, lbw, ubw, lam_g, lam_x)
-        if not sol.success and lam_g is not None:     # retry once from the cold guess
+        spent = time.perf_counter() - start
+        if not sol.success and lam_g is not None and budget_s is not None \
+                and budget_s - spent < spent:         # no room for a second solve
+            sol.status += ' (no cold retry: solve budget spent)'
+        elif not sol.success and lam_g is not None:   # retry once from the cold guess
             x, u = self._cold_guess(inputs)
             x[0] = self._initial_state(inputs)
             sol = nlp.solve(np.clip(nlp.pack(x, u), lbw, ubw), p, lbw, ubw)

@@ -11,7 +11,6 @@ callback group is occupied: it burned a core and starved the solve of the GIL.)
 """
 
 import functools
-import math
 import signal
 import sys
 import threading
@@ -25,7 +24,8 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Bool, ColorRGBA, Header, String
@@ -33,12 +33,21 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .mpc_node_config import mpc_node_parameter_groups
 from .navigator import Navigator, NavState
+from .ros_logging import KeyedThrottle
 from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, path_to_array,
                        pointcloud2_to_xy, yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
+from .safety_filters import CycleWatchdog
 from .tracker_bank import MODES
 
 WARN_PERIOD_S = 5.0          # throttle for repeated warnings
+# The e-stop is subscribed twice, so that every reliable publisher reaches the node.
+# Reliable + volatile matches volatile publishers (`ros2 topic pub`, rclpy's and rclcpp's
+# defaults) and latched ones alike, but gets no history. Reliable + transient-local (the
+# latched profile) matches latched publishers only and gets the e-stop set before this
+# node started. (A best-effort publisher matches neither: an e-stop must be reliable.)
+ESTOP_VOLATILE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
 MARKER_RANGE_M = 100.0       # obstacle slots farther than this are solver sentinels
 
 
@@ -68,8 +77,8 @@ class MPCNode(Node):
                                    f'{time.perf_counter() - started:.1f} s, solver '
                                    f'{getattr(tracker, "solver_summary", "?")}')
         self._params.on_change(self._on_params)
-        self._last_warn = {}
-        self._halt_lock = threading.Lock()     # no command after the final zero
+        self._warn = KeyedThrottle(self.get_logger(), WARN_PERIOD_S)
+        self._publish_lock = threading.Lock()  # no cycle output after a stop's zero
         self._halted = False
         self._frames = ('', '')                  # odometry frame_id, child_frame_id
 
@@ -87,20 +96,25 @@ class MPCNode(Node):
             self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, 10),
             self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
                                      qos_profile_sensor_data),
-            self.create_subscription(Bool, cfg.estop_topic, self._on_estop, LATCHED_QOS),
+            self.create_subscription(Bool, cfg.estop_topic, self._on_estop,
+                                     ESTOP_VOLATILE_QOS),
+            self.create_subscription(   # a volatile publisher is no error for this one
+                Bool, cfg.estop_topic, self._on_estop, LATCHED_QOS,
+                event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda e: None)),
         ]
         if cfg.scan_topic:
             self._inputs.append(self.create_subscription(
                 LaserScan, cfg.scan_topic, self._on_scan, qos_profile_sensor_data))
         self._period = 1.0 / cfg.mpc_rate_hz
         self._tick = threading.Event()           # set by the timer, taken by the control thread
-        self._timer = self.create_timer(self._period, self._tick.set)
+        self._watchdog = CycleWatchdog(self._period, cfg.watchdog_periods, time.monotonic())
+        self._timer = self.create_timer(self._period, self._on_timer)
         self._control_thread = threading.Thread(target=self._control_loop, daemon=True,
                                                 name='mpc_control')
         self._control_thread.start()
         self.get_logger().info(
             f'mpc_node running {cfg.mpc_mode} at {cfg.mpc_rate_hz:g} Hz; inputs: '
-            + ', '.join(s.topic_name for s in self._inputs)
+            + ', '.join(sorted({s.topic_name for s in self._inputs}))
             + f'; commands on {self._cmd_pub.topic_name}')
 
     # ------------------------------------------------------------------ inputs
@@ -127,7 +141,7 @@ class MPCNode(Node):
 
     @_guarded
     def _on_obstacles(self, msg: PointCloud2):
-        points, dropped = pointcloud2_to_xy(msg)
+        points, dropped = pointcloud2_to_xy(msg, with_z=True)
         self._warn(('obstacles', msg.header.frame_id), self._nav.on_obstacles(
             time.monotonic(), points, msg.header.frame_id, 'obstacles', dropped))
 
@@ -138,13 +152,18 @@ class MPCNode(Node):
 
     @_guarded
     def _on_estop(self, msg: Bool):
-        if self._nav.on_estop(msg.data):
+        with self._publish_lock:              # zero at once; no older cycle's output after it
+            changed = self._nav.on_estop(msg.data)
+            if msg.data and not self._halted:
+                self.publish_command(np.zeros(3))
+        if changed:
             self.get_logger().warning('e-stop ACTIVE' if msg.data else 'e-stop released')
 
     @_guarded
     def _on_params(self, changed: set):
         if 'node' in changed:
             self._nav.set_node_config(self._params.config('node'))
+            self._watchdog.periods = self._params.config('node').watchdog_periods
         for mode in MODES:
             if mode in changed:
                 self._nav.set_tracker_config(mode, self._params.config(mode))
@@ -152,6 +171,18 @@ class MPCNode(Node):
                                'effective next cycle')
 
     # ------------------------------------------------------------------ control cycle
+    def _on_timer(self):
+        """Wake the control thread; zero and ERROR while its cycle is overdue (watchdog)."""
+        self._tick.set()
+        reason = self._watchdog.overdue(time.monotonic())
+        if reason is None:
+            return
+        out = self._nav.stall_output(reason)
+        with self._publish_lock:
+            if not self._halted:
+                self._publish_status(out)
+        self._warn('watchdog', reason)
+
     def _control_loop(self):
         while True:
             self._tick.wait()
@@ -165,20 +196,22 @@ class MPCNode(Node):
             self._control_cycle()
         except Exception as exc:   # never let the loop die: hold zero and say why
             self._warn('cycle failed', f'control cycle failed: {type(exc).__name__}: {exc}')
-            with self._halt_lock:
+            with self._publish_lock:
                 if not self._halted:
                     self.publish_command(np.zeros(3))
 
     def _control_cycle(self):
         out = self._nav.cycle(time.monotonic(), self._period)
-        with self._halt_lock:
+        self._watchdog.finished(time.monotonic())
+        with self._publish_lock:
             if self._halted:
                 return
-            self.publish_command(out.command)
+            if out.generation != self._nav.generation:
+                self._tick.set()    # planned before an e-stop or a watchdog stop: void
+                return
             if out.prediction is not None:
                 self._publish_prediction(out.prediction, out.result)
-            self._state_pub.publish(String(data=out.state.value))
-            self._diag_pub.publish(self._diagnostics(out))      # last: the cycle's summary
+            self._publish_status(out)
         if out.state in (NavState.IDLE, NavState.STOPPED):
             missing = self._nav.waiting_for(time.monotonic())
             if missing:
@@ -189,6 +222,12 @@ class MPCNode(Node):
                 self._warn('stopped', f'STOPPED: {out.reason}')
         elif out.reason:
             self._warn('cycle', out.reason)
+
+    def _publish_status(self, out):
+        """Publish a cycle's command, state and diagnostics (the caller holds the lock)."""
+        self.publish_command(out.command)
+        self._state_pub.publish(String(data=out.state.value))
+        self._diag_pub.publish(self._diagnostics(out))      # last: the cycle's summary
 
     def publish_command(self, command):
         """Publish (vx, vy, wz) on cmd_vel as Twist or TwistStamped."""
@@ -203,7 +242,7 @@ class MPCNode(Node):
     def stop_robot(self, timeout_s: float = 1.0):
         """Stop the control loop, publish one zero command, wait (bounded) for delivery."""
         self._timer.cancel()
-        with self._halt_lock:
+        with self._publish_lock:
             self._halted = True
             self.publish_command(np.zeros(3))
         self._tick.set()                         # wakes the control thread, which then exits
@@ -244,19 +283,6 @@ class MPCNode(Node):
                    (0.9, 0.2, 0.1, 0.35), obstacles[near]),
             marker('reference_point', Marker.SPHERE_LIST, 0.12, (0.2, 0.4, 1.0, 1.0), [ref]),
         ])
-
-    def _warn(self, key, text, info=False):
-        """Log ``text`` (a warning unless ``info``) at most once per WARN_PERIOD_S per key."""
-        if not text:
-            return
-        now = time.monotonic()
-        if now - self._last_warn.get(key, -math.inf) < WARN_PERIOD_S:
-            return
-        self._last_warn[key] = now
-        if info:        # rclpy ties one severity to each logging call site
-            self.get_logger().info(text)
-        else:
-            self.get_logger().warning(text)
 
 
 def main(args=None):

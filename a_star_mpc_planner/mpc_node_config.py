@@ -38,10 +38,23 @@ class MPCNodeConfig:
                                 min=0.01, max=60.0)
     path_timeout: float = param(2.0, 'a path older than this stops the robot [s]',
                                 min=0.05, max=600.0)
-    obstacle_timeout: float = param(1.0, 'obstacle data older than this stops the robot when '
-                                    'require_obstacle_data is set [s]', min=0.01, max=600.0)
+    obstacle_timeout: float = param(1.0, 'obstacle points older than this are dropped (a WARN '
+                                    'diagnostic while navigating) [s]', min=0.01, max=600.0)
     require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
                                         'obstacle_timeout')
+    # obstacle sensor: a fixed mounting (no tf2), and the z band of 3-D clouds
+    sensor_frame: str = param('', 'frame of an obstacle sensor mounted on the robot at '
+                              'sensor_x/y/yaw (e.g. base_scan; empty = none)')
+    sensor_x: float = param(0.0, 'sensor_frame origin, x in the robot frame [m]',
+                            min=-10.0, max=10.0)
+    sensor_y: float = param(0.0, 'sensor_frame origin, y in the robot frame [m]',
+                            min=-10.0, max=10.0)
+    sensor_yaw: float = param(0.0, 'sensor_frame heading in the robot frame [rad]',
+                              min=-math.pi, max=math.pi)
+    obstacle_z_min: float = param(-10.0, 'cloud points below this z (in the cloud\'s frame) '
+                                  'are ignored, e.g. floor returns [m]', min=-100.0, max=100.0)
+    obstacle_z_max: float = param(10.0, 'cloud points above this z (in the cloud\'s frame) '
+                                  'are ignored [m]', min=-100.0, max=100.0)
     # safety
     robot_radius: float = param(0.20, 'an obstacle point closer than this to the robot centre '
                                 'stops it with diagnostics ERROR [m]', min=0.0, max=5.0)
@@ -61,6 +74,13 @@ class MPCNodeConfig:
                                     'to the configured mpc_vx_max', min=1.0, max=2.0)
     adaptive_vx_floor_ratio: float = param(0.3, 'adaptive vx_max never drops below this fraction '
                                            'of the configured mpc_vx_max', min=0.01, max=1.0)
+    # watchdog and solve budget
+    watchdog_periods: int = param(3, 'a control cycle unfinished after this many periods: zero '
+                                  'command and ERROR, published from the executor thread',
+                                  min=2, max=1000)
+    solve_budget_fraction: float = param(0.8, 'wall time a solve may take, as a fraction of the '
+                                         'period: a failed warm solve is retried cold only '
+                                         'within it', min=0.05, max=10.0)
     diagnostics_window: int = param(100, 'solves in the sliding window of solve_ms_p50/p95',
                                     min=1, max=100000)
     # interface
@@ -70,8 +90,8 @@ class MPCNodeConfig:
     path_topic: str = param('a_star/path', 'nav_msgs/Path input (the A* path)', read_only=True)
     obstacles_topic: str = param('obstacles', 'sensor_msgs/PointCloud2 obstacle points input',
                                  read_only=True)
-    scan_topic: str = param('', 'optional sensor_msgs/LaserScan input in the robot frame '
-                            '(empty = off)', read_only=True)
+    scan_topic: str = param('', 'optional sensor_msgs/LaserScan input in the fixed, robot or '
+                            'sensor_frame (empty = off)', read_only=True)
     goal_topic: str = param('goal_pose', 'geometry_msgs/PoseStamped goal input', read_only=True)
     estop_topic: str = param('mpc/estop', 'std_msgs/Bool e-stop input (true stops)',
                              read_only=True)
@@ -87,6 +107,8 @@ class MPCNodeConfig:
     def validate(self) -> List[str]:
         """Cross-field problems (empty list when consistent)."""
         problems = []
+        if self.obstacle_z_min >= self.obstacle_z_max:
+            problems.append('obstacle_z_min must be < obstacle_z_max')
         if self.adaptive_fail_rate_low >= self.adaptive_fail_rate_high:
             problems.append('adaptive_fail_rate_low must be < adaptive_fail_rate_high')
         for f in ('odom_topic', 'path_topic', 'obstacles_topic', 'goal_topic', 'estop_topic',

@@ -9,7 +9,7 @@ s_k = min(v_ref k dt, s_max) is sampled from the fitted path each solve.
 
 from dataclasses import dataclass, field
 import math
-from typing import List, Tuple
+from typing import Tuple
 
 import casadi as ca
 import numpy as np
@@ -37,13 +37,6 @@ class MPCConfig(TrackerConfig):
                          min=0.0, max=1e5)
     Q_goal_yaw: float = param(40.0, 'max terminal goal-heading weight (node ramps it in)',
                               min=0.0, max=1e5)
-
-    def validate(self) -> List[str]:
-        """Cross-field problems (an empty list when the config is usable)."""
-        problems = super().validate()
-        if self.v_ref > self.vx_max:
-            problems.append(f'v_ref ({self.v_ref}) must be <= vx_max ({self.vx_max})')
-        return problems
 
 
 @dataclass

@@ -18,15 +18,15 @@ import enum
 import math
 import threading
 import time
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from .frames import body_to_fixed
 from .geometry import wrap_angle
 from .mpc_node_config import MPCNodeConfig
+from .obstacle_inputs import ObstacleInputs
 from .safety_filters import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
-from .tracker_bank import default_tracker_factories, TrackerBank
+from .tracker_bank import cruise_speed, default_tracker_factories, TrackerBank
 
 # A goal closer than this (position [m] and yaw [rad]) to the current one is "the same goal".
 SAME_GOAL_EPS = 1e-3
@@ -69,6 +69,7 @@ class CycleOutput:
     result: object = None                     # tracker result when a solve ran
     prediction: Optional[np.ndarray] = None   # its x_pred, when the solve succeeded
     diagnostics: Dict[str, str] = field(default_factory=dict)
+    generation: int = 0                       # stop generation it was planned in
 
 
 @dataclass
@@ -93,6 +94,10 @@ class _Plan:
     distance_to_goal: float = float('nan')
     result: object = None
     prediction: Optional[np.ndarray] = None
+    generation: int = 0
+    time: float = 0.0                         # the cycle's time
+    started: float = 0.0                      # perf_counter() when the cycle started
+    obstacle_problems: List[str] = field(default_factory=list)
 
 
 class Navigator:
@@ -123,15 +128,17 @@ class Navigator:
         self._goal: Optional[np.ndarray] = None
         self._goal_frame = ''
         self._goal_reached = False
-        self._obstacles: Dict[str, Tuple[float, np.ndarray]] = {}
-        self._refused_frames = set()
+        self._obstacles = ObstacleInputs()
         self._estop = False
+        self._generation = 0                    # bumped by every stop: see :attr:`generation`
         # cycle bookkeeping (cycle thread)
         self._was_driving = False
         self._aligning = False
         self._rebuild_announced = False
+        self._rebuilding = False                # read by stall_output (another thread)
         self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
-                         'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0}
+                         'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0,
+                         'stale_commands': 0, 'watchdog_stops': 0}
 
     @staticmethod
     def _new_adaptive(cfg: MPCNodeConfig, tracker_cfg) -> AdaptiveVxLimit:
@@ -237,39 +244,68 @@ class Navigator:
     def on_obstacles(self, now: float, points: np.ndarray, frame_id: str,
                      source: str = 'obstacles', dropped: int = 0) -> Optional[str]:
         """
-        Obstacle points (M, 2) from ``source``, in the odometry frame or the robot frame.
+        Obstacle points (M, 2) or (M, 3) from ``source`` in ``frame_id``.
 
-        Robot-frame points (``frame_id`` == odometry ``child_frame_id``) are moved into
-        the odometry frame with the current pose. Another frame is refused (the warning
-        text is returned the first time only).
+        The odometry frame, the robot frame (odometry ``child_frame_id``, moved with
+        the current pose) and ``sensor_frame`` (through its mounting offset) are
+        accepted; 3-D points outside the z band are dropped. Another frame is refused:
+        the warning text is returned the first time, the diagnostics say it each cycle.
         """
-        pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        pts = pts[np.isfinite(pts).all(axis=1)]
         with self._lock:
             odom = self._odom
             if dropped:
                 self.counters['dropped_inputs'] += 1
             if odom is None:
                 return f'{source}: no odometry yet, cannot place obstacle points'
-            if frame_id == odom.child_frame_id and frame_id != odom.frame_id:
-                pts = body_to_fixed(pts, odom.state[:3])
-            elif frame_id and frame_id != odom.frame_id:
-                if (source, frame_id) in self._refused_frames:
-                    return None                 # said once already
-                self._refused_frames.add((source, frame_id))
-                return (f'{source}: frame "{frame_id}" is neither the odometry frame '
-                        f'"{odom.frame_id}" nor the robot frame "{odom.child_frame_id}": '
-                        'ignored (warned once)')
-            self._obstacles[source] = (now, pts)
+            refused = self._obstacles.add(now, source, points, frame_id, odom.frame_id,
+                                          odom.child_frame_id, odom.state[:3], self._config)
+            if refused is not None:
+                return refused
         if dropped:
             return f'{source}: dropped {dropped} point(s) with NaN/inf'
         return None
 
     def on_estop(self, active: bool) -> bool:
-        """E-stop: True stops the robot, False releases. Return whether it changed."""
+        """
+        E-stop: True stops the robot, False releases. Return whether it changed.
+
+        True also starts a new stop :attr:`generation`, so that a cycle planned before
+        it is not published after it.
+        """
         with self._lock:
             changed, self._estop = self._estop != bool(active), bool(active)
+            if self._estop:
+                self._generation += 1
         return changed
+
+    @property
+    def generation(self) -> int:
+        """
+        Return the stop generation: a cycle whose output carries an older one is void.
+
+        The node publishes a cycle's output only while ``out.generation`` equals this
+        (checked under the lock it publishes zero from the e-stop and the watchdog with).
+        """
+        with self._lock:
+            return self._generation
+
+    def stall_output(self, reason: str) -> CycleOutput:
+        """
+        Return the zero command and ERROR status for a stalled cycle (the watchdog's).
+
+        It starts a new stop generation, so the stalled cycle's output is void.
+        """
+        with self._lock:
+            self._generation += 1
+            generation = self._generation
+        if self._rebuilding:
+            reason += ' (rebuilding the tracker NLP)'
+        self.counters['watchdog_stops'] += 1
+        values = {'mode': self._mode, 'state': NavState.STOPPED.value, 'reason': reason,
+                  'success': 'false'}
+        values.update({k: str(v) for k, v in self.counters.items()})
+        return CycleOutput(np.zeros(3), NavState.STOPPED, reason, ERROR,
+                           diagnostics=values, generation=generation)
 
     # ------------------------------------------------------------------ the cycle
     def waiting_for(self, now: float) -> List[str]:
@@ -292,10 +328,13 @@ class Navigator:
         ``period_s`` (the loop period) enables deadline-miss counting: a solve whose
         wall time exceeds the period counts as a miss.
         """
+        started = time.perf_counter()
         with self._lock:
             self._apply_config()
             cfg = self._config
             plan = self._plan(now, cfg)
+            plan.generation = self._generation
+        plan.started = started
         rebuild = self._update_trackers(plan)
         if rebuild is not None:
             return rebuild
@@ -327,9 +366,12 @@ class Navigator:
                               + ', '.join(structural) + ' changed)', WARN)
         self._rebuild_announced = False
         try:
+            self._rebuilding = bool(structural)
             self._bank.apply_pending()
         except Exception as exc:    # a config the tracker refuses: hold zero, say why
             return self._hold(plan, f'tracker config refused: {exc}', ERROR)
+        finally:
+            self._rebuilding = False
         if structural:
             self._was_driving = False           # the rebuilt NLP starts cold
         return None
@@ -343,7 +385,7 @@ class Navigator:
     def _plan(self, now: float, cfg: MPCNodeConfig) -> _Plan:
         """Pick this cycle's state from the inputs (called under the lock)."""
         odom, goal, path = self._odom, self._goal, self._path
-        plan = _Plan(NavState.IDLE, odom=odom, goal=goal, path=path)
+        plan = _Plan(NavState.IDLE, odom=odom, goal=goal, path=path, time=now)
         if odom is not None and goal is not None:
             plan.distance_to_goal = float(math.hypot(*(goal[:2] - odom.state[:2])))
 
@@ -386,11 +428,11 @@ class Navigator:
         if self._path_frame and odom.frame_id and self._path_frame != odom.frame_id:
             return stop(f'path frame "{self._path_frame}" is not the odometry frame '
                         f'"{odom.frame_id}"')
-        fresh = [t for t, _ in self._obstacles.values()]
-        if cfg.require_obstacle_data and (not fresh or now - max(fresh) > cfg.obstacle_timeout):
-            return stop(f'no obstacle data for over {cfg.obstacle_timeout:.2f} s')
-        clouds = [pts for _, pts in self._obstacles.values() if len(pts)]
-        plan.obstacles = np.vstack(clouds) if clouds else None
+        fresh = self._obstacles.fresh_time()
+        plan.obstacles, plan.obstacle_problems = self._obstacles.usable(now, cfg.obstacle_timeout)
+        if cfg.require_obstacle_data and (fresh is None or now - fresh > cfg.obstacle_timeout):
+            return stop(f'no obstacle data for over {cfg.obstacle_timeout:.2f} s ('
+                        + '; '.join(plan.obstacle_problems) + ')')
         if plan.obstacles is not None:
             nearest = float(np.min(np.hypot(*(plan.obstacles - odom.state[:2]).T)))
             if nearest < cfg.robot_radius:
@@ -415,6 +457,7 @@ class Navigator:
             self.counters['solve_failures'] += 1
             return np.zeros(3)
         plan.reason, result, ok = '', None, False
+        budget_s = cfg.solve_budget_fraction * period_s if period_s is not None else None
         started = time.perf_counter()
         try:                                # a tracker must not raise; never let it stop us
             if not self._was_driving:
@@ -422,17 +465,30 @@ class Navigator:
                 self._was_driving = True
             tracker.update_velocity_limits(vx_max=self._adaptive.value)
             result = tracker.solve(plan.odom.state, plan.path, plan.obstacles,
-                                   goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight)
+                                   goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight,
+                                   budget_s=budget_s)
             x_pred = np.asarray(result.x_pred, dtype=float)
             ok = bool(result.success) and x_pred.ndim == 2 and x_pred.shape[0] >= 2 \
                 and x_pred.shape[1] >= 6 and bool(np.isfinite(x_pred).all())
             self._solve_times.add(float(result.solve_time_ms))
         except Exception as exc:
             plan.reason = f'tracker raised {type(exc).__name__}: {exc}'
-        if period_s is not None and time.perf_counter() - started > period_s:
+        solve_s = time.perf_counter() - started
+        if period_s is not None and solve_s > period_s:
             self.counters['deadline_misses'] += 1
         self.counters['solves'] += 1
         plan.result = result
+        # the odometry's age when the command is ready (a rebuild in this cycle counts)
+        odom_age = plan.time - plan.odom.time + time.perf_counter() - plan.started
+        if odom_age > cfg.odom_timeout:
+            self.counters['stale_commands'] += 1
+            self._adaptive.record(ok)
+            self._soft_hold.clear()
+            self._was_driving = False
+            plan.state, plan.level = NavState.STOPPED, WARN
+            plan.reason = (f'command not published: its odometry was {odom_age:.2f} s old '
+                           f'when it was ready (> odom_timeout {cfg.odom_timeout:.2f} s)')
+            return np.zeros(3)
         if ok:
             self.counters['consecutive_failures'] = 0
             plan.prediction = x_pred
@@ -448,13 +504,17 @@ class Navigator:
         return command
 
     def _finish(self, plan: _Plan, command: np.ndarray) -> CycleOutput:
+        if plan.state in (NavState.NAVIGATING, NavState.ALIGNING) and plan.obstacle_problems:
+            notice = 'obstacle data: ' + '; '.join(plan.obstacle_problems)
+            plan.reason = f'{plan.reason}; {notice}' if plan.reason else notice
+            plan.level = max(plan.level, WARN)
         limits = self._bank.config(self._mode)
         safe, clamped = clamp_command(command, self._adaptive.value, limits.vy_max,
                                       limits.omega_max)
         if clamped:
             self.counters['clamped_commands'] += 1
         out = CycleOutput(safe, plan.state, plan.reason, plan.level, plan.result,
-                          plan.prediction)
+                          plan.prediction, generation=plan.generation)
         out.diagnostics = self._diagnostics(plan, plan.result, safe)
         return out
 
@@ -483,9 +543,13 @@ class Navigator:
             'contour_error_m': num(getattr(r, 'contour_error_m', None)),
             'lag_error_m': num(getattr(r, 'lag_error_m', None)),
             'vx_max_eff': num(self._adaptive.value),
+            'obstacle_data': '; '.join(plan.obstacle_problems) or 'ok',
             'failure_rate': num(self._adaptive.failure_rate, '.2f'),
             'distance_to_goal_m': num(plan.distance_to_goal),
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
         }
+        tracker_cfg = self._bank.config(self._mode)
+        if hasattr(tracker_cfg, 'v_ref'):       # tracking: cruise at min(v_ref, vx_max)
+            values['v_ref_eff'] = num(cruise_speed(tracker_cfg))
         values.update({k: str(v) for k, v in self.counters.items()})
         return values

@@ -6,7 +6,7 @@ Every reader drops non-finite values and reports how many it dropped.
 """
 
 import math
-from typing import Optional, Sequence, Tuple
+from typing import Sequence, Tuple
 
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import Path
@@ -38,18 +38,24 @@ def quaternion_from_yaw(yaw: float) -> Quaternion:
     return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
 
 
-def pointcloud2_to_xy(msg: PointCloud2) -> Tuple[np.ndarray, int]:
-    """Read the (M, 2) float64 x, y of a PointCloud2, and count the non-finite points dropped."""
+def pointcloud2_to_xy(msg: PointCloud2, with_z: bool = False) -> Tuple[np.ndarray, int]:
+    """
+    Read the (M, 2) float64 x, y of a PointCloud2, and count the non-finite points dropped.
+
+    ``with_z`` reads (M, 3) x, y, z instead (z = 0 for a cloud without a z field).
+    """
     names = {f.name: f for f in msg.fields}
+    cols = 3 if with_z else 2
     if 'x' not in names or 'y' not in names or msg.point_step == 0:
-        return np.zeros((0, 2)), 0
+        return np.zeros((0, cols)), 0
     n = msg.width * msg.height
     if n == 0:
-        return np.zeros((0, 2)), 0
+        return np.zeros((0, cols)), 0
+    fields = [f for f in ('x', 'y', 'z')[:cols] if f in names]
     dtype = np.dtype({
-        'names': ['x', 'y'],
-        'formats': [_NUMPY_OF_FIELD[names['x'].datatype], _NUMPY_OF_FIELD[names['y'].datatype]],
-        'offsets': [names['x'].offset, names['y'].offset],
+        'names': fields,
+        'formats': [_NUMPY_OF_FIELD[names[f].datatype] for f in fields],
+        'offsets': [names[f].offset for f in fields],
         'itemsize': msg.point_step,
     }).newbyteorder('>' if msg.is_bigendian else '<')
     raw = bytes(msg.data)
@@ -59,9 +65,11 @@ def pointcloud2_to_xy(msg: PointCloud2) -> Tuple[np.ndarray, int]:
         raw = b''.join(rows)
     n = min(n, len(raw) // msg.point_step)
     arr = np.frombuffer(raw, dtype=dtype, count=n)
-    xy = np.column_stack([arr['x'].astype(np.float64), arr['y'].astype(np.float64)])
-    finite = np.isfinite(xy).all(axis=1)
-    return xy[finite], int(n - finite.sum())
+    points = np.zeros((n, cols))
+    for i, f in enumerate(fields):
+        points[:, i] = arr[f]
+    finite = np.isfinite(points).all(axis=1)
+    return points[finite], int(n - finite.sum())
 
 
 def xy_to_pointcloud2(points: np.ndarray, header: Header) -> PointCloud2:
@@ -108,13 +116,3 @@ def array_to_path(points: Sequence, header: Header) -> Path:
         pose.pose.orientation = quaternion_from_yaw(float(row[2]) if row.size > 2 else 0.0)
         msg.poses.append(pose)
     return msg
-
-
-def transform_points_2d(points: np.ndarray, pose_xy_yaw: Optional[Sequence[float]]) -> np.ndarray:
-    """Express points given in a body frame at pose (x, y, yaw) in the parent frame."""
-    if pose_xy_yaw is None or len(points) == 0:
-        return np.asarray(points, dtype=float).reshape(-1, 2)
-    x, y, yaw = pose_xy_yaw
-    c, s = math.cos(yaw), math.sin(yaw)
-    p = np.asarray(points, dtype=float)
-    return np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]])

@@ -117,3 +117,29 @@ class SolveTimes:
         if not self._ms:
             return [float('nan')] * len(qs)
         return [float(v) for v in np.percentile(self._ms, qs)]
+
+
+class CycleWatchdog:
+    """
+    Tell when the control thread has not finished a cycle for ``periods`` periods.
+
+    The control thread calls :meth:`finished` after each cycle; another thread (the
+    executor's timer) calls :meth:`overdue`, which returns the reason while the
+    cycle is late and None otherwise.
+    """
+
+    def __init__(self, period_s: float, periods: int, now: float):
+        self.period_s, self.periods = period_s, periods
+        self._finished = now
+
+    def finished(self, now: float) -> None:
+        """Record that a cycle finished at ``now``."""
+        self._finished = now
+
+    def overdue(self, now: float) -> Optional[str]:
+        """Return why the control cycle is late, or None when it is on time."""
+        late = now - self._finished
+        if late <= self.periods * self.period_s:
+            return None
+        return (f'watchdog: no control cycle finished for {late:.2f} s '
+                f'(> {self.periods} periods of {self.period_s:.3f} s)')

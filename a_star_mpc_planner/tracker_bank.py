@@ -6,6 +6,7 @@ them; :class:`TrackerBank` keeps one built tracker per mode, so a mode switch is
 immediate, and hands queued config changes to them on the control thread.
 """
 
+import dataclasses
 import threading
 from typing import Callable, Dict, List
 
@@ -17,6 +18,23 @@ def default_tracker_factories() -> Dict[str, Callable]:
     from .mpc_tracker import MPCTracker
     from .mpcc_tracker import MPCCTracker
     return {'contouring': MPCCTracker, 'tracking': MPCTracker}
+
+
+def cruise_speed(config) -> float:
+    """Return the tracking cruise speed in force: min(v_ref, vx_max)."""
+    return min(config.v_ref, config.vx_max)
+
+
+def config_in_force(config):
+    """
+    Return ``config`` as the tracker gets it: a tracking cruise speed capped at vx_max.
+
+    So a lower mpc_vx_max is always accepted at run time; the diagnostics show the
+    capped speed as ``v_ref_eff``.
+    """
+    if hasattr(config, 'v_ref') and config.v_ref > config.vx_max:
+        return dataclasses.replace(config, v_ref=cruise_speed(config))
+    return config
 
 
 class TrackerBank:
@@ -80,7 +98,7 @@ class TrackerBank:
             config = self._configs[mode]
         tracker = self._trackers.get(mode)
         if tracker is None:
-            tracker = self._trackers[mode] = self._factories[mode](config)
+            tracker = self._trackers[mode] = self._factories[mode](config_in_force(config))
         elif pending is not None:
-            tracker.update_config(config)
+            tracker.update_config(config_in_force(config))
         return tracker

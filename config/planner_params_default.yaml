@@ -68,6 +68,14 @@
     path_timeout: 2.0
     obstacle_timeout: 1.0
     require_obstacle_data: false
+    # obstacle sensor mounted at (sensor_x, sensor_y, sensor_yaw) in the robot frame (no tf2);
+    # 3-D cloud points outside [obstacle_z_min, obstacle_z_max] (e.g. the floor) are ignored
+    sensor_frame: ''
+    sensor_x: 0.0
+    sensor_y: 0.0
+    sensor_yaw: 0.0
+    obstacle_z_min: -10.0
+    obstacle_z_max: 10.0
     # safety: obstacle inside the robot, soft-hold after failed solves
     robot_radius: 0.2
     soft_hold_decay: 0.6
@@ -79,6 +87,10 @@
     adaptive_vx_shrink: 0.9
     adaptive_vx_grow: 1.05
     adaptive_vx_floor_ratio: 0.3
+    # watchdog: zero and ERROR when a cycle is unfinished after watchdog_periods periods;
+    # solve budget: a failed warm solve is retried cold only within this fraction of a period
+    watchdog_periods: 3
+    solve_budget_fraction: 0.8
     # diagnostics: solve-time percentile window
     diagnostics_window: 100
     # interface: topics (relative, so a namespace works) and the cmd_vel type

@@ -52,6 +52,7 @@ class FakeRobot(Node):
         self._path_pub = self.create_publisher(Path, 'a_star/path', 10)
         self._goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
         self._estop_pub = self.create_publisher(Bool, 'mpc/estop', LATCHED)
+        self._volatile_estop_pub = self.create_publisher(Bool, 'mpc/estop', 10)   # `topic pub`
         self._cloud_pub = self.create_publisher(PointCloud2, 'obstacles', 10)
         self.predicted, self.markers = [], []
         self.create_subscription(Path, 'mpc/predicted_path', self.predicted.append, 10)
@@ -63,6 +64,9 @@ class FakeRobot(Node):
         self._dt = 0.02
         self.create_timer(self._dt, self._step)
         self.create_timer(0.5, self._republish_path)
+        self.cloud, self.cloud_frame = np.zeros((0, 2)), 'map'    # what the lidar sees
+        self.sensor_on = True
+        self.create_timer(0.2, self._publish_cloud)
         self.params = AsyncParameterClient(self, f'{namespace}/mpc_node')
 
     # inputs -----------------------------------------------------------------------
@@ -102,18 +106,27 @@ class FakeRobot(Node):
             self._path_pub.publish(self.path_msg)
             self._goal_pub.publish(self.goal_msg)
 
+    def _publish_cloud(self):
+        if self.sensor_on:
+            self._cloud_pub.publish(xy_to_pointcloud2(self.cloud,
+                                                      Header(frame_id=self.cloud_frame)))
+
     # scenario ---------------------------------------------------------------------------
     def obstacles(self, points, frame_id):
-        self._cloud_pub.publish(xy_to_pointcloud2(np.asarray(points, dtype=float).reshape(-1, 2),
-                                                  Header(frame_id=frame_id)))
+        """Let the lidar see ``points`` (M, 2) or (M, 3) in ``frame_id`` from now on."""
+        points = np.asarray(points, dtype=float)
+        self.cloud = points.reshape(-1, points.shape[-1] if points.ndim == 2 else 2)
+        self.cloud_frame = frame_id
+        self._publish_cloud()
 
-    def estop(self, active):
-        self._estop_pub.publish(Bool(data=active))
+    def estop(self, active, latched=True):
+        (self._estop_pub if latched else self._volatile_estop_pub).publish(Bool(data=active))
 
     def start(self, goal_x):
         """Put the robot at the origin, facing +x, with a straight path to (goal_x, 0)."""
         self.pose, self.twist, self.odom_mode = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 'ok'
-        self.held = False
+        self.held, self.sensor_on = False, True
+        self.obstacles([], 'map')
         self.estop(False)
         n = 61
         header = Header(frame_id='map')
@@ -262,7 +275,7 @@ def test_nan_odometry_no_crash_and_zero(ros):
 
 
 def test_vx_max_parameter_change_caps_the_next_commands(ros):
-    CAP = 0.32                     # above the tracking mode's v_ref (0.30), which must stay <= it
+    CAP = 0.32
     executor = ros[0]
     robot = drive(ros)
     refused = robot.set_params(executor, mpc_vx_max=-1.0)[0]
@@ -409,3 +422,137 @@ def test_unknown_mode_is_rejected_at_start_up():
 def test_launch_file_compiles(tmp_path):
     py_compile.compile(os.path.join(PACKAGE_DIR, 'launch', 'mpc_node.launch.py'),
                        cfile=str(tmp_path / 'launch.pyc'), doraise=True)
+
+
+def first_zero_and_after(cmds):
+    """Return the index of the first zero command, and whether every later one is zero."""
+    first = next(i for i, c in enumerate(cmds) if c == (0.0, 0.0, 0.0))
+    return first, all(c == (0.0, 0.0, 0.0) for c in cmds[first:])
+
+
+def test_estop_from_a_volatile_publisher_stops_at_once_from_the_callback(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    t0 = time.monotonic()
+    robot.estop(True, latched=False)          # default QoS, as `ros2 topic pub` sends it
+    assert spin_until(executor, lambda: any(d[3]['state'] == 'STOPPED' and d[0] > t0
+                                            for d in robot.diags), 3.0)
+    spin_for(executor, 0.5)
+    cmds = [(s, c) for s, c in robot.cmds if s > t0]
+    first, all_zero_after = first_zero_and_after([c for _, c in cmds])
+    # at most the cycle running when the e-stop arrived (and one in transit); none after
+    assert first <= 2 and all_zero_after, cmds
+    stopped_diag = next(d[0] for d in robot.diags if d[0] > t0 and d[3]['state'] == 'STOPPED')
+    assert cmds[first][0] < stopped_diag        # the callback's zero, before any cycle's
+    t1 = time.monotonic()
+    robot.estop(False, latched=False)
+    assert spin_until(executor, lambda: any(c[0] > 0.1 for c in robot.cmds_since(t1)), 3.0)
+
+
+def test_a_lower_speed_limit_is_accepted_in_tracking_mode(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    try:
+        assert robot.set_params(executor, mpc_mode='tracking')[0].successful
+        result = robot.set_params(executor, mpc_vx_max=0.15)[0]      # below v_ref 0.30
+        assert result.successful, result.reason
+        t0 = time.monotonic()
+        assert spin_until(executor, lambda: robot.diags[-1][0] > t0
+                          and robot.last('mode') == 'tracking'
+                          and robot.last('v_ref_eff') == '0.150', 3.0), robot.diags[-1:]
+        t1 = time.monotonic()
+        spin_for(executor, 1.5)
+        cmds = robot.cmds_since(t1)
+        assert cmds and all(c[0] <= 0.15 + 1e-9 for c in cmds), cmds
+        assert max(c[0] for c in cmds) > 0.1 and robot.last('state') == 'NAVIGATING'
+    finally:
+        assert robot.set_params(executor, mpc_mode='contouring')[0].successful
+        assert robot.set_params(executor, mpc_vx_max=0.45)[0].successful
+
+
+def test_watchdog_publishes_zero_and_error_while_the_cycle_is_stalled(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    t0 = time.monotonic()
+    try:    # a horizon change blocks the control thread for the NLP rebuild (over 1 s)
+        assert robot.set_params(executor, mpc_N=80)[0].successful
+        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 81
+                          and robot.last('state') == 'NAVIGATING', 30.0)
+        stalled = [d for d in robot.diags if d[0] > t0 and 'watchdog' in d[2]]
+        assert len(stalled) >= 2 and all(d[1] == 2 for d in stalled), stalled
+        assert all(d[3]['state'] == 'STOPPED' for d in stalled)
+        during = [c for s, c in robot.cmds if stalled[0][0] - 0.05 <= s <= stalled[-1][0]]
+        assert len(during) >= 2 and all(c == (0.0, 0.0, 0.0) for c in during), during
+    finally:
+        assert robot.set_params(executor, mpc_N=50)[0].successful
+        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 51, 20.0)
+
+
+def test_a_command_on_odometry_older_than_odom_timeout_is_not_published(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    t0 = time.monotonic()
+    try:    # the cycle that rebuilds the NLP (seconds) has odometry that old when it is done
+        assert robot.set_params(executor, watchdog_periods=1000)[0].successful
+        assert robot.set_params(executor, mpc_N=90)[0].successful
+        assert spin_until(executor, lambda: any(
+            'command not published' in d[2] for d in robot.diags if d[0] > t0), 30.0)
+        late = next(d for d in robot.diags if d[0] > t0 and 'command not published' in d[2])
+        assert late[1] == 1 and late[3]['cmd_vx'] == '0.000' and 'odom_timeout' in late[2]
+        assert int(late[3]['stale_commands']) >= 1
+    finally:
+        assert robot.set_params(executor, mpc_N=50, watchdog_periods=3)[0].successful
+        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 51, 20.0)
+
+
+def test_stale_obstacle_data_is_a_warning_and_stops_when_required(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    assert spin_until(executor, lambda: robot.diags[-1][1] == 0, 2.0)   # lidar fine: OK
+    try:
+        robot.sensor_on = False
+        assert spin_until(executor, lambda: robot.diags[-1][1] == 1
+                          and 'obstacle_timeout' in robot.last('obstacle_data'), 3.0)
+        assert robot.last('state') == 'NAVIGATING' and 'obstacle data' in robot.diags[-1][2]
+        assert robot.set_params(executor, require_obstacle_data=True)[0].successful
+        assert spin_until(executor, lambda: robot.last('state') == 'STOPPED'
+                          and 'no obstacle data' in robot.diags[-1][2], 3.0)
+        t0 = time.monotonic()
+        spin_for(executor, 0.5)
+        assert robot.cmds_since(t0) and all(c == (0, 0, 0) for c in robot.cmds_since(t0))
+    finally:
+        robot.sensor_on = True
+        assert robot.set_params(executor, require_obstacle_data=False)[0].successful
+
+
+def test_sensor_frame_scan_is_refused_with_a_warning_then_placed_by_the_mounting(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    try:
+        # 0.4 m behind a sensor mounted 0.3 m ahead: 0.1 m behind the centre, inside the robot
+        robot.obstacles([[-0.4, 0.0]], 'base_scan')
+        assert spin_until(executor, lambda: robot.diags[-1][1] == 1
+                          and 'base_scan' in robot.diags[-1][2], 3.0)
+        assert robot.last('state') == 'NAVIGATING'
+        assert robot.set_params(executor, sensor_frame='base_scan', sensor_x=0.3)[0].successful
+        assert spin_until(executor, lambda: robot.last('state') == 'STOPPED'
+                          and robot.diags[-1][1] == 2
+                          and 'robot_radius' in robot.diags[-1][2], 3.0)
+    finally:
+        robot.obstacles([], 'map')
+        assert robot.set_params(executor, sensor_frame='', sensor_x=0.0)[0].successful
+
+
+def test_z_band_keeps_floor_returns_from_stopping_the_robot(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    try:
+        robot.obstacles([[0.1, 0.0, 0.01], [2.0, 1.5, 0.3]], 'base_link')   # floor, inside
+        assert spin_until(executor, lambda: robot.diags[-1][1] == 2
+                          and 'robot_radius' in robot.diags[-1][2], 3.0)
+        assert robot.set_params(executor, obstacle_z_min=0.05)[0].successful
+        assert spin_until(executor, lambda: robot.last('state') == 'NAVIGATING'
+                          and robot.diags[-1][1] == 0, 3.0)
+    finally:
+        robot.obstacles([], 'map')
+        assert robot.set_params(executor, obstacle_z_min=-10.0)[0].successful

@@ -119,7 +119,34 @@ def test_update_config_rebuilds_only_for_structure(tracker):
     run = closed_loop(tracker, AT_ORIGIN, STRAIGHT, steps=30)
     np.testing.assert_allclose(run.states[-5:, 3], 0.15, atol=0.02)
     assert tracker.update_config(replace(cfg, max_obs_constraints=4)) is True
-    assert MPCConfig(v_ref=0.5, vx_max=0.4).validate()
+    # a speed limit below the cruise speed is a valid config (the node then cruises at
+    # min(v_ref, vx_max)): lowering mpc_vx_max at run time is never refused
+    assert MPCConfig(v_ref=0.5, vx_max=0.4).validate() == []
+
+
+def test_a_failed_warm_solve_is_retried_cold_only_while_budget_remains(tracker):
+    """The cold retry runs only if the solve budget leaves room for a second solve."""
+    assert tracker.solve(AT_ORIGIN, STRAIGHT).success        # a warm start exists now
+    nlp = tracker._nlp
+    real_solve, calls = nlp.solve, []
+
+    def failing_warm_solve(w0, p, lbw, ubw, lam_g0=None, lam_x0=None):
+        calls.append('warm' if lam_g0 is not None else 'cold')
+        sol = real_solve(w0, p, lbw, ubw, lam_g0, lam_x0)
+        if lam_g0 is not None:
+            sol.success, sol.status = False, 'injected warm failure'
+        return sol
+
+    nlp.solve = failing_warm_solve
+    try:
+        res = tracker.solve(AT_ORIGIN, STRAIGHT, budget_s=10.0)
+        assert calls == ['warm', 'cold'] and res.success
+        calls.clear()
+        res = tracker.solve(AT_ORIGIN, STRAIGHT, budget_s=1e-6)
+        assert calls == ['warm'] and not res.success
+        assert 'no cold retry: solve budget spent' in res.status
+    finally:
+        del nlp.solve
 
 
 def test_mpcc_reaches_the_end_faster_than_tracking():

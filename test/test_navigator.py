@@ -5,6 +5,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from types import SimpleNamespace
 
 from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
@@ -26,6 +27,13 @@ class LimitsConfig:
     N: int = 10
 
 
+@dataclass
+class TrackingLimitsConfig(LimitsConfig):
+    """The tracking config adds the cruise speed."""
+
+    v_ref: float = 0.3
+
+
 class ScriptedTracker:
     """
     A tracker double: replays scripted outcomes and records every call.
@@ -39,12 +47,15 @@ class ScriptedTracker:
     def __init__(self, config, script=((0.4, 0.0, 0.0),)):
         self.config, self.script = config, list(script)
         self.calls, self.limits, self.resets, self.updates = [], [], 0, []
+        self.delay_s = 0.0                  # wall time each solve takes
 
-    def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None, goal_yaw_weight=0.0):
+    def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None, goal_yaw_weight=0.0,
+              budget_s=None):
         self.calls.append(SimpleNamespace(state=np.array(state), path=np.array(path),
                                           obstacles=obstacle_points_2d, goal_yaw=goal_yaw,
-                                          goal_yaw_weight=goal_yaw_weight))
+                                          goal_yaw_weight=goal_yaw_weight, budget_s=budget_s))
         step = self.script[min(len(self.calls) - 1, len(self.script) - 1)]
+        time.sleep(self.delay_s)
         if isinstance(step, Exception):
             raise step
         x_pred = np.zeros((6, 7))
@@ -73,7 +84,7 @@ DEFAULT_PARAMS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__
 STRAIGHT_PATH = np.column_stack([np.linspace(0.0, 3.0, 31), np.zeros(31), np.zeros(31)])
 
 
-def make_navigator(script=((0.4, 0.0, 0.0),), **node_overrides):
+def make_navigator(script=((0.4, 0.0, 0.0),), tracking=None, **node_overrides):
     built = {}
 
     def factory(mode):
@@ -83,7 +94,8 @@ def make_navigator(script=((0.4, 0.0, 0.0),), **node_overrides):
         return build
 
     nav = Navigator(MPCNodeConfig(**node_overrides),
-                    {'contouring': LimitsConfig(), 'tracking': LimitsConfig(vx_max=0.3)},
+                    {'contouring': LimitsConfig(),
+                     'tracking': tracking or LimitsConfig(vx_max=0.3)},
                     {'contouring': factory('contouring'), 'tracking': factory('tracking')})
     return nav, built
 
@@ -180,7 +192,7 @@ def test_required_obstacle_data_times_out():
     feed(nav, 0.0)
     assert 'no obstacle data' in nav.cycle(0.0).reason
     nav.on_obstacles(0.0, np.zeros((0, 2)), 'map')      # an empty cloud is still data
-    assert nav.cycle(0.5).state is NavState.NAVIGATING
+    assert nav.cycle(0.4).state is NavState.NAVIGATING
     feed(nav, 1.2)
     assert 'no obstacle data' in nav.cycle(1.2).reason
 
@@ -201,7 +213,7 @@ def test_robot_frame_obstacles_are_placed_with_the_pose_and_other_frames_refused
     feed(nav, 0.0, pose=(1.0, 2.0, math.pi / 2))
     assert nav.on_obstacles(0.0, np.array([[1.0, 0.0], [np.nan, 0.0]]), 'base_link',
                             dropped=1) is not None
-    assert 'neither' in nav.on_obstacles(0.0, np.array([[5.0, 5.0]]), 'laser', source='scan')
+    assert 'none of' in nav.on_obstacles(0.0, np.array([[5.0, 5.0]]), 'laser', source='scan')
     assert nav.on_obstacles(0.1, np.array([[5.0, 5.0]]), 'laser', source='scan') is None
     nav.cycle(0.0)
     np.testing.assert_allclose(built['contouring'].calls[0].obstacles, [[1.0, 3.0]], atol=1e-12)
@@ -372,3 +384,134 @@ def test_real_tracker_arrives_aligned_with_the_goal_heading(mode):
     # an in-place turn of 90 degrees would take over 15 ALIGNING cycles at mpc_omega_max
     assert states.count(NavState.ALIGNING) < 12, states.count(NavState.ALIGNING)
     assert not nav.cycle(0.1 * k + 0.1).command.any()
+
+
+def obstacle_cloud(now, nav, points=((2.0, 1.0),), frame='map'):
+    return nav.on_obstacles(now, np.array(points, dtype=float), frame)
+
+
+def test_estop_voids_a_cycle_planned_before_it_and_release_does_not():
+    nav, _ = make_navigator()
+    feed(nav, 0.0)
+    before = nav.cycle(0.0)                 # as if this solve were still in flight
+    assert before.command[0] > 0.0 and before.generation == nav.generation
+    nav.on_estop(True)
+    assert before.generation != nav.generation      # the node must not publish it
+    stopped = nav.cycle(0.1)
+    assert stopped.generation == nav.generation and not stopped.command.any()
+    nav.on_estop(False)                     # a release voids nothing
+    feed(nav, 0.2)
+    out = nav.cycle(0.2)
+    assert out.generation == nav.generation and out.command[0] > 0.0
+
+
+def test_watchdog_stall_output_is_zero_error_and_voids_the_stalled_cycle():
+    nav, _ = make_navigator()
+    feed(nav, 0.0)
+    in_flight = nav.cycle(0.0)
+    out = nav.stall_output('watchdog: late')
+    assert out.state is NavState.STOPPED and out.level == ERROR and not out.command.any()
+    assert out.diagnostics['watchdog_stops'] == '1' and out.reason == 'watchdog: late'
+    assert in_flight.generation != nav.generation == out.generation
+
+
+def test_a_lower_vx_max_caps_the_tracking_cruise_speed_and_says_so():
+    nav, built = make_navigator(tracking=TrackingLimitsConfig(vx_max=0.5, v_ref=0.3),
+                                mpc_mode='tracking')
+    feed(nav, 0.0)
+    assert nav.cycle(0.0).diagnostics['v_ref_eff'] == '0.300'
+    nav.set_tracker_config('tracking', TrackingLimitsConfig(vx_max=0.15, v_ref=0.3))
+    out = nav.cycle(0.1)
+    assert out.state is NavState.NAVIGATING and out.diagnostics['v_ref_eff'] == '0.150'
+    assert built['tracking'].config.v_ref == 0.15 and built['tracking'].config.vx_max == 0.15
+    assert nav.tracker().config.v_ref == 0.15
+    nav.set_tracker_config('tracking', TrackingLimitsConfig(vx_max=0.5, v_ref=0.3))
+    nav.cycle(0.2)
+    assert built['tracking'].config.v_ref == 0.3          # raised again: v_ref itself
+    assert 'v_ref_eff' not in make_navigator()[0].cycle(0.0).diagnostics   # contouring
+
+
+def test_real_tracking_config_with_vx_max_below_v_ref_is_accepted():
+    from a_star_mpc_planner.mpc_tracker import MPCConfig
+    from a_star_mpc_planner.mpcc_tracker import MPCCConfig
+    nav = Navigator(MPCNodeConfig(mpc_mode='tracking'),
+                    {'contouring': MPCCConfig(), 'tracking': MPCConfig()})
+    feed(nav, 0.0, path=STRAIGHT_PATH[:, :2])
+    nav.set_tracker_config('tracking', replace(MPCConfig(), vx_max=0.15))
+    out = nav.cycle(0.0)
+    assert out.state is NavState.NAVIGATING and out.diagnostics['v_ref_eff'] == '0.150'
+    assert 0.0 < out.command[0] <= 0.15 + 1e-9
+
+
+def test_the_solve_gets_its_time_budget():
+    nav, built = make_navigator(solve_budget_fraction=0.5)
+    feed(nav, 0.0)
+    nav.cycle(0.0, period_s=0.1)
+    nav.cycle(0.0)
+    assert [c.budget_s for c in built['contouring'].calls] == [pytest.approx(0.05), None]
+
+
+def test_a_command_whose_odometry_aged_past_the_timeout_is_not_published():
+    nav, built = make_navigator(odom_timeout=0.05)
+    feed(nav, 0.0)
+    nav.tracker().delay_s = 0.08             # the command is ready 0.08 s after the odometry
+    out = nav.cycle(0.0)
+    assert out.state is NavState.STOPPED and out.level == WARN and not out.command.any()
+    assert 'not published' in out.reason and out.diagnostics['stale_commands'] == '1'
+    nav.tracker().delay_s = 0.0
+    assert nav.cycle(0.0).command[0] > 0.0
+
+
+def test_stale_obstacle_points_are_dropped_and_reported():
+    nav, built = make_navigator(obstacle_timeout=1.0)
+    feed(nav, 0.0)
+    out = nav.cycle(0.0)                     # no sensor data at all while navigating
+    assert out.state is NavState.NAVIGATING and out.level == WARN
+    assert 'no obstacle data received' in out.reason
+    obstacle_cloud(0.0, nav)
+    out = nav.cycle(0.3)
+    assert out.level == OK and out.diagnostics['obstacle_data'] == 'ok'
+    np.testing.assert_allclose(built['contouring'].calls[-1].obstacles, [[2.0, 1.0]])
+    feed(nav, 1.5)
+    out = nav.cycle(1.5)
+    assert out.state is NavState.NAVIGATING and out.level == WARN
+    assert 'dropped' in out.reason and 'obstacle_timeout' in out.diagnostics['obstacle_data']
+    assert built['contouring'].calls[-1].obstacles is None       # never the old points
+    assert out.command[0] > 0.0                                   # not required: drives on
+
+
+def test_refused_obstacle_frame_is_a_warning_every_cycle_and_stops_when_required():
+    nav, _ = make_navigator()
+    feed(nav, 0.0)
+    assert 'base_scan' in obstacle_cloud(0.0, nav, frame='base_scan')
+    assert obstacle_cloud(0.05, nav, frame='base_scan') is None   # logged once only
+    for t in (0.1, 0.2):
+        out = nav.cycle(t)
+        assert out.level == WARN and 'base_scan' in out.reason
+    nav, _ = make_navigator(require_obstacle_data=True)
+    feed(nav, 0.0)
+    obstacle_cloud(0.0, nav, frame='base_scan')
+    out = nav.cycle(0.1)
+    assert out.state is NavState.STOPPED and not out.command.any() and 'base_scan' in out.reason
+
+
+def test_sensor_frame_points_use_the_mounting_offset():
+    nav, built = make_navigator(sensor_frame='base_scan', sensor_x=0.5, sensor_yaw=math.pi)
+    feed(nav, 0.0, pose=(1.0, 0.0, 0.0))
+    assert obstacle_cloud(0.0, nav, [[1.0, 0.0]], frame='base_scan') is None
+    out = nav.cycle(0.0)
+    assert out.level == OK
+    # a point 1 m behind a sensor 0.5 m ahead of the robot at x = 1: x = 0.5
+    np.testing.assert_allclose(built['contouring'].calls[-1].obstacles, [[0.5, 0.0]],
+                               atol=1e-12)
+
+
+def test_z_band_drops_floor_returns_before_the_inside_the_robot_stop():
+    nav, built = make_navigator(robot_radius=0.25, obstacle_z_min=0.05, obstacle_z_max=1.5)
+    feed(nav, 0.0)
+    obstacle_cloud(0.0, nav, [[0.1, 0.0, 0.01], [2.0, 1.0, 0.3], [0.1, 0.1, 2.0]])
+    out = nav.cycle(0.0)                     # floor and ceiling points inside the robot
+    assert out.state is NavState.NAVIGATING
+    np.testing.assert_allclose(built['contouring'].calls[-1].obstacles, [[2.0, 1.0]])
+    obstacle_cloud(0.1, nav, [[0.1, 0.0, 0.3]])
+    assert nav.cycle(0.1).level == ERROR     # a real obstacle inside the robot still stops

@@ -3,8 +3,8 @@
 import math
 
 from a_star_mpc_planner.ros_msgs import (array_to_path, path_to_array, pointcloud2_to_xy,
-                                         quaternion_from_yaw, transform_points_2d,
-                                         xy_to_pointcloud2, yaw_from_quaternion)
+                                         quaternion_from_yaw, xy_to_pointcloud2,
+                                         yaw_from_quaternion)
 import numpy as np
 from std_msgs.msg import Header
 
@@ -34,6 +34,12 @@ def test_yaw_quaternion_round_trip():
         assert math.isclose(yaw_from_quaternion(quaternion_from_yaw(yaw)), yaw, abs_tol=1e-12)
 
 
-def test_body_points_to_parent_frame():
-    out = transform_points_2d(np.array([[1.0, 0.0]]), (2.0, 3.0, math.pi / 2))
-    np.testing.assert_allclose(out, [[2.0, 4.0]], atol=1e-12)
+def test_pointcloud_with_z_reads_the_third_column():
+    pts = np.array([[1.0, 2.0, 0.01], [3.0, 4.0, 0.5]])
+    xyz, dropped = pointcloud2_to_xy(xy_to_pointcloud2(pts, Header()), with_z=True)
+    assert dropped == 0
+    np.testing.assert_allclose(xyz, pts, atol=1e-6)
+    flat = xy_to_pointcloud2(pts[:, :2], Header())
+    flat.fields = flat.fields[:2]                   # a cloud without a z field: z = 0
+    xyz, _ = pointcloud2_to_xy(flat, with_z=True)
+    np.testing.assert_allclose(xyz, [[1.0, 2.0, 0.0], [3.0, 4.0, 0.0]], atol=1e-6)

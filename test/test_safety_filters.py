@@ -2,8 +2,8 @@
 
 import math
 
-from a_star_mpc_planner.safety_filters import (AdaptiveVxLimit, clamp_command, SoftHold,
-                                               SolveTimes)
+from a_star_mpc_planner.safety_filters import (AdaptiveVxLimit, clamp_command, CycleWatchdog,
+                                               SoftHold, SolveTimes)
 import numpy as np
 import pytest
 
@@ -53,3 +53,11 @@ def test_solve_time_percentiles_over_a_sliding_window():
         times.add(float(ms))
     times.add(float('nan'))
     assert times.percentiles((50, 95)) == pytest.approx([150.5, 195.05])
+
+
+def test_watchdog_fires_after_k_periods_without_a_finished_cycle():
+    dog = CycleWatchdog(period_s=0.1, periods=3, now=0.0)
+    assert dog.overdue(0.29) is None
+    assert '3 periods' in dog.overdue(0.31)
+    dog.finished(0.31)
+    assert dog.overdue(0.5) is None and dog.overdue(0.62) is not None

@@ -1,0 +1,73 @@
+"""
+The obstacle points mpc_node keeps, per source, in plain Python (no rclpy).
+
+Each source (the cloud, the scan) keeps its latest points in the fixed frame with
+their arrival time. Points older than ``obstacle_timeout`` are never used; a source
+whose last message was refused (an unknown frame) or whose points went stale is
+reported, so that the navigator can say so in its diagnostics.
+"""
+
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .frames import points_to_fixed_frame
+
+
+class ObstacleInputs:
+    """The latest obstacle points of each source, and what is wrong with them."""
+
+    def __init__(self):
+        self._points: Dict[str, Tuple[float, np.ndarray]] = {}
+        self._refused: Dict[str, str] = {}       # source -> why its last message was refused
+        self._warned = set()                     # (source, frame) refusals already logged
+
+    def add(self, now: float, source: str, points, frame_id: str, fixed_frame: str,
+            robot_frame: str, robot_pose: Sequence[float], cfg) -> Optional[str]:
+        """
+        Take (M, 2) or (M, 3) ``points`` in ``frame_id``; return a warning text if refused.
+
+        3-D points outside ``[cfg.obstacle_z_min, cfg.obstacle_z_max]`` are dropped
+        first. The frame rule is :func:`frames.points_to_fixed_frame` with the sensor
+        mounting of ``cfg``. A refusal is returned once per source and frame.
+        """
+        pts = np.asarray(points, dtype=float)
+        pts = pts.reshape(-1, pts.shape[-1] if pts.ndim == 2 else 2)
+        if pts.shape[1] >= 3:
+            pts = pts[(pts[:, 2] >= cfg.obstacle_z_min) & (pts[:, 2] <= cfg.obstacle_z_max)]
+        pts = pts[:, :2]
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        fixed, reason = points_to_fixed_frame(
+            pts, frame_id, fixed_frame, robot_frame, robot_pose, cfg.sensor_frame,
+            (cfg.sensor_x, cfg.sensor_y, cfg.sensor_yaw))
+        if fixed is None:
+            self._refused[source] = f'{source}: {reason}: ignored'
+            if (source, frame_id) in self._warned:
+                return None
+            self._warned.add((source, frame_id))
+            return self._refused[source] + ' (warned once)'
+        self._refused.pop(source, None)
+        self._points[source] = (now, fixed)
+        return None
+
+    def fresh_time(self) -> Optional[float]:
+        """Return the arrival time of the newest points of any source (None if none)."""
+        return max((t for t, _ in self._points.values()), default=None)
+
+    def usable(self, now: float, timeout: float) -> Tuple[Optional[np.ndarray], List[str]]:
+        """
+        Return the points no older than ``timeout`` (None if none) and the problems.
+
+        A problem is a source refused or stale, or no obstacle data at all.
+        """
+        problems = list(self._refused.values())
+        clouds = []
+        for source, (received, pts) in sorted(self._points.items()):
+            if now - received > timeout:
+                problems.append(f'{source}: points {now - received:.2f} s old '
+                                f'(> obstacle_timeout {timeout:.2f} s): dropped')
+            elif len(pts):
+                clouds.append(pts)
+        if not self._points and not self._refused:
+            problems.append('no obstacle data received')
+        return (np.vstack(clouds) if clouds else None), problems
