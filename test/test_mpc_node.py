@@ -297,6 +297,12 @@ def test_vx_max_parameter_change_caps_the_next_commands(ros):
     assert spin_until(executor, lambda: any(c[0] > 0.2 for c in robot.cmds_since(t1)), 3.0)
 
 
+def restore_horizon(executor, robot):
+    """Set mpc_N back to its default (50) and wait for the 51-point prediction."""
+    assert robot.set_params(executor, mpc_N=50)[0].successful
+    assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 51, 20.0)
+
+
 def test_horizon_change_rebuilds_after_a_zero_command(ros):
     executor = ros[0]
     robot = drive(ros)
@@ -309,8 +315,7 @@ def test_horizon_change_rebuilds_after_a_zero_command(ros):
                    for d in robot.diags if d[0] > t0)
         assert (0.0, 0.0, 0.0) in robot.cmds_since(t0)   # the hold before the blocking rebuild
     finally:
-        assert robot.set_params(executor, mpc_N=50)[0].successful
-        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 51, 20.0)
+        restore_horizon(executor, robot)
 
 
 def test_mpc_mode_switch_at_run_time(ros):
@@ -484,8 +489,7 @@ def test_watchdog_publishes_zero_and_error_while_the_cycle_is_stalled(ros):
         during = [c for s, c in robot.cmds if stalled[0][0] - 0.05 <= s <= stalled[-1][0]]
         assert len(during) >= 2 and all(c == (0.0, 0.0, 0.0) for c in during), during
     finally:
-        assert robot.set_params(executor, mpc_N=50)[0].successful
-        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 51, 20.0)
+        restore_horizon(executor, robot)
 
 
 def test_a_command_on_odometry_older_than_odom_timeout_is_not_published(ros):
@@ -501,8 +505,8 @@ def test_a_command_on_odometry_older_than_odom_timeout_is_not_published(ros):
         assert late[1] == 1 and late[3]['cmd_vx'] == '0.000' and 'odom_timeout' in late[2]
         assert int(late[3]['stale_commands']) >= 1
     finally:
-        assert robot.set_params(executor, mpc_N=50, watchdog_periods=3)[0].successful
-        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 51, 20.0)
+        assert robot.set_params(executor, watchdog_periods=3)[0].successful
+        restore_horizon(executor, robot)
 
 
 def test_stale_obstacle_data_is_a_warning_and_stops_when_required(ros):
