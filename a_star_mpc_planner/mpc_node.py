@@ -171,6 +171,7 @@ class MPCNode(Node):
                                'effective next cycle')
 
     # ------------------------------------------------------------------ control cycle
+    @_guarded
     def _on_timer(self):
         """Wake the control thread; zero and ERROR while its cycle is overdue (watchdog)."""
         self._tick.set()
