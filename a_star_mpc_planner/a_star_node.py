@@ -26,9 +26,11 @@ from std_msgs.msg import Header, String
 
 from .a_star import plan_path
 from .costmap import Costmap
+from .frames import points_to_fixed_frame
 from .replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
+from .ros_logging import KeyedThrottle
 from .ros_msgs import (array_to_path, LATCHED_QOS, occupancy_grid, pointcloud2_to_xy,
-                       transform_points_2d, yaw_from_quaternion)
+                       yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
 
 THROTTLE_S = 5.0
@@ -47,7 +49,7 @@ class AStarNode(Node):
         self._replanner = Replanner(cfg, self._params.config('planner'))
         self._map_msg = None          # last valid OccupancyGrid
         self._odom = None             # (x, y, yaw), frame_id, child_frame_id
-        self._last_warning = {}
+        self._warn = KeyedThrottle(self.get_logger(), THROTTLE_S)
         self._goal_move_text = ''     # the diagnostics' message while the goal is moved
 
         self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
@@ -131,13 +133,10 @@ class AStarNode(Node):
             self._warn('obstacles', 'obstacles: no odometry yet, cannot place obstacle points')
             return
         pose, odom_frame, robot_frame = self._odom
-        frame = msg.header.frame_id
-        if frame and frame == robot_frame and frame != odom_frame:
-            points = transform_points_2d(points, pose)
-        elif frame and frame != odom_frame:
-            self.get_logger().warning(
-                f'obstacles in frame "{frame}", neither the odometry frame "{odom_frame}" '
-                f'nor the robot frame "{robot_frame}": ignored', once=True)
+        points, refused = points_to_fixed_frame(points, msg.header.frame_id, odom_frame,
+                                                robot_frame, pose)
+        if points is None:
+            self.get_logger().warning(f'obstacles: {refused}: ignored', once=True)
             return
         self._replanner.on_obstacles(time.monotonic(), points)
         self._update()
@@ -208,13 +207,6 @@ class AStarNode(Node):
     def _map_frame(self) -> str:
         frame = self._map_msg.header.frame_id if self._map_msg is not None else ''
         return frame or 'map'
-
-    def _warn(self, key: str, text: str):
-        """Log a warning at most once per THROTTLE_S for each kind of problem ``key``."""
-        now = time.monotonic()
-        if now - self._last_warning.get(key, -math.inf) >= THROTTLE_S:
-            self._last_warning[key] = now
-            self.get_logger().warning(text)
 
 
 def _with_headings(path: np.ndarray) -> np.ndarray:

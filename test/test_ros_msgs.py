@@ -4,8 +4,7 @@ import math
 
 from a_star_mpc_planner.ros_msgs import (array_to_path, occupancy_grid, path_to_array,
                                          pointcloud2_to_xy, quaternion_from_yaw,
-                                         transform_points_2d, xy_to_pointcloud2,
-                                         yaw_from_quaternion)
+                                         xy_to_pointcloud2, yaw_from_quaternion)
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
@@ -37,11 +36,6 @@ def test_yaw_quaternion_round_trip():
         assert math.isclose(yaw_from_quaternion(quaternion_from_yaw(yaw)), yaw, abs_tol=1e-12)
 
 
-def test_body_points_to_parent_frame():
-    out = transform_points_2d(np.array([[1.0, 0.0]]), (2.0, 3.0, math.pi / 2))
-    np.testing.assert_allclose(out, [[2.0, 4.0]], atol=1e-12)
-
-
 def test_occupancy_grid_keeps_cells_row_major_geometry_and_header():
     cells = np.array([[0, 100, -1], [50, 0, 0]], dtype=np.int8)     # 2 rows, 3 columns
     msg = occupancy_grid(cells, 0.05, (1.5, -2.0, 0.3), Header(frame_id='map'))
@@ -52,3 +46,14 @@ def test_occupancy_grid_keeps_cells_row_major_geometry_and_header():
     assert (msg.info.origin.position.x, msg.info.origin.position.y) == (1.5, -2.0)
     assert math.isclose(yaw_from_quaternion(msg.info.origin.orientation), 0.3)
     np.testing.assert_array_equal(np.asarray(msg.data, dtype=np.int8).reshape(2, 3), cells)
+
+
+def test_pointcloud_with_z_reads_the_third_column():
+    pts = np.array([[1.0, 2.0, 0.01], [3.0, 4.0, 0.5]])
+    xyz, dropped = pointcloud2_to_xy(xy_to_pointcloud2(pts, Header()), with_z=True)
+    assert dropped == 0
+    np.testing.assert_allclose(xyz, pts, atol=1e-6)
+    flat = xy_to_pointcloud2(pts[:, :2], Header())
+    flat.fields = flat.fields[:2]                   # a cloud without a z field: z = 0
+    xyz, _ = pointcloud2_to_xy(flat, with_z=True)
+    np.testing.assert_allclose(xyz, [[1.0, 2.0, 0.0], [3.0, 4.0, 0.0]], atol=1e-6)

@@ -65,7 +65,7 @@ class TrackerConfig:
     acceptable_tol: float = param(1e-2, 'early-accept KKT tolerance', min=1e-12, max=10.0)
     acceptable_iter: int = param(3, 'iterations at acceptable_tol before early accept',
                                  min=0, max=1000)
-    max_cpu_time: float = param(0.3, 'IPOPT hang guard [s] (not a per-cycle budget)',
+    max_cpu_time: float = param(0.3, 'IPOPT hang guard [s], CPU and wall (no per-cycle budget)',
                                 min=0.001, max=60.0)
     warm_start: bool = param(True, 'warm-start each solve from the previous one, shifted')
     backend: str = param('fatrop', 'NLP solver: fatrop (structure-exploiting) or ipopt',
@@ -234,15 +234,20 @@ class TrackerBase:
         return True
 
     def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None,
-              goal_yaw_weight=0.0):
-        """One receding-horizon solve; never raises (see the result's ``status``)."""
+              goal_yaw_weight=0.0, budget_s=None):
+        """
+        One receding-horizon solve; never raises (see the result's ``status``).
+
+        ``budget_s`` (wall time [s], None = unbounded): a failed warm solve is retried
+        cold only while the time spent so far leaves room for a second solve.
+        """
         start = time.perf_counter()
         try:
             inputs, problem = self._check_inputs(state, path, obstacle_points_2d, goal_yaw,
                                                  goal_yaw_weight)
             if problem:
                 return self._failure(state, problem, start)
-            return self._solve(inputs, start)
+            return self._solve(inputs, start, budget_s)
         except Exception as exc:                     # last-resort guard: never raise
             return self._failure(state, f'internal_error: {type(exc).__name__}: {exc}',
                                  start)
@@ -348,7 +353,7 @@ class TrackerBase:
         return OcpDefinition.from_terms(x, u, p, x_next, stage, terminal, N, dt), layout
 
     # -- one solve ---------------------------------------------------------------------
-    def _solve(self, inputs: SolveInputs, start: float):
+    def _solve(self, inputs: SolveInputs, start: float, budget_s=None):
         cfg = self.config
         params = self._layout.pack(self._param_values(inputs), cfg.N + 1)
         x0 = np.concatenate([inputs.state, np.zeros(self.sizes()[2] - PHYSICAL_NX)])
@@ -360,7 +365,11 @@ class TrackerBase:
         x[0] = x0
         problem = OcpInstance(x0, params, *self._bounds(inputs), x, u)
         sol = self._nlp.solve(problem, warm)
-        if not sol.success and warm is not None:     # retry once from the cold guess
+        spent = time.perf_counter() - start
+        if not sol.success and warm is not None and budget_s is not None \
+                and budget_s - spent < spent:        # no room for a second solve
+            sol = replace(sol, status=sol.status + ' (no cold retry: solve budget spent)')
+        elif not sol.success and warm is not None:   # retry once from the cold guess
             x, u = self._cold_guess(inputs)
             x[0] = x0
             sol = self._nlp.solve(replace(problem, x_guess=x, u_guess=u))

@@ -115,7 +115,7 @@ class StagewiseNlp:
         base = {'print_level': 0, 'sb': 'yes', 'max_iter': config.max_iter,
                 'tol': config.tol, 'acceptable_tol': config.acceptable_tol,
                 'acceptable_iter': config.acceptable_iter,
-                'max_cpu_time': config.max_cpu_time}
+                'max_cpu_time': config.max_cpu_time, 'max_wall_time': config.max_cpu_time}
         # primal-dual warm start: multipliers passed back in, barrier restarted small
         warm = dict(base, warm_start_init_point='yes', mu_init=1e-3,
                     mu_strategy='adaptive', warm_start_bound_push=1e-6,

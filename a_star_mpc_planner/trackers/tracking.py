@@ -9,7 +9,7 @@ from the fitted path each solve (a per-stage parameter), and the position term.
 
 from dataclasses import dataclass
 import math
-from typing import List, Tuple
+from typing import Tuple
 
 import numpy as np
 
@@ -32,13 +32,6 @@ class MPCConfig(TrackerConfig):
                          min=0.0, max=1e5)
     Q_goal_yaw: float = param(40.0, 'max terminal goal-heading weight (node ramps it in)',
                               min=0.0, max=1e5)
-
-    def validate(self) -> List[str]:
-        """Cross-field problems (an empty list when the config is usable)."""
-        problems = super().validate()
-        if self.v_ref > self.vx_max:
-            problems.append(f'v_ref ({self.v_ref}) must be <= vx_max ({self.vx_max})')
-        return problems
 
 
 class MPCResult(TrackerResult):
