@@ -8,8 +8,10 @@ fields, so names, defaults and ranges are never repeated elsewhere.
 """
 
 from dataclasses import dataclass, field, fields, is_dataclass, MISSING
+import difflib
+import fnmatch
 import math
-from typing import Any, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
 
 
 def param(default: Any, description: str, *, min: Optional[float] = None,
@@ -61,6 +63,16 @@ class ParamSpec:
         if self.max is not None and value > self.max:
             return f'{self.name} must be <= {self.max}, got {value!r}'
         return None
+
+    def constraint_text(self) -> str:
+        """Describe the choices and one-sided bounds a ROS range field cannot express."""
+        if self.choices is not None:
+            return 'one of: ' + ', '.join(map(str, self.choices))
+        if self.min is not None and self.max is None:
+            return f'>= {self.min}'
+        if self.max is not None and self.min is None:
+            return f'<= {self.max}'
+        return ''
 
 
 def param_specs(config_cls, prefix: str = '', exclude=None) -> Tuple[ParamSpec, ...]:
@@ -140,3 +152,73 @@ def yaml_mismatches(values: dict, specs: Sequence[ParamSpec]) -> list:
         if reason:
             problems.append(f'{name}: default out of range: {reason}')
     return problems
+
+
+def params_files_in_args(argv: Sequence[str]) -> List[str]:
+    """Return the ``--params-file`` paths given inside the ``--ros-args`` blocks of ``argv``."""
+    files, in_ros_args = [], False
+    args = iter(argv)
+    for arg in args:
+        if arg == '--ros-args':
+            in_ros_args = True
+        elif arg == '--':
+            in_ros_args = False
+        elif in_ros_args and arg == '--params-file':
+            path = next(args, None)
+            if path is not None:
+                files.append(path)
+    return files
+
+
+def node_sections(data: Any) -> Dict[str, dict]:
+    """
+    Map each node section of a parsed params file to its ``ros__parameters``.
+
+    Section names are the joined keys, e.g. ``/**/mpc_node`` or, for the nested
+    form ``robot1: {mpc_node: {ros__parameters: ...}}``, ``robot1/mpc_node``.
+    """
+    sections = {}
+
+    def walk(prefix, value):
+        if not isinstance(value, dict):
+            return
+        if 'ros__parameters' in value:
+            sections[prefix] = value['ros__parameters'] or {}
+            return
+        for key, child in value.items():
+            walk(f'{prefix}/{key}' if prefix else str(key), child)
+
+    walk('', data)
+    return sections
+
+
+def _did_you_mean(name: str, candidates: Iterable[str]) -> str:
+    close = difflib.get_close_matches(name, list(candidates), n=1)
+    return f'; did you mean {close[0]}?' if close else ''
+
+
+def unmatched_section_warnings(path: str, data: Any, node_names: Sequence[str]) -> List[str]:
+    """
+    Warn about the sections of params file ``path`` that configure none of ``node_names``.
+
+    A section matches when its last name component (``mpc_node`` in ``/**/mpc_node``)
+    equals a node name or is a wildcard (``*``, ``**``) that matches one.
+    """
+    warnings = []
+    for section in node_sections(data):
+        parts = [p for p in section.split('/') if p]
+        node_part = parts[-1] if parts else section
+        if any(fnmatch.fnmatchcase(name, node_part) for name in node_names):
+            continue
+        warnings.append(f"params file {path}: section '{section}' matches no node "
+                        f"({', '.join(node_names)}); its parameters are ignored"
+                        + _did_you_mean(node_part, node_names))
+    return warnings
+
+
+def unknown_parameter_warnings(given: Iterable[str], declared: Sequence[str],
+                               node_name: str) -> List[str]:
+    """Warn about each name in ``given`` that ``node_name`` does not declare, with the nearest."""
+    return [f"'{name}' is not a parameter of {node_name}; it is ignored"
+            + _did_you_mean(name, declared)
+            for name in sorted(set(given) - set(declared))]

@@ -5,16 +5,26 @@ A node registers its config dataclasses (see :mod:`config_fields`); the
 registry declares each parameter once, with description and range, reads the
 values given by ``--params-file`` / ``-p``, refuses bad values with a reason
 (at start-up and on a live parameter set), and keeps the dataclasses current.
-This mirrors Nav2 MPPI's ``ParametersHandler``.
+An int given for a float parameter is taken as that float. At start-up it warns
+about given keys the node does not declare and params-file sections that name
+none of the package's nodes. This mirrors Nav2 MPPI's ``ParametersHandler``.
 """
 
+import sys
 from typing import Callable, Dict, List, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+import yaml
 
-from .config_fields import apply_params, ParamSpec
+from .config_fields import (apply_params, params_files_in_args, ParamSpec,
+                            unknown_parameter_warnings, unmatched_section_warnings)
+
+# The nodes of this package (their names in mpc_node.py, a_star_node.py, sim_node.py);
+# a params-file section naming none of them is reported as a likely typo.
+PACKAGE_NODE_NAMES = ('mpc_node', 'a_star_node', 'sim_node')
 
 
 class ParameterError(ValueError):
@@ -22,21 +32,31 @@ class ParameterError(ValueError):
 
 
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    text = spec.description
-    if spec.choices is not None:
-        text += f' (one of: {", ".join(map(str, spec.choices))})'
-    d = ParameterDescriptor(description=text, read_only=spec.read_only)
-    lo, hi = spec.min, spec.max
-    if isinstance(spec.default, float) and (lo is not None or hi is not None):
+    """
+    Build the descriptor ``ros2 param describe`` shows for ``spec``.
+
+    ROS ranges are two-sided, so only a spec with both bounds gets one; choices and
+    one-sided bounds go to ``additional_constraints`` (and are enforced by the registry).
+    """
+    d = ParameterDescriptor(description=spec.description, read_only=spec.read_only,
+                            additional_constraints=spec.constraint_text())
+    if spec.min is None or spec.max is None:
+        return d
+    kind = type(spec.default)
+    if kind is float:
         d.floating_point_range = [FloatingPointRange(
-            from_value=float(lo if lo is not None else -1e300),
-            to_value=float(hi if hi is not None else 1e300), step=0.0)]
-    elif (isinstance(spec.default, int) and not isinstance(spec.default, bool)
-          and (lo is not None or hi is not None)):
+            from_value=float(spec.min), to_value=float(spec.max), step=0.0)]
+    elif kind is int:
         d.integer_range = [IntegerRange(
-            from_value=int(lo if lo is not None else -2**62),
-            to_value=int(hi if hi is not None else 2**62), step=1)]
+            from_value=int(spec.min), to_value=int(spec.max), step=1)]
     return d
+
+
+def _as_declared_type(spec: ParamSpec, given: Parameter) -> Parameter:
+    """Return ``given`` as a double when ``spec`` is a float and ``given`` an int (``1`` = 1.0)."""
+    if type(spec.default) is float and given.type_ == Parameter.Type.INTEGER:
+        return Parameter(given.name, Parameter.Type.DOUBLE, float(given.value))
+    return given
 
 
 class ParameterRegistry:
@@ -64,6 +84,8 @@ class ParameterRegistry:
                                          'different defaults/descriptions')
                 self._by_name[spec.name] = spec
         self._declare()
+        self._warn_about_ignored_input()
+        node.add_pre_set_parameters_callback(self._coerce)
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._after_set)
 
@@ -80,7 +102,23 @@ class ParameterRegistry:
         """Call ``callback(changed_group_keys)`` after a successful live parameter set."""
         self._listeners.append(callback)
 
+    def _overrides(self) -> dict:
+        # rclpy keeps the values a node received (--params-file, -p, parameter_overrides=)
+        # in Node._parameter_overrides, name -> Parameter; there is no public accessor.
+        return getattr(self._node, '_parameter_overrides', {})
+
     def _declare(self) -> None:
+        overrides = self._overrides()
+        problems = []
+        for spec in self._by_name.values():
+            if spec.name in overrides:
+                given = _as_declared_type(spec, overrides[spec.name])
+                overrides[spec.name] = given
+                reason = spec.validate(given.value)
+                if reason:
+                    problems.append(reason)
+        if problems:  # one line naming each bad key, before rclpy's own type errors
+            raise ParameterError('invalid parameters: ' + '; '.join(problems))
         values = {}
         for spec in self._by_name.values():
             try:
@@ -92,6 +130,30 @@ class ParameterRegistry:
         if problems:
             raise ParameterError('invalid parameters: ' + '; '.join(problems))
         self._apply(values)
+
+    def _warn_about_ignored_input(self) -> None:
+        """
+        Warn about given parameters the node does not declare and sections naming no node.
+
+        Both are most likely typos (``mpc_vxmax``, ``mpc_nodes:``) that would otherwise
+        leave the robot silently on the defaults.
+        """
+        logger = self._node.get_logger()
+        given = [name for name in self._overrides()
+                 if not self._node.has_parameter(name) and not name.startswith('qos_overrides.')]
+        for line in unknown_parameter_warnings(given, sorted(self._by_name),
+                                               self._node.get_name()):
+            logger.warning(line)
+        node_names = tuple(dict.fromkeys(PACKAGE_NODE_NAMES + (self._node.get_name(),)))
+        for path in params_files_in_args(sys.argv):
+            try:
+                with open(path) as f:
+                    data = yaml.safe_load(f)
+            except (OSError, yaml.YAMLError) as exc:
+                logger.warning(f'cannot read params file {path}: {exc}')
+                continue
+            for line in unmatched_section_warnings(path, data, node_names):
+                logger.warning(line)
 
     def _check(self, values: dict) -> List[str]:
         problems = []
@@ -118,6 +180,11 @@ class ParameterRegistry:
                 self._configs[key] = new
                 changed.add(key)
         return changed
+
+    def _coerce(self, params: List[Parameter]) -> List[Parameter]:
+        """Turn an int set live on a float parameter (``mpc_vx_max 1``) into a double."""
+        return [_as_declared_type(self._by_name[p.name], p) if p.name in self._by_name else p
+                for p in params]
 
     def _on_set(self, params) -> SetParametersResult:
         values = {p.name: p.value for p in params if p.name in self._by_name}

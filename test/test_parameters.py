@@ -1,13 +1,24 @@
 """The parameter registry: declaration from dataclasses, range checks, live updates."""
 
+import ast
 from dataclasses import dataclass
+import os
+import signal
 
-from a_star_mpc_planner.config_fields import (apply_params, param, param_specs,
-                                              yaml_mismatches)
-from a_star_mpc_planner.ros_params import ParameterError, ParameterRegistry
+from a_star_mpc_planner.config_fields import (apply_params, node_sections, param, param_specs,
+                                              params_files_in_args,
+                                              unknown_parameter_warnings,
+                                              unmatched_section_warnings, yaml_mismatches)
+from a_star_mpc_planner.ros_params import PACKAGE_NODE_NAMES, ParameterError, ParameterRegistry
 import pytest
+from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
-from ros_test_utils import ros_context
+from rclpy.parameter_client import AsyncParameterClient
+from ros_test_utils import (DEFAULT_PARAMS, node_process, PACKAGE_DIR, ros_context,
+                            spin_until)
+import yaml
+
+START_UP_S = 60.0            # mpc_node builds both trackers, then DDS discovery
 
 
 @dataclass(frozen=True)
@@ -84,3 +95,135 @@ def test_registry_rejects_bad_startup_value_with_reason():
         with pytest.raises(ParameterError, match='mpcc_mode'):
             ParameterRegistry(node, _groups())
         node.destroy_node()
+
+
+def test_int_for_a_float_is_taken_as_that_float_at_start_up_and_live():
+    with ros_context() as (context, _):
+        from rclpy.node import Node
+        node = Node('reg_int', context=context, parameter_overrides=[
+            Parameter('mpc_vx_max', value=1)])
+        reg = ParameterRegistry(node, _groups())
+        assert node.get_parameter('mpc_vx_max').type_ == Parameter.Type.DOUBLE
+        assert reg.config('base').vx_max == 1.0 and isinstance(reg.config('base').vx_max, float)
+        res = node.set_parameters([Parameter('mpc_vx_max', value=2)])[0]
+        assert res.successful, res.reason
+        assert node.get_parameter('mpc_vx_max').value == 2.0
+        assert isinstance(reg.config('child').vx_max, float)
+        res = node.set_parameters([Parameter('mpc_vx_max', value=7)])[0]   # still range-checked
+        assert not res.successful and reg.config('child').vx_max == 2.0
+        node.destroy_node()
+
+
+def test_wrong_type_at_start_up_fails_with_one_line_naming_the_key():
+    with ros_context() as (context, _):
+        from rclpy.node import Node
+        node = Node('reg_type', context=context, parameter_overrides=[
+            Parameter('mpc_N', value=20.5), Parameter('mpcc_mode', value=3)])
+        with pytest.raises(ParameterError) as err:
+            ParameterRegistry(node, _groups())
+        message = str(err.value)
+        assert '\n' not in message
+        assert 'mpc_N must be an integer, got 20.5' in message
+        assert 'mpcc_mode must be a string, got 3' in message
+        node.destroy_node()
+
+
+def test_descriptor_shows_two_sided_ranges_and_states_choices_and_one_sided_bounds():
+    with ros_context() as (context, _):
+        from rclpy.node import Node
+        node = Node('reg_describe', context=context)
+        ParameterRegistry(node, _groups())
+        two_sided, one_sided, choice, steps = node.describe_parameters(
+            ['mpc_vx_max', 'mpcc_w_contour', 'mpcc_mode', 'mpc_N'])
+        assert [(r.from_value, r.to_value) for r in two_sided.floating_point_range] == [(0, 3)]
+        assert two_sided.additional_constraints == ''
+        assert not one_sided.floating_point_range       # no fake +-1e300 bound
+        assert one_sided.additional_constraints == '>= 0.0'
+        assert choice.additional_constraints == 'one of: a, b'
+        assert choice.description == 'mode'
+        assert [(r.from_value, r.to_value) for r in steps.integer_range] == [(2, 200)]
+        node.destroy_node()
+
+
+def test_params_files_are_read_from_the_ros_args_blocks_only():
+    argv = ['prog', '--params-file', 'not_ros.yaml', '--ros-args', '-p', 'a:=1',
+            '--params-file', 'one.yaml', '--', 'x', '--ros-args', '--params-file', 'two.yaml']
+    assert params_files_in_args(argv) == ['one.yaml', 'two.yaml']
+
+
+def test_sections_that_match_no_node_are_reported_with_the_nearest_name():
+    data = yaml.safe_load("""
+/**/mpc_nodes: {ros__parameters: {mpc_vx_max: 0.2}}
+/**/a_star_node: {ros__parameters: {}}
+/**: {ros__parameters: {use_sim_time: true}}
+robot1: {sim_node: {ros__parameters: {seed: 1}}, driver: {ros__parameters: {port: 1}}}
+/*/mpc_*: {ros__parameters: {}}
+""")
+    assert set(node_sections(data)) == {'/*/mpc_*', '/**', '/**/a_star_node', '/**/mpc_nodes',
+                                        'robot1/driver', 'robot1/sim_node'}
+    warnings = unmatched_section_warnings('f.yaml', data, PACKAGE_NODE_NAMES)
+    assert len(warnings) == 2
+    assert "section '/**/mpc_nodes'" in warnings[0] and 'did you mean mpc_node?' in warnings[0]
+    assert "section 'robot1/driver'" in warnings[1] and 'did you mean' not in warnings[1]
+
+
+def test_the_default_params_file_raises_no_section_warning():
+    with open(DEFAULT_PARAMS) as f:
+        assert unmatched_section_warnings(DEFAULT_PARAMS, yaml.safe_load(f),
+                                          PACKAGE_NODE_NAMES) == []
+
+
+def test_undeclared_keys_are_reported_with_the_nearest_declared_name():
+    declared = ['mpc_vx_max', 'mpc_vy_max', 'mpc_N']
+    warnings = unknown_parameter_warnings(['mpc_vxmax', 'mpc_N', 'zzz'], declared, 'mpc_node')
+    assert warnings == ["'mpc_vxmax' is not a parameter of mpc_node; it is ignored; "
+                        'did you mean mpc_vx_max?',
+                        "'zzz' is not a parameter of mpc_node; it is ignored"]
+
+
+def test_package_node_names_are_the_names_the_nodes_give_themselves():
+    names = set()
+    for module in ('mpc_node', 'a_star_node', 'sim_node'):
+        with open(os.path.join(PACKAGE_DIR, 'a_star_mpc_planner', module + '.py')) as f:
+            tree = ast.parse(f.read())
+        for call in ast.walk(tree):
+            if (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute)
+                    and call.func.attr == '__init__' and call.args
+                    and isinstance(call.args[0], ast.Constant)):
+                names.add(call.args[0].value)
+    assert names == set(PACKAGE_NODE_NAMES)
+
+
+def test_mpc_node_takes_an_int_warns_about_typos_and_describes_choices(tmp_path):
+    typo_file = tmp_path / 'typo.yaml'
+    typo_file.write_text('/**/mpc_nodes:\n  ros__parameters:\n    mpc_vx_max: 0.2\n')
+    with ros_context() as (context, executor), node_process(
+            'mpc_node', '--params-file', str(typo_file),
+            '-p', 'mpc_vx_max:=1', '-p', 'mpc_vxmax:=0.2', '-r', '__ns:=/typo') as proc:
+        from rclpy.node import Node
+        client_node = Node('param_client', context=context)
+        executor.add_node(client_node)
+        client = AsyncParameterClient(client_node, '/typo/mpc_node')
+
+        def call(future):
+            assert spin_until(executor, future.done, 10.0), 'no answer from mpc_node'
+            return future.result()
+
+        assert spin_until(executor, client.services_are_ready, START_UP_S), proc.poll()
+        value = call(client.get_parameters(['mpc_vx_max'])).values[0]
+        assert (value.type, value.double_value) == (ParameterType.PARAMETER_DOUBLE, 1.0)
+        result = call(client.set_parameters([Parameter('mpc_vx_max', value=2)])).results[0]
+        assert result.successful, result.reason          # `ros2 param set ... 2` works too
+        assert call(client.get_parameters(['mpc_vx_max'])).values[0].double_value == 2.0
+        descriptors = call(client.describe_parameters(
+            ['mpc_mode', 'mpc_backend', 'mpc_jit'])).descriptors
+        assert [d.additional_constraints for d in descriptors] == [
+            'one of: contouring, tracking', 'one of: fatrop, ipopt', 'one of: off, auto, on']
+        executor.remove_node(client_node)
+        client_node.destroy_node()
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=15)
+    assert "'mpc_vxmax' is not a parameter of mpc_node" in proc.output, proc.output
+    assert 'did you mean mpc_vx_max?' in proc.output
+    assert "section '/**/mpc_nodes' matches no node" in proc.output
+    assert 'did you mean mpc_node?' in proc.output
