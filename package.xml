@@ -8,7 +8,7 @@
   <license>Apache-2.0</license>
 
   <depend>rclpy</depend>
-  <depend>builtin_interfaces</depend>
+  <depend>ament_index_python</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>
@@ -25,6 +25,8 @@
   <!-- casadi and numba have no rosdep keys; they come from PyPI (see requirements.txt). -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <!-- started by the launch files (rviz:=true), never imported -->
+  <exec_depend>rviz2</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

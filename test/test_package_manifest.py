@@ -4,7 +4,10 @@ import ast
 import importlib
 import os
 import re
+import sys
 import xml.etree.ElementTree as ET
+
+from ament_index_python import get_packages_with_prefixes
 
 from ros_test_utils import PACKAGE_DIR
 
@@ -16,28 +19,78 @@ def _setup_py():
         return f.read()
 
 
-def _imported_top_level_modules():
+# Python modules the package imports that come from a rosdep key, not a ROS package.
+ROSDEP_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
+               'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil'}
+PIP_ONLY = ('casadi', 'numba')          # no rosdep key: named in a package.xml comment
+ROS_NOT_INSTALLED_HERE = ('launch', 'launch_ros')   # not on PyPI, imported by launch/
+
+
+def _python_files(*subdirs):
+    for subdir in subdirs:
+        for name in sorted(os.listdir(os.path.join(PACKAGE_DIR, subdir))):
+            if name.endswith('.py'):
+                yield os.path.join(PACKAGE_DIR, subdir, name)
+
+
+def _imported_top_level_modules(*subdirs):
     found = set()
-    for name in os.listdir(SOURCE_DIR):
-        if name.endswith('.py'):
-            with open(os.path.join(SOURCE_DIR, name)) as f:
-                tree = ast.parse(f.read())
-            for node in ast.walk(tree):
-                if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                    found.add(node.module.split('.')[0])
-                elif isinstance(node, ast.Import):
-                    found.update(alias.name.split('.')[0] for alias in node.names)
-    return found
+    for path in _python_files(*subdirs):
+        with open(path) as f:
+            tree = ast.parse(f.read())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                found.add(node.module.split('.')[0])
+            elif isinstance(node, ast.Import):
+                found.update(alias.name.split('.')[0] for alias in node.names)
+    return found - set(sys.stdlib_module_names) - {'a_star_mpc_planner'}
 
 
-def test_every_ros_interface_package_imported_is_a_package_xml_dependency():
+def _launched_packages():
+    """Return the packages the launch files start nodes from (``package="rviz2"``)."""
+    found = set()
+    for path in _python_files('launch'):
+        with open(path) as f:
+            tree = ast.parse(f.read())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.keyword) and node.arg == 'package' and isinstance(
+                    node.value, ast.Constant):
+                found.add(node.value.value)
+    return found - {'a_star_mpc_planner'}
+
+
+def _manifest():
     root = ET.parse(os.path.join(PACKAGE_DIR, 'package.xml')).getroot()
     assert root.get('format') == '3'
-    depends = {e.text for tag in ('depend', 'exec_depend') for e in root.iter(tag)}
-    ros_imports = {m for m in _imported_top_level_modules()
-                   if m == 'rclpy' or m.endswith('_msgs') or m == 'rcl_interfaces'}
-    assert 'rclpy' in ros_imports
-    assert ros_imports <= depends, f'missing from package.xml: {ros_imports - depends}'
+    runtime = {e.text for tag in ('depend', 'exec_depend') for e in root.iter(tag)}
+    with open(os.path.join(PACKAGE_DIR, 'package.xml')) as f:
+        comments = ' '.join(re.findall(r'<!--(.*?)-->', f.read(), re.S))
+    return runtime, comments
+
+
+def test_every_imported_module_has_a_dependency_entry():
+    runtime, comments = _manifest()
+    ros_packages = set(get_packages_with_prefixes()) | set(ROS_NOT_INSTALLED_HERE)
+    imported = _imported_top_level_modules('a_star_mpc_planner', 'launch')
+    assert {'rclpy', 'ament_index_python', 'casadi', 'launch_ros'} <= imported
+    for module in sorted(imported):
+        if module in ros_packages:
+            assert module in runtime, f'{module} (a ROS package) is missing from package.xml'
+        elif module in ROSDEP_KEYS:
+            assert ROSDEP_KEYS[module] in runtime, f'{ROSDEP_KEYS[module]} missing ({module})'
+        elif module in PIP_ONLY:
+            assert module in comments, f'{module}: name it in a package.xml comment'
+        else:
+            raise AssertionError(f'{module} is imported but neither a ROS package, a known '
+                                 'rosdep key nor a documented pip-only dependency')
+
+
+def test_every_dependency_entry_is_imported_or_launched():
+    runtime, _ = _manifest()
+    imported = _imported_top_level_modules('a_star_mpc_planner', 'launch')
+    used = imported | {ROSDEP_KEYS[m] for m in imported & set(ROSDEP_KEYS)} | _launched_packages()
+    assert 'rviz2' in _launched_packages()
+    assert runtime - used == set(), f'package.xml lists unused dependencies: {runtime - used}'
 
 
 def test_console_scripts_resolve_to_a_main_function():
