@@ -21,6 +21,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         share('config', '*.yaml'),
         share('launch', '*.launch.py'),
+        share('rviz', '*.rviz'),
         share('worlds'),
     ],
     install_requires=['setuptools'],
