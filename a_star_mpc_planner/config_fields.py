@@ -141,7 +141,7 @@ def yaml_mismatches(values: dict, specs: Sequence[ParamSpec]) -> list:
         problems.append(f'{name}: in the params file but not declared by the node')
     for name in sorted(set(values) & set(by_name)):
         spec, value = by_name[name], values[name]
-        if isinstance(spec.default, float):  # rclpy refuses an int for a double parameter
+        if isinstance(spec.default, float):  # the defaults file writes floats as floats
             same = isinstance(value, float) and math.isclose(value, spec.default, rel_tol=1e-12)
         else:
             same = type(value) is type(spec.default) and value == spec.default
