@@ -27,6 +27,16 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
     echo "[setup] pip install failed (full log: $VENV/pip-install.log)" >&2
     return 1 2>/dev/null || exit 1
   fi
+  # comma-deps-acados vendors a slim casadi into site-packages/casadi, over (or under) the
+  # real one, depending on pip's install order: re-install the pinned casadi last so that
+  # it always wins (its files replace the vendored ones; acados needs only casadi's API).
+  casadi_pin="$(grep -E '^casadi==' "$REPO_ROOT/requirements.txt")"
+  if ! python -m pip install --disable-pip-version-check --force-reinstall --no-deps \
+      "$casadi_pin" >>"$VENV/pip-install.log" 2>&1; then
+    tail -n 20 "$VENV/pip-install.log" >&2
+    echo "[setup] pip install $casadi_pin failed (full log: $VENV/pip-install.log)" >&2
+    return 1 2>/dev/null || exit 1
+  fi
   echo "$want" > "$stamp"
 fi
 
