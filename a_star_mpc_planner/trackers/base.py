@@ -25,7 +25,8 @@ from .lag_model import lag_factor, lag_step
 from .obstacles import obstacle_cost, select_obstacles
 from .ocp import OcpDefinition, OcpInstance, OcpSolution, ParamLayout, shift_trajectory
 from .path_fit import fit_path, path_errors, PathFit
-from .stagewise_nlp import BACKENDS, build_stagewise_nlp, JIT_MODES
+from .acados_backend import build_ocp_solver, TRACKER_BACKENDS
+from .stagewise_nlp import JIT_MODES
 
 PHYSICAL_NX, PHYSICAL_NU = 6, 3   # [px, py, yaw, vx, vy, wz], [vx, vy, wz]_cmd
 
@@ -68,8 +69,10 @@ class TrackerConfig:
     max_cpu_time: float = param(0.3, 'IPOPT hang guard [s] (not a per-cycle budget)',
                                 min=0.001, max=60.0)
     warm_start: bool = param(True, 'warm-start each solve from the previous one, shifted')
-    backend: str = param('fatrop', 'NLP solver: fatrop (structure-exploiting) or ipopt',
-                         choices=BACKENDS)
+    backend: str = param('fatrop', 'OCP solver: fatrop (casadi, structure-exploiting interior '
+                         'point), ipopt (casadi, general interior point) or acados (SQP-RTI + '
+                         'HPIPM, generated C built once into the cache; falls back to fatrop '
+                         'where acados or a C compiler is missing)', choices=TRACKER_BACKENDS)
     jit: str = param('auto', 'compiled (C) solver: auto = if already in the on-disk cache '
                      '(fill it with python -m a_star_mpc_planner.trackers.precompile), else '
                      'not '
@@ -118,6 +121,7 @@ class TrackerResult:
     ref_point: np.ndarray = field(default_factory=lambda: np.zeros(2))
     path_status: str = ''     # how the path fit read the path ('ok' or the degenerate case)
     cost_terms: Dict[str, float] = field(default_factory=dict)  # each term's horizon sum
+    solver_info: Dict[str, object] = field(default_factory=dict)  # backend figures (stage, ...)
 
 
 @dataclass
@@ -257,11 +261,13 @@ class TrackerBase:
     def solver_summary(self) -> str:
         """One line for logs, e.g. 'fatrop jit (cache)' or 'fatrop sx (jit auto: not cached)'."""
         nlp = self._nlp
-        if nlp.variant == 'jit':
+        if nlp.variant in ('jit', 'rti'):
             how = '/'.join(sorted(set(nlp.origin.values())))
         else:
             how = 'jit auto: not cached' if self.config.jit == 'auto' else 'jit off'
-        return f'{nlp.backend} {nlp.variant} ({how})'
+        fallback = getattr(nlp, 'fallback_reason', '')
+        return f'{nlp.backend} {nlp.variant} ({how})' + (
+            f' [acados unavailable: {fallback}]' if fallback else '')
 
     def _check_inputs(self, state, path, obstacles, goal_yaw, goal_yaw_weight):
         try:
@@ -308,8 +314,7 @@ class TrackerBase:
         key = (type(self).__name__, structural_key(self.config, self.STRUCTURAL_FIELDS))
         if key not in _BUILD_CACHE:
             ocp, layout = self._build_ocp(self.config)
-            _BUILD_CACHE[key] = (build_stagewise_nlp(self.config, ocp, self.NAME), ocp,
-                                 layout)
+            _BUILD_CACHE[key] = (build_ocp_solver(self.config, ocp, self.NAME), ocp, layout)
         self._nlp, self._ocp, self._layout = _BUILD_CACHE[key]
 
     @classmethod
@@ -345,7 +350,8 @@ class TrackerBase:
         x_next = ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),  # spec section 2
                             *cls._extra_dynamics(x, u, dt),
                             u)                                   # previous control
-        return OcpDefinition.from_terms(x, u, p, x_next, stage, terminal, N, dt), layout
+        return OcpDefinition.from_terms(x, u, p, x_next, stage, terminal, N, dt,
+                                        tuple(range(PHYSICAL_NX, nx_result))), layout
 
     # -- one solve ---------------------------------------------------------------------
     def _solve(self, inputs: SolveInputs, start: float):
@@ -424,7 +430,7 @@ class TrackerBase:
             sol.status, self._progress_m(inputs, x), float(np.max(np.abs(e_c))),
             float(np.max(np.abs(e_l))), inputs.obstacles[:inputs.n_obstacles].copy(),
             pos[min(self.REF_POINT_STAGE, len(pos) - 1)], fit.status,
-            self._ocp.cost_terms(x, u, params))
+            self._ocp.cost_terms(x, u, params), dict(sol.info))
 
     # -- formulation hooks -------------------------------------------------------------
     @classmethod

@@ -16,7 +16,7 @@ per-stage block. Costs are sums of named terms, so the terms' values on a soluti
 be reported (:meth:`OcpDefinition.cost_terms`).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Dict, List, Tuple
 
@@ -81,10 +81,14 @@ class OcpDefinition:
     terminal_terms: ca.Function   # (x, p_N) -> the terminal's named terms
     stage_term_names: Tuple[str, ...]
     terminal_term_names: Tuple[str, ...]
+    # states that may have finite bounds on stages 1..N (their values change per solve);
+    # a backend that compiles the constraint structure (acados) bounds only these
+    bounded_states: Tuple[int, ...] = ()
 
     @classmethod
     def from_terms(cls, x, u, p, x_next, stage_terms: Dict[str, ca.SX],
-                   terminal_terms: Dict[str, ca.SX], N: int, dt: float) -> 'OcpDefinition':
+                   terminal_terms: Dict[str, ca.SX], N: int, dt: float,
+                   bounded_states: Tuple[int, ...] = ()) -> 'OcpDefinition':
         """Build the Functions from SX symbols and named cost terms (the costs are the sums)."""
         def function(name, args, terms):
             return ca.Function(name, args, [ca.vertcat(*terms.values())])
@@ -94,21 +98,66 @@ class OcpDefinition:
                    ca.Function('terminal', [x, p], [sum(terminal_terms.values())]),
                    function('stage_terms', [x, u, p], stage_terms),
                    function('terminal_terms', [x, p], terminal_terms),
-                   tuple(stage_terms), tuple(terminal_terms))
+                   tuple(stage_terms), tuple(terminal_terms), tuple(bounded_states))
+
+    def _flat_horizon(self, with_params: bool):
+        """A flat symbol [x (N+1, nx), u (N, nu)(, params (N+1, n_p))], row-major, and views."""
+        N, nx, nu, n_p = self.N, self.nx, self.nu, self.n_p
+        sizes = [(N + 1) * nx, N * nu] + ([(N + 1) * n_p] if with_params else [])
+        z = ca.SX.sym('z', sum(sizes))
+        cuts = np.cumsum([0] + sizes)
+        views = [ca.reshape(z[a:b], rows, cols) for a, b, (rows, cols) in
+                 zip(cuts[:-1], cuts[1:], [(nx, N + 1), (nu, N), (n_p, N + 1)])]
+        return z, views                # each view: one stage per column
 
     @cached_property
-    def _stage_terms_map(self) -> ca.Function:
-        """Return the stage terms evaluated on all N stages at once."""
-        return self.stage_terms.map(self.N)
+    def _horizon_terms(self) -> Tuple[Tuple[str, ...], ca.Function]:
+        """Names, and each named term summed over the horizon from one flat vector (one call)."""
+        z, (x, u, p) = self._flat_horizon(True)
+        stages = ca.sum2(self.stage_terms.map(self.N)(x[:, :self.N], u, p[:, :self.N]))
+        terminal = self.terminal_terms(x[:, self.N], p[:, self.N])
+        totals = dict(zip(self.stage_term_names, ca.vertsplit(stages)))
+        for name, value in zip(self.terminal_term_names, ca.vertsplit(terminal)):
+            totals[name] = totals.get(name, 0.0) + value
+        return tuple(totals), _numpy_call(
+            ca.Function('horizon_terms', [z], [ca.vertcat(*totals.values())]))
+
+    @cached_property
+    def _horizon_defects(self):
+        """x_{k+1} - f(x_k, u_k) on every stage, from one flat vector."""
+        z, (x, u) = self._flat_horizon(False)
+        return _numpy_call(ca.Function(
+            'horizon_defects', [z], [ca.vec(x[:, 1:] - self.dynamics.map(self.N)(x[:, :self.N], u))]))
 
     def cost_terms(self, x: np.ndarray, u: np.ndarray, params: np.ndarray) -> Dict[str, float]:
         """Each named term summed over the horizon (stages and terminal) at (x, u)."""
-        stages = np.asarray(self._stage_terms_map(x[:-1].T, u.T, params[:-1].T))
-        terminal = np.asarray(self.terminal_terms(x[-1], params[-1])).ravel()
-        totals = dict(zip(self.stage_term_names, stages.sum(axis=1)))
-        for name, value in zip(self.terminal_term_names, terminal):
-            totals[name] = totals.get(name, 0.0) + value
-        return {name: float(value) for name, value in totals.items()}
+        names, horizon_terms = self._horizon_terms
+        values = horizon_terms(np.concatenate([x.ravel(), u.ravel(), params.ravel()]))
+        return dict(zip(names, values.tolist()))
+
+    def dynamics_defect(self, x: np.ndarray, u: np.ndarray) -> float:
+        """Return max |x_{k+1} - f(x_k, u_k)| over the horizon (how dynamic-feasible (x, u) is)."""
+        gaps = self._horizon_defects(np.concatenate([x.ravel(), u.ravel()]))
+        return float(np.max(np.abs(gaps)))
+
+
+def _numpy_call(function: ca.Function):
+    """
+    Evaluate a one-input, one-output ``function`` on a flat float64 array, zero-copy.
+
+    Its buffer interface skips casadi's numpy conversion (~0.3 ms for 3500 numbers at
+    N=50, five times the evaluation itself). Returns a fresh 1-D array.
+    """
+    buffer, evaluate = function.buffer()
+
+    def call(z: np.ndarray) -> np.ndarray:
+        z = np.ascontiguousarray(z, dtype=float)
+        out = np.empty(function.nnz_out(0))
+        buffer.set_arg(0, memoryview(z))
+        buffer.set_res(0, memoryview(out))
+        evaluate()
+        return out
+    return call
 
 
 @dataclass
@@ -136,6 +185,7 @@ class OcpSolution:
     status: str
     iterations: int
     duals: tuple = ()             # backend-specific data for a warm start
+    info: Dict[str, object] = field(default_factory=dict)   # backend figures (stage, ...)
 
 
 def shift_trajectory(x: np.ndarray, u: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:

@@ -147,7 +147,8 @@ class StagewiseNlp:
         ubw = self._pack(problem.ubx, problem.ubu)
         w0 = np.clip(self._pack(problem.x_guess, problem.u_guess), lbw, ubw)
         p = np.concatenate([problem.x0, problem.params.reshape(-1)])
-        solver = self._solvers['warm' if warm is not None else 'cold']
+        mode = 'warm' if warm is not None else 'cold'
+        solver = self._solvers[mode]
         args = {'x0': w0, 'p': p, 'lbx': lbw, 'ubx': ubw, 'lbg': 0.0, 'ubg': 0.0}
         if warm is not None and self.backend == 'ipopt':
             args['lam_g0'] = shift_stagewise(warm.duals[0], (self.nx,))
@@ -177,7 +178,7 @@ class StagewiseNlp:
         x, u = self._unpack(w)
         return OcpSolution(x, u, cost, ok, status, int(stats.get('iter_count', 0)),
                            (np.asarray(sol['lam_g'], float).ravel(),
-                            np.asarray(sol['lam_x'], float).ravel()))
+                            np.asarray(sol['lam_x'], float).ravel()), {'stage': mode})
 
 
 def cache_paths(nlp: dict, plugin: str, specs: dict) -> Dict[str, str]:

@@ -1,0 +1,233 @@
+"""
+The acados backend: an :class:`~.ocp.OcpDefinition` solved by SQP-RTI, with a safety net.
+
+A warm solve (a previous solution given) is one real-time iteration: the preparation
+phase linearises at the shifted previous solution, the feedback phase embeds x0 and
+solves one QP (HPIPM). The step is checked (QP status, finite values, the nonlinear
+dynamics defect, the KKT residual); an unusable step falls back, in the same call, to
+SQP with a merit line search from the same guess. A cold solve (no previous solution)
+is that SQP from the given guess. A failed answer is a normal solve failure: the
+tracker then retries from its cold guess (:meth:`~.base.TrackerBase._solve`).
+
+All numbers go in and out in one C call each (``acados_shim.c``): through the stock
+Python wrapper every set/get costs 5-10 us, ~3 ms per solve at N=50.
+"""
+
+import contextlib
+import ctypes
+from dataclasses import replace
+import io
+import math
+import os
+import time
+from typing import List, Optional, Tuple
+
+import numpy as np
+
+from .acados_build import (ACADOS_INF, AcadosOptions, AcadosUnavailable, ensure_built,
+                           model_name, SOLVER_TYPES)
+from .ocp import OcpDefinition, OcpInstance, OcpSolution
+from .stagewise_nlp import BACKENDS, build_stagewise_nlp
+
+TRACKER_BACKENDS = BACKENDS + ('acados',)
+
+STATUS_NAMES = {0: 'success', 1: 'nan_detected', 2: 'maxiter', 3: 'minstep',
+                4: 'qp_failure', 5: 'ready'}
+MAX_DEFECT = 5e-2             # max |x_{k+1} - f(x_k, u_k)| of an accepted answer
+MAX_RESIDUAL = 1e4            # max KKT stationarity residual (closed loop: p50 ~3, max ~100)
+_INFO_SIZE = 13               # see shim_get
+_VP, _INT = ctypes.c_void_p, ctypes.c_int
+
+
+def _load_shim(path: str):
+    """The batch setter/getter library, with its signatures."""
+    shim = ctypes.CDLL(path)
+    for fn, args, res in (
+            ('shim_load', [_VP] * 6 + [_INT] * 5 + [_VP] * 8 + [_INT] * 2, _INT),
+            ('shim_solve', [_VP] * 5 + [_INT], _INT),
+            ('shim_get', [_VP] * 5 + [_INT] * 3 + [_VP] * 3 + [_INT], None)):
+        getattr(shim, fn).argtypes = args
+        getattr(shim, fn).restype = res
+    return shim
+
+
+class _Solver:
+    """One loaded generated solver, driven through the shim."""
+
+    def __init__(self, json_file: str, model: str, shim, rti: bool):
+        from acados_template import AcadosOcpSolver
+        with contextlib.redirect_stdout(io.StringIO()):      # "compiled without OpenMP"
+            self.acados = AcadosOcpSolver(None, json_file=json_file, build=False,
+                                          generate=False)
+        s = self.acados
+        self.rti, self.shim = rti, shim
+        self.update_params = ctypes.cast(getattr(s.shared_lib,
+                                                 f'{model}_acados_update_params'), _VP)
+        # The template scales every stage cost k < N by its time step; the definition's
+        # stage cost is the plain term sum (as in the casadi NLP): scaling 1 on every stage.
+        one = ctypes.c_double(1.0)
+        set_cost = s.shared_lib.ocp_nlp_cost_model_set
+        set_cost.argtypes = [_VP, _VP, _VP, _INT, ctypes.c_char_p, _VP]
+        for k in range(s.N):
+            set_cost(s.nlp_config, s.nlp_dims, s.nlp_in, k, b'scaling', ctypes.byref(one))
+
+    def load(self, sizes, arrays, duals: int) -> None:
+        """Set x0, parameters, bounds and the guess; duals 0 keep, 1 shift, 2 zero."""
+        s = self.acados
+        self.shim.shim_load(s.nlp_config, s.nlp_dims, s.nlp_in, s.nlp_out, s.capsule,
+                            self.update_params, *sizes, *(a.ctypes.data for a in arrays),
+                            1, duals)
+
+    def run(self) -> int:
+        """Solve: RTI = preparation then feedback phase; SQP = iterate. Returns the status."""
+        s = self.acados
+        if not self.rti:
+            return self.shim.shim_solve(s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in,
+                                        s.nlp_out, -1)
+        self.shim.shim_solve(s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in, s.nlp_out, 1)
+        return self.shim.shim_solve(s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in,
+                                    s.nlp_out, 2)
+
+    def fetch(self, N: int, x: np.ndarray, u: np.ndarray, info: np.ndarray) -> None:
+        """Read the trajectory and the solve's figures (see shim_get)."""
+        s = self.acados
+        self.shim.shim_get(s.nlp_config, s.nlp_dims, s.nlp_solver, s.nlp_in, s.nlp_out,
+                           N, x.shape[1], u.shape[1], x.ctypes.data, u.ctypes.data,
+                           info.ctypes.data, int(self.rti))
+
+
+class AcadosStagewise:
+    """
+    The acados solvers of one :class:`~.ocp.OcpDefinition`: SQP-RTI and the SQP safety net.
+
+    Built from the on-disk cache (or compiled into it, ``allow_build``); raises
+    :class:`~.acados_build.AcadosUnavailable` when acados or a compiler is missing.
+    """
+
+    backend = 'acados'
+    variant = 'rti'
+
+    def __init__(self, ocp: OcpDefinition, name: str,
+                 options: AcadosOptions = AcadosOptions(), allow_build: bool = True):
+        self.ocp = ocp
+        started = time.perf_counter()
+        self.directory, origin = ensure_built(ocp, options, name, allow_build)
+        self.origin = {tag: origin for tag in SOLVER_TYPES}
+        shim = _load_shim(os.path.join(self.directory, 'libshim' + (
+            '.dylib' if os.uname().sysname == 'Darwin' else '.so')))
+        self._solvers = {tag: _Solver(os.path.join(self.directory, f'{tag}.json'),
+                                      model_name(name, self.directory, tag), shim,
+                                      tag == 'rti')
+                         for tag in SOLVER_TYPES}
+        self.load_s = time.perf_counter() - started
+        self._idx = np.array(ocp.bounded_states, dtype=int)
+        free = np.ones(ocp.nx, dtype=bool)
+        free[self._idx] = False
+        self._free = free
+        self._info = np.zeros(_INFO_SIZE)
+
+    def solve(self, problem: OcpInstance, warm: Optional[OcpSolution] = None,
+              deadline: Optional[float] = None) -> OcpSolution:
+        """
+        Solve ``problem`` from its guess (clipped to the bounds); never raises on bad numbers.
+
+        ``warm`` (the previous solution): one SQP-RTI step, then SQP if the step is
+        unusable; without it: SQP. ``deadline`` (a ``time.perf_counter()`` value): no
+        further stage starts after it (the answer is then a failure, status 'deadline').
+        """
+        ocp = self.ocp
+        arrays, guess = self._numbers(problem)
+        if warm is not None:
+            shift = 1 if warm.info.get('stage') == 'rti' else 2   # RTI's own duals, shifted
+            plan = [('rti', shift), ('sqp_warm', 2)]
+        else:
+            plan = [('sqp_cold', 2)]
+        attempts: List[str] = []
+        answer, iterations = None, 0
+        for stage, duals in plan:
+            if deadline is not None and attempts and time.perf_counter() >= deadline:
+                attempts.append(f'{stage}:deadline')
+                break
+            solver = self._solvers['rti' if stage == 'rti' else 'sqp']
+            solver.load((ocp.N, ocp.nx, ocp.nu, ocp.n_p, len(self._idx)), arrays, duals)
+            status = solver.run()
+            answer = self._check(solver, status, problem.x0)
+            iterations += answer[4]
+            attempts.append(f'{stage}:{answer[3] or "ok"}')
+            if not answer[3]:
+                break
+        x, u, info, reason, _, defect = answer if answer is not None else (
+            *guess, np.full(_INFO_SIZE, math.nan), 'deadline', 0, math.inf)
+        ok = not reason and not attempts[-1].endswith(':deadline')
+        stage = attempts[-1].split(':')[0] if ok else 'failed'
+        detail = {'stage': stage, 'qp_status': int(info[1]) if math.isfinite(info[1]) else -1,
+                  'residual': float(info[3]), 'defect': float(defect),
+                  'attempts': ' '.join(attempts)}
+        status = (f'acados {stage}' if ok else f'acados failed ({" ".join(attempts)})')
+        return OcpSolution(x, u, float(info[12]) if ok else math.inf, ok, status, iterations,
+                           (), detail)
+
+    def _numbers(self, problem: OcpInstance) -> Tuple[tuple, tuple]:
+        """The C-contiguous arrays shim_load takes, and the clipped guess."""
+        ocp = self.ocp
+        lbx, ubx = (np.asarray(b, dtype=float) for b in (problem.lbx, problem.ubx))
+        if np.any(np.abs(lbx[1:, self._free]) < ACADOS_INF) or np.any(
+                np.abs(ubx[1:, self._free]) < ACADOS_INF):
+            raise ValueError('finite state bounds outside OcpDefinition.bounded_states '
+                             f'{ocp.bounded_states}')
+        lbu, ubu = (np.ascontiguousarray(b, dtype=float) for b in (problem.lbu, problem.ubu))
+        x0 = np.ascontiguousarray(problem.x0, dtype=float)
+        x = np.ascontiguousarray(np.clip(problem.x_guess, lbx, ubx))
+        x[0] = x0
+        u = np.ascontiguousarray(np.clip(problem.u_guess, lbu, ubu))
+        if len(self._idx):
+            blx = np.clip(lbx[1:, self._idx], -ACADOS_INF, ACADOS_INF)
+            bux = np.clip(ubx[1:, self._idx], -ACADOS_INF, ACADOS_INF)
+        else:
+            blx = bux = np.zeros(1)
+        params = np.ascontiguousarray(problem.params, dtype=float)
+        return (x0, params, lbu, ubu, blx, bux, x, u), (x, u)
+
+    def _check(self, solver: _Solver, status: int, x0: np.ndarray):
+        """Read an attempt: (x, u, info, why it is unusable or '', iterations, defect)."""
+        ocp = self.ocp
+        x, u = np.empty((ocp.N + 1, ocp.nx)), np.empty((ocp.N, ocp.nu))
+        info = self._info
+        solver.fetch(ocp.N, x, u, info)
+        info = info.copy()
+        iterations = 1 if solver.rti else int(info[0])
+        defect = math.inf
+        if info[11] == 0:
+            defect = ocp.dynamics_defect(x, u)
+        reason = ''
+        if info[11]:
+            reason = 'non_finite'
+        elif status != 0 and not (status == 2 and not solver.rti):   # SQP: maxiter usable
+            reason = STATUS_NAMES.get(status, f'status_{status}')
+        elif not (np.all(np.isfinite(info[3:7])) and math.isfinite(info[12])):
+            reason = 'non_finite_residual'
+        elif not defect <= MAX_DEFECT:
+            reason = f'defect_{defect:.2g}'
+        elif not info[3] <= MAX_RESIDUAL:
+            reason = f'residual_{info[3]:.2g}'
+        elif np.max(np.abs(x[0] - x0)) > 1e-6:
+            reason = 'x0_not_embedded'
+        return x, u, info, reason, iterations, defect
+
+
+def build_ocp_solver(config, ocp: OcpDefinition, name: str):
+    """
+    Build ``ocp``'s solver for ``config.backend`` (and ``config.jit`` for the casadi ones).
+
+    'acados' loads its compiled solvers from the cache, building them on a miss; where
+    that cannot work (no acados, no C compiler, a failed build) it falls back to Fatrop,
+    and the returned solver's ``fallback_reason`` says why.
+    """
+    if config.backend != 'acados':
+        return build_stagewise_nlp(config, ocp, name)
+    try:
+        return AcadosStagewise(ocp, name)
+    except (AcadosUnavailable, OSError, RuntimeError, ValueError) as exc:
+        fallback = build_stagewise_nlp(replace(config, backend='fatrop'), ocp, name)
+        fallback.fallback_reason = str(exc).splitlines()[0][:200]
+        return fallback
