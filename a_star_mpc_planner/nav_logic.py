@@ -788,4 +788,8 @@ class Navigator:
         values.update({k: str(v) for k, v in self.counters.items()})
         values.update({f'cost_{name}': num(value, '.4g')
                        for name, value in getattr(r, 'cost_terms', {}).items()})
+        # the backend's figures: solver_stage (which safety-net stage answered),
+        # solver_qp_status, solver_residual (KKT), solver_defect, solver_attempts (acados)
+        values.update({f'solver_{name}': num(value, '.3g') if isinstance(value, float)
+                       else str(value) for name, value in getattr(r, 'solver_info', {}).items()})
         return values

@@ -35,6 +35,9 @@ STATUS_NAMES = {0: 'success', 1: 'nan_detected', 2: 'maxiter', 3: 'minstep',
                 4: 'qp_failure', 5: 'ready'}
 MAX_DEFECT = 5e-2             # max |x_{k+1} - f(x_k, u_k)| of an accepted answer
 MAX_RESIDUAL = 1e4            # max KKT stationarity residual (closed loop: p50 ~3, max ~100)
+# A cold start: full RTI steps from the cold guess. At N=50 on the S-curve, 5 steps put
+# u0 within 6e-3 of Fatrop's in ~3 ms; the globalised SQP needs 15 iterations (15-23 ms).
+COLD_RTI_STEPS = 5
 _INFO_SIZE = 13               # see shim_get
 _VP, _INT = ctypes.c_void_p, ctypes.c_int
 
@@ -78,15 +81,22 @@ class _Solver:
                             self.update_params, *sizes, *(a.ctypes.data for a in arrays),
                             1, duals)
 
-    def run(self) -> int:
-        """Solve: RTI = preparation then feedback phase; SQP = iterate. Returns the status."""
+    def run(self, steps: int = 1) -> int:
+        """
+        Solve and return the status. SQP: iterate. RTI: preparation then feedback phase,
+        then ``steps - 1`` more full RTI steps (undamped SQP iterations), stopping on an error.
+        """
         s = self.acados
+        args = (s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in, s.nlp_out)
         if not self.rti:
-            return self.shim.shim_solve(s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in,
-                                        s.nlp_out, -1)
-        self.shim.shim_solve(s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in, s.nlp_out, 1)
-        return self.shim.shim_solve(s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in,
-                                    s.nlp_out, 2)
+            return self.shim.shim_solve(*args, -1)
+        self.shim.shim_solve(*args, 1)
+        status = self.shim.shim_solve(*args, 2)
+        for _ in range(steps - 1):
+            if status != 0:
+                break
+            status = self.shim.shim_solve(*args, 0)
+        return status
 
     def fetch(self, N: int, x: np.ndarray, u: np.ndarray, info: np.ndarray) -> None:
         """Read the trajectory and the solve's figures (see shim_get)."""
@@ -132,26 +142,26 @@ class AcadosStagewise:
         Solve ``problem`` from its guess (clipped to the bounds); never raises on bad numbers.
 
         ``warm`` (the previous solution): one SQP-RTI step, then SQP if the step is
-        unusable; without it: SQP. ``deadline`` (a ``time.perf_counter()`` value): no
+        unusable; without it: :data:`COLD_RTI_STEPS` RTI steps, then SQP. ``deadline`` (a ``time.perf_counter()`` value): no
         further stage starts after it (the answer is then a failure, status 'deadline').
         """
         ocp = self.ocp
         arrays, guess = self._numbers(problem)
         if warm is not None:
-            shift = 1 if warm.info.get('stage') == 'rti' else 2   # RTI's own duals, shifted
-            plan = [('rti', shift), ('sqp_warm', 2)]
+            shift = 1 if warm.info.get('stage', '').startswith('rti') else 2  # RTI's duals
+            plan = [('rti', 1, shift), ('sqp_warm', 1, 2)]
         else:
-            plan = [('sqp_cold', 2)]
+            plan = [('rti_cold', COLD_RTI_STEPS, 2), ('sqp_cold', 1, 2)]
         attempts: List[str] = []
         answer, iterations = None, 0
-        for stage, duals in plan:
+        for stage, steps, duals in plan:
             if deadline is not None and attempts and time.perf_counter() >= deadline:
                 attempts.append(f'{stage}:deadline')
                 break
-            solver = self._solvers['rti' if stage == 'rti' else 'sqp']
+            solver = self._solvers['rti' if stage.startswith('rti') else 'sqp']
             solver.load((ocp.N, ocp.nx, ocp.nu, ocp.n_p, len(self._idx)), arrays, duals)
-            status = solver.run()
-            answer = self._check(solver, status, problem.x0)
+            status = solver.run(steps)
+            answer = self._check(solver, status, problem.x0, steps)
             iterations += answer[4]
             attempts.append(f'{stage}:{answer[3] or "ok"}')
             if not answer[3]:
@@ -188,14 +198,14 @@ class AcadosStagewise:
         params = np.ascontiguousarray(problem.params, dtype=float)
         return (x0, params, lbu, ubu, blx, bux, x, u), (x, u)
 
-    def _check(self, solver: _Solver, status: int, x0: np.ndarray):
+    def _check(self, solver: _Solver, status: int, x0: np.ndarray, steps: int):
         """Read an attempt: (x, u, info, why it is unusable or '', iterations, defect)."""
         ocp = self.ocp
         x, u = np.empty((ocp.N + 1, ocp.nx)), np.empty((ocp.N, ocp.nu))
         info = self._info
         solver.fetch(ocp.N, x, u, info)
         info = info.copy()
-        iterations = 1 if solver.rti else int(info[0])
+        iterations = steps if solver.rti else int(info[0])
         defect = math.inf
         if info[11] == 0:
             defect = ocp.dynamics_defect(x, u)

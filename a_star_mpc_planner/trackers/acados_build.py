@@ -147,6 +147,15 @@ def toolchain_problem() -> Optional[str]:
     return None
 
 
+def availability() -> Optional[str]:
+    """Return None if acados solvers can be loaded and built here, else the reason."""
+    try:
+        setup_acados_env()
+    except AcadosUnavailable as exc:
+        return str(exc)
+    return toolchain_problem()
+
+
 def solver_key(ocp: OcpDefinition, options: AcadosOptions) -> str:
     """Hash of everything compiled into the solvers: the structure, options and versions."""
     parts = [CACHE_VERSION, acados_version(), acados_paths()['install'], ca.__version__,

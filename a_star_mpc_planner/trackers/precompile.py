@@ -16,11 +16,12 @@ from .stagewise_nlp import CACHE_DIR
 
 def precompile(params_file: str = '', node_name: str = 'mpc_node') -> List[str]:
     """
-    Build every tracker's 'cold' and 'warm' solvers compiled, into the cache.
+    Build every tracker's compiled solvers into the cache (Fatrop/IPOPT jit, or acados).
 
     The config is what a node reads from ``params_file`` (its section, over the
     dataclass defaults) with ``jit`` forced 'on', so that a node with ``mpc_jit: auto``
-    (the default) then loads them in well under a second. Run once per robot
+    (the default) then loads them in well under a second; acados solvers (``mpc_backend:
+    acados``) are generated and compiled (~8 s each) whatever ``mpc_jit`` says. Run once per robot
     configuration: at set-up (scripts/env.sh build_ws) or deploy time. A no-op (a second
     or two) when cached; trackers whose ``mpc_jit`` is 'off' are skipped. Returns one
     summary per tracker.
@@ -30,7 +31,7 @@ def precompile(params_file: str = '', node_name: str = 'mpc_node') -> List[str]:
     lines = []
     for mode, entry in TRACKERS.items():
         config = apply_params(entry.config_cls(), specs[mode], values)
-        if config.jit == 'off':
+        if config.jit == 'off' and config.backend != 'acados':
             lines.append(f'{mode}: mpc_jit off, nothing to compile')
             continue
         started = time.perf_counter()
@@ -47,7 +48,7 @@ def main() -> None:
     parser.add_argument('--params-file', default='', help='ROS params file (optional)')
     parser.add_argument('--node-name', default='mpc_node')
     args = parser.parse_args()
-    print(f'jit solvers: {"; ".join(precompile(args.params_file, args.node_name))} '
+    print(f'compiled solvers: {"; ".join(precompile(args.params_file, args.node_name))} '
           f'(cache {CACHE_DIR})')
 
 

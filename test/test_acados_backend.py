@@ -1,0 +1,180 @@
+"""
+The acados backend (mpc_backend: acados): same answers as Fatrop, safety net, cache, fallback.
+
+Where acados (or a C compiler) is missing, every test asserts the documented fallback to
+Fatrop instead: nothing here is skipped.
+"""
+
+from dataclasses import replace
+import math
+import os
+import re
+import subprocess
+import sys
+import time
+
+import casadi as ca
+import numpy as np
+
+from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
+from a_star_mpc_planner.trackers.acados_build import availability
+from a_star_mpc_planner.trackers.ocp import OcpInstance
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PROBLEM = availability()          # None: acados usable here
+# small structure: one acados build of ~5 s per cache directory
+SMALL = MPCCConfig(N=20, max_obs_constraints=4, fit_window_m=3.0)
+PATH = np.column_stack([np.linspace(0.0, 4.0, 41), 0.4 * np.sin(np.linspace(0.0, 3.0, 41))])
+OBSTACLES = np.array([[1.5, 0.9], [2.5, -0.4], [3.0, 0.9]])
+START = np.array([0.0, 0.05, 0.3, 0.1, 0.0, 0.0])
+
+
+def acados_tracker(config=SMALL, cls=MPCCTracker):
+    """An MPCC on the acados backend (or its Fatrop fallback where acados is missing)."""
+    return cls(replace(config, backend='acados'))
+
+
+def assert_fallback(tracker):
+    """The documented fallback: Fatrop, and the summary says why."""
+    assert tracker.solver_summary.startswith('fatrop ')
+    assert '[acados unavailable: ' in tracker.solver_summary
+
+
+def test_casadi_is_the_pinned_one_not_the_acados_wheels_copy():
+    with open(os.path.join(ROOT, 'requirements.txt')) as f:
+        pinned = re.search(r'^casadi==(\S+)$', f.read(), re.MULTILINE).group(1)
+    assert ca.__version__ == pinned
+    assert ca.has_nlpsol('fatrop') and ca.has_nlpsol('ipopt')   # the slim copy lacks plugins
+
+
+def test_first_command_matches_fatrop_on_fixed_inputs():
+    acados, fatrop = acados_tracker(), MPCCTracker(SMALL)
+    if PROBLEM:
+        assert_fallback(acados)
+    else:
+        assert acados.solver_summary.startswith('acados rti (')
+    for state in (START, np.array([1.2, 0.5, 0.6, 0.3, 0.05, 0.2])):
+        acados.reset()
+        fatrop.reset()
+        a, f = acados.solve(state, PATH, OBSTACLES), fatrop.solve(state, PATH, OBSTACLES)
+        assert a.success and f.success, (a.status, f.status)
+        # the robot's command [vx, vy, wz]; both solvers stop at control-grade tolerances
+        assert np.max(np.abs(a.u_opt[0, :3] - f.u_opt[0, :3])) < 0.03, (a.u_opt[0], f.u_opt[0])
+        assert set(a.cost_terms) == set(f.cost_terms)
+    if not PROBLEM:
+        assert a.solver_info['stage'] == 'rti_cold'
+        warm = acados.solve(state, PATH, OBSTACLES)         # then one RTI step per cycle
+        assert warm.success and warm.iterations == 1 and warm.solver_info['stage'] == 'rti'
+        assert math.isfinite(warm.solver_info['residual'])
+
+
+class BrokenBoundsMPCC(MPCCTracker):
+    """An MPCC whose control bounds can be made infeasible (lbu > ubu): a QP failure."""
+
+    broken = False
+
+    def _bounds(self, inputs):
+        lbx, ubx, lbu, ubu = super()._bounds(inputs)
+        if self.broken:
+            lbu, ubu = lbu.copy(), ubu.copy()
+            lbu[:, 0], ubu[:, 0] = 0.3, 0.1
+        return lbx, ubx, lbu, ubu
+
+
+def problem_of(tracker, state):
+    """The OcpInstance the tracker would solve from its cold guess at ``state``."""
+    inputs, _ = tracker._check_inputs(state, PATH, OBSTACLES, None, 0.0)
+    x, u = tracker._cold_guess(inputs)
+    params = tracker._layout.pack(tracker._param_values(inputs), tracker.config.N + 1)
+    x[0, :6] = inputs.state
+    return OcpInstance(x[0].copy(), params, *tracker._bounds(inputs), x, u)
+
+
+def test_a_forced_qp_failure_ends_in_the_safety_net_never_in_a_non_finite_command():
+    tracker = acados_tracker(cls=BrokenBoundsMPCC)
+    if PROBLEM:
+        assert_fallback(tracker)
+    assert tracker.solve(START, PATH, OBSTACLES).success
+    tracker.broken = True
+    failed = tracker.solve(START, PATH, OBSTACLES)
+    assert not failed.success and 'solver_failed' in failed.status
+    assert np.all(np.isfinite(failed.u_opt)) and np.all(failed.u_opt == 0.0)
+    tracker.broken = False
+    assert tracker.solve(START, PATH, OBSTACLES).success           # recovers at once
+    if PROBLEM:
+        return
+    nlp = tracker._nlp
+    warm = nlp.solve(problem_of(tracker, START))
+    assert warm.success
+    nan_params = problem_of(tracker, START)
+    nan_params.params[10, 0] = np.nan                              # a NaN weight (Q_yaw)
+    tracker.broken = True
+    for bad in (problem_of(tracker, START), nan_params):
+        sol = nlp.solve(bad, warm)
+        assert not sol.success and sol.info['stage'] == 'failed'
+        assert sol.info['attempts'].startswith('rti:') and ' sqp_warm:' in sol.info['attempts']
+        assert 'ok' not in sol.info['attempts']
+    stopped = nlp.solve(problem_of(tracker, START), warm, deadline=time.perf_counter())
+    assert stopped.info['attempts'].endswith('sqp_warm:deadline') and not stopped.success
+
+
+def run_python(code, env):
+    """Run ``code`` in a fresh interpreter from the repository; return (stdout, seconds)."""
+    started = time.perf_counter()
+    done = subprocess.run([sys.executable, '-c', code], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout, time.perf_counter() - started
+
+
+SUMMARY_CODE = f"""
+import sys, time
+sys.path.insert(0, {ROOT!r})
+{{prelude}}
+from dataclasses import replace
+import numpy as np
+from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
+started = time.perf_counter()
+tracker = MPCCTracker(MPCCConfig(N=20, max_obs_constraints=4, fit_window_m=3.0,
+                                 backend='acados'))
+built = time.perf_counter() - started
+result = tracker.solve([0, 0, 0, 0, 0, 0], np.column_stack([np.linspace(0, 3, 31),
+                                                             np.zeros(31)]))
+print('SUMMARY', tracker.solver_summary)
+print('BUILD_S', built, 'OK', result.success, 'FINITE', bool(np.isfinite(result.u_opt).all()))
+"""
+
+
+def test_the_cache_is_reused_across_processes(tmp_path):
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))
+    code = SUMMARY_CODE.format(prelude='')
+    first, _ = run_python(code, env)
+    second, _ = run_python(code, env)
+    assert 'OK True FINITE True' in first and 'OK True FINITE True' in second
+    if PROBLEM:
+        assert '[acados unavailable: ' in first
+        return
+    assert 'SUMMARY acados rti (built)' in first
+    assert 'SUMMARY acados rti (cache)' in second          # loaded, nothing generated
+    assert float(second.split('BUILD_S ')[1].split()[0]) < 2.0
+    entries = os.listdir(tmp_path / 'a_star_mpc_planner' / 'acados')
+    assert len([e for e in entries if not e.endswith('.lock')]) == 1   # no leftovers
+    assert not os.path.exists(os.path.join(ROOT, 'c_generated_code'))   # nothing in the cwd
+
+
+BLOCK_ACADOS = """
+import importlib.abc
+class BlockAcados(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == 'acados' or name.startswith(('acados.', 'acados_template')):
+            raise ImportError(f'{name} blocked by the test')
+sys.meta_path.insert(0, BlockAcados())
+"""
+
+
+def test_falls_back_to_fatrop_when_acados_is_not_importable(tmp_path):
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))
+    out, _ = run_python(SUMMARY_CODE.format(prelude=BLOCK_ACADOS), env)
+    assert 'SUMMARY fatrop sx (jit auto: not cached) [acados unavailable: ' in out
+    assert 'blocked by the test' in out
+    assert 'OK True FINITE True' in out
