@@ -8,7 +8,12 @@ build s, success %, mean iterations, time-to-goal; timings also as ratios to the
 baseline. ``--scenarios`` adds T/T* (T* = path length / vx_max) on a corner, a hairpin
 and the S-curve, with and without the stage-theta reward extension.
 
-    python benchmarks/bench_controllers.py [--steps 250] [--no-jit] [--scenarios]
+    python benchmarks/bench_controllers.py [--steps 250] [--no-jit] [--scenarios] [--sweep]
+
+The 'acados rti' row (mpc_backend: acados) is checked against the issue-12 targets: p50
+<= 1 ms, p95 <= 2 ms, >= 40x the baseline's p50, cold <= 10 ms, 100 % success, time to
+goal within 2 % of the default's. ``--sweep`` prints solve ms against N and obstacle slots
+for acados and Fatrop (jit when cached, else sx: the row says which).
 
 The product's default is ``mpc_jit: auto``; its row is labelled with what it resolved to
 (compiled solvers from the cache, or the non-jit SX ones when the cache lacks them).
@@ -272,6 +277,7 @@ def main():
     ap.add_argument('--steps', type=int, default=250, help='closed-loop step cap')
     ap.add_argument('--no-jit', action='store_true', help='skip the jit variants')
     ap.add_argument('--scenarios', action='store_true', help='also print T/T* table')
+    ap.add_argument('--sweep', action='store_true', help='also print solve ms vs N and slots')
     args = ap.parse_args()
     cfg = MPCCConfig(N=50, max_obs_constraints=14)
     path, obstacles = s_curve()
@@ -279,7 +285,8 @@ def main():
           f'{cfg.max_obs_constraints} slots, default backend={cfg.backend} jit={cfg.jit}, '
           f'load average {os.getloadavg()[0]:.2f}')
     variants = [('baseline Opti MX + IPOPT', lambda: OptiBaseline(cfg)),
-                ('default', lambda: MPCCTracker(cfg))]
+                ('default', lambda: MPCCTracker(cfg)),
+                ('acados rti', lambda: MPCCTracker(replace(cfg, backend='acados')))]
     for backend in BACKENDS:
         for jit in ('off', 'on'):
             if jit == 'on' and args.no_jit:
@@ -290,15 +297,52 @@ def main():
     rows = []
     for name, make in variants:
         rows.append(run_variant(name, make, path, obstacles, args.steps))
+        if name in ('default', 'acados rti'):
+            print(f'  {name} resolved to: {rows[-1]["solver"]}')
         if name == 'default':
-            print(f'  the default (jit {cfg.jit}) resolved to: {rows[-1]["solver"]}')
             rows[-1]['name'] = 'default = ' + rows[-1]['solver'].split(' (')[0]
         print(f'  done: {rows[-1]["name"]} ({rows[-1]["p50"]:.2f} ms p50)', flush=True)
     print_table(rows)
     print(f'T* = {path_length(path) / cfg.vx_max:.2f} s (length / vx_max); '
           f'load average now {os.getloadavg()[0]:.2f}')
+    check_targets(rows)
     if args.scenarios:
         scenarios(args.steps)
+    if args.sweep:
+        sweep(path, obstacles, min(args.steps, 120))
+
+
+def check_targets(rows):
+    """Print the acados row against the issue-12 targets (baseline and default: same run)."""
+    base, default = rows[0], rows[1]
+    row = next(r for r in rows if r['name'] == 'acados rti')
+    if not row['solver'].startswith('acados'):
+        print(f'acados targets: not measured, the backend fell back ({row["solver"]})')
+        return
+    checks = [('p50 <= 1.0 ms', row['p50'] <= 1.0, f'{row["p50"]:.2f}'),
+              ('p95 <= 2.0 ms', row['p95'] <= 2.0, f'{row["p95"]:.2f}'),
+              ('>= 40x baseline p50', base['p50'] >= 40 * row['p50'],
+               f'{base["p50"] / row["p50"]:.0f}x'),
+              ('cold <= 10 ms', row['cold_ms'] <= 10.0, f'{row["cold_ms"]:.2f}'),
+              ('success 100 %', row['success'] == 100.0, f'{row["success"]:.1f}'),
+              ('T within 2 % of default', abs(row['ttg'] / default['ttg'] - 1) <= 0.02,
+               f'{row["ttg"] / default["ttg"]:.3f}')]
+    print('acados targets: ' + '; '.join(f'{name} {"MET" if ok else "MISSED"} ({value})'
+                                         for name, ok, value in checks))
+
+
+def sweep(path, obstacles, steps):
+    """Solve ms p50/p95 against N (25, 50, 100) and obstacle slots (0, 14, 40), both backends."""
+    print(f'\n{"N":>4s} {"slots":>5s} {"backend":28s} {"p50":>7s} {"p95":>7s} {"cold":>7s} '
+          f'{"succ%":>6s}')
+    for n, slots in ((25, 14), (50, 14), (100, 14), (50, 0), (50, 40)):
+        cfg = MPCCConfig(N=n, max_obs_constraints=slots, fit_window_m=max(
+            3.0, MPCCConfig().vtheta_max * n * 0.1 * 0.5))
+        for backend in ('acados', 'fatrop'):
+            row = run_variant(backend, lambda: MPCCTracker(replace(cfg, backend=backend)),
+                              path, obstacles, steps)
+            print(f'{n:4d} {slots:5d} {row["solver"][:28]:28s} {row["p50"]:7.2f} '
+                  f'{row["p95"]:7.2f} {row["cold_ms"]:7.2f} {row["success"]:6.1f}', flush=True)
 
 
 if __name__ == '__main__':

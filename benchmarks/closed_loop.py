@@ -14,6 +14,7 @@ clearance (robot disc to the nearest obstacle), collisions, solve ms p50/p95 and
 Solve times are wall-clock, quoted with the tracking MPC's p50 as the in-run baseline.
 
     python benchmarks/closed_loop.py [--worlds office u_turn] [--modes contouring]
+                                     [--backend acados]
 """
 
 import argparse
@@ -38,6 +39,7 @@ from a_star_mpc_planner.nav_logic import MPCNodeConfig, Navigator, NavState  # n
 from a_star_mpc_planner.replanner import Replanner  # noqa: E402
 from a_star_mpc_planner.simulator import SimConfig, Simulator  # noqa: E402
 from a_star_mpc_planner.time_optimal import solve_time_optimal, TimeOptimalConfig  # noqa
+from a_star_mpc_planner.trackers.acados_backend import TRACKER_BACKENDS  # noqa: E402
 
 
 def static_obstacle_points(world, resolution):
@@ -152,13 +154,19 @@ def main(argv=None):
                         help='override a config field, GROUP one of contouring, tracking, '
                              'sim, node (e.g. contouring.Q_yaw_align=0)')
     parser.add_argument('--no-certificate', action='store_true', help='skip T*')
+    parser.add_argument('--backend', default='', choices=('',) + TRACKER_BACKENDS,
+                        help='both trackers\' mpc_backend (default: the dataclass default)')
     args = parser.parse_args(argv)
     worlds = args.worlds or builtin_world_names()
     configs = {'contouring': MPCCConfig(), 'tracking': MPCConfig(), 'sim': SimConfig(),
                'node': MPCNodeConfig()}
     for item in args.set:
         configs = apply_override(configs, item, parser)
+    if args.backend:
+        configs.update({mode: dataclasses.replace(configs[mode], backend=args.backend)
+                        for mode in ('contouring', 'tracking')})
     tracker_cfgs = {mode: configs[mode] for mode in ('contouring', 'tracking')}
+    print(f'mpc_backend: {tracker_cfgs["contouring"].backend}', flush=True)
     node_cfg, sim_cfg, costmap_cfg = configs['node'], configs['sim'], CostmapConfig()
     if (sim_cfg.tau_v, sim_cfg.tau_w) != (tracker_cfgs['contouring'].tau_v,
                                           tracker_cfgs['contouring'].tau_w):

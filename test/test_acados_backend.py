@@ -30,12 +30,12 @@ START = np.array([0.0, 0.05, 0.3, 0.1, 0.0, 0.0])
 
 
 def acados_tracker(config=SMALL, cls=MPCCTracker):
-    """An MPCC on the acados backend (or its Fatrop fallback where acados is missing)."""
+    """Build an MPCC on the acados backend (its Fatrop fallback where acados is missing)."""
     return cls(replace(config, backend='acados'))
 
 
 def assert_fallback(tracker):
-    """The documented fallback: Fatrop, and the summary says why."""
+    """Check the documented fallback: Fatrop, and the summary says why."""
     assert tracker.solver_summary.startswith('fatrop ')
     assert '[acados unavailable: ' in tracker.solver_summary
 
@@ -82,7 +82,7 @@ class BrokenBoundsMPCC(MPCCTracker):
 
 
 def problem_of(tracker, state):
-    """The OcpInstance the tracker would solve from its cold guess at ``state``."""
+    """Return the OcpInstance the tracker would solve from its cold guess at ``state``."""
     inputs, _ = tracker._check_inputs(state, PATH, OBSTACLES, None, 0.0)
     x, u = tracker._cold_guess(inputs)
     params = tracker._layout.pack(tracker._param_values(inputs), tracker.config.N + 1)

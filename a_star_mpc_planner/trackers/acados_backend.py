@@ -43,7 +43,7 @@ _VP, _INT = ctypes.c_void_p, ctypes.c_int
 
 
 def _load_shim(path: str):
-    """The batch setter/getter library, with its signatures."""
+    """Load the batch setter/getter library and declare its signatures."""
     shim = ctypes.CDLL(path)
     for fn, args, res in (
             ('shim_load', [_VP] * 6 + [_INT] * 5 + [_VP] * 8 + [_INT] * 2, _INT),
@@ -83,8 +83,10 @@ class _Solver:
 
     def run(self, steps: int = 1) -> int:
         """
-        Solve and return the status. SQP: iterate. RTI: preparation then feedback phase,
-        then ``steps - 1`` more full RTI steps (undamped SQP iterations), stopping on an error.
+        Solve and return the acados status.
+
+        SQP: iterate. RTI: preparation then feedback phase, then ``steps - 1`` more full
+        RTI steps (undamped SQP iterations), stopping on an error.
         """
         s = self.acados
         args = (s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in, s.nlp_out)
@@ -142,8 +144,9 @@ class AcadosStagewise:
         Solve ``problem`` from its guess (clipped to the bounds); never raises on bad numbers.
 
         ``warm`` (the previous solution): one SQP-RTI step, then SQP if the step is
-        unusable; without it: :data:`COLD_RTI_STEPS` RTI steps, then SQP. ``deadline`` (a ``time.perf_counter()`` value): no
-        further stage starts after it (the answer is then a failure, status 'deadline').
+        unusable; without it: :data:`COLD_RTI_STEPS` RTI steps, then SQP. ``deadline`` (a
+        ``time.perf_counter()`` value): no further stage starts after it (the answer is
+        then a failure, its attempts ending in ':deadline').
         """
         ocp = self.ocp
         arrays, guess = self._numbers(problem)
@@ -170,7 +173,8 @@ class AcadosStagewise:
             *guess, np.full(_INFO_SIZE, math.nan), 'deadline', 0, math.inf)
         ok = not reason and not attempts[-1].endswith(':deadline')
         stage = attempts[-1].split(':')[0] if ok else 'failed'
-        detail = {'stage': stage, 'qp_status': int(info[1]) if math.isfinite(info[1]) else -1,
+        qp_status = int(info[1]) if math.isfinite(info[1]) else -1
+        detail = {'stage': stage, 'qp_status': qp_status,
                   'residual': float(info[3]), 'defect': float(defect),
                   'attempts': ' '.join(attempts)}
         status = (f'acados {stage}' if ok else f'acados failed ({" ".join(attempts)})')
@@ -178,7 +182,7 @@ class AcadosStagewise:
                            (), detail)
 
     def _numbers(self, problem: OcpInstance) -> Tuple[tuple, tuple]:
-        """The C-contiguous arrays shim_load takes, and the clipped guess."""
+        """Return the C-contiguous arrays shim_load takes, and the clipped guess."""
         ocp = self.ocp
         lbx, ubx = (np.asarray(b, dtype=float) for b in (problem.lbx, problem.ubx))
         if np.any(np.abs(lbx[1:, self._free]) < ACADOS_INF) or np.any(

@@ -216,7 +216,7 @@ def model_name(name: str, directory: str, tag: str) -> str:
 
 def _make_ocp(ocp: OcpDefinition, options: AcadosOptions, tag: str, model: str,
               code_dir: str):
-    """The acados_template description of ``ocp`` for solver ``tag`` ('rti' or 'sqp')."""
+    """Describe ``ocp`` for acados_template, for solver ``tag`` ('rti' or 'sqp')."""
     from acados_template import AcadosModel, AcadosOcp
     x, u, p = ca.SX.sym('x', ocp.nx), ca.SX.sym('u', ocp.nu), ca.SX.sym('p', ocp.n_p)
     acados_model = AcadosModel()

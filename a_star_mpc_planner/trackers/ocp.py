@@ -101,7 +101,7 @@ class OcpDefinition:
                    tuple(stage_terms), tuple(terminal_terms), tuple(bounded_states))
 
     def _flat_horizon(self, with_params: bool):
-        """A flat symbol [x (N+1, nx), u (N, nu)(, params (N+1, n_p))], row-major, and views."""
+        """Return a flat symbol [x (N+1, nx), u (N, nu)(, params)], row-major, and its views."""
         N, nx, nu, n_p = self.N, self.nx, self.nu, self.n_p
         sizes = [(N + 1) * nx, N * nu] + ([(N + 1) * n_p] if with_params else [])
         z = ca.SX.sym('z', sum(sizes))
@@ -126,8 +126,8 @@ class OcpDefinition:
     def _horizon_defects(self):
         """x_{k+1} - f(x_k, u_k) on every stage, from one flat vector."""
         z, (x, u) = self._flat_horizon(False)
-        return _numpy_call(ca.Function(
-            'horizon_defects', [z], [ca.vec(x[:, 1:] - self.dynamics.map(self.N)(x[:, :self.N], u))]))
+        gaps = x[:, 1:] - self.dynamics.map(self.N)(x[:, :self.N], u)
+        return _numpy_call(ca.Function('horizon_defects', [z], [ca.vec(gaps)]))
 
     def cost_terms(self, x: np.ndarray, u: np.ndarray, params: np.ndarray) -> Dict[str, float]:
         """Each named term summed over the horizon (stages and terminal) at (x, u)."""
