@@ -130,9 +130,9 @@ def test_a_failed_warm_solve_is_retried_cold_only_while_budget_remains(tracker):
     nlp = tracker._nlp
     real_solve, calls = nlp.solve, []
 
-    def failing_warm_solve(problem, warm=None):
+    def failing_warm_solve(problem, warm=None, deadline=None):
         calls.append('warm' if warm is not None else 'cold')
-        sol = real_solve(problem, warm)
+        sol = real_solve(problem, warm, deadline)
         if warm is not None:
             sol.success, sol.status = False, 'injected warm failure'
         return sol
