@@ -10,6 +10,7 @@ from a_star_mpc_planner.config_fields import (apply_params, node_sections, param
                                               unknown_parameter_warnings,
                                               unmatched_section_warnings, yaml_mismatches)
 from a_star_mpc_planner.ros_params import PACKAGE_NODE_NAMES, ParameterError, ParameterRegistry
+from a_star_mpc_planner.trackers.acados_backend import TRACKER_BACKENDS
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
@@ -218,7 +219,8 @@ def test_mpc_node_takes_an_int_warns_about_typos_and_describes_choices(tmp_path)
         descriptors = call(client.describe_parameters(
             ['mpc_mode', 'mpc_backend', 'mpc_jit'])).descriptors
         assert [d.additional_constraints for d in descriptors] == [
-            'one of: contouring, tracking', 'one of: fatrop, ipopt', 'one of: off, auto, on']
+            'one of: contouring, tracking', 'one of: ' + ', '.join(TRACKER_BACKENDS),
+            'one of: off, auto, on']
         executor.remove_node(client_node)
         client_node.destroy_node()
         proc.send_signal(signal.SIGINT)
