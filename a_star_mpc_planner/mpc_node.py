@@ -28,7 +28,8 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import LaserScan, PointCloud2
-from std_msgs.msg import Bool, ColorRGBA, Header, String
+from std_msgs.msg import Bool, ColorRGBA, Empty, Header, String
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .mpc_node_config import mpc_node_parameter_groups
@@ -48,6 +49,10 @@ WARN_PERIOD_S = 5.0          # throttle for repeated warnings
 # node started. (A best-effort publisher matches neither: an e-stop must be reliable.)
 ESTOP_VOLATILE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.VOLATILE)
+# The cancel topic is best effort + volatile: every publisher matches it (the service is the
+# reliable way to cancel).
+CANCEL_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
 MARKER_RANGE_M = 100.0       # obstacle slots farther than this are solver sentinels
 
 
@@ -101,7 +106,9 @@ class MPCNode(Node):
             self.create_subscription(   # a volatile publisher is no error for this one
                 Bool, cfg.estop_topic, self._on_estop, LATCHED_QOS,
                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda e: None)),
+            self.create_subscription(Empty, cfg.cancel_topic, self._on_cancel, CANCEL_QOS),
         ]
+        self._cancel_srv = self.create_service(Trigger, cfg.cancel_topic, self._on_cancel_call)
         if cfg.scan_topic:
             self._inputs.append(self.create_subscription(
                 LaserScan, cfg.scan_topic, self._on_scan, qos_profile_sensor_data))
@@ -160,6 +167,21 @@ class MPCNode(Node):
             self.get_logger().warning('e-stop ACTIVE' if msg.data else 'e-stop released')
 
     @_guarded
+    def _on_cancel(self, msg=None) -> bool:
+        with self._publish_lock:              # zero at once; no older cycle's output after it
+            had_goal = self._nav.cancel_goal()
+            if not self._halted:
+                self.publish_command(np.zeros(3))
+        self.get_logger().info('goal cancelled: IDLE' if had_goal else 'cancel: no goal')
+        return had_goal
+
+    def _on_cancel_call(self, request, response):
+        had_goal = self._on_cancel()
+        response.success = had_goal is not None     # None: the cancel itself failed (logged)
+        response.message = 'goal cancelled, IDLE' if had_goal else 'no goal to cancel, IDLE'
+        return response
+
+    @_guarded
     def _on_params(self, changed: set):
         if 'node' in changed:
             self._nav.set_node_config(self._params.config('node'))
@@ -213,16 +235,16 @@ class MPCNode(Node):
             if out.prediction is not None:
                 self._publish_prediction(out.prediction, out.result)
             self._publish_status(out)
-        if out.state in (NavState.IDLE, NavState.STOPPED):
+        if out.state in (NavState.IDLE, NavState.STOPPED, NavState.NO_PROGRESS):
             missing = self._nav.waiting_for(time.monotonic())
             if missing:
                 self._warn('waiting', f'waiting for inputs: {", ".join(missing)} '
                            f'({out.state.value}' + (f': {out.reason}' if out.reason else '')
                            + ')', info=True)
             elif out.reason:
-                self._warn('stopped', f'STOPPED: {out.reason}')
+                self._warn('stopped', f'{out.state.value}: {out.reason}')
         elif out.reason:
-            self._warn('cycle', out.reason)
+            self._warn('cycle', out.reason, info=out.state is NavState.GOAL_REACHED)
 
     def _publish_status(self, out):
         """Publish a cycle's command, state and diagnostics (the caller holds the lock)."""

@@ -32,6 +32,19 @@ class MPCNodeConfig:
                                      min=0.005, max=5.0)
     goal_yaw_tolerance: float = param(0.15, 'goal heading reached within this yaw error [rad] '
                                       '(with require_goal_heading)', min=0.005, max=math.pi)
+    path_end_goal_max_shift: float = param(0.5, 'a path that ends beyond goal_xy_tolerance but '
+                                           'within this distance of the goal ends the run: '
+                                           'its last pose is the goal reached [m]',
+                                           min=0.0, max=50.0)
+    # progress checker (Nav2's SimpleProgressChecker; only time NAVIGATING counts)
+    required_movement_radius: float = param(0.5, 'NO_PROGRESS unless the robot moves this far '
+                                            'within movement_time_allowance [m]',
+                                            min=0.01, max=50.0)
+    movement_time_allowance: float = param(10.0, 'seconds of NAVIGATING allowed to move '
+                                           'required_movement_radius [s]', min=0.5, max=3600.0)
+    progress_path_change: float = param(0.25, 'NO_PROGRESS ends when the path moves this far '
+                                        '(Hausdorff) from the one the robot stalled on [m]',
+                                        min=0.01, max=50.0)
     align_yaw_gain: float = param(1.5, 'ALIGNING: in-place turn rate per radian of heading '
                                   'error [1/s], capped at mpc_omega_max', min=0.05, max=20.0)
     # input timeouts (STOPPED when exceeded)
@@ -96,6 +109,8 @@ class MPCNodeConfig:
     goal_topic: str = param('goal_pose', 'geometry_msgs/PoseStamped goal input', read_only=True)
     estop_topic: str = param('mpc/estop', 'std_msgs/Bool e-stop input (true stops)',
                              read_only=True)
+    cancel_topic: str = param('mpc/cancel', 'std_msgs/Empty input and std_srvs/Trigger service: '
+                              'forget the goal, back to IDLE', read_only=True)
     cmd_vel_topic: str = param('mpc/cmd_vel', 'velocity command output', read_only=True)
     predicted_path_topic: str = param('mpc/predicted_path', 'nav_msgs/Path prediction output',
                                       read_only=True)
@@ -113,7 +128,7 @@ class MPCNodeConfig:
         if self.adaptive_fail_rate_low >= self.adaptive_fail_rate_high:
             problems.append('adaptive_fail_rate_low must be < adaptive_fail_rate_high')
         for f in ('odom_topic', 'path_topic', 'obstacles_topic', 'goal_topic', 'estop_topic',
-                  'cmd_vel_topic', 'predicted_path_topic', 'markers_topic',
+                  'cancel_topic', 'cmd_vel_topic', 'predicted_path_topic', 'markers_topic',
                   'diagnostics_topic', 'state_topic'):
             if not getattr(self, f):
                 problems.append(f'{f} must not be empty')

@@ -9,8 +9,10 @@ messages and parameters. Inputs may arrive on other threads than the cycle;
 a lock guards them and the tracker solve runs outside it.
 
 States: IDLE (no goal) -> NAVIGATING -> ALIGNING (only with
-``require_goal_heading``) -> GOAL_REACHED (holds zero until a new goal);
-STOPPED holds zero and carries the reason.
+``require_goal_heading``) -> GOAL_REACHED (holds zero until a goal, the same one
+too); STOPPED holds zero and carries the reason; NO_PROGRESS (the progress checker,
+:mod:`progress_checker`) holds zero until a goal, a new path or the way ahead clears.
+The goal reached is the path's last pose when the path ends away from the goal.
 """
 
 from dataclasses import dataclass, field
@@ -25,6 +27,7 @@ import numpy as np
 from .geometry import wrap_angle
 from .mpc_node_config import MPCNodeConfig
 from .obstacle_inputs import ObstacleInputs
+from .progress_checker import goal_shift_text, reachable_goal, StallMonitor
 from .safety_filters import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
 from .tracker_bank import cruise_speed, default_tracker_factories, TrackerBank
 
@@ -45,6 +48,7 @@ class NavState(str, enum.Enum):
     ALIGNING = 'ALIGNING'
     GOAL_REACHED = 'GOAL_REACHED'
     STOPPED = 'STOPPED'
+    NO_PROGRESS = 'NO_PROGRESS'
 
 
 def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
@@ -91,7 +95,10 @@ class _Plan:
     path: Optional[np.ndarray] = None
     goal: Optional[np.ndarray] = None
     obstacles: Optional[np.ndarray] = None
-    distance_to_goal: float = float('nan')
+    distance_to_goal: float = float('nan')   # to the goal used (the path end if moved)
+    goal_shift: float = 0.0                   # goal to the path end
+    blocking: Optional[np.ndarray] = None     # obstacle points on the path ahead
+    notice: str = ''                          # added to the reason (the goal shift, ...)
     result: object = None
     prediction: Optional[np.ndarray] = None
     generation: int = 0
@@ -128,6 +135,8 @@ class Navigator:
         self._goal: Optional[np.ndarray] = None
         self._goal_frame = ''
         self._goal_reached = False
+        self._goal_time = -math.inf
+        self._stall = StallMonitor()            # the progress checker and NO_PROGRESS
         self._obstacles = ObstacleInputs()
         self._estop = False
         self._generation = 0                    # bumped by every stop: see :attr:`generation`
@@ -173,6 +182,7 @@ class Navigator:
 
     def _apply_config(self) -> None:
         cfg = self._config
+        self._stall.configure(cfg)
         self._soft_hold.decay, self._soft_hold.max_cycles = (cfg.soft_hold_decay,
                                                              cfg.soft_hold_cycles)
         if cfg.diagnostics_window != self._solve_times.window:
@@ -222,7 +232,8 @@ class Navigator:
         """
         Take a new goal. Return a warning text if it is dropped.
 
-        A goal equal to the current one is ignored (no warning, returns None).
+        A goal equal to the current one is ignored while it is driven to (no warning,
+        returns None); after GOAL_REACHED or NO_PROGRESS it starts a new run.
         """
         goal = np.array([x, y, yaw], dtype=float)
         with self._lock:
@@ -230,16 +241,22 @@ class Navigator:
                 self.counters['dropped_inputs'] += 1
                 return 'goal contains NaN/inf: dropped'
             if (self._goal is not None and frame_id == self._goal_frame
+                    and not self._goal_reached and not self._stall.stalled
                     and math.hypot(*(goal[:2] - self._goal[:2])) < SAME_GOAL_EPS
                     and abs(wrap_angle(goal[2] - self._goal[2])) < SAME_GOAL_EPS):
                 return None
             self._goal, self._goal_frame, self._goal_reached = goal, frame_id, False
+            self._goal_time = now
+            self._stall.reset()
         return None
 
-    def cancel_goal(self) -> None:
-        """Forget the goal (back to IDLE)."""
+    def cancel_goal(self) -> bool:
+        """Forget the goal (back to IDLE, a new stop generation); return whether one was set."""
         with self._lock:
-            self._goal, self._goal_reached = None, False
+            had_goal, self._goal, self._goal_reached = self._goal is not None, None, False
+            self._stall.reset()
+            self._generation += 1
+        return had_goal
 
     def on_obstacles(self, now: float, points: np.ndarray, frame_id: str,
                      source: str = 'obstacles', dropped: int = 0) -> Optional[str]:
@@ -338,6 +355,8 @@ class Navigator:
         rebuild = self._update_trackers(plan)
         if rebuild is not None:
             return rebuild
+        if plan.state is not NavState.NAVIGATING:
+            self._stall.checker.pause()         # only time NAVIGATING counts
         if plan.state not in (NavState.NAVIGATING, NavState.ALIGNING):
             self._was_driving = False
             self._soft_hold.clear()
@@ -350,7 +369,12 @@ class Navigator:
             omega_max = self._bank.config(self._mode).omega_max
             wz = min(omega_max, max(-omega_max, cfg.align_yaw_gain * yaw_error))
             return self._finish(plan, np.array([0.0, 0.0, wz]))
-        return self._finish(plan, self._solve(plan, cfg, period_s))
+        command = self._solve(plan, cfg, period_s)
+        if self._stall.observe(now, plan.odom.state[:2], plan.state is NavState.NAVIGATING
+                               and plan.prediction is not None, plan.path, plan.blocking):
+            plan.prediction = None              # hold zero until released (see _plan)
+            return self._hold(plan, self._stall.reason, ERROR, NavState.NO_PROGRESS)
+        return self._finish(plan, command)
 
     def _update_trackers(self, plan: _Plan) -> Optional[CycleOutput]:
         """
@@ -376,8 +400,9 @@ class Navigator:
             self._was_driving = False           # the rebuilt NLP starts cold
         return None
 
-    def _hold(self, plan: _Plan, reason: str, level: int) -> CycleOutput:
-        plan.state, plan.reason, plan.level = NavState.STOPPED, reason, level
+    def _hold(self, plan: _Plan, reason: str, level: int,
+              state: NavState = NavState.STOPPED) -> CycleOutput:
+        plan.state, plan.reason, plan.level = state, reason, level
         self._was_driving = False
         self._soft_hold.clear()
         return self._finish(plan, np.zeros(3))
@@ -386,8 +411,11 @@ class Navigator:
         """Pick this cycle's state from the inputs (called under the lock)."""
         odom, goal, path = self._odom, self._goal, self._path
         plan = _Plan(NavState.IDLE, odom=odom, goal=goal, path=path, time=now)
-        if odom is not None and goal is not None:
-            plan.distance_to_goal = float(math.hypot(*(goal[:2] - odom.state[:2])))
+        if odom is not None and goal is not None:   # a path planned for this goal: its end
+            target, plan.goal_shift = reachable_goal(
+                goal, path if self._path_time >= self._goal_time else None,
+                cfg.goal_xy_tolerance, cfg.path_end_goal_max_shift)
+            plan.distance_to_goal = float(math.hypot(*(target - odom.state[:2])))
 
         def stop(reason, level=WARN):
             plan.state, plan.reason, plan.level = NavState.STOPPED, reason, level
@@ -416,6 +444,7 @@ class Navigator:
         if near and (not cfg.require_goal_heading or yaw_error <= cfg.goal_yaw_tolerance):
             self._goal_reached, self._aligning = True, False
             plan.state = NavState.GOAL_REACHED
+            plan.notice = goal_shift_text(plan.goal_shift, cfg, reached=True)
             return plan
         aligning = near and cfg.require_goal_heading
         # inputs needed to drive
@@ -438,6 +467,12 @@ class Navigator:
             if nearest < cfg.robot_radius:
                 return stop(f'obstacle {nearest:.2f} m from the robot centre, inside '
                             f'robot_radius {cfg.robot_radius:.2f} m', ERROR)
+        plan.blocking, released = self._stall.update(path, odom.state[:2], plan.obstacles, cfg,
+                                                     self._bank.config(self._mode).obs_r)
+        if self._stall.stalled:
+            plan.state, plan.reason, plan.level = NavState.NO_PROGRESS, self._stall.reason, ERROR
+            return plan
+        plan.notice = '; '.join(filter(None, (released, goal_shift_text(plan.goal_shift, cfg))))
         self._aligning = aligning
         plan.state = NavState.ALIGNING if aligning else NavState.NAVIGATING
         return plan
@@ -504,6 +539,8 @@ class Navigator:
         return command
 
     def _finish(self, plan: _Plan, command: np.ndarray) -> CycleOutput:
+        if plan.notice:
+            plan.reason = f'{plan.reason}; {plan.notice}' if plan.reason else plan.notice
         if plan.state in (NavState.NAVIGATING, NavState.ALIGNING) and plan.obstacle_problems:
             notice = 'obstacle data: ' + '; '.join(plan.obstacle_problems)
             plan.reason = f'{plan.reason}; {notice}' if plan.reason else notice
@@ -546,6 +583,8 @@ class Navigator:
             'obstacle_data': '; '.join(plan.obstacle_problems) or 'ok',
             'failure_rate': num(self._adaptive.failure_rate, '.2f'),
             'distance_to_goal_m': num(plan.distance_to_goal),
+            'goal_shift_m': num(plan.goal_shift),
+            'no_progress_s': num(self._stall.checker.elapsed_s, '.1f'),
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
         }
         tracker_cfg = self._bank.config(self._mode)

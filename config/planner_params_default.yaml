@@ -62,6 +62,12 @@
     goal_align_start_dist: 1.0
     goal_xy_tolerance: 0.1
     goal_yaw_tolerance: 0.15
+    # a path ending away from the goal (the planner moved it): its last pose is the goal
+    path_end_goal_max_shift: 0.5
+    # progress checker (Nav2's SimpleProgressChecker): NO_PROGRESS + ERROR, holds zero
+    required_movement_radius: 0.5
+    movement_time_allowance: 10.0
+    progress_path_change: 0.25
     align_yaw_gain: 1.5
     # input timeouts [s]: past these the node is STOPPED and holds zero
     odom_timeout: 0.5
@@ -101,6 +107,7 @@
     scan_topic: ''
     goal_topic: goal_pose
     estop_topic: mpc/estop
+    cancel_topic: mpc/cancel
     cmd_vel_topic: mpc/cmd_vel
     predicted_path_topic: mpc/predicted_path
     markers_topic: mpc/markers

@@ -24,7 +24,8 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Bool, Header, String
+from std_msgs.msg import Bool, Empty, Header, String
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from a_star_mpc_planner.ros_msgs import array_to_path, quaternion_from_yaw, xy_to_pointcloud2
@@ -47,6 +48,7 @@ class FakeRobot(Node):
         self.odom_mode = 'ok'              # 'ok', 'off' (silent) or 'nan'
         self.held = False                  # True: the robot ignores cmd_vel (held in place)
         self.path_msg = self.goal_msg = None
+        self.resend_goal = True            # until the node drives to it (see drive())
         self.cmds, self.diags, self.states = [], [], []
         self._odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self._path_pub = self.create_publisher(Path, 'a_star/path', 10)
@@ -54,6 +56,8 @@ class FakeRobot(Node):
         self._estop_pub = self.create_publisher(Bool, 'mpc/estop', LATCHED)
         self._volatile_estop_pub = self.create_publisher(Bool, 'mpc/estop', 10)   # `topic pub`
         self._cloud_pub = self.create_publisher(PointCloud2, 'obstacles', 10)
+        self.cancel_pub = self.create_publisher(Empty, 'mpc/cancel', 10)     # default QoS
+        self.cancel_client = self.create_client(Trigger, 'mpc/cancel')
         self.predicted, self.markers = [], []
         self.create_subscription(Path, 'mpc/predicted_path', self.predicted.append, 10)
         self.create_subscription(MarkerArray, 'mpc/markers', self.markers.append, 10)
@@ -100,11 +104,12 @@ class FakeRobot(Node):
         self._odom_pub.publish(msg)
 
     def _republish_path(self):
-        # like a planner that replans; the goal is resent too, so it survives DDS discovery
-        # (mpc_node ignores a goal equal to its current one)
+        # like a planner that replans; the goal is resent until the node drives to it, so it
+        # survives DDS discovery (mpc_node ignores a goal equal to the one it drives to)
         if self.path_msg is not None:
             self._path_pub.publish(self.path_msg)
-            self._goal_pub.publish(self.goal_msg)
+            if self.resend_goal:
+                self._goal_pub.publish(self.goal_msg)
 
     def _publish_cloud(self):
         if self.sensor_on:
@@ -122,17 +127,24 @@ class FakeRobot(Node):
     def estop(self, active, latched=True):
         (self._estop_pub if latched else self._volatile_estop_pub).publish(Bool(data=active))
 
-    def start(self, goal_x):
-        """Put the robot at the origin, facing +x, with a straight path to (goal_x, 0)."""
+    def start(self, goal_x, path_end_x=None):
+        """Put the robot at the origin, facing +x, with a straight path to (path_end_x, 0)."""
         self.pose, self.twist, self.odom_mode = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 'ok'
-        self.held, self.sensor_on = False, True
+        self.held, self.sensor_on, self.resend_goal = False, True, True
         self.obstacles([], 'map')
         self.estop(False)
-        n = 61
-        header = Header(frame_id='map')
-        self.path_msg = array_to_path([[goal_x * i / (n - 1), 0.0, 0.0] for i in range(n)],
-                                      header)
+        self.set_path(np.column_stack([np.linspace(0.0, path_end_x or goal_x, 61),
+                                       np.zeros(61), np.zeros(61)]))
+        self.send_goal(goal_x)
+
+    def set_path(self, points):
+        """Publish ``points`` (K, 3) as the path, and republish it from now on."""
+        self.path_msg = array_to_path(points, Header(frame_id='map'))
         self._path_pub.publish(self.path_msg)
+
+    def send_goal(self, goal_x):
+        """Publish the goal (goal_x, 0) once."""
+        header = Header(frame_id='map')
         self.goal_msg = PoseStamped(header=header)
         self.goal_msg.pose.position.x = goal_x
         self.goal_msg.pose.orientation.w = 1.0
@@ -191,18 +203,20 @@ def ros():
 _goal_counter = [0]
 
 
-def drive(ros, ns='/robot1'):
+def drive(ros, ns='/robot1', path_short_m=0.0):
     """Start a fresh scenario on ``ns``; wait until the robot moves forward; return the robot."""
     executor, nodes, robots = ros
     proc = nodes.get(ns)
     robot = robots[ns]
     _goal_counter[0] += 1
-    robot.start(PATH_LENGTH_M + 0.01 * _goal_counter[0])     # always a new goal
+    goal_x = PATH_LENGTH_M + 0.01 * _goal_counter[0]          # always a new goal
+    robot.start(goal_x, goal_x - path_short_m)
     t0 = time.monotonic()
     moving = spin_until(executor, lambda: robot.last('state') == 'NAVIGATING'
                         and any(c[0] > 0.1 for c in robot.cmds_since(t0)), DISCOVERY_S)
     assert moving, (f'{ns} never drove: last diagnostics {robot.diags[-1:]}, '
                     f'process alive: {proc.poll() is None}')
+    robot.resend_goal = False
     return robot
 
 
@@ -373,6 +387,12 @@ def test_goal_reached_holds_zero_until_a_new_goal(ros):
     spin_for(executor, 1.0)
     assert robot.cmds_since(t0) and all(c == (0.0, 0.0, 0.0) for c in robot.cmds_since(t0))
     assert {d[3]['state'] for d in robot.diags if d[0] > t0} == {'GOAL_REACHED'}
+    robot.held = False
+    t1 = time.monotonic()
+    robot.send_goal(robot.goal_msg.pose.position.x)    # the same goal again: followed
+    assert spin_until(executor, lambda: any(d[3]['state'] == 'NAVIGATING' for d in robot.diags
+                                            if d[0] > t1)
+                      and any(c[0] > 0.1 for c in robot.cmds_since(t1)), 10.0)
     drive(ros)                                         # a new goal: navigating again
 
 
@@ -562,3 +582,78 @@ def test_z_band_keeps_floor_returns_from_stopping_the_robot(ros):
     finally:
         robot.obstacles([], 'map')
         assert robot.set_params(executor, obstacle_z_min=-10.0)[0].successful
+
+
+def states_since(robot, t):
+    """Return the node-reported diagnostics states after ``t``, in order."""
+    return [d[3]['state'] for d in robot.diags if d[0] > t]
+
+
+def test_a_path_ending_short_of_the_goal_is_reached_at_its_end(ros):
+    executor = ros[0]
+    robot = drive(ros, path_short_m=0.35)      # a_star_node moved the goal; or a short path
+    assert spin_until(executor, lambda: robot.last('goal_shift_m') == '0.350', 10.0)
+    assert 'path ends 0.35 m from the goal' in robot.diags[-1][2]
+    end_x = robot.path_msg.poses[-1].pose.position.x
+    robot.pose = [end_x - 0.5, 0.0, 0.0]       # near the end, to save time
+    assert spin_until(executor, lambda: robot.last('state') == 'GOAL_REACHED', 30.0), \
+        (robot.pose, robot.diags[-1:])
+    assert 'goal reached at the path end, 0.35 m from the requested goal' in robot.diags[-1][2]
+    assert abs(robot.pose[0] - end_x) <= 0.1 + 0.05
+
+
+def test_no_progress_is_an_error_holding_zero_until_the_goal_is_sent_again(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    try:
+        assert robot.set_params(executor, movement_time_allowance=2.0)[0].successful
+        robot.held = True                      # wheels spin, the robot does not move
+        t0 = time.monotonic()
+        assert spin_until(executor, lambda: robot.last('state') == 'NO_PROGRESS', 20.0), \
+            robot.diags[-1:]
+        stalled = next(d for d in robot.diags if d[0] > t0 and d[3]['state'] == 'NO_PROGRESS')
+        assert stalled[1] == 2 and 'no progress: moved less than 0.50 m in 2.0 s' in stalled[2]
+        t1 = time.monotonic()
+        spin_for(executor, 1.0)
+        assert robot.cmds_since(t1) and all(c == (0, 0, 0) for c in robot.cmds_since(t1))
+        assert set(states_since(robot, t1)) == {'NO_PROGRESS'}
+        # a different path (a replan around the blockage) ends it
+        detour = np.column_stack([np.linspace(0.0, 6.0, 61), np.zeros(61), np.zeros(61)])
+        detour[10:40, 1] = 0.8
+        t2 = time.monotonic()
+        robot.set_path(detour)
+        assert spin_until(executor, lambda: 'NAVIGATING' in states_since(robot, t2), 5.0)
+        assert any('progress possible again: a new path' in d[2]
+                   for d in robot.diags if d[0] > t2)
+        # stalls again (still held); the same goal sent again ends it (as a Nav2 retry)
+        assert spin_until(executor, lambda: robot.last('state') == 'NO_PROGRESS', 20.0)
+        robot.held = False
+        t3 = time.monotonic()
+        robot.send_goal(robot.goal_msg.pose.position.x)
+        assert spin_until(executor, lambda: 'NAVIGATING' in states_since(robot, t3)
+                          and any(c[0] > 0.1 for c in robot.cmds_since(t3)), 5.0)
+    finally:
+        robot.held = False
+        assert robot.set_params(executor, movement_time_allowance=10.0)[0].successful
+
+
+def test_cancel_topic_and_service_go_back_to_idle(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    t0 = time.monotonic()
+    robot.cancel_pub.publish(Empty())          # default (reliable, volatile) publisher
+    assert spin_until(executor, lambda: robot.last('state') == 'IDLE', 5.0), robot.diags[-1:]
+    t1 = time.monotonic()
+    spin_for(executor, 0.5)
+    assert robot.cmds_since(t1) and all(c == (0, 0, 0) for c in robot.cmds_since(t1))
+    first, all_zero_after = first_zero_and_after(robot.cmds_since(t0))
+    assert all_zero_after, robot.cmds_since(t0)
+    robot = drive(ros)
+    assert robot.cancel_client.wait_for_service(timeout_sec=10.0)
+    future = robot.cancel_client.call_async(Trigger.Request())
+    assert spin_until(executor, future.done, 10.0)
+    assert future.result().success and future.result().message == 'goal cancelled, IDLE'
+    assert spin_until(executor, lambda: robot.last('state') == 'IDLE', 5.0)
+    future = robot.cancel_client.call_async(Trigger.Request())
+    assert spin_until(executor, future.done, 10.0)
+    assert future.result().message == 'no goal to cancel, IDLE'

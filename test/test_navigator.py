@@ -25,6 +25,7 @@ class LimitsConfig:
     omega_max: float = 1.0
     Q_goal_yaw: float = 40.0
     N: int = 10
+    obs_r: float = 0.3
 
 
 @dataclass
@@ -219,19 +220,152 @@ def test_robot_frame_obstacles_are_placed_with_the_pose_and_other_frames_refused
     np.testing.assert_allclose(built['contouring'].calls[0].obstacles, [[1.0, 3.0]], atol=1e-12)
 
 
-def test_goal_reached_holds_zero_until_a_new_goal():
+def test_goal_reached_holds_zero_until_a_goal_the_same_one_too():
     nav, built = make_navigator(goal_xy_tolerance=0.1)
     feed(nav, 0.0)
     nav.cycle(0.0)
     feed(nav, 0.1, pose=(2.95, 0.0, 0.0))
     out = nav.cycle(0.1)
     assert out.state is NavState.GOAL_REACHED and not out.command.any()
-    feed(nav, 0.2, pose=(1.0, 0.0, 0.0))            # pushed away, same goal re-sent: ignored
+    feed(nav, 0.2, pose=(1.0, 0.0, 0.0), goal=None)  # pushed away: still done
     assert nav.cycle(0.2).state is NavState.GOAL_REACHED
     solves = len(built['contouring'].calls)
-    nav.on_goal(0.3, 3.0, 1.0, 0.0, 'map')           # a new goal
-    assert nav.cycle(0.3).state is NavState.NAVIGATING
+    nav.on_goal(0.3, 3.0, 0.0, 0.0, 'map')           # the same goal sent again: followed
+    out = nav.cycle(0.3)
+    assert out.state is NavState.NAVIGATING and out.command[0] > 0.0
     assert len(built['contouring'].calls) == solves + 1
+    nav.on_goal(0.4, 3.0, 0.0, 0.0, 'map')           # re-sent while driving: no restart
+    assert nav.cycle(0.4).state is NavState.NAVIGATING
+
+
+def test_a_path_ending_away_from_the_goal_ends_the_run_at_its_last_pose():
+    short = np.vstack([STRAIGHT_PATH[:27], [2.65, 0.0, 0.0]])      # ends 0.35 m short
+    nav, _ = make_navigator(goal_xy_tolerance=0.1)
+    feed(nav, 0.0, pose=(1.0, 0.0, 0.0), path=short)
+    out = nav.cycle(0.0)
+    assert out.state is NavState.NAVIGATING
+    assert 'path ends 0.35 m from the goal: its last pose is the goal' in out.reason
+    assert out.diagnostics['goal_shift_m'] == '0.350'
+    assert out.diagnostics['distance_to_goal_m'] == '1.650'           # to the path end
+    feed(nav, 0.1, pose=(2.6, 0.0, 0.0), path=short, goal=None)
+    out = nav.cycle(0.1)
+    assert out.state is NavState.GOAL_REACHED and not out.command.any()
+    assert 'goal reached at the path end, 0.35 m from the requested goal' in out.reason
+    # a path planned before the goal (the old goal's) is no stand-in for the new goal
+    nav.on_goal(0.2, 2.6, 3.0, 0.0, 'map')
+    out = nav.cycle(0.2)
+    assert out.state is NavState.NAVIGATING and out.diagnostics['goal_shift_m'] == '0.000'
+    # beyond path_end_goal_max_shift the goal stays the target (the progress checker is
+    # what ends that run)
+    nav.on_path(0.3, short, 'map')
+    out = nav.cycle(0.3)
+    assert out.state is NavState.NAVIGATING and 'beyond path_end_goal_max_shift' in out.reason
+
+
+def run_still(nav, t0, t1, dt=0.1, pose=(0.0, 0.0, 0.0), goal=None, path=STRAIGHT_PATH):
+    """Cycle from t0 to t1 with the robot standing at ``pose``; return the outputs."""
+    outs = []
+    for now in np.arange(t0, t1, dt):
+        feed(nav, float(now), pose=pose, goal=goal, path=path)
+        outs.append(nav.cycle(float(now)))
+    return outs
+
+
+def test_progress_checker_no_progress_is_an_error_that_holds_zero_until_a_goal():
+    nav, _ = make_navigator(movement_time_allowance=10.0, required_movement_radius=0.5)
+    feed(nav, 0.0)
+    outs = run_still(nav, 0.0, 9.95)                 # commands, but the robot does not move
+    assert {o.state for o in outs} == {NavState.NAVIGATING}
+    outs = run_still(nav, 10.0, 12.0)
+    assert outs[0].state is NavState.NAVIGATING       # 10.0 s: not yet over the allowance
+    stalled = outs[1:]                                # past 10 s of NAVIGATING: held
+    assert {o.state for o in stalled} == {NavState.NO_PROGRESS}
+    assert all(o.level == ERROR and not o.command.any() and 'no progress' in o.reason
+               and o.prediction is None for o in stalled)
+    assert 'moved less than 0.50 m in 10.0 s of NAVIGATING' in stalled[0].reason
+    feed(nav, 12.0, goal=(3.0, 0.0, 0.0))             # the same goal sent again (a retry)
+    assert nav.cycle(12.0).state is NavState.NAVIGATING
+
+
+def test_only_time_navigating_counts_and_moving_resets_the_baseline():
+    nav, _ = make_navigator(script=[(0.4, 0.0, 0.0)] * 60 + [None] * 200 + [(0.4, 0.0, 0.0)],
+                            soft_hold_cycles=3)
+    feed(nav, 0.0)
+    assert {o.state for o in run_still(nav, 0.0, 6.0)} == {NavState.NAVIGATING}
+    failed = run_still(nav, 6.0, 26.0)               # 20 s of failed solves (soft-hold)
+    assert {o.state for o in failed} == {NavState.NAVIGATING} and failed[-1].level == WARN
+    nav.on_estop(True)                               # 20 s of e-stop
+    assert {o.state for o in run_still(nav, 26.0, 46.0)} == {NavState.STOPPED}
+    nav.on_estop(False)
+    outs = run_still(nav, 46.0, 49.0)                # 6 + 3 s NAVIGATING: still fine
+    assert {o.state for o in outs} == {NavState.NAVIGATING}, outs[-1].reason
+    assert float(outs[-1].diagnostics['no_progress_s']) == pytest.approx(9.0, abs=0.25)
+    outs = run_still(nav, 49.0, 58.95, pose=(0.6, 0.0, 0.0))  # moved 0.6 m: new baseline
+    assert {o.state for o in outs} == {NavState.NAVIGATING}
+    outs = run_still(nav, 59.0, 60.0, pose=(0.6, 0.0, 0.0))
+    assert outs[0].state is NavState.NAVIGATING and outs[-1].state is NavState.NO_PROGRESS
+
+
+def test_aligning_and_goal_reached_do_not_count_as_no_progress():
+    nav, _ = make_navigator(require_goal_heading=True, goal_xy_tolerance=0.1,
+                            align_yaw_gain=0.001)
+    feed(nav, 0.0, pose=(2.95, 0.0, 0.0), goal=(3.0, 0.0, 1.5))
+    outs = run_still(nav, 0.0, 30.0, pose=(2.95, 0.0, 0.0))   # turning in place, slowly
+    assert {o.state for o in outs} == {NavState.ALIGNING}
+    outs = run_still(nav, 30.0, 60.0, pose=(2.95, 0.0, 1.5))
+    assert {o.state for o in outs} == {NavState.GOAL_REACHED}
+
+
+def stall(nav, obstacles=None):
+    """Drive nav into NO_PROGRESS with the robot at the origin (obstacle points seen)."""
+    feed(nav, 0.0)
+    for now in np.arange(0.0, 11.0, 0.1):
+        if obstacles is not None:
+            nav.on_obstacles(float(now), obstacles, 'map')
+        feed(nav, float(now), goal=None)
+        out = nav.cycle(float(now))
+    assert out.state is NavState.NO_PROGRESS
+    return out
+
+
+def test_no_progress_ends_on_a_different_path_not_on_the_same_one():
+    nav, _ = make_navigator()
+    stall(nav)
+    outs = run_still(nav, 11.0, 13.0)                # the same path replanned: holds
+    assert {o.state for o in outs} == {NavState.NO_PROGRESS}
+    detour = STRAIGHT_PATH.copy()
+    detour[10:21, 1] = 0.6                           # around something, 0.6 m aside
+    out = run_still(nav, 13.0, 13.1, path=detour)[0]
+    assert out.state is NavState.NAVIGATING and 'progress possible again: a new path' in out.reason
+    assert out.command[0] > 0.0
+
+
+def test_no_progress_ends_when_the_obstacle_on_the_path_ahead_is_gone():
+    nav, _ = make_navigator()
+    out = stall(nav, obstacles=np.array([[0.6, 0.05], [2.0, 1.5]]))
+    assert '1 obstacle point(s) on the path ahead' in out.reason
+    nav.on_obstacles(11.0, np.array([[2.0, 1.5]]), 'map')       # only the one aside is left
+    out = run_still(nav, 11.0, 11.1)[0]
+    assert out.state is NavState.NAVIGATING
+    assert 'the obstacle on the path ahead is gone' in out.reason
+    # without an obstacle at the stall, clear surroundings release nothing
+    nav2, _ = make_navigator()
+    stall(nav2)
+    assert {o.state for o in run_still(nav2, 11.0, 13.0)} == {NavState.NO_PROGRESS}
+
+
+def test_cancel_goes_back_to_idle_and_voids_the_cycle_in_flight():
+    nav, _ = make_navigator()
+    feed(nav, 0.0)
+    assert nav.cycle(0.0).state is NavState.NAVIGATING
+    generation = nav.generation
+    assert nav.cancel_goal() is True and nav.generation == generation + 1
+    out = nav.cycle(0.1)
+    assert out.state is NavState.IDLE and not out.command.any()
+    assert nav.cancel_goal() is False
+    stall(nav)
+    nav.cancel_goal()
+    assert nav.cycle(11.1).state is NavState.IDLE
 
 
 def test_goal_heading_ramp_and_aligning():
