@@ -75,36 +75,72 @@ def certificate(world, costmap_cfg, goal_tolerance, tracker_cfg):
             solve_time_optimal(plan.path, start_state=start, config=facing), plan)
 
 
+class ClosedLoop:
+    """
+    mpc_node's Navigator, a_star_node's Replanner and the Simulator, fed as the nodes are.
+
+    :meth:`feed` gives one control period's inputs (odometry, lidar at 10 Hz, the replan,
+    the path) through the ``send_*`` methods, which a fault injector overrides;
+    :meth:`step` applies a command for ``dt`` of simulated time.
+    """
+
+    LIDAR_PERIOD_S = 0.1
+
+    def __init__(self, world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg):
+        self.navigator = Navigator(dataclasses.replace(node_cfg, mpc_mode=mode), tracker_cfgs)
+        self.sim = Simulator(sim_cfg, world=world)
+        self.replanner = Replanner()
+        self.replanner.on_map(Costmap.from_occupancy(world.map.data, world.map.resolution,
+                                                     world.map.origin_xy, costmap_cfg))
+        self.replanner.on_goal(world.goal[:2])
+        self.period = 1.0 / node_cfg.mpc_rate_hz
+        self.navigator.on_goal(0.0, *world.goal, frame_id='map')
+        self.last_scan = -math.inf
+        self.replans = self.blocked_replans = 0
+
+    def send_odometry(self, now, odometry):
+        """Give the odometry to both nodes."""
+        self.navigator.on_odom(now, odometry, 'map', 'base_link')
+        self.replanner.on_pose(odometry[:2])
+
+    def send_scan(self, now, hits):
+        """Give the lidar hits to both nodes."""
+        self.navigator.on_obstacles(now, hits, 'map')
+        self.replanner.on_obstacles(now, hits)
+
+    def send_path(self, now, path):
+        """Give the planner's path to the navigator."""
+        self.navigator.on_path(now, path, 'map')
+
+    def feed(self, now):
+        """Feed one control period's inputs; return the planner's path."""
+        self.send_odometry(now, self.sim.odometry())
+        if now - self.last_scan >= self.LIDAR_PERIOD_S - 1e-9:
+            self.last_scan = now
+            self.send_scan(now, self.sim.scan().hits_xy)
+        outcome = self.replanner.update(now)
+        if outcome is not None and outcome.planned:
+            self.replans += 1
+            self.blocked_replans += int(outcome.trigger == 'obstacle on the path')
+        path = self.replanner.path
+        self.send_path(now, path)
+        return path
+
+    def step(self, command, dt=None):
+        """Drive the simulator with ``command`` for ``dt`` (default: one period)."""
+        self.sim.set_command(*command)
+        self.sim.step(self.period if dt is None else dt)
+
+
 def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
     """One closed-loop run; returns its figures and trajectory."""
-    navigator = Navigator(dataclasses.replace(node_cfg, mpc_mode=mode), tracker_cfgs)
-    sim = Simulator(sim_cfg, world=world)
-    base = Costmap.from_occupancy(world.map.data, world.map.resolution, world.map.origin_xy,
-                                  costmap_cfg)
-    replanner = Replanner()
-    replanner.on_map(base)
-    replanner.on_goal(world.goal[:2])
-    period = 1.0 / node_cfg.mpc_rate_hz
-    lidar_period = 1.0 / 10.0
-    navigator.on_goal(0.0, *world.goal, frame_id='map')
-    last_scan = -math.inf
+    loop = ClosedLoop(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg)
+    sim, navigator = loop.sim, loop.navigator
     errors, clearances, solve_ms, states, speeds, crab = [], [], [], [], [], []
-    replans, blocked_replans, reached_at = 0, 0, None
+    reached_at = None
     while sim.time_s < timeout_s:
         now = sim.time_s
-        odometry = sim.odometry()
-        navigator.on_odom(now, odometry, 'map', 'base_link')
-        replanner.on_pose(odometry[:2])
-        if now - last_scan >= lidar_period - 1e-9:
-            hits, last_scan = sim.scan().hits_xy, now
-            navigator.on_obstacles(now, hits, 'map')
-            replanner.on_obstacles(now, hits)
-        outcome = replanner.update(now)
-        if outcome is not None and outcome.planned:
-            replans += 1
-            blocked_replans += int(outcome.trigger == 'obstacle on the path')
-        path = replanner.path
-        navigator.on_path(now, path, 'map')
+        path = loop.feed(now)
         out = navigator.cycle(now)
         if out.result is not None:
             solve_ms.append(out.result.solve_time_ms)
@@ -113,8 +149,7 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
             break
         if len(path):
             errors.append(distance_to_polyline(sim.state[:2], path))
-        sim.set_command(*out.command)
-        sim.step(period)
+        loop.step(out.command)
         clearances.append(sim.clearance())
         states.append(sim.state.copy())
         speeds.append(float(np.hypot(*sim.state[3:5])))
@@ -133,8 +168,8 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
         'solve_ms_p95': float(np.percentile(solve_ms, 95)) if solve_ms else float('nan'),
         'solve_failures': navigator.counters['solve_failures'],
         'solves': navigator.counters['solves'],
-        'replans': replans,
-        'blocked_replans': blocked_replans,
+        'replans': loop.replans,
+        'blocked_replans': loop.blocked_replans,
         'obstacles_appeared': sum(1 for o in sim.obstacles if o.visible
                                   and o.spec.appear_within_m + o.spec.appear_time_s > 0.0),
         'max_speed': max(speeds) if speeds else 0.0,
