@@ -122,7 +122,7 @@ class FaultyLoop(ClosedLoop):
         return plan.path if plan.success else path[::-1]
 
     def events(self, now):
-        """Inputs that arrive between control cycles (every substep)."""
+        """Feed the inputs that arrive between control cycles (every substep)."""
         if self.fault == 'estop_toggle' and self.active(now + 0.5 * SUBSTEP_S):
             k = int(round((now - FAULT_AT_S) / SUBSTEP_S))
             if k % 2 == 0:                      # a change every 50 ms (20 Hz)
