@@ -52,6 +52,11 @@ class PlannerConfig:
     goal_tolerance: float = param(
         0.3, 'A goal in a lethal cell moves to the nearest free cell within this distance '
         '[m]; farther, planning fails', min=0.0, max=10.0)
+    goal_clearance: float = param(
+        0.35, 'A goal closer than this to an obstacle [m] moves (within goal_tolerance) to '
+        'the nearest cell this clear, so that the controller, whose barrier keeps the robot '
+        'mpc_obs_r from obstacle points, can reach the path end; 0 = only lethal goals move',
+        min=0.0, max=10.0)
     start_escape_radius: float = param(
         1.0, 'A start in a lethal cell plans from the nearest free cell within this '
         'distance [m]; farther, planning fails', min=0.0, max=10.0)
@@ -141,11 +146,16 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
         if isinstance(found, str):
             return PlanResult(False, reason='start is inside an obstacle: ' + found)
         s_row, s_col, start, start_moved = found
-    if costmap.lethal[g_row, g_col]:
-        found = _nearest_free_cell(costmap, goal, g_row, g_col, config.goal_tolerance)
-        if isinstance(found, str):
+    clear = costmap.distance >= config.goal_clearance
+    if costmap.lethal[g_row, g_col] or not clear[g_row, g_col]:
+        found = _nearest_free_cell(costmap, goal, g_row, g_col, config.goal_tolerance,
+                                   ~costmap.lethal & clear)
+        if isinstance(found, str) and costmap.lethal[g_row, g_col]:
+            found = _nearest_free_cell(costmap, goal, g_row, g_col, config.goal_tolerance)
+        if isinstance(found, str) and costmap.lethal[g_row, g_col]:
             return PlanResult(False, reason='goal is inside an obstacle: ' + found)
-        g_row, g_col, goal, goal_moved = found
+        if not isinstance(found, str):      # else: free but tight, and nothing clearer near
+            g_row, g_col, goal, goal_moved = found
 
     cells, expanded = _astar_grid(costmap.lethal, costmap.cost, s_row, s_col, g_row, g_col)
     if cells.shape[0] == 0:
@@ -171,11 +181,16 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
                       goal_moved_m=goal_moved, expanded_cells=expanded)
 
 
-def _nearest_free_cell(costmap: Costmap, point, row, col, radius):
-    """(row, col, centre_xy, distance) of the free cell nearest ``point``, or a reason."""
-    if not (~costmap.lethal).any():
+def _nearest_free_cell(costmap: Costmap, point, row, col, radius, allowed=None):
+    """
+    (row, col, centre_xy, distance) of the allowed cell nearest ``point``, or a reason.
+
+    ``allowed`` (a bool grid) defaults to the free (non-lethal) cells.
+    """
+    allowed = ~costmap.lethal if allowed is None else allowed
+    if not allowed.any():
         return 'every cell of the map is lethal'
-    indices = ndimage.distance_transform_edt(costmap.lethal, return_distances=False,
+    indices = ndimage.distance_transform_edt(~allowed, return_distances=False,
                                              return_indices=True)
     f_row, f_col = int(indices[0, row, col]), int(indices[1, row, col])
     centre = costmap.cell_to_world(f_row, f_col)[0]

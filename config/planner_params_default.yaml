@@ -126,6 +126,7 @@
     unknown_cost: 1.0
     # planner: hard cases (start/goal inside obstacles) and path post-processing
     goal_tolerance: 0.3
+    goal_clearance: 0.35
     start_escape_radius: 1.0
     path_spacing: 0.1
     shortcut: true

@@ -140,6 +140,24 @@ def test_goal_inside_an_obstacle_uses_a_free_cell_within_tolerance_or_fails():
     assert not deep.success and 'goal is inside an obstacle' in deep.reason
 
 
+def test_a_free_goal_too_close_to_an_obstacle_moves_to_goal_clearance():
+    """The path must end where the controller's barrier lets the robot arrive."""
+    data = np.zeros((80, 80))
+    data[30:50, 30:50] = 100                       # a box, its left face at x = 1.5 m
+    costmap = _costmap(data)
+    tight = np.array([1.22, 2.0])                  # free (not lethal), 0.3 m from the box
+    config = PlannerConfig(goal_clearance=0.4)
+    result = plan_path(costmap, (0.5, 2.0), tight, config)
+    assert result.success, result.reason
+    assert 0.0 < result.goal_moved_m <= config.goal_tolerance
+    assert costmap.min_clearance(result.path[-1:]) >= 0.4 - 1e-9
+    assert plan_path(costmap, (0.5, 2.0), tight, PlannerConfig(goal_clearance=0.0)) \
+        .goal_moved_m == 0.0                       # 0: only lethal goals move
+    # nothing that clear within goal_tolerance: a free goal stays as it is
+    stays = plan_path(costmap, (0.5, 2.0), tight, PlannerConfig(goal_clearance=1.5))
+    assert stays.success and stays.goal_moved_m == 0.0
+
+
 def test_off_map_empty_map_and_non_finite_inputs_fail_with_reasons():
     costmap = _costmap(np.zeros((20, 20)))
     for start, goal, words in [((0.5, 0.5), (5.0, 0.5), 'goal'),
