@@ -13,7 +13,7 @@ import math
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
@@ -28,6 +28,7 @@ from .a_star import plan_path
 from .costmap import Costmap
 from .frames import points_to_fixed_frame
 from .replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
+from .ros_diagnostics import NodeDiagnostics
 from .ros_logging import KeyedThrottle
 from .ros_msgs import (array_to_path, LATCHED_QOS, occupancy_grid, pointcloud2_to_xy,
                        yaw_from_quaternion)
@@ -55,7 +56,8 @@ class AStarNode(Node):
         self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
         self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, LATCHED_QOS)
         self._state_pub = self.create_publisher(String, cfg.state_topic, 10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, cfg.diagnostics_topic, 10)
+        self._diagnostics = NodeDiagnostics(self, cfg.diagnostics_topic, 'planner',
+                                            cfg.diagnostics_aggregator_period_s)
         self._inputs = [
             self.create_subscription(OccupancyGrid, cfg.map_topic, self._on_map, LATCHED_QOS),
             self.create_subscription(Odometry, cfg.odom_topic, self._on_odom,
@@ -165,7 +167,7 @@ class AStarNode(Node):
         if outcome.planned:
             self._publish_plan(outcome)
         self._state_pub.publish(String(data=outcome.state))
-        self._diag_pub.publish(self._diagnostics())
+        self._publish_diagnostics()
 
     def _publish_plan(self, outcome: PlanOutcome):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
@@ -191,18 +193,13 @@ class AStarNode(Node):
             (origin.position.x, origin.position.y, yaw_from_quaternion(origin.orientation)),
             header))
 
-    def _diagnostics(self) -> DiagnosticArray:
+    def _publish_diagnostics(self):
         status = self._replanner.status
         state = status['state']
         level, message = _LEVEL[state], status['reason'] or state
         if state == 'PLANNED' and self._goal_move_text:
             level, message = DiagnosticStatus.WARN, self._goal_move_text
-        diagnostic = DiagnosticStatus(level=level, name='a_star_node: planner',
-                                      hardware_id=self.get_fully_qualified_name(),
-                                      message=message)
-        diagnostic.values = [KeyValue(key=k, value=str(v)) for k, v in status.items()]
-        return DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
-                               status=[diagnostic])
+        self._diagnostics.publish(level, message, status)
 
     def _map_frame(self) -> str:
         frame = self._map_msg.header.frame_id if self._map_msg is not None else ''

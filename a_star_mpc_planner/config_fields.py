@@ -75,6 +75,12 @@ class ParamSpec:
         return ''
 
 
+def diagnostics_aggregator_period_param():
+    """Declare the period of a node's latest status on ``/diagnostics`` (0 = off)."""
+    return param(1.0, 'period of the latest status on /diagnostics, for diagnostic_aggregator '
+                 'and rqt_robot_monitor (0 = off) [s]', min=0.0, max=60.0, read_only=True)
+
+
 def param_specs(config_cls, prefix: str = '', exclude=None) -> Tuple[ParamSpec, ...]:
     """
     Build the specs of the :func:`param` fields of ``config_cls``.

@@ -108,7 +108,7 @@ class Recorder(Node):
     def _on_diag(self, msg):
         for status in msg.status:
             values = {kv.key: kv.value for kv in status.values}
-            if not status.name.startswith('mpc_node'):
+            if not status.name.endswith('mpc_node: controller'):
                 continue
             self.diag = values
             ms = _float(values.get('solve_ms'))

@@ -16,7 +16,6 @@ import sys
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
@@ -33,6 +32,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .mpc_node_config import mpc_node_parameter_groups
 from .navigator import Navigator, NavState
+from .ros_diagnostics import NodeDiagnostics
 from .ros_logging import KeyedThrottle
 from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, path_to_array,
                        pointcloud2_to_xy, yaw_from_quaternion)
@@ -86,7 +86,8 @@ class MPCNode(Node):
         self._cmd_pub = self.create_publisher(twist_type, cfg.cmd_vel_topic, 10)
         self._pred_pub = self.create_publisher(Path, cfg.predicted_path_topic, 10)
         self._marker_pub = self.create_publisher(MarkerArray, cfg.markers_topic, 10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, cfg.diagnostics_topic, 10)
+        self._diagnostics = NodeDiagnostics(self, cfg.diagnostics_topic, 'controller',
+                                            cfg.diagnostics_aggregator_period_s)
         self._state_pub = self.create_publisher(String, cfg.state_topic, 10)
 
         self._inputs = [
@@ -228,7 +229,8 @@ class MPCNode(Node):
         """Publish a cycle's command, state and diagnostics (the caller holds the lock)."""
         self.publish_command(out.command)
         self._state_pub.publish(String(data=out.state.value))
-        self._diag_pub.publish(self._diagnostics(out))      # last: the cycle's summary
+        self._diagnostics.publish(out.level, out.reason or out.state.value,   # last: the
+                                  out.diagnostics)                        # cycle's summary
 
     def publish_command(self, command):
         """Publish (vx, vy, wz) on cmd_vel as Twist or TwistStamped."""
@@ -248,14 +250,6 @@ class MPCNode(Node):
             self.publish_command(np.zeros(3))
         self._tick.set()                         # wakes the control thread, which then exits
         self._cmd_pub.wait_for_all_acked(Duration(seconds=timeout_s))
-
-    def _diagnostics(self, out) -> DiagnosticArray:
-        status = DiagnosticStatus(level=bytes([out.level]), name='mpc_node: controller',
-                                  hardware_id=self.get_fully_qualified_name(),
-                                  message=out.reason or out.state.value)
-        status.values = [KeyValue(key=k, value=v) for k, v in out.diagnostics.items()]
-        return DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
-                               status=[status])
 
     def _publish_prediction(self, x_pred, result):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._frames[0])

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import math
 from typing import Dict, List
 
-from .config_fields import param, param_specs
+from .config_fields import diagnostics_aggregator_period_param, param, param_specs
 from .trackers import registry
 from .trackers.registry import MODES
 
@@ -104,6 +104,7 @@ class MPCNodeConfig:
     diagnostics_topic: str = param('mpc/diagnostics', 'diagnostic_msgs/DiagnosticArray output',
                                    read_only=True)
     state_topic: str = param('navigation/state', 'std_msgs/String state output', read_only=True)
+    diagnostics_aggregator_period_s: float = diagnostics_aggregator_period_param()
 
     def validate(self) -> List[str]:
         """Cross-field problems (empty list when consistent)."""

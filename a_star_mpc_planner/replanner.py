@@ -18,7 +18,7 @@ import numpy as np
 
 from .a_star import path_is_collision_free, plan_path, PlannerConfig, PlanResult, \
     points_near_path
-from .config_fields import param, param_specs
+from .config_fields import diagnostics_aggregator_period_param, param, param_specs
 from .costmap import Costmap, CostmapConfig
 
 # The periodic replan is due once a period has passed, to within this much [s].
@@ -45,6 +45,7 @@ class AStarNodeConfig:
                              read_only=True)
     diagnostics_topic: str = param('a_star/diagnostics', 'DiagnosticArray output',
                                    read_only=True)
+    diagnostics_aggregator_period_s: float = diagnostics_aggregator_period_param()
     replan_rate_hz: float = param(
         1.0, 'Periodic replanning rate [Hz]; goal, map and blocking-obstacle changes '
         'replan at once', min=0.05, max=50.0)

@@ -106,6 +106,7 @@
     markers_topic: mpc/markers
     diagnostics_topic: mpc/diagnostics
     state_topic: navigation/state
+    diagnostics_aggregator_period_s: 1.0
 
 /**/a_star_node:
   ros__parameters:
@@ -136,6 +137,7 @@
     costmap_topic: a_star/costmap
     state_topic: a_star/state
     diagnostics_topic: a_star/diagnostics
+    diagnostics_aggregator_period_s: 1.0
 
 
 /**/sim_node:

@@ -1,6 +1,7 @@
 """a_star_node over real DDS: plans on /map + /goal_pose, replans around live obstacles."""
 
 import math
+import time
 
 from a_star_mpc_planner.a_star import path_is_collision_free
 from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
@@ -17,7 +18,7 @@ from rclpy.parameter import Parameter
 from rcl_interfaces.msg import Log
 from rcl_interfaces.srv import SetParameters
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
-from ros_test_utils import DEFAULT_PARAMS, node_process, ros_context, spin_until
+from ros_test_utils import DEFAULT_PARAMS, node_process, ros_context, spin_for, spin_until
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 
@@ -68,6 +69,9 @@ class _Client:
         n.create_subscription(Path, 'a_star/path', self.paths.append, 10)
         n.create_subscription(String, 'a_star/state', self.states.append, 10)
         n.create_subscription(DiagnosticArray, 'a_star/diagnostics', self.diagnostics.append, 10)
+        self.aggregated = []
+        n.create_subscription(DiagnosticArray, '/diagnostics',
+                              lambda m: self.aggregated.append((time.monotonic(), m)), 10)
         n.create_subscription(OccupancyGrid, 'a_star/costmap', self.costmaps.append, LATCHED)
         self.logs = []
         n.create_subscription(Log, '/rosout', self.logs.append, 100)
@@ -156,6 +160,20 @@ def test_replans_at_once_when_an_obstacle_appears_on_the_path(planner):
         kv.key == 'trigger' and kv.value == 'obstacle on the path'
         for d in client.diagnostics for kv in d.status[0].values), 5.0)
     client.obstacles_body = None
+
+
+def test_the_latest_status_is_repeated_on_diagnostics_at_1hz(planner):
+    client, _ = planner
+    client.send_goal(*GOAL)
+    assert spin_until(client.executor, lambda: client.aggregated, 10.0)
+    t0, plans_before = time.monotonic(), len(client.diagnostics)
+    spin_for(client.executor, 3.0)
+    statuses = [m.status[0] for t, m in client.aggregated if t > t0]
+    assert 2 <= len(statuses) <= 4                  # about 1 Hz, while no new plan is due
+    assert len(client.diagnostics) - plans_before <= 1
+    assert {s.name for s in statuses} == {'/a_star_node: planner'}
+    assert statuses[-1].hardware_id == '/a_star_node'
+    assert statuses[-1].message == client.last_status().message
 
 
 def test_unreachable_goal_gives_an_empty_path_and_the_reason(planner):

@@ -390,6 +390,33 @@ def test_two_namespaced_nodes_without_crosstalk(ros):
     robot1.estop(False)
 
 
+def test_aggregator_diagnostics_at_1hz_named_by_namespace(ros):
+    executor = ros[0]
+    robot1 = drive(ros, '/robot1')
+    drive(ros, '/robot2')
+    listener = Node('aggregator_listener', context=robot1.context)   # like the aggregator
+    received = []
+    listener.create_subscription(DiagnosticArray, '/diagnostics',
+                                 lambda m: received.append((time.monotonic(), m)), 10)
+    executor.add_node(listener)
+    names = ('/robot1/mpc_node: controller', '/robot2/mpc_node: controller')
+    try:
+        assert spin_until(executor, lambda: set(names) <= {
+            s.name for _, m in received for s in m.status}, 5.0), received[-1:]
+        t0, local_before = time.monotonic(), len(robot1.diags)
+        spin_for(executor, 4.0)
+        statuses = [s for t, m in received if t > t0 for s in m.status]
+        for name in names:
+            mine = [s for s in statuses if s.name == name]
+            assert 3 <= len(mine) <= 5, (name, len(mine))             # about 1 Hz
+            assert mine[-1].hardware_id == name.split(':')[0]
+            assert {kv.key for kv in mine[-1].values} >= {'state', 'solve_ms', 'mode'}
+        assert len(robot1.diags) - local_before >= 3 * RATE_HZ      # mpc/diagnostics: rate
+    finally:
+        executor.remove_node(listener)
+        listener.destroy_node()
+
+
 def test_ctrl_c_publishes_zero_and_exits_cleanly(ros):
     executor, nodes, _ = ros
     robot = drive(ros, '/robot2')
