@@ -35,7 +35,7 @@ from .navigator import Navigator, NavState
 from .ros_diagnostics import NodeDiagnostics
 from .ros_logging import KeyedThrottle
 from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, path_to_array,
-                       pointcloud2_to_xy, yaw_from_quaternion)
+                       pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
 from .safety_filters import CycleWatchdog
 from .tracker_bank import MODES
@@ -125,7 +125,8 @@ class MPCNode(Node):
         self._frames = (msg.header.frame_id, msg.child_frame_id)
         state = [p.position.x, p.position.y, yaw_from_quaternion(p.orientation),
                  t.linear.x, t.linear.y, t.angular.z]
-        self._warn('odom', self._nav.on_odom(time.monotonic(), state, *self._frames))
+        self._warn('odom', self._nav.on_odom(time.monotonic(), state, *self._frames,
+                                             stamp_seconds(msg.header)))
 
     @_guarded
     def _on_path(self, msg: Path):
@@ -144,12 +145,14 @@ class MPCNode(Node):
     def _on_obstacles(self, msg: PointCloud2):
         points, dropped = pointcloud2_to_xy(msg, with_z=True)
         self._warn(('obstacles', msg.header.frame_id), self._nav.on_obstacles(
-            time.monotonic(), points, msg.header.frame_id, 'obstacles', dropped))
+            time.monotonic(), points, msg.header.frame_id, 'obstacles', dropped,
+            stamp_seconds(msg.header)))
 
     @_guarded
     def _on_scan(self, msg: LaserScan):
         self._warn(('scan', msg.header.frame_id), self._nav.on_obstacles(
-            time.monotonic(), laserscan_to_xy(msg), msg.header.frame_id, 'scan'))
+            time.monotonic(), laserscan_to_xy(msg), msg.header.frame_id, 'scan',
+            stamp_s=stamp_seconds(msg.header)))
 
     @_guarded
     def _on_estop(self, msg: Bool):
@@ -229,8 +232,10 @@ class MPCNode(Node):
         """Publish a cycle's command, state and diagnostics (the caller holds the lock)."""
         self.publish_command(out.command)
         self._state_pub.publish(String(data=out.state.value))
+        ages = self._nav.input_ages(time.monotonic(), time.time(),
+                                    self.get_clock().now().nanoseconds * 1e-9)
         self._diagnostics.publish(out.level, out.reason or out.state.value,   # last: the
-                                  out.diagnostics)                        # cycle's summary
+                                  {**out.diagnostics, **ages})            # cycle's summary
 
     def publish_command(self, command):
         """Publish (vx, vy, wz) on cmd_vel as Twist or TwistStamped."""

@@ -78,6 +78,7 @@ class _Odom:
     state: np.ndarray                         # [px, py, yaw, vx, vy, wz]
     frame_id: str
     child_frame_id: str
+    stamp_s: Optional[float] = None           # header stamp on the ROS clock
 
 
 @dataclass
@@ -191,7 +192,7 @@ class Navigator:
 
     # ------------------------------------------------------------------ inputs
     def on_odom(self, now: float, state6: Sequence[float], frame_id: str = '',
-                child_frame_id: str = '') -> Optional[str]:
+                child_frame_id: str = '', stamp_s: Optional[float] = None) -> Optional[str]:
         """Odometry: ``[px, py, yaw, vx, vy, wz]``, pose in ``frame_id``, twist in the body."""
         state = np.asarray(state6, dtype=float).reshape(6)
         with self._lock:
@@ -200,7 +201,7 @@ class Navigator:
                 self.counters['dropped_inputs'] += 1
                 return 'odometry contains NaN/inf: dropped, holding zero'
             self._odom_invalid = False
-            self._odom = _Odom(now, state, frame_id, child_frame_id)
+            self._odom = _Odom(now, state, frame_id, child_frame_id, stamp_s)
         return None
 
     def on_path(self, now: float, path: np.ndarray, frame_id: str = '',
@@ -242,9 +243,10 @@ class Navigator:
             self._goal, self._goal_reached = None, False
 
     def on_obstacles(self, now: float, points: np.ndarray, frame_id: str,
-                     source: str = 'obstacles', dropped: int = 0) -> Optional[str]:
+                     source: str = 'obstacles', dropped: int = 0,
+                     stamp_s: Optional[float] = None) -> Optional[str]:
         """
-        Obstacle points (M, 2) or (M, 3) from ``source`` in ``frame_id``.
+        Obstacle points (M, 2) or (M, 3) from ``source`` in ``frame_id``, stamped ``stamp_s``.
 
         The odometry frame, the robot frame (odometry ``child_frame_id``, moved with
         the current pose) and ``sensor_frame`` (through its mounting offset) are
@@ -258,7 +260,8 @@ class Navigator:
             if odom is None:
                 return f'{source}: no odometry yet, cannot place obstacle points'
             refused = self._obstacles.add(now, source, points, frame_id, odom.frame_id,
-                                          odom.child_frame_id, odom.state[:3], self._config)
+                                          odom.child_frame_id, odom.state[:3], self._config,
+                                          stamp_s)
             if refused is not None:
                 return refused
         if dropped:
@@ -306,6 +309,25 @@ class Navigator:
         values.update({k: str(v) for k, v in self.counters.items()})
         return CycleOutput(np.zeros(3), NavState.STOPPED, reason, ERROR,
                            diagnostics=values, generation=generation)
+
+    def input_ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
+        """
+        Return the ages [s] of the odometry and the newest obstacle data, as diagnostics.
+
+        ``*_age_receipt_s`` is since arrival (``now``, the monotonic clock);
+        ``*_age_stamp_wall_s`` and ``*_age_stamp_ros_s`` are from the header stamp to the
+        wall clock and to the ROS clock (they differ with use_sim_time). 'nan' when unknown.
+        """
+        with self._lock:
+            odom, obstacles = self._odom, self._obstacles.newest()
+        ages = {}
+        for name, (received, stamp) in (
+                ('odom', (None, None) if odom is None else (odom.time, odom.stamp_s)),
+                ('obstacle', obstacles or (None, None))):
+            for key, clock, since in (('receipt', now, received), ('stamp_wall', wall_s, stamp),
+                                      ('stamp_ros', ros_s, stamp)):
+                ages[f'{name}_age_{key}_s'] = 'nan' if since is None else f'{clock - since:.3f}'
+        return ages
 
     # ------------------------------------------------------------------ the cycle
     def waiting_for(self, now: float) -> List[str]:

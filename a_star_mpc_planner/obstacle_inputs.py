@@ -2,8 +2,8 @@
 The obstacle points mpc_node keeps, per source, in plain Python (no rclpy).
 
 Each source (the cloud, the scan) keeps its latest points in the fixed frame with
-their arrival time. Points older than ``obstacle_timeout`` are never used; a source
-whose last message was refused (an unknown frame) or whose points went stale is
+their arrival time and header stamp. Points older than ``obstacle_timeout`` are never
+used; a source whose last message was refused (an unknown frame) or whose points went stale is
 reported, so that the navigator can say so in its diagnostics.
 """
 
@@ -18,15 +18,17 @@ class ObstacleInputs:
     """The latest obstacle points of each source, and what is wrong with them."""
 
     def __init__(self):
-        self._points: Dict[str, Tuple[float, np.ndarray]] = {}
+        self._points: Dict[str, Tuple[float, np.ndarray, Optional[float]]] = {}
         self._refused: Dict[str, str] = {}       # source -> why its last message was refused
         self._warned = set()                     # (source, frame) refusals already logged
 
     def add(self, now: float, source: str, points, frame_id: str, fixed_frame: str,
-            robot_frame: str, robot_pose: Sequence[float], cfg) -> Optional[str]:
+            robot_frame: str, robot_pose: Sequence[float], cfg,
+            stamp_s: Optional[float] = None) -> Optional[str]:
         """
         Take (M, 2) or (M, 3) ``points`` in ``frame_id``; return a warning text if refused.
 
+        ``stamp_s`` is the header stamp on the ROS clock (None: unstamped).
         3-D points outside ``[cfg.obstacle_z_min, cfg.obstacle_z_max]`` are dropped
         first. The frame rule is :func:`frames.points_to_fixed_frame` with the sensor
         mounting of ``cfg``. A refusal is returned once per source and frame.
@@ -47,12 +49,18 @@ class ObstacleInputs:
             self._warned.add((source, frame_id))
             return self._refused[source] + ' (warned once)'
         self._refused.pop(source, None)
-        self._points[source] = (now, fixed)
+        self._points[source] = (now, fixed, stamp_s)
         return None
 
     def fresh_time(self) -> Optional[float]:
         """Return the arrival time of the newest points of any source (None if none)."""
-        return max((t for t, _ in self._points.values()), default=None)
+        newest = self.newest()
+        return None if newest is None else newest[0]
+
+    def newest(self) -> Optional[Tuple[float, Optional[float]]]:
+        """Return (arrival time, header stamp) of the newest points of any source."""
+        return max(((t, stamp) for t, _, stamp in self._points.values()),
+                   key=lambda ts: ts[0], default=None)
 
     def usable(self, now: float, timeout: float) -> Tuple[Optional[np.ndarray], List[str]]:
         """
@@ -62,7 +70,7 @@ class ObstacleInputs:
         """
         problems = list(self._refused.values())
         clouds = []
-        for source, (received, pts) in sorted(self._points.items()):
+        for source, (received, pts, _) in sorted(self._points.items()):
             if now - received > timeout:
                 problems.append(f'{source}: points {now - received:.2f} s old '
                                 f'(> obstacle_timeout {timeout:.2f} s): dropped')

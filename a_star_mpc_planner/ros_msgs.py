@@ -7,7 +7,7 @@ Every reader drops non-finite values and reports how many it dropped.
 
 from array import array
 import math
-from typing import Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid, Path
@@ -37,6 +37,12 @@ def yaw_from_quaternion(q: Quaternion) -> float:
 def quaternion_from_yaw(yaw: float) -> Quaternion:
     """Return the quaternion of a pure rotation about z."""
     return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+
+def stamp_seconds(header: Header) -> Optional[float]:
+    """Return a header's stamp in seconds, None when unset (zero)."""
+    stamp = header.stamp
+    return stamp.sec + 1e-9 * stamp.nanosec if stamp.sec or stamp.nanosec else None
 
 
 def pointcloud2_to_xy(msg: PointCloud2, with_z: bool = False) -> Tuple[np.ndarray, int]:

@@ -19,10 +19,13 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 import pytest
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Bool, Header, String
 from visualization_msgs.msg import MarkerArray
@@ -45,6 +48,8 @@ class FakeRobot(Node):
         self.pose = [0.0, 0.0, 0.0]
         self.twist = [0.0, 0.0, 0.0]
         self.odom_mode = 'ok'              # 'ok', 'off' (silent) or 'nan'
+        self.odom_stamp_offset_s = 0.0     # odometry stamped this far from now [s]
+        self.cloud_stamp_offset_s = None   # the cloud likewise (None: unstamped)
         self.held = False                  # True: the robot ignores cmd_vel (held in place)
         self.path_msg = self.goal_msg = None
         self.cmds, self.diags, self.states = [], [], []
@@ -89,7 +94,7 @@ class FakeRobot(Node):
                      yaw + wz * self._dt]
         if self.odom_mode == 'off':
             return
-        msg = Odometry(header=Header(frame_id='map', stamp=self.get_clock().now().to_msg()),
+        msg = Odometry(header=Header(frame_id='map', stamp=self._stamp(self.odom_stamp_offset_s)),
                        child_frame_id='base_link')
         bad = math.nan if self.odom_mode == 'nan' else 0.0
         msg.pose.pose.position.x = self.pose[0] + bad
@@ -106,10 +111,16 @@ class FakeRobot(Node):
             self._path_pub.publish(self.path_msg)
             self._goal_pub.publish(self.goal_msg)
 
+    def _stamp(self, offset_s):
+        if offset_s is None:
+            return Time().to_msg()
+        return (self.get_clock().now() + Duration(nanoseconds=int(offset_s * 1e9))).to_msg()
+
     def _publish_cloud(self):
         if self.sensor_on:
-            self._cloud_pub.publish(xy_to_pointcloud2(self.cloud,
-                                                      Header(frame_id=self.cloud_frame)))
+            header = Header(frame_id=self.cloud_frame,
+                            stamp=self._stamp(self.cloud_stamp_offset_s))
+            self._cloud_pub.publish(xy_to_pointcloud2(self.cloud, header))
 
     # scenario ---------------------------------------------------------------------------
     def obstacles(self, points, frame_id):
@@ -415,6 +426,40 @@ def test_aggregator_diagnostics_at_1hz_named_by_namespace(ros):
     finally:
         executor.remove_node(listener)
         listener.destroy_node()
+
+
+def test_input_ages_from_the_stamps_against_the_wall_and_the_ros_clock(ros):
+    executor, nodes, robots = ros
+    robot1 = drive(ros, '/robot1')
+    assert spin_until(executor, lambda: robot1.last('odom_age_stamp_ros_s') is not None, 2.0)
+    assert 0.0 <= float(robot1.last('odom_age_stamp_wall_s')) < 0.3     # no sim time: the
+    assert 0.0 <= float(robot1.last('odom_age_stamp_ros_s')) < 0.3      # same clock
+    assert robot1.last('obstacle_age_stamp_ros_s') == 'nan'             # an unstamped cloud
+    assert float(robot1.last('obstacle_age_receipt_s')) < 0.5
+    # use_sim_time: /clock runs 1000 s behind the wall clock; the robot stamps its odometry
+    # 0.5 s in the past of that clock and its cloud 0.3 s in the future.
+    sim_offset_s = -1000.0
+    clock = Node('sim_clock', context=robot1.context)
+    clock_pub = clock.create_publisher(Clock, '/clock', 10)
+    clock.create_timer(0.02, lambda: clock_pub.publish(Clock(clock=robot1._stamp(sim_offset_s))))
+    executor.add_node(clock)
+    robot = robots['/simtime'] = FakeRobot(robot1.context, '/simtime')
+    executor.add_node(robot)
+    robot.odom_stamp_offset_s = sim_offset_s - 0.5
+    robot.cloud_stamp_offset_s = sim_offset_s + 0.3
+    try:
+        nodes.get('/simtime', '-p', 'use_sim_time:=true')
+        drive(ros, '/simtime')
+        assert spin_until(executor, lambda: robot.last('obstacle_age_stamp_ros_s') not in (
+            None, 'nan'), 2.0)
+        assert float(robot.last('odom_age_stamp_ros_s')) == pytest.approx(0.5, abs=0.25)
+        assert float(robot.last('odom_age_stamp_wall_s')) == pytest.approx(1000.5, abs=0.25)
+        assert float(robot.last('obstacle_age_stamp_ros_s')) == pytest.approx(-0.3, abs=0.25)
+        assert float(robot.last('obstacle_age_stamp_wall_s')) == pytest.approx(999.7, abs=0.25)
+        assert float(robot.last('odom_age_receipt_s')) < 0.3
+    finally:
+        executor.remove_node(clock)
+        clock.destroy_node()        # the sim-time node's timers stop with its clock
 
 
 def test_ctrl_c_publishes_zero_and_exits_cleanly(ros):

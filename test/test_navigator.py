@@ -515,3 +515,24 @@ def test_z_band_drops_floor_returns_before_the_inside_the_robot_stop():
     np.testing.assert_allclose(built['contouring'].calls[-1].obstacles, [[2.0, 1.0]])
     obstacle_cloud(0.1, nav, [[0.1, 0.0, 0.3]])
     assert nav.cycle(0.1).level == ERROR     # a real obstacle inside the robot still stops
+
+
+def test_input_ages_from_the_stamps_on_the_wall_and_the_ros_clock():
+    nav, _ = make_navigator()
+    assert set(nav.input_ages(0.0, 5e8, 100.0).values()) == {'nan'}      # nothing yet
+    # use_sim_time: the ROS clock is at 100 s, the wall clock at 5e8 s; odometry stamped
+    # 0.5 s in the past of the ROS clock, obstacles 0.2 s in its future (a fast sensor clock).
+    nav.on_odom(10.0, [0.0] * 6, 'map', 'base_link', stamp_s=99.5)
+    nav.on_obstacles(10.1, np.array([[2.0, 1.0]]), 'map', stamp_s=100.2)
+    nav.on_obstacles(9.0, np.array([[2.0, 1.0]]), 'map', source='scan', stamp_s=90.0)  # older
+    ages = {k: float(v) for k, v in nav.input_ages(10.3, 5e8, 100.0).items()}
+    assert ages['odom_age_receipt_s'] == pytest.approx(0.3)
+    assert ages['odom_age_stamp_ros_s'] == pytest.approx(0.5)
+    assert ages['odom_age_stamp_wall_s'] == pytest.approx(5e8 - 99.5)
+    assert ages['obstacle_age_receipt_s'] == pytest.approx(0.2)        # the newest source
+    assert ages['obstacle_age_stamp_ros_s'] == pytest.approx(-0.2)     # stamped in the future
+    assert ages['obstacle_age_stamp_wall_s'] == pytest.approx(5e8 - 100.2)
+    nav.on_odom(10.4, [0.0] * 6, 'map', 'base_link')                   # unstamped
+    ages = nav.input_ages(10.5, 5e8, 100.0)
+    assert ages['odom_age_stamp_ros_s'] == ages['odom_age_stamp_wall_s'] == 'nan'
+    assert float(ages['odom_age_receipt_s']) == pytest.approx(0.1)
