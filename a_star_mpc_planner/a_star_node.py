@@ -52,6 +52,7 @@ class AStarNode(Node):
         self._odom = None             # (x, y, yaw), frame_id, child_frame_id
         self._warn = KeyedThrottle(self.get_logger(), THROTTLE_S)
         self._goal_move_text = ''     # the diagnostics' message while the goal is moved
+        self._frame_errors = {}       # input -> its frame mismatch (diagnostics ERROR)
 
         self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
         self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, LATCHED_QOS)
@@ -103,10 +104,9 @@ class AStarNode(Node):
         if not all(math.isfinite(v) for v in pose):
             self._warn('odom', 'odom with NaN/inf pose: ignored')
             return
-        if msg.header.frame_id and msg.header.frame_id != self._map_frame():
-            self.get_logger().warning(
-                f'odometry in frame "{msg.header.frame_id}", the map is in '
-                f'"{self._map_frame()}": used as if they were the same (no tf here)', once=True)
+        self._frame_error('odom', self._other_frame(msg.header.frame_id) and (
+            f'odometry in frame "{msg.header.frame_id}", the map is in "{self._map_frame()}": '
+            'used as if they were the same (no tf here)'))
         self._odom = (pose, msg.header.frame_id, msg.child_frame_id)
         self._replanner.on_pose(pose[:2])
         self._update()
@@ -116,9 +116,9 @@ class AStarNode(Node):
         if not np.isfinite(goal).all():
             self._warn('goal_nan', 'goal with NaN/inf position: ignored')
             return
-        if msg.header.frame_id and msg.header.frame_id != self._map_frame():
-            self._warn('goal_frame', f'goal in frame "{msg.header.frame_id}", not the map frame '
-                       f'"{self._map_frame()}": ignored')
+        if self._frame_error('goal', self._other_frame(msg.header.frame_id) and (
+                f'goal in frame "{msg.header.frame_id}", not the map frame '
+                f'"{self._map_frame()}": ignored')):
             return
         self._replanner.on_goal(goal)
         self._update()
@@ -137,11 +137,23 @@ class AStarNode(Node):
         pose, odom_frame, robot_frame = self._odom
         points, refused = points_to_fixed_frame(points, msg.header.frame_id, odom_frame,
                                                 robot_frame, pose)
-        if points is None:
-            self.get_logger().warning(f'obstacles: {refused}: ignored', once=True)
+        if self._frame_error('obstacles', points is None and f'obstacles: {refused}: ignored'):
             return
         self._replanner.on_obstacles(time.monotonic(), points)
         self._update()
+
+    def _other_frame(self, frame_id: str) -> bool:
+        return bool(frame_id) and frame_id != self._map_frame()
+
+    def _frame_error(self, name: str, text) -> bool:
+        """Record ``name``'s frame mismatch ``text`` (log, diagnostics ERROR), or clear it."""
+        if not text:
+            self._frame_errors.pop(name, None)
+        elif self._frame_errors.get(name) != text:
+            self._frame_errors[name] = text
+            self._warn(name + '_frame', text)
+            self._publish_diagnostics()
+        return bool(text)
 
     def _on_params(self, changed: set):
         self._replanner.config = self._params.config('node')
@@ -199,7 +211,11 @@ class AStarNode(Node):
         level, message = _LEVEL[state], status['reason'] or state
         if state == 'PLANNED' and self._goal_move_text:
             level, message = DiagnosticStatus.WARN, self._goal_move_text
-        self._diagnostics.publish(level, message, status)
+        if self._frame_errors:
+            level, message = DiagnosticStatus.ERROR, '; '.join(self._frame_errors.values())
+        self._diagnostics.publish(level, message,
+                                  {**status, 'frame_errors': message if self._frame_errors
+                                   else 'none'})
 
     def _map_frame(self) -> str:
         frame = self._map_msg.header.frame_id if self._map_msg is not None else ''

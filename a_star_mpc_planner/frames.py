@@ -40,7 +40,7 @@ def points_to_fixed_frame(points, frame_id: str, fixed_frame: str, robot_frame: 
     if sensor_frame and frame_id == sensor_frame:
         in_robot = body_to_fixed(points, sensor_offset)
         return body_to_fixed(in_robot, robot_pose), ''
-    known = [f'the fixed frame "{fixed_frame}"', f'the robot frame "{robot_frame}"']
+    known = [f'the odometry frame "{fixed_frame}"', f'the robot frame "{robot_frame}"']
     if sensor_frame:
         known.append(f'the sensor frame "{sensor_frame}"')
     return None, f'frame "{frame_id}" is none of ' + ', '.join(known)

@@ -26,12 +26,14 @@ from rclpy.node import Node
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Bool, ColorRGBA, Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
+from .frames import body_to_fixed
 from .mpc_node_config import mpc_node_parameter_groups
-from .navigator import Navigator, NavState
+from .navigator import Navigator, NavState, WARN
 from .ros_diagnostics import NodeDiagnostics
 from .ros_logging import KeyedThrottle
 from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, path_to_array,
@@ -39,6 +41,11 @@ from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, path_to_arra
 from .ros_params import ParameterError, ParameterRegistry
 from .safety_filters import CycleWatchdog
 from .tracker_bank import MODES
+
+try:            # tf2_ros comes with ROS from apt, not from PyPI: optional (use_tf2)
+    import tf2_ros
+except ImportError:
+    tf2_ros = None
 
 WARN_PERIOD_S = 5.0          # throttle for repeated warnings
 # The e-stop is subscribed twice, so that every reliable publisher reaches the node.
@@ -81,6 +88,16 @@ class MPCNode(Node):
         self._publish_lock = threading.Lock()  # no cycle output after a stop's zero
         self._halted = False
         self._frames = ('', '')                  # odometry frame_id, child_frame_id
+        self._tf_buffer, self._tf_state = None, 'off (use_tf2 false)'
+        if cfg.use_tf2 and tf2_ros is None:
+            self._tf_state = ('unavailable: use_tf2 is true but tf2_ros is not importable (it '
+                              'comes with ROS from apt): path, goal and obstacles must be in '
+                              'the odometry frame')
+            self.get_logger().error(self._tf_state)
+        elif cfg.use_tf2:
+            self._tf_buffer = tf2_ros.Buffer()
+            self._tf_listener = tf2_ros.TransformListener(self._tf_buffer, self)
+            self._tf_state = 'on'
 
         twist_type = TwistStamped if cfg.use_twist_stamped else Twist
         self._cmd_pub = self.create_publisher(twist_type, cfg.cmd_vel_topic, 10)
@@ -131,28 +148,54 @@ class MPCNode(Node):
     @_guarded
     def _on_path(self, msg: Path):
         path, dropped = path_to_array(msg)
-        self._warn('path', self._nav.on_path(time.monotonic(), path, msg.header.frame_id,
-                                             dropped))
+        path, frame = self._into_odom_frame(path, msg.header.frame_id, with_yaw=True)
+        self._warn('path', self._nav.on_path(time.monotonic(), path, frame, dropped))
 
     @_guarded
     def _on_goal(self, msg: PoseStamped):
         p = msg.pose
-        self._warn('goal', self._nav.on_goal(time.monotonic(), p.position.x, p.position.y,
-                                             yaw_from_quaternion(p.orientation),
-                                             msg.header.frame_id))
+        goal, frame = self._into_odom_frame(np.array([[p.position.x, p.position.y,
+                                                       yaw_from_quaternion(p.orientation)]]),
+                                            msg.header.frame_id, with_yaw=True)
+        self._warn('goal', self._nav.on_goal(time.monotonic(), *goal[0], frame))
 
     @_guarded
     def _on_obstacles(self, msg: PointCloud2):
         points, dropped = pointcloud2_to_xy(msg, with_z=True)
-        self._warn(('obstacles', msg.header.frame_id), self._nav.on_obstacles(
-            time.monotonic(), points, msg.header.frame_id, 'obstacles', dropped,
-            stamp_seconds(msg.header)))
+        points, frame = self._into_odom_frame(points, msg.header.frame_id)
+        self._warn(('obstacles', frame), self._nav.on_obstacles(
+            time.monotonic(), points, frame, 'obstacles', dropped, stamp_seconds(msg.header)))
 
     @_guarded
     def _on_scan(self, msg: LaserScan):
-        self._warn(('scan', msg.header.frame_id), self._nav.on_obstacles(
-            time.monotonic(), laserscan_to_xy(msg), msg.header.frame_id, 'scan',
-            stamp_s=stamp_seconds(msg.header)))
+        points, frame = self._into_odom_frame(laserscan_to_xy(msg), msg.header.frame_id)
+        self._warn(('scan', frame), self._nav.on_obstacles(
+            time.monotonic(), points, frame, 'scan', stamp_s=stamp_seconds(msg.header)))
+
+    def _into_odom_frame(self, rows, frame_id: str, with_yaw: bool = False):
+        """
+        Return ``rows`` (x, y[, yaw or z]) moved into the odometry frame by tf2, and their frame.
+
+        Only with use_tf2 and tf2_ros importable, for a frame other than the odometry's
+        and the robot's (the navigator places those itself); else ``rows`` as given.
+        """
+        odom_frame, robot_frame = self._frames
+        if self._tf_buffer is None or not odom_frame or frame_id in ('', odom_frame,
+                                                                     robot_frame):
+            return rows, frame_id
+        try:                    # the latest transform: the path and goal are slow, a 2-D
+            t = self._tf_buffer.lookup_transform(            # robot's sensor mount is fixed
+                odom_frame, frame_id, Time()).transform
+        except tf2_ros.TransformException as exc:
+            self._warn(('tf2', frame_id), f'tf2: no transform {frame_id} -> {odom_frame}: '
+                       f'{exc}; the frames are compared as they are')
+            return rows, frame_id
+        pose = (t.translation.x, t.translation.y, yaw_from_quaternion(t.rotation))
+        rows = np.array(rows, dtype=float, ndmin=2)
+        rows[:, :2] = body_to_fixed(rows[:, :2], pose)
+        if with_yaw and rows.shape[1] > 2:
+            rows[:, 2] += pose[2]
+        return rows, odom_frame
 
     @_guarded
     def _on_estop(self, msg: Bool):
@@ -234,8 +277,11 @@ class MPCNode(Node):
         self._state_pub.publish(String(data=out.state.value))
         ages = self._nav.input_ages(time.monotonic(), time.time(),
                                     self.get_clock().now().nanoseconds * 1e-9)
-        self._diagnostics.publish(out.level, out.reason or out.state.value,   # last: the
-                                  {**out.diagnostics, **ages})            # cycle's summary
+        level, message = out.level, out.reason or out.state.value
+        if self._tf_state.startswith('unavailable') and level < WARN:
+            level, message = WARN, f'tf2 {self._tf_state}'
+        self._diagnostics.publish(level, message, {**out.diagnostics, **ages,   # last: the
+                                                   'tf2': self._tf_state})   # cycle's summary
 
     def publish_command(self, command):
         """Publish (vx, vy, wz) on cmd_vel as Twist or TwistStamped."""

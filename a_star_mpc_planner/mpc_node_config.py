@@ -43,6 +43,9 @@ class MPCNodeConfig:
                                     'diagnostic while navigating) [s]', min=0.01, max=600.0)
     require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
                                         'obstacle_timeout')
+    use_tf2: bool = param(False, 'transform path, goal and obstacles in another frame into the '
+                          'odometry frame with tf2_ros (ROS from apt; not on PyPI)',
+                          read_only=True)
     # obstacle sensor: a fixed mounting (no tf2), and the z band of 3-D clouds
     sensor_frame: str = param('', 'frame of an obstacle sensor mounted on the robot at '
                               'sensor_x/y/yaw (e.g. base_scan; empty = none)')

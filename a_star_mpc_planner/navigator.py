@@ -99,6 +99,7 @@ class _Plan:
     time: float = 0.0                         # the cycle's time
     started: float = 0.0                      # perf_counter() when the cycle started
     obstacle_problems: List[str] = field(default_factory=list)
+    frame_errors: List[str] = field(default_factory=list)    # obstacle frames refused
 
 
 class Navigator:
@@ -408,6 +409,7 @@ class Navigator:
         """Pick this cycle's state from the inputs (called under the lock)."""
         odom, goal, path = self._odom, self._goal, self._path
         plan = _Plan(NavState.IDLE, odom=odom, goal=goal, path=path, time=now)
+        plan.frame_errors = self._obstacles.refusals()
         if odom is not None and goal is not None:
             plan.distance_to_goal = float(math.hypot(*(goal[:2] - odom.state[:2])))
 
@@ -430,7 +432,7 @@ class Navigator:
             return stop(f'odometry stale ({now - odom.time:.2f} s > {cfg.odom_timeout:.2f} s)')
         if self._goal_frame and odom.frame_id and self._goal_frame != odom.frame_id:
             return stop(f'goal frame "{self._goal_frame}" is not the odometry frame '
-                        f'"{odom.frame_id}"')
+                        f'"{odom.frame_id}"', ERROR)
         # goal reached / aligning
         yaw_error = abs(wrap_angle(goal[2] - odom.state[2]))
         near = plan.distance_to_goal <= cfg.goal_xy_tolerance * (
@@ -449,7 +451,7 @@ class Navigator:
             return stop('path is empty')
         if self._path_frame and odom.frame_id and self._path_frame != odom.frame_id:
             return stop(f'path frame "{self._path_frame}" is not the odometry frame '
-                        f'"{odom.frame_id}"')
+                        f'"{odom.frame_id}"', ERROR)
         fresh = self._obstacles.fresh_time()
         plan.obstacles, plan.obstacle_problems = self._obstacles.usable(now, cfg.obstacle_timeout)
         if cfg.require_obstacle_data and (fresh is None or now - fresh > cfg.obstacle_timeout):
@@ -526,10 +528,13 @@ class Navigator:
         return command
 
     def _finish(self, plan: _Plan, command: np.ndarray) -> CycleOutput:
-        if plan.state in (NavState.NAVIGATING, NavState.ALIGNING) and plan.obstacle_problems:
-            notice = 'obstacle data: ' + '; '.join(plan.obstacle_problems)
+        driving = plan.state in (NavState.NAVIGATING, NavState.ALIGNING)
+        problems = plan.obstacle_problems if driving else plan.frame_errors
+        if problems:            # missing or stale while driving: WARN; a frame: ERROR always
+            notice = 'obstacle data: ' + '; '.join(problems)
             plan.reason = f'{plan.reason}; {notice}' if plan.reason else notice
-            plan.level = max(plan.level, WARN)
+            plan.level = max(plan.level, ERROR if plan.frame_errors else WARN)
+        plan.obstacle_problems = problems
         limits = self._bank.config(self._mode)
         safe, clamped = clamp_command(command, self._adaptive.value, limits.vy_max,
                                       limits.omega_max)

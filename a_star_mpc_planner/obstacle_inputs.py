@@ -52,6 +52,10 @@ class ObstacleInputs:
         self._points[source] = (now, fixed, stamp_s)
         return None
 
+    def refusals(self) -> List[str]:
+        """Return why the sources whose last message was refused (a frame) were refused."""
+        return list(self._refused.values())
+
     def fresh_time(self) -> Optional[float]:
         """Return the arrival time of the newest points of any source (None if none)."""
         newest = self.newest()

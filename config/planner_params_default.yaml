@@ -70,6 +70,7 @@
     require_obstacle_data: false
     # obstacle sensor mounted at (sensor_x, sensor_y, sensor_yaw) in the robot frame (no tf2);
     # 3-D cloud points outside [obstacle_z_min, obstacle_z_max] (e.g. the floor) are ignored
+    use_tf2: false
     sensor_frame: ''
     sensor_x: 0.0
     sensor_y: 0.0

@@ -192,9 +192,14 @@ def test_bad_goals_are_ignored_and_the_node_keeps_planning(planner):
     client, proc = planner
     client.send_goal(float('nan'), 1.0)
     client.send_goal(3.0, 3.0, frame='somewhere_else')
+    assert spin_until(client.executor, lambda: client.diagnostics and client.last_status().level
+                      == DiagnosticStatus.ERROR and 'frame "somewhere_else", not the map frame '
+                      '"map"' in client.last_status().message, 5.0)      # never a log line only
     since = len(client.paths)
     client.send_goal(*GOAL)
     assert client.wait_for_path(lambda p, _: _ends_at(p, GOAL), 10.0, since)
+    assert spin_until(client.executor, lambda: client.last_status().level
+                      == DiagnosticStatus.OK, 5.0)                       # a good goal clears it
     assert proc.poll() is None
     for words in ('NaN', 'somewhere_else'):
         assert spin_until(client.executor, lambda: any(

@@ -462,6 +462,23 @@ def test_input_ages_from_the_stamps_against_the_wall_and_the_ros_clock(ros):
         clock.destroy_node()        # the sim-time node's timers stop with its clock
 
 
+def test_use_tf2_without_tf2_ros_says_so_and_keeps_the_frame_rule(ros):
+    executor, _, robots = ros
+    robot = robots['/tf2'] = FakeRobot(robots['/robot1'].context, '/tf2')
+    executor.add_node(robot)
+    with node_process('mpc_node', '-p', f'mpc_rate_hz:={RATE_HZ}', '-p', 'use_tf2:=true',
+                      namespace='/tf2') as proc:
+        robot.start(PATH_LENGTH_M)
+        assert spin_until(executor, lambda: robot.last('state') == 'NAVIGATING', DISCOVERY_S)
+        assert robot.last('tf2').startswith('unavailable: use_tf2 is true but tf2_ros')
+        assert robot.diags[-1][1] == 1 and 'tf2_ros is not importable' in robot.diags[-1][2]
+        assert any(c[0] > 0.1 for _, c in robot.cmds)                # drives as without tf
+        robot.path_msg.header = Header(frame_id='odom')               # no tf: not transformed
+        assert spin_until(executor, lambda: robot.diags[-1][1] == 2 and 'path frame "odom" is '
+                          'not the odometry frame "map"' in robot.diags[-1][2], 3.0)
+    assert 'use_tf2 is true but tf2_ros is not importable' in proc.output
+
+
 def test_ctrl_c_publishes_zero_and_exits_cleanly(ros):
     executor, nodes, _ = ros
     robot = drive(ros, '/robot2')
@@ -603,13 +620,13 @@ def test_stale_obstacle_data_is_a_warning_and_stops_when_required(ros):
         assert robot.set_params(executor, require_obstacle_data=False)[0].successful
 
 
-def test_sensor_frame_scan_is_refused_with_a_warning_then_placed_by_the_mounting(ros):
+def test_sensor_frame_scan_is_refused_with_an_error_then_placed_by_the_mounting(ros):
     executor = ros[0]
     robot = drive(ros)
     try:
         # 0.4 m behind a sensor mounted 0.3 m ahead: 0.1 m behind the centre, inside the robot
         robot.obstacles([[-0.4, 0.0]], 'base_scan')
-        assert spin_until(executor, lambda: robot.diags[-1][1] == 1
+        assert spin_until(executor, lambda: robot.diags[-1][1] == 2        # a frame: ERROR
                           and 'base_scan' in robot.diags[-1][2], 3.0)
         assert robot.last('state') == 'NAVIGATING'
         assert robot.set_params(executor, sensor_frame='base_scan', sensor_x=0.3)[0].successful

@@ -173,7 +173,13 @@ def test_missing_stale_empty_and_wrong_frame_path_stop():
     nav.on_path(0.0, np.full((3, 3), np.nan), 'map', dropped=3)
     assert 'empty' in nav.cycle(0.0).reason
     nav.on_path(0.0, STRAIGHT_PATH, 'odom')
-    assert 'path frame' in nav.cycle(0.0).reason
+    out = nav.cycle(0.0)
+    assert out.level == ERROR and 'path frame "odom" is not the odometry frame "map"' in out.reason
+    nav.on_goal(0.0, 3.0, 0.0, 0.0, 'odom')
+    out = nav.cycle(0.0)
+    assert out.state is NavState.STOPPED and out.level == ERROR
+    assert 'goal frame "odom" is not the odometry frame "map"' in out.reason
+    nav.on_goal(0.0, 3.0, 0.0, 0.0, 'map')
     nav.on_path(0.0, STRAIGHT_PATH, 'map')
     nav.on_odom(2.5, [0.0] * 6, 'map', 'base_link')
     out = nav.cycle(2.5)
@@ -480,14 +486,22 @@ def test_stale_obstacle_points_are_dropped_and_reported():
     assert out.command[0] > 0.0                                   # not required: drives on
 
 
-def test_refused_obstacle_frame_is_a_warning_every_cycle_and_stops_when_required():
+def test_refused_obstacle_frame_is_an_error_every_cycle_and_stops_when_required():
     nav, _ = make_navigator()
-    feed(nav, 0.0)
+    nav.on_odom(0.0, [0.0] * 6, 'map', 'base_link')
     assert 'base_scan' in obstacle_cloud(0.0, nav, frame='base_scan')
+    out = nav.cycle(0.0)                                          # IDLE (no goal) too
+    assert out.state is NavState.IDLE and out.level == ERROR
+    assert 'base_scan' in out.reason and '"map"' in out.reason
+    assert 'base_scan' in out.diagnostics['obstacle_data']
+    feed(nav, 0.0)
     assert obstacle_cloud(0.05, nav, frame='base_scan') is None   # logged once only
     for t in (0.1, 0.2):
         out = nav.cycle(t)
-        assert out.level == WARN and 'base_scan' in out.reason
+        assert out.level == ERROR and out.state is NavState.NAVIGATING    # drives on, blind
+        assert 'frame "base_scan"' in out.reason and 'odometry frame "map"' in out.reason
+    obstacle_cloud(0.3, nav, frame='map')                         # right frame: the error goes
+    assert nav.cycle(0.3).level == OK
     nav, _ = make_navigator(require_obstacle_data=True)
     feed(nav, 0.0)
     obstacle_cloud(0.0, nav, frame='base_scan')

@@ -24,6 +24,9 @@ ROSDEP_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'pyth
                'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil'}
 PIP_ONLY = ('casadi', 'numba')          # no rosdep key: named in a package.xml comment
 ROS_NOT_INSTALLED_HERE = ('launch', 'launch_ros')   # not on PyPI, imported by launch/
+# Optional ROS modules, not on PyPI: imported inside try/except ImportError only, and
+# listed as an exec_depend on the ROS package that provides them.
+GUARDED_OPTIONAL = {'tf2_ros': 'tf2_ros_py'}
 
 
 def _python_files(*subdirs):
@@ -44,6 +47,21 @@ def _imported_top_level_modules(*subdirs):
             elif isinstance(node, ast.Import):
                 found.update(alias.name.split('.')[0] for alias in node.names)
     return found - set(sys.stdlib_module_names) - {'a_star_mpc_planner'}
+
+
+def _guarded_imports():
+    """Return the top-level modules imported inside a ``try`` that catches ImportError."""
+    found = set()
+    for path in _python_files('a_star_mpc_planner', 'launch'):
+        with open(path) as f:
+            tree = ast.parse(f.read())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Try) and any(
+                    isinstance(h.type, ast.Name) and h.type.id == 'ImportError'
+                    for h in node.handlers):
+                found.update(alias.name.split('.')[0] for stmt in node.body
+                             if isinstance(stmt, ast.Import) for alias in stmt.names)
+    return found
 
 
 def _launched_packages():
@@ -78,6 +96,9 @@ def test_every_imported_module_has_a_dependency_entry():
             assert module in runtime, f'{module} (a ROS package) is missing from package.xml'
         elif module in ROSDEP_KEYS:
             assert ROSDEP_KEYS[module] in runtime, f'{ROSDEP_KEYS[module]} missing ({module})'
+        elif module in GUARDED_OPTIONAL:
+            assert module in _guarded_imports(), f'{module}: import it guarded (optional)'
+            assert GUARDED_OPTIONAL[module] in runtime, f'{GUARDED_OPTIONAL[module]} missing'
         elif module in PIP_ONLY:
             assert module in comments, f'{module}: name it in a package.xml comment'
         else:
@@ -88,9 +109,15 @@ def test_every_imported_module_has_a_dependency_entry():
 def test_every_dependency_entry_is_imported_or_launched():
     runtime, _ = _manifest()
     imported = _imported_top_level_modules('a_star_mpc_planner', 'launch')
-    used = imported | {ROSDEP_KEYS[m] for m in imported & set(ROSDEP_KEYS)} | _launched_packages()
+    used = (imported | {ROSDEP_KEYS[m] for m in imported & set(ROSDEP_KEYS)}
+            | {GUARDED_OPTIONAL[m] for m in imported & set(GUARDED_OPTIONAL)}
+            | _launched_packages())
     assert 'rviz2' in _launched_packages()
     assert runtime - used == set(), f'package.xml lists unused dependencies: {runtime - used}'
+
+
+def test_only_the_known_optional_modules_are_imported_guarded():
+    assert _guarded_imports() == set(GUARDED_OPTIONAL)
 
 
 def test_console_scripts_resolve_to_a_main_function():
