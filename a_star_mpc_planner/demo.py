@@ -10,7 +10,7 @@ Exit status: 0 goal reached without collision, 1 goal not reached, 2 collision,
 3 the stack did not start. On a robot with full ROS the same stack is
 ``launch/full_stack.launch.py``.
 
-    demo [--world office] [--mode tracking] [--goal X Y [YAW]] [--timeout 120]
+    demo [--world open_room] [--mode tracking] [--goal X Y [YAW]] [--timeout 120]
 """
 
 import argparse
@@ -41,6 +41,7 @@ from .ros_msgs import LATCHED_QOS, path_to_array, pointcloud2_to_xy, quaternion_
 from .trackers.registry import MODES
 
 NODES = ('sim_node', 'a_star_node', 'mpc_node')
+DEFAULT_WORLD = 'office'     # three rooms joined by 1 m doorways: the first thing a user sees
 EXIT_OK, EXIT_NO_GOAL, EXIT_COLLISION, EXIT_NO_START = 0, 1, 2, 3
 # Give up early when the planner has failed for this long without a success in between [s].
 PLANNER_FAILED_GIVE_UP_S = 10.0
@@ -257,6 +258,12 @@ def _grid_image(msg):
     return data, extent
 
 
+def legend_below(ax):
+    """Put the legend in one row below the axes, where it hides nothing of the map."""
+    return ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8,
+                     frameon=False)
+
+
 def plot_run(rec: Recorder, summary: dict, goal, start, out_dir) -> list:
     """Write the run plot and the solve-time histogram; return their paths."""
     import matplotlib
@@ -295,7 +302,7 @@ def plot_run(rec: Recorder, summary: dict, goal, start, out_dir) -> list:
                else 'goal NOT reached')
     ax.set_title(f'{summary["world"]} / {summary["mode"]}: {reached}, '
                  f'{summary["collisions"]} collision(s)')
-    ax.legend(loc='upper left', fontsize=8)
+    legend_below(ax)
     files.append(os.path.join(out_dir, 'demo_run.png'))
     fig.savefig(files[-1], dpi=110, bbox_inches='tight')
     plt.close(fig)
@@ -317,7 +324,7 @@ def plot_run(rec: Recorder, summary: dict, goal, start, out_dir) -> list:
 
 def _parse_args(argv):
     parser = argparse.ArgumentParser(prog='demo', description=__doc__.split('\n\n')[1])
-    parser.add_argument('--world', default='open_room',
+    parser.add_argument('--world', default=DEFAULT_WORLD,
                         help=f'built-in world ({", ".join(builtin_world_names())}) '
                              'or a *.world.yaml path')
     parser.add_argument('--mode', default='contouring', choices=MODES)

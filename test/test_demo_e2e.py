@@ -10,6 +10,7 @@ import threading
 from a_star_mpc_planner.demo import EXIT_NO_START
 from a_star_mpc_planner.ros_msgs import LATCHED_QOS
 from nav_msgs.msg import OccupancyGrid, Odometry
+import numpy as np
 import pytest
 import rclpy
 from ros_test_utils import ros_context
@@ -69,3 +70,22 @@ def test_demo_refuses_an_unknown_world(tmp_path):
                            '--output', str(tmp_path)], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == EXIT_NO_START and "unknown world 'nope'" in proc.stderr
+
+
+def test_the_main_command_shows_the_office_with_the_legend_off_the_map():
+    from a_star_mpc_planner.demo import _parse_args, legend_below
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    assert _parse_args([]).world == 'office'         # doorways, not the empty room
+    fig, ax = plt.subplots(figsize=(10, 7))
+    ax.imshow(np.zeros((80, 120)), extent=(0, 12, 0, 8), origin='lower')
+    for k in range(6):
+        ax.plot([0, 12], [k, k], label=f'layer {k}')
+    ax.set_xlabel('x [m]')
+    legend = legend_below(ax)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    below_everything = ax.xaxis.get_tightbbox(renderer).y0     # tick labels and x label
+    assert legend.get_window_extent(renderer).y1 < below_everything
+    plt.close(fig)
