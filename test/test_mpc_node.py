@@ -471,7 +471,8 @@ def test_use_tf2_without_tf2_ros_says_so_and_keeps_the_frame_rule(ros):
         robot.start(PATH_LENGTH_M)
         assert spin_until(executor, lambda: robot.last('state') == 'NAVIGATING', DISCOVERY_S)
         assert robot.last('tf2').startswith('unavailable: use_tf2 is true but tf2_ros')
-        assert robot.diags[-1][1] == 1 and 'tf2_ros is not importable' in robot.diags[-1][2]
+        assert spin_until(executor, lambda: robot.diags[-1][1] == 1          # WARN, once the
+                          and 'tf2_ros is not importable' in robot.diags[-1][2], 3.0)  # cloud came
         assert any(c[0] > 0.1 for _, c in robot.cmds)                # drives as without tf
         robot.path_msg.header = Header(frame_id='odom')               # no tf: not transformed
         assert spin_until(executor, lambda: robot.diags[-1][1] == 2 and 'path frame "odom" is '
