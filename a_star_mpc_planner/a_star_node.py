@@ -13,7 +13,7 @@ import math
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
@@ -28,6 +28,7 @@ from .a_star import plan_path
 from .costmap import Costmap
 from .frames import points_to_fixed_frame
 from .replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
+from .ros_diagnostics import NodeDiagnostics
 from .ros_logging import KeyedThrottle
 from .ros_msgs import (array_to_path, LATCHED_QOS, occupancy_grid, pointcloud2_to_xy,
                        yaw_from_quaternion)
@@ -51,11 +52,13 @@ class AStarNode(Node):
         self._odom = None             # (x, y, yaw), frame_id, child_frame_id
         self._warn = KeyedThrottle(self.get_logger(), THROTTLE_S)
         self._goal_move_text = ''     # the diagnostics' message while the goal is moved
+        self._frame_errors = {}       # input -> its frame mismatch (diagnostics ERROR)
 
         self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
         self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, LATCHED_QOS)
         self._state_pub = self.create_publisher(String, cfg.state_topic, 10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, cfg.diagnostics_topic, 10)
+        self._diagnostics = NodeDiagnostics(self, cfg.diagnostics_topic, 'planner',
+                                            cfg.diagnostics_aggregator_period_s)
         self._inputs = [
             self.create_subscription(OccupancyGrid, cfg.map_topic, self._on_map, LATCHED_QOS),
             self.create_subscription(Odometry, cfg.odom_topic, self._on_odom,
@@ -101,10 +104,9 @@ class AStarNode(Node):
         if not all(math.isfinite(v) for v in pose):
             self._warn('odom', 'odom with NaN/inf pose: ignored')
             return
-        if msg.header.frame_id and msg.header.frame_id != self._map_frame():
-            self.get_logger().warning(
-                f'odometry in frame "{msg.header.frame_id}", the map is in '
-                f'"{self._map_frame()}": used as if they were the same (no tf here)', once=True)
+        self._frame_error('odom', self._other_frame(msg.header.frame_id) and (
+            f'odometry in frame "{msg.header.frame_id}", the map is in "{self._map_frame()}": '
+            'used as if they were the same (no tf here)'))
         self._odom = (pose, msg.header.frame_id, msg.child_frame_id)
         self._replanner.on_pose(pose[:2])
         self._update()
@@ -114,9 +116,9 @@ class AStarNode(Node):
         if not np.isfinite(goal).all():
             self._warn('goal_nan', 'goal with NaN/inf position: ignored')
             return
-        if msg.header.frame_id and msg.header.frame_id != self._map_frame():
-            self._warn('goal_frame', f'goal in frame "{msg.header.frame_id}", not the map frame '
-                       f'"{self._map_frame()}": ignored')
+        if self._frame_error('goal', self._other_frame(msg.header.frame_id) and (
+                f'goal in frame "{msg.header.frame_id}", not the map frame '
+                f'"{self._map_frame()}": ignored')):
             return
         self._replanner.on_goal(goal)
         self._update()
@@ -135,11 +137,23 @@ class AStarNode(Node):
         pose, odom_frame, robot_frame = self._odom
         points, refused = points_to_fixed_frame(points, msg.header.frame_id, odom_frame,
                                                 robot_frame, pose)
-        if points is None:
-            self.get_logger().warning(f'obstacles: {refused}: ignored', once=True)
+        if self._frame_error('obstacles', points is None and f'obstacles: {refused}: ignored'):
             return
         self._replanner.on_obstacles(time.monotonic(), points)
         self._update()
+
+    def _other_frame(self, frame_id: str) -> bool:
+        return bool(frame_id) and frame_id != self._map_frame()
+
+    def _frame_error(self, name: str, text) -> bool:
+        """Record ``name``'s frame mismatch ``text`` (log, diagnostics ERROR), or clear it."""
+        if not text:
+            self._frame_errors.pop(name, None)
+        elif self._frame_errors.get(name) != text:
+            self._frame_errors[name] = text
+            self._warn(name + '_frame', text)
+            self._publish_diagnostics()
+        return bool(text)
 
     def _on_params(self, changed: set):
         self._replanner.config = self._params.config('node')
@@ -165,7 +179,7 @@ class AStarNode(Node):
         if outcome.planned:
             self._publish_plan(outcome)
         self._state_pub.publish(String(data=outcome.state))
-        self._diag_pub.publish(self._diagnostics())
+        self._publish_diagnostics()
 
     def _publish_plan(self, outcome: PlanOutcome):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
@@ -191,18 +205,17 @@ class AStarNode(Node):
             (origin.position.x, origin.position.y, yaw_from_quaternion(origin.orientation)),
             header))
 
-    def _diagnostics(self) -> DiagnosticArray:
+    def _publish_diagnostics(self):
         status = self._replanner.status
         state = status['state']
         level, message = _LEVEL[state], status['reason'] or state
         if state == 'PLANNED' and self._goal_move_text:
             level, message = DiagnosticStatus.WARN, self._goal_move_text
-        diagnostic = DiagnosticStatus(level=level, name='a_star_node: planner',
-                                      hardware_id=self.get_fully_qualified_name(),
-                                      message=message)
-        diagnostic.values = [KeyValue(key=k, value=str(v)) for k, v in status.items()]
-        return DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
-                               status=[diagnostic])
+        if self._frame_errors:
+            level, message = DiagnosticStatus.ERROR, '; '.join(self._frame_errors.values())
+        self._diagnostics.publish(level, message,
+                                  {**status, 'frame_errors': message if self._frame_errors
+                                   else 'none'})
 
     def _map_frame(self) -> str:
         frame = self._map_msg.header.frame_id if self._map_msg is not None else ''

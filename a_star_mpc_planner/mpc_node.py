@@ -16,7 +16,6 @@ import sys
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
@@ -27,19 +26,27 @@ from rclpy.node import Node
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Bool, ColorRGBA, Empty, Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from .frames import body_to_fixed
 from .mpc_node_config import mpc_node_parameter_groups
-from .navigator import Navigator, NavState
+from .navigator import Navigator, NavState, WARN
+from .ros_diagnostics import NodeDiagnostics
 from .ros_logging import KeyedThrottle
 from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, path_to_array,
-                       pointcloud2_to_xy, yaw_from_quaternion)
+                       pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
 from .safety_filters import CycleWatchdog
 from .tracker_bank import MODES
+
+try:            # tf2_ros comes with ROS from apt, not from PyPI: optional (use_tf2)
+    import tf2_ros
+except ImportError:
+    tf2_ros = None
 
 WARN_PERIOD_S = 5.0          # throttle for repeated warnings
 # The e-stop is subscribed twice, so that every reliable publisher reaches the node.
@@ -86,12 +93,23 @@ class MPCNode(Node):
         self._publish_lock = threading.Lock()  # no cycle output after a stop's zero
         self._halted = False
         self._frames = ('', '')                  # odometry frame_id, child_frame_id
+        self._tf_buffer, self._tf_state = None, 'off (use_tf2 false)'
+        if cfg.use_tf2 and tf2_ros is None:
+            self._tf_state = ('unavailable: use_tf2 is true but tf2_ros is not importable (it '
+                              'comes with ROS from apt): path, goal and obstacles must be in '
+                              'the odometry frame')
+            self.get_logger().error(self._tf_state)
+        elif cfg.use_tf2:
+            self._tf_buffer = tf2_ros.Buffer()
+            self._tf_listener = tf2_ros.TransformListener(self._tf_buffer, self)
+            self._tf_state = 'on'
 
         twist_type = TwistStamped if cfg.use_twist_stamped else Twist
         self._cmd_pub = self.create_publisher(twist_type, cfg.cmd_vel_topic, 10)
         self._pred_pub = self.create_publisher(Path, cfg.predicted_path_topic, 10)
         self._marker_pub = self.create_publisher(MarkerArray, cfg.markers_topic, 10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, cfg.diagnostics_topic, 10)
+        self._diagnostics = NodeDiagnostics(self, cfg.diagnostics_topic, 'controller',
+                                            cfg.diagnostics_aggregator_period_s)
         self._state_pub = self.create_publisher(String, cfg.state_topic, 10)
 
         self._inputs = [
@@ -131,31 +149,60 @@ class MPCNode(Node):
         self._frames = (msg.header.frame_id, msg.child_frame_id)
         state = [p.position.x, p.position.y, yaw_from_quaternion(p.orientation),
                  t.linear.x, t.linear.y, t.angular.z]
-        self._warn('odom', self._nav.on_odom(time.monotonic(), state, *self._frames))
+        self._warn('odom', self._nav.on_odom(time.monotonic(), state, *self._frames,
+                                             stamp_seconds(msg.header)))
 
     @_guarded
     def _on_path(self, msg: Path):
         path, dropped = path_to_array(msg)
-        self._warn('path', self._nav.on_path(time.monotonic(), path, msg.header.frame_id,
-                                             dropped))
+        path, frame = self._into_odom_frame(path, msg.header.frame_id, with_yaw=True)
+        self._warn('path', self._nav.on_path(time.monotonic(), path, frame, dropped))
 
     @_guarded
     def _on_goal(self, msg: PoseStamped):
         p = msg.pose
-        self._warn('goal', self._nav.on_goal(time.monotonic(), p.position.x, p.position.y,
-                                             yaw_from_quaternion(p.orientation),
-                                             msg.header.frame_id))
+        goal, frame = self._into_odom_frame(np.array([[p.position.x, p.position.y,
+                                                       yaw_from_quaternion(p.orientation)]]),
+                                            msg.header.frame_id, with_yaw=True)
+        self._warn('goal', self._nav.on_goal(time.monotonic(), *goal[0], frame))
 
     @_guarded
     def _on_obstacles(self, msg: PointCloud2):
         points, dropped = pointcloud2_to_xy(msg, with_z=True)
-        self._warn(('obstacles', msg.header.frame_id), self._nav.on_obstacles(
-            time.monotonic(), points, msg.header.frame_id, 'obstacles', dropped))
+        points, frame = self._into_odom_frame(points, msg.header.frame_id)
+        self._warn(('obstacles', frame), self._nav.on_obstacles(
+            time.monotonic(), points, frame, 'obstacles', dropped, stamp_seconds(msg.header)))
 
     @_guarded
     def _on_scan(self, msg: LaserScan):
-        self._warn(('scan', msg.header.frame_id), self._nav.on_obstacles(
-            time.monotonic(), laserscan_to_xy(msg), msg.header.frame_id, 'scan'))
+        points, frame = self._into_odom_frame(laserscan_to_xy(msg), msg.header.frame_id)
+        self._warn(('scan', frame), self._nav.on_obstacles(
+            time.monotonic(), points, frame, 'scan', stamp_s=stamp_seconds(msg.header)))
+
+    def _into_odom_frame(self, rows, frame_id: str, with_yaw: bool = False):
+        """
+        Return ``rows`` (x, y[, yaw or z]) moved into the odometry frame by tf2, and their frame.
+
+        Only with use_tf2 and tf2_ros importable, for a frame other than the odometry's
+        and the robot's (the navigator places those itself); else ``rows`` as given.
+        """
+        odom_frame, robot_frame = self._frames
+        if self._tf_buffer is None or not odom_frame or frame_id in ('', odom_frame,
+                                                                     robot_frame):
+            return rows, frame_id
+        try:                    # the latest transform: the path and goal are slow, a 2-D
+            t = self._tf_buffer.lookup_transform(            # robot's sensor mount is fixed
+                odom_frame, frame_id, Time()).transform
+        except tf2_ros.TransformException as exc:
+            self._warn(('tf2', frame_id), f'tf2: no transform {frame_id} -> {odom_frame}: '
+                       f'{exc}; the frames are compared as they are')
+            return rows, frame_id
+        pose = (t.translation.x, t.translation.y, yaw_from_quaternion(t.rotation))
+        rows = np.array(rows, dtype=float, ndmin=2)
+        rows[:, :2] = body_to_fixed(rows[:, :2], pose)
+        if with_yaw and rows.shape[1] > 2:
+            rows[:, 2] += pose[2]
+        return rows, odom_frame
 
     @_guarded
     def _on_estop(self, msg: Bool):
@@ -250,7 +297,13 @@ class MPCNode(Node):
         """Publish a cycle's command, state and diagnostics (the caller holds the lock)."""
         self.publish_command(out.command)
         self._state_pub.publish(String(data=out.state.value))
-        self._diag_pub.publish(self._diagnostics(out))      # last: the cycle's summary
+        ages = self._nav.input_ages(time.monotonic(), time.time(),
+                                    self.get_clock().now().nanoseconds * 1e-9)
+        level, message = out.level, out.reason or out.state.value
+        if self._tf_state.startswith('unavailable') and level < WARN:
+            level, message = WARN, f'tf2 {self._tf_state}'
+        self._diagnostics.publish(level, message, {**out.diagnostics, **ages,   # last: the
+                                                   'tf2': self._tf_state})   # cycle's summary
 
     def publish_command(self, command):
         """Publish (vx, vy, wz) on cmd_vel as Twist or TwistStamped."""
@@ -270,14 +323,6 @@ class MPCNode(Node):
             self.publish_command(np.zeros(3))
         self._tick.set()                         # wakes the control thread, which then exits
         self._cmd_pub.wait_for_all_acked(Duration(seconds=timeout_s))
-
-    def _diagnostics(self, out) -> DiagnosticArray:
-        status = DiagnosticStatus(level=bytes([out.level]), name='mpc_node: controller',
-                                  hardware_id=self.get_fully_qualified_name(),
-                                  message=out.reason or out.state.value)
-        status.values = [KeyValue(key=k, value=v) for k, v in out.diagnostics.items()]
-        return DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
-                               status=[status])
 
     def _publish_prediction(self, x_pred, result):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._frames[0])

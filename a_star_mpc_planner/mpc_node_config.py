@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import math
 from typing import Dict, List
 
-from .config_fields import param, param_specs
+from .config_fields import diagnostics_aggregator_period_param, param, param_specs
 from .trackers import registry
 from .trackers.registry import MODES
 
@@ -56,6 +56,9 @@ class MPCNodeConfig:
                                     'diagnostic while navigating) [s]', min=0.01, max=600.0)
     require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
                                         'obstacle_timeout')
+    use_tf2: bool = param(False, 'transform path, goal and obstacles in another frame into the '
+                          'odometry frame with tf2_ros (ROS from apt; not on PyPI)',
+                          read_only=True)
     # obstacle sensor: a fixed mounting (no tf2), and the z band of 3-D clouds
     sensor_frame: str = param('', 'frame of an obstacle sensor mounted on the robot at '
                               'sensor_x/y/yaw (e.g. base_scan; empty = none)')
@@ -119,6 +122,7 @@ class MPCNodeConfig:
     diagnostics_topic: str = param('mpc/diagnostics', 'diagnostic_msgs/DiagnosticArray output',
                                    read_only=True)
     state_topic: str = param('navigation/state', 'std_msgs/String state output', read_only=True)
+    diagnostics_aggregator_period_s: float = diagnostics_aggregator_period_param()
 
     def validate(self) -> List[str]:
         """Cross-field problems (empty list when consistent)."""

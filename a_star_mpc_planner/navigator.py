@@ -24,6 +24,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from . import nav_diagnostics
 from .geometry import wrap_angle
 from .mpc_node_config import MPCNodeConfig
 from .obstacle_inputs import ObstacleInputs
@@ -82,6 +83,7 @@ class _Odom:
     state: np.ndarray                         # [px, py, yaw, vx, vy, wz]
     frame_id: str
     child_frame_id: str
+    stamp_s: Optional[float] = None           # header stamp on the ROS clock
 
 
 @dataclass
@@ -105,6 +107,7 @@ class _Plan:
     time: float = 0.0                         # the cycle's time
     started: float = 0.0                      # perf_counter() when the cycle started
     obstacle_problems: List[str] = field(default_factory=list)
+    frame_errors: List[str] = field(default_factory=list)    # obstacle frames refused
 
 
 class Navigator:
@@ -201,7 +204,7 @@ class Navigator:
 
     # ------------------------------------------------------------------ inputs
     def on_odom(self, now: float, state6: Sequence[float], frame_id: str = '',
-                child_frame_id: str = '') -> Optional[str]:
+                child_frame_id: str = '', stamp_s: Optional[float] = None) -> Optional[str]:
         """Odometry: ``[px, py, yaw, vx, vy, wz]``, pose in ``frame_id``, twist in the body."""
         state = np.asarray(state6, dtype=float).reshape(6)
         with self._lock:
@@ -210,7 +213,7 @@ class Navigator:
                 self.counters['dropped_inputs'] += 1
                 return 'odometry contains NaN/inf: dropped, holding zero'
             self._odom_invalid = False
-            self._odom = _Odom(now, state, frame_id, child_frame_id)
+            self._odom = _Odom(now, state, frame_id, child_frame_id, stamp_s)
         return None
 
     def on_path(self, now: float, path: np.ndarray, frame_id: str = '',
@@ -259,9 +262,10 @@ class Navigator:
         return had_goal
 
     def on_obstacles(self, now: float, points: np.ndarray, frame_id: str,
-                     source: str = 'obstacles', dropped: int = 0) -> Optional[str]:
+                     source: str = 'obstacles', dropped: int = 0,
+                     stamp_s: Optional[float] = None) -> Optional[str]:
         """
-        Obstacle points (M, 2) or (M, 3) from ``source`` in ``frame_id``.
+        Obstacle points (M, 2) or (M, 3) from ``source`` in ``frame_id``, stamped ``stamp_s``.
 
         The odometry frame, the robot frame (odometry ``child_frame_id``, moved with
         the current pose) and ``sensor_frame`` (through its mounting offset) are
@@ -275,7 +279,8 @@ class Navigator:
             if odom is None:
                 return f'{source}: no odometry yet, cannot place obstacle points'
             refused = self._obstacles.add(now, source, points, frame_id, odom.frame_id,
-                                          odom.child_frame_id, odom.state[:3], self._config)
+                                          odom.child_frame_id, odom.state[:3], self._config,
+                                          stamp_s)
             if refused is not None:
                 return refused
         if dropped:
@@ -323,6 +328,14 @@ class Navigator:
         values.update({k: str(v) for k, v in self.counters.items()})
         return CycleOutput(np.zeros(3), NavState.STOPPED, reason, ERROR,
                            diagnostics=values, generation=generation)
+
+    def input_ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
+        """Return the inputs' ages as diagnostics (:func:`nav_diagnostics.input_ages`)."""
+        with self._lock:
+            odom, obstacles = self._odom, self._obstacles.newest()
+        return nav_diagnostics.input_ages(
+            now, wall_s, ros_s, (None, None) if odom is None else (odom.time, odom.stamp_s),
+            obstacles or (None, None))
 
     # ------------------------------------------------------------------ the cycle
     def waiting_for(self, now: float) -> List[str]:
@@ -411,6 +424,7 @@ class Navigator:
         """Pick this cycle's state from the inputs (called under the lock)."""
         odom, goal, path = self._odom, self._goal, self._path
         plan = _Plan(NavState.IDLE, odom=odom, goal=goal, path=path, time=now)
+        plan.frame_errors = self._obstacles.refusals()
         if odom is not None and goal is not None:   # a path planned for this goal: its end
             target, plan.goal_shift = reachable_goal(
                 goal, path if self._path_time >= self._goal_time else None,
@@ -436,7 +450,7 @@ class Navigator:
             return stop(f'odometry stale ({now - odom.time:.2f} s > {cfg.odom_timeout:.2f} s)')
         if self._goal_frame and odom.frame_id and self._goal_frame != odom.frame_id:
             return stop(f'goal frame "{self._goal_frame}" is not the odometry frame '
-                        f'"{odom.frame_id}"')
+                        f'"{odom.frame_id}"', ERROR)
         # goal reached / aligning
         yaw_error = abs(wrap_angle(goal[2] - odom.state[2]))
         near = plan.distance_to_goal <= cfg.goal_xy_tolerance * (
@@ -456,7 +470,7 @@ class Navigator:
             return stop('path is empty')
         if self._path_frame and odom.frame_id and self._path_frame != odom.frame_id:
             return stop(f'path frame "{self._path_frame}" is not the odometry frame '
-                        f'"{odom.frame_id}"')
+                        f'"{odom.frame_id}"', ERROR)
         fresh = self._obstacles.fresh_time()
         plan.obstacles, plan.obstacle_problems = self._obstacles.usable(now, cfg.obstacle_timeout)
         if cfg.require_obstacle_data and (fresh is None or now - fresh > cfg.obstacle_timeout):
@@ -541,10 +555,13 @@ class Navigator:
     def _finish(self, plan: _Plan, command: np.ndarray) -> CycleOutput:
         if plan.notice:
             plan.reason = f'{plan.reason}; {plan.notice}' if plan.reason else plan.notice
-        if plan.state in (NavState.NAVIGATING, NavState.ALIGNING) and plan.obstacle_problems:
-            notice = 'obstacle data: ' + '; '.join(plan.obstacle_problems)
+        driving = plan.state in (NavState.NAVIGATING, NavState.ALIGNING)
+        problems = plan.obstacle_problems if driving else plan.frame_errors
+        if problems:            # missing or stale while driving: WARN; a frame: ERROR always
+            notice = 'obstacle data: ' + '; '.join(problems)
             plan.reason = f'{plan.reason}; {notice}' if plan.reason else notice
-            plan.level = max(plan.level, WARN)
+            plan.level = max(plan.level, ERROR if plan.frame_errors else WARN)
+        plan.obstacle_problems = problems
         limits = self._bank.config(self._mode)
         safe, clamped = clamp_command(command, self._adaptive.value, limits.vy_max,
                                       limits.omega_max)
@@ -556,13 +573,7 @@ class Navigator:
         return out
 
     def _diagnostics(self, plan: _Plan, result, command: np.ndarray) -> Dict[str, str]:
-        def num(value, fmt='.3f'):
-            try:
-                return format(float(value), fmt)
-            except (TypeError, ValueError):
-                return 'nan'
-
-        r = result
+        num = nav_diagnostics.number
         p50, p95 = self._solve_times.percentiles((50, 95))
         values = {
             'mode': self._mode,
@@ -570,15 +581,9 @@ class Navigator:
             'state': plan.state.value,
             'reason': plan.reason,
             'success': 'true' if plan.prediction is not None else 'false',
-            'status': str(getattr(r, 'status', '')) if r is not None else '',
-            'solve_ms': num(getattr(r, 'solve_time_ms', None), '.2f'),
+            **nav_diagnostics.solve_values(result),
             'solve_ms_p50': num(p50, '.2f'),
             'solve_ms_p95': num(p95, '.2f'),
-            'iterations': num(getattr(r, 'iterations', 0), '.0f'),
-            'cost': num(getattr(r, 'cost', None), '.4g'),
-            'progress_m': num(getattr(r, 'progress_m', None)),
-            'contour_error_m': num(getattr(r, 'contour_error_m', None)),
-            'lag_error_m': num(getattr(r, 'lag_error_m', None)),
             'vx_max_eff': num(self._adaptive.value),
             'obstacle_data': '; '.join(plan.obstacle_problems) or 'ok',
             'failure_rate': num(self._adaptive.failure_rate, '.2f'),
@@ -591,10 +596,4 @@ class Navigator:
         if hasattr(tracker_cfg, 'v_ref'):       # tracking: cruise at min(v_ref, vx_max)
             values['v_ref_eff'] = num(cruise_speed(tracker_cfg))
         values.update({k: str(v) for k, v in self.counters.items()})
-        values.update({f'cost_{name}': num(value, '.4g')
-                       for name, value in getattr(r, 'cost_terms', {}).items()})
-        # the backend's figures: solver_stage (which safety-net stage answered),
-        # solver_qp_status, solver_residual (KKT), solver_defect, solver_attempts (acados)
-        values.update({f'solver_{name}': num(value, '.3g') if isinstance(value, float)
-                       else str(value) for name, value in getattr(r, 'solver_info', {}).items()})
         return values

@@ -76,6 +76,7 @@
     require_obstacle_data: false
     # obstacle sensor mounted at (sensor_x, sensor_y, sensor_yaw) in the robot frame (no tf2);
     # 3-D cloud points outside [obstacle_z_min, obstacle_z_max] (e.g. the floor) are ignored
+    use_tf2: false
     sensor_frame: ''
     sensor_x: 0.0
     sensor_y: 0.0
@@ -113,6 +114,7 @@
     markers_topic: mpc/markers
     diagnostics_topic: mpc/diagnostics
     state_topic: navigation/state
+    diagnostics_aggregator_period_s: 1.0
 
 /**/a_star_node:
   ros__parameters:
@@ -144,6 +146,7 @@
     costmap_topic: a_star/costmap
     state_topic: a_star/state
     diagnostics_topic: a_star/diagnostics
+    diagnostics_aggregator_period_s: 1.0
 
 
 /**/sim_node:

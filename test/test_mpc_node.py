@@ -19,10 +19,13 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 import pytest
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Bool, Empty, Header, String
 from std_srvs.srv import Trigger
@@ -46,6 +49,8 @@ class FakeRobot(Node):
         self.pose = [0.0, 0.0, 0.0]
         self.twist = [0.0, 0.0, 0.0]
         self.odom_mode = 'ok'              # 'ok', 'off' (silent) or 'nan'
+        self.odom_stamp_offset_s = 0.0     # odometry stamped this far from now [s]
+        self.cloud_stamp_offset_s = None   # the cloud likewise (None: unstamped)
         self.held = False                  # True: the robot ignores cmd_vel (held in place)
         self.path_msg = self.goal_msg = None
         self.resend_goal = True            # until the node drives to it (see drive())
@@ -93,7 +98,7 @@ class FakeRobot(Node):
                      yaw + wz * self._dt]
         if self.odom_mode == 'off':
             return
-        msg = Odometry(header=Header(frame_id='map', stamp=self.get_clock().now().to_msg()),
+        msg = Odometry(header=Header(frame_id='map', stamp=self._stamp(self.odom_stamp_offset_s)),
                        child_frame_id='base_link')
         bad = math.nan if self.odom_mode == 'nan' else 0.0
         msg.pose.pose.position.x = self.pose[0] + bad
@@ -111,10 +116,16 @@ class FakeRobot(Node):
             if self.resend_goal:
                 self._goal_pub.publish(self.goal_msg)
 
+    def _stamp(self, offset_s):
+        if offset_s is None:
+            return Time().to_msg()
+        return (self.get_clock().now() + Duration(nanoseconds=int(offset_s * 1e9))).to_msg()
+
     def _publish_cloud(self):
         if self.sensor_on:
-            self._cloud_pub.publish(xy_to_pointcloud2(self.cloud,
-                                                      Header(frame_id=self.cloud_frame)))
+            header = Header(frame_id=self.cloud_frame,
+                            stamp=self._stamp(self.cloud_stamp_offset_s))
+            self._cloud_pub.publish(xy_to_pointcloud2(self.cloud, header))
 
     # scenario ---------------------------------------------------------------------------
     def obstacles(self, points, frame_id):
@@ -410,6 +421,85 @@ def test_two_namespaced_nodes_without_crosstalk(ros):
     robot1.estop(False)
 
 
+def test_aggregator_diagnostics_at_1hz_named_by_namespace(ros):
+    executor = ros[0]
+    robot1 = drive(ros, '/robot1')
+    drive(ros, '/robot2')
+    listener = Node('aggregator_listener', context=robot1.context)   # like the aggregator
+    received = []
+    listener.create_subscription(DiagnosticArray, '/diagnostics',
+                                 lambda m: received.append((time.monotonic(), m)), 10)
+    executor.add_node(listener)
+    names = ('/robot1/mpc_node: controller', '/robot2/mpc_node: controller')
+    try:
+        assert spin_until(executor, lambda: set(names) <= {
+            s.name for _, m in received for s in m.status}, 5.0), received[-1:]
+        t0, local_before = time.monotonic(), len(robot1.diags)
+        spin_for(executor, 4.0)
+        statuses = [s for t, m in received if t > t0 for s in m.status]
+        for name in names:
+            mine = [s for s in statuses if s.name == name]
+            assert 3 <= len(mine) <= 5, (name, len(mine))             # about 1 Hz
+            assert mine[-1].hardware_id == name.split(':')[0]
+            assert {kv.key for kv in mine[-1].values} >= {'state', 'solve_ms', 'mode'}
+        assert len(robot1.diags) - local_before >= 3 * RATE_HZ      # mpc/diagnostics: rate
+    finally:
+        executor.remove_node(listener)
+        listener.destroy_node()
+
+
+def test_input_ages_from_the_stamps_against_the_wall_and_the_ros_clock(ros):
+    executor, nodes, robots = ros
+    robot1 = drive(ros, '/robot1')
+    assert spin_until(executor, lambda: robot1.last('odom_age_stamp_ros_s') is not None, 2.0)
+    assert 0.0 <= float(robot1.last('odom_age_stamp_wall_s')) < 0.3     # no sim time: the
+    assert 0.0 <= float(robot1.last('odom_age_stamp_ros_s')) < 0.3      # same clock
+    assert robot1.last('obstacle_age_stamp_ros_s') == 'nan'             # an unstamped cloud
+    assert float(robot1.last('obstacle_age_receipt_s')) < 0.5
+    # use_sim_time: /clock runs 1000 s behind the wall clock; the robot stamps its odometry
+    # 0.5 s in the past of that clock and its cloud 0.3 s in the future.
+    sim_offset_s = -1000.0
+    clock = Node('sim_clock', context=robot1.context)
+    clock_pub = clock.create_publisher(Clock, '/clock', 10)
+    clock.create_timer(0.02, lambda: clock_pub.publish(Clock(clock=robot1._stamp(sim_offset_s))))
+    executor.add_node(clock)
+    robot = robots['/simtime'] = FakeRobot(robot1.context, '/simtime')
+    executor.add_node(robot)
+    robot.odom_stamp_offset_s = sim_offset_s - 0.5
+    robot.cloud_stamp_offset_s = sim_offset_s + 0.3
+    try:
+        nodes.get('/simtime', '-p', 'use_sim_time:=true')
+        drive(ros, '/simtime')
+        assert spin_until(executor, lambda: robot.last('obstacle_age_stamp_ros_s') not in (
+            None, 'nan'), 2.0)
+        assert float(robot.last('odom_age_stamp_ros_s')) == pytest.approx(0.5, abs=0.25)
+        assert float(robot.last('odom_age_stamp_wall_s')) == pytest.approx(1000.5, abs=0.25)
+        assert float(robot.last('obstacle_age_stamp_ros_s')) == pytest.approx(-0.3, abs=0.25)
+        assert float(robot.last('obstacle_age_stamp_wall_s')) == pytest.approx(999.7, abs=0.25)
+        assert float(robot.last('odom_age_receipt_s')) < 0.3
+    finally:
+        executor.remove_node(clock)
+        clock.destroy_node()        # the sim-time node's timers stop with its clock
+
+
+def test_use_tf2_without_tf2_ros_says_so_and_keeps_the_frame_rule(ros):
+    executor, _, robots = ros
+    robot = robots['/tf2'] = FakeRobot(robots['/robot1'].context, '/tf2')
+    executor.add_node(robot)
+    with node_process('mpc_node', '-p', f'mpc_rate_hz:={RATE_HZ}', '-p', 'use_tf2:=true',
+                      namespace='/tf2') as proc:
+        robot.start(PATH_LENGTH_M)
+        assert spin_until(executor, lambda: robot.last('state') == 'NAVIGATING', DISCOVERY_S)
+        assert robot.last('tf2').startswith('unavailable: use_tf2 is true but tf2_ros')
+        assert spin_until(executor, lambda: robot.diags[-1][1] == 1          # WARN, once the
+                          and 'tf2_ros is not importable' in robot.diags[-1][2], 3.0)  # cloud came
+        assert any(c[0] > 0.1 for _, c in robot.cmds)                # drives as without tf
+        robot.path_msg.header = Header(frame_id='odom')               # no tf: not transformed
+        assert spin_until(executor, lambda: robot.diags[-1][1] == 2 and 'path frame "odom" is '
+                          'not the odometry frame "map"' in robot.diags[-1][2], 3.0)
+    assert 'use_tf2 is true but tf2_ros is not importable' in proc.output
+
+
 def test_ctrl_c_publishes_zero_and_exits_cleanly(ros):
     executor, nodes, _ = ros
     robot = drive(ros, '/robot2')
@@ -551,13 +641,13 @@ def test_stale_obstacle_data_is_a_warning_and_stops_when_required(ros):
         assert robot.set_params(executor, require_obstacle_data=False)[0].successful
 
 
-def test_sensor_frame_scan_is_refused_with_a_warning_then_placed_by_the_mounting(ros):
+def test_sensor_frame_scan_is_refused_with_an_error_then_placed_by_the_mounting(ros):
     executor = ros[0]
     robot = drive(ros)
     try:
         # 0.4 m behind a sensor mounted 0.3 m ahead: 0.1 m behind the centre, inside the robot
         robot.obstacles([[-0.4, 0.0]], 'base_scan')
-        assert spin_until(executor, lambda: robot.diags[-1][1] == 1
+        assert spin_until(executor, lambda: robot.diags[-1][1] == 2        # a frame: ERROR
                           and 'base_scan' in robot.diags[-1][2], 3.0)
         assert robot.last('state') == 'NAVIGATING'
         assert robot.set_params(executor, sensor_frame='base_scan', sensor_x=0.3)[0].successful
