@@ -50,7 +50,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .config_fields import param
-from .trackers.obstacles import SENTINEL_DISTANCE_M
+from .trackers.obstacles import pack_obstacle_slots, SENTINEL_DISTANCE_M  # noqa: F401 (API)
 
 
 StaticMask = Callable[[np.ndarray], np.ndarray]
@@ -489,29 +489,6 @@ class MovingObstacleTracker:
                    for t in moving):
                 on_moving[cluster.indices] = True
         return points[~on_moving]
-
-
-def pack_obstacle_slots(predictions: np.ndarray, slots: int,
-                        robot_xy: Sequence[float] = (0.0, 0.0)) -> Tuple[np.ndarray, int]:
-    """
-    Pack predictions (n, N+1, 3) into ``slots`` fixed slots: (slots, N+1, 3) and the count used.
-
-    When there are more tracks than slots, those coming closest to ``robot_xy`` (least
-    distance minus radius over the horizon) are kept. Unused slots hold a far sentinel,
-    ``SENTINEL_DISTANCE_M`` from the robot in x and y with radius 0.
-    """
-    predictions = np.asarray(predictions, dtype=float)
-    stages = predictions.shape[1] if predictions.ndim == 3 else 1
-    robot = np.asarray(robot_xy, dtype=float).reshape(-1)[:2]
-    out = np.zeros((slots, stages, 3))
-    out[:, :, :2] = robot + SENTINEL_DISTANCE_M
-    if predictions.ndim != 3 or len(predictions) == 0 or slots == 0:
-        return out, 0
-    gap = (np.hypot(predictions[..., 0] - robot[0], predictions[..., 1] - robot[1])
-           - predictions[..., 2]).min(axis=1)
-    chosen = np.argsort(gap, kind='stable')[:slots]
-    out[:len(chosen)] = predictions[chosen]
-    return out, len(chosen)
 
 
 def _finite_points(points_xy) -> np.ndarray:

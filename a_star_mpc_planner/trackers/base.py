@@ -22,7 +22,8 @@ import numpy as np
 from ..config_fields import param, param_specs
 from ..geometry import wrap_angle
 from .lag_model import lag_factor, lag_step
-from .obstacles import obstacle_cost, select_obstacles
+from .obstacles import (moving_obstacle_cost, obstacle_cost, pack_obstacle_slots,
+                        select_obstacles)
 from .ocp import OcpDefinition, OcpInstance, OcpSolution, ParamLayout, shift_trajectory
 from .path_fit import fit_path, path_errors, PathFit
 from .stagewise_nlp import BACKENDS, build_stagewise_nlp, JIT_MODES
@@ -60,6 +61,8 @@ class TrackerConfig:
                          min=0.0, max=5.0)
     max_obs_constraints: int = param(14, 'obstacle points in the barrier (one per sector)',
                                      min=0, max=64)
+    max_moving_obstacles: int = param(3, 'moving-obstacle slots: discs predicted per stage '
+                                      'in the barrier (radius + obs_r)', min=0, max=16)
     max_iter: int = param(100, 'solver iteration cap', min=1, max=10000)
     tol: float = param(1e-3, 'solver KKT tolerance (control-grade)', min=1e-12, max=1.0)
     acceptable_tol: float = param(1e-2, 'early-accept KKT tolerance', min=1e-12, max=10.0)
@@ -95,9 +98,9 @@ def structural_key(config, structural_fields: Sequence[str]) -> Tuple:
 
 
 # Shared structural fields: change the NLP's size or the solver's fixed options.
-SHARED_STRUCTURAL_FIELDS = ('N', 'dt', 'tau_v', 'tau_w', 'max_obs_constraints', 'max_iter',
-                            'tol', 'acceptable_tol', 'acceptable_iter', 'max_cpu_time',
-                            'backend', 'jit')
+SHARED_STRUCTURAL_FIELDS = ('N', 'dt', 'tau_v', 'tau_w', 'max_obs_constraints',
+                            'max_moving_obstacles', 'max_iter', 'tol', 'acceptable_tol',
+                            'acceptable_iter', 'max_cpu_time', 'backend', 'jit')
 
 
 @dataclass
@@ -130,6 +133,7 @@ class SolveInputs:
     n_obstacles: int          # real points among them
     goal_yaw: float
     goal_yaw_weight: float
+    moving: np.ndarray = None  # (N+1, K, 3) predicted discs [x, y, r] per stage (sentinels)
 
 
 class StageReference(NamedTuple):
@@ -234,12 +238,20 @@ class TrackerBase:
         return True
 
     def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None,
-              goal_yaw_weight=0.0):
-        """One receding-horizon solve; never raises (see the result's ``status``)."""
+              goal_yaw_weight=0.0, moving_obstacles=None):
+        """
+        One receding-horizon solve; never raises (see the result's ``status``).
+
+        ``moving_obstacles``: predicted discs (n, S, 3) [x, y, radius], stage k at time
+        k dt (``MovingObstacleTracker.predict``); the ones nearest the robot fill the
+        ``max_moving_obstacles`` slots, stages past S repeat the last.
+        """
         start = time.perf_counter()
         try:
             inputs, problem = self._check_inputs(state, path, obstacle_points_2d, goal_yaw,
                                                  goal_yaw_weight)
+            if inputs is not None:
+                problem = self._check_moving(inputs, moving_obstacles)
             if problem:
                 return self._failure(state, problem, start)
             return self._solve(inputs, start)
@@ -303,6 +315,27 @@ class TrackerBase:
         obs, n_used = select_obstacles(x[:2], obstacles, self.config.max_obs_constraints)
         return SolveInputs(x, fit, obs, n_used, yaw_goal, weight), None
 
+    def _check_moving(self, inputs: SolveInputs, predictions) -> str:
+        """Pack the predicted discs into ``inputs.moving``; return a problem text or None."""
+        n_stages, slots = self.config.N + 1, self.config.max_moving_obstacles
+        pred = np.zeros((0, n_stages, 3))
+        if predictions is not None:
+            try:
+                pred = np.asarray(predictions, dtype=float)
+            except (TypeError, ValueError):
+                return 'bad_moving_obstacles: expected (n, stages, 3) [x, y, radius]'
+            if pred.size == 0:
+                pred = np.zeros((0, n_stages, 3))
+            elif pred.ndim != 3 or pred.shape[2] != 3 or pred.shape[1] == 0:
+                return 'bad_moving_obstacles: expected (n, stages, 3) [x, y, radius]'
+            pred = pred[np.isfinite(pred).all(axis=(1, 2))]
+            pick = np.minimum(np.arange(n_stages), pred.shape[1] - 1)
+            pred = pred[:, pick]
+        packed, _ = pack_obstacle_slots(pred.reshape(-1, n_stages, 3), slots,
+                                        inputs.state[:2])
+        inputs.moving = packed.transpose(1, 0, 2)
+        return None
+
     # -- the OCP, built once per structure ---------------------------------------------
     def _build_solver(self) -> None:
         key = (type(self).__name__, structural_key(self.config, self.STRUCTURAL_FIELDS))
@@ -323,6 +356,7 @@ class TrackerBase:
             layout.add(name, size)
         layout.add('R_jerk', 1, per_stage=True)             # 0 at k = 0: no u_{-1}
         layout.add('obs', config.max_obs_constraints, 2)
+        layout.add('moving', config.max_moving_obstacles, 3, per_stage=True)   # disc at t_k
         cls._add_params(layout, config)
         p, P = layout.build()                   # P: named views of the stage parameters
         x, u = ca.SX.sym('x', nx), ca.SX.sym('u', nu)
@@ -330,6 +364,7 @@ class TrackerBase:
         ref = StageReference(xr, yr, cos_phi, sin_phi,
                              *path_errors(x[0], x[1], xr, yr, cos_phi, sin_phi))
         barrier = obstacle_cost(x[0], x[1], P['obs'], P['W_obs'], P['alpha'], P['r'])
+        moving = moving_obstacle_cost(x[0], x[1], P['moving'], P['W_obs'], P['alpha'], P['r'])
         off_goal_yaw = 1 - ca.cos(x[2] - P['yaw_goal'])
         cos_yaw_err = ca.cos(x[2]) * cos_phi + ca.sin(x[2]) * sin_phi     # cos(yaw - phi)
         beta = P['goal_blend']                                   # extension, 0 in transit
@@ -338,9 +373,11 @@ class TrackerBase:
             'yaw': P['Q_yaw'] * ((1 - beta) * (1 - cos_yaw_err) + beta * off_goal_yaw),
             'effort': ca.dot(P['R'], u ** 2),                    # u' R u
             'jerk': P['R_jerk'] * ca.sumsqr(u - x[nx_result:]),  # ||u_k - u_{k-1}||^2
-            'barrier': barrier})                                 # obstacle barrier
+            'barrier': barrier,                                  # obstacle barrier
+            'moving_barrier': moving})                           # predicted discs at t_k
         terminal = cls._terminal_terms(x, P, ref, dt)
-        terminal.update({'goal_heading': P['w_goal'] * off_goal_yaw, 'barrier': barrier})
+        terminal.update({'goal_heading': P['w_goal'] * off_goal_yaw, 'barrier': barrier,
+                         'moving_barrier': moving})
         lag_v, lag_w = lag_factor(dt, config.tau_v), lag_factor(dt, config.tau_w)
         x_next = ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),  # spec section 2
                             *cls._extra_dynamics(x, u, dt),
@@ -379,7 +416,8 @@ class TrackerBase:
                   'R_jerk': np.r_[0.0, np.full(cfg.N, cfg.R_jerk)],
                   'W_obs': cfg.W_obs_sigmoid, 'alpha': cfg.obs_alpha, 'r': cfg.obs_r,
                   'yaw_goal': inputs.goal_yaw, 'w_goal': inputs.goal_yaw_weight,
-                  'goal_blend': self._goal_blend(inputs), 'obs': inputs.obstacles}
+                  'goal_blend': self._goal_blend(inputs), 'obs': inputs.obstacles,
+                  'moving': inputs.moving}
         values.update(self._tracker_param_values(inputs))
         return values
 

@@ -54,11 +54,49 @@ def barrier(d, weight, alpha, radius):
 
 def obstacle_cost(px, py, obstacles, weight, alpha, radius):
     """Sum of the barrier over the (M, 2) symbolic obstacle points at position (px, py)."""
+    return _barrier_sum(px, py, obstacles, weight, alpha, lambda i: radius)
+
+
+def _barrier_sum(px, py, centres, weight, alpha, radius_of):
+    """Sum B(d_i) over the rows of ``centres`` (x, y first), with radius ``radius_of(i)``."""
     total = 0
-    for i in range(obstacles.shape[0]):
-        d = ca.sqrt((px - obstacles[i, 0]) ** 2 + (py - obstacles[i, 1]) ** 2 + 1e-9)
-        total = total + barrier(d, weight, alpha, radius)
+    for i in range(centres.shape[0]):
+        d = ca.sqrt((px - centres[i, 0]) ** 2 + (py - centres[i, 1]) ** 2 + 1e-9)
+        total = total + barrier(d, weight, alpha, radius_of(i))
     return total
+
+
+def pack_obstacle_slots(predictions: np.ndarray, slots: int,
+                        robot_xy: Sequence[float] = (0.0, 0.0)) -> Tuple[np.ndarray, int]:
+    """
+    Pack predictions (n, N+1, 3) into ``slots`` fixed slots: (slots, N+1, 3) and the count used.
+
+    When there are more tracks than slots, those coming closest to ``robot_xy`` (least
+    distance minus radius over the horizon) are kept. Unused slots hold a far sentinel,
+    ``SENTINEL_DISTANCE_M`` from the robot in x and y with radius 0.
+    """
+    predictions = np.asarray(predictions, dtype=float)
+    stages = predictions.shape[1] if predictions.ndim == 3 else 1
+    robot = np.asarray(robot_xy, dtype=float).reshape(-1)[:2]
+    out = np.zeros((slots, stages, 3))
+    out[:, :, :2] = robot + SENTINEL_DISTANCE_M
+    if predictions.ndim != 3 or len(predictions) == 0 or slots == 0:
+        return out, 0
+    gap = (np.hypot(predictions[..., 0] - robot[0], predictions[..., 1] - robot[1])
+           - predictions[..., 2]).min(axis=1)
+    chosen = np.argsort(gap, kind='stable')[:slots]
+    out[:len(chosen)] = predictions[chosen]
+    return out, len(chosen)
+
+
+def moving_obstacle_cost(px, py, discs, weight, alpha, margin):
+    """
+    Sum of the barrier over the (K, 3) symbolic discs [x, y, radius] of one stage.
+
+    A disc's barrier radius is its (inflated) radius plus ``margin`` (the robot radius
+    plus clearance, ``obs_r``), so a disc of radius 0 is barred like an obstacle point.
+    """
+    return _barrier_sum(px, py, discs, weight, alpha, lambda i: discs[i, 2] + margin)
 
 
 def stop_short_distance(fit: PathFit, obstacles: np.ndarray, n_used: int,
