@@ -176,7 +176,7 @@ class MPCNode(Node):
                 return
             self.publish_command(out.command)
             if out.prediction is not None:
-                self._publish_prediction(out.prediction, out.result)
+                self._publish_prediction(out.prediction, out.result, out.moving_predictions)
             self._state_pub.publish(String(data=out.state.value))
             self._diag_pub.publish(self._diagnostics(out))      # last: the cycle's summary
         if out.state in (NavState.IDLE, NavState.STOPPED):
@@ -217,13 +217,13 @@ class MPCNode(Node):
         return DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
                                status=[status])
 
-    def _publish_prediction(self, x_pred, result):
+    def _publish_prediction(self, x_pred, result, moving=None):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._frames[0])
         x_pred = x_pred[:, :3]
         self._pred_pub.publish(array_to_path(x_pred, header))
-        self._marker_pub.publish(self._markers(header, x_pred, result))
+        self._marker_pub.publish(self._markers(header, x_pred, result, moving))
 
-    def _markers(self, header, x_pred, result) -> MarkerArray:
+    def _markers(self, header, x_pred, result, moving=None) -> MarkerArray:
         def marker(ns, kind, scale, rgba, points):
             m = Marker(header=header, ns=ns, id=0, type=kind, action=Marker.ADD)
             m.pose.orientation.w = 1.0
@@ -243,6 +243,8 @@ class MPCNode(Node):
             marker('obstacles_barrier', Marker.SPHERE_LIST, 2.0 * obs_r,
                    (0.9, 0.2, 0.1, 0.35), obstacles[near]),
             marker('reference_point', Marker.SPHERE_LIST, 0.12, (0.2, 0.4, 1.0, 1.0), [ref]),
+            marker('moving_obstacles_predicted', Marker.SPHERE_LIST, 0.08, (1.0, 0.6, 0.0, 0.8),
+                   np.zeros((0, 2)) if moving is None else np.reshape(moving, (-1, 3))[:, :2]),
         ])
 
     def _warn(self, key, text, info=False):

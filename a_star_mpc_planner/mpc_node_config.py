@@ -10,13 +10,14 @@ import math
 from typing import Dict, List
 
 from .config_fields import param, param_specs
+from .people import PeopleConfig
 from .trackers import registry
 from .trackers.registry import MODES
 
 
 @dataclass
-class MPCNodeConfig:
-    """Parameters of mpc_node itself (the field name is the ROS name)."""
+class MPCNodeConfig(PeopleConfig):
+    """Parameters of mpc_node itself (the field name is the ROS name; people.py's first)."""
 
     mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '
                           'tracking = reference-tracking MPC (fall-back)', choices=MODES)

@@ -10,7 +10,9 @@ a lock guards them and the tracker solve runs outside it.
 
 States: IDLE (no goal) -> NAVIGATING -> ALIGNING (only with
 ``require_goal_heading``) -> GOAL_REACHED (holds zero until a new goal);
-STOPPED holds zero and carries the reason.
+STOPPED holds zero and carries the reason. YIELDING (:mod:`.people`): a moving
+obstacle's predicted crossing could not be passed safely; the robot waits out of its
+way or steps aside, then navigates again.
 """
 
 from dataclasses import dataclass, field
@@ -25,6 +27,7 @@ import numpy as np
 from .frames import body_to_fixed
 from .geometry import wrap_angle
 from .mpc_node_config import MPCNodeConfig
+from .people import PeopleMonitor
 from .safety_filters import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
 from .tracker_bank import default_tracker_factories, TrackerBank
 
@@ -45,6 +48,7 @@ class NavState(str, enum.Enum):
     ALIGNING = 'ALIGNING'
     GOAL_REACHED = 'GOAL_REACHED'
     STOPPED = 'STOPPED'
+    YIELDING = 'YIELDING'
 
 
 def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
@@ -69,6 +73,7 @@ class CycleOutput:
     result: object = None                     # tracker result when a solve ran
     prediction: Optional[np.ndarray] = None   # its x_pred, when the solve succeeded
     diagnostics: Dict[str, str] = field(default_factory=dict)
+    moving_predictions: Optional[np.ndarray] = None   # (n, N+1, 3) discs given to the solve
 
 
 @dataclass
@@ -93,6 +98,8 @@ class _Plan:
     distance_to_goal: float = float('nan')
     result: object = None
     prediction: Optional[np.ndarray] = None
+    moving: Optional[np.ndarray] = None       # predicted moving-obstacle discs (people.py)
+    moving_ids: List[str] = field(default_factory=list)
 
 
 class Navigator:
@@ -114,6 +121,7 @@ class Navigator:
         self._adaptive = self._new_adaptive(config, tracker_configs[config.mpc_mode])
         self._solve_times = SolveTimes(config.diagnostics_window)
         self._mode = config.mpc_mode
+        self._people = PeopleMonitor(config)    # moving-obstacle prediction and YIELD
         # inputs (guarded by _lock)
         self._odom: Optional[_Odom] = None
         self._odom_invalid = False
@@ -166,6 +174,7 @@ class Navigator:
 
     def _apply_config(self) -> None:
         cfg = self._config
+        self._people.config = cfg
         self._soft_hold.decay, self._soft_hold.max_cycles = (cfg.soft_hold_decay,
                                                              cfg.soft_hold_cycles)
         if cfg.diagnostics_window != self._solve_times.window:
@@ -260,10 +269,17 @@ class Navigator:
                 return (f'{source}: frame "{frame_id}" is neither the odometry frame '
                         f'"{odom.frame_id}" nor the robot frame "{odom.child_frame_id}": '
                         'ignored (warned once)')
+            pts = self._people.on_points(source, now, pts, odom.state[:2])   # static ones
             self._obstacles[source] = (now, pts)
         if dropped:
             return f'{source}: dropped {dropped} point(s) with NaN/inf'
         return None
+
+    def on_static_map(self, occupied: np.ndarray, origin_xy: Sequence[float],
+                      resolution: float) -> None:
+        """Take the static map (bool (H, W), row 0 at the bottom): never a moving obstacle."""
+        with self._lock:
+            self._people.set_static_map(occupied, origin_xy, resolution)
 
     def on_estop(self, active: bool) -> bool:
         """E-stop: True stops the robot, False releases. Return whether it changed."""
@@ -303,6 +319,7 @@ class Navigator:
             self._was_driving = False
             self._soft_hold.clear()
             self._aligning = False
+            self._people.stop_yielding()
             return self._finish(plan, np.zeros(3))
         if plan.state is NavState.ALIGNING:
             self._was_driving = False
@@ -311,7 +328,24 @@ class Navigator:
             omega_max = self._bank.config(self._mode).omega_max
             wz = min(omega_max, max(-omega_max, cfg.align_yaw_gain * yaw_error))
             return self._finish(plan, np.array([0.0, 0.0, wz]))
-        return self._finish(plan, self._solve(plan, cfg, period_s))
+        return self._finish(plan, self._drive(now, plan, cfg, period_s))
+
+    def _drive(self, now: float, plan: _Plan, cfg: MPCNodeConfig, period_s) -> np.ndarray:
+        """NAVIGATING: solve with the moving obstacles' predictions, or YIELD to them."""
+        limits = self._bank.config(self._mode)
+        plan.moving_ids, plan.moving = self._people.predictions(now, limits.N, limits.dt)
+        scene = (plan.moving, plan.moving_ids, cfg.robot_radius,
+                 (self._adaptive.value, limits.vy_max, limits.dt), plan.obstacles)
+        step = self._people.keep_yielding(now, plan.odom.state, plan.path, *scene)
+        if step is None:
+            command = self._solve(plan, cfg, period_s)
+            step = self._people.check(now, plan.odom.state, plan.path, plan.result, *scene)
+        if step is None:
+            return command
+        self._was_driving = False                   # the tracker restarts cold afterwards
+        self._soft_hold.clear()
+        plan.state, plan.reason = NavState.YIELDING, step.reason
+        return step.command
 
     def _update_trackers(self, plan: _Plan) -> Optional[CycleOutput]:
         """
@@ -422,7 +456,8 @@ class Navigator:
                 self._was_driving = True
             tracker.update_velocity_limits(vx_max=self._adaptive.value)
             result = tracker.solve(plan.odom.state, plan.path, plan.obstacles,
-                                   goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight)
+                                   goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight,
+                                   moving_obstacles=plan.moving)
             x_pred = np.asarray(result.x_pred, dtype=float)
             ok = bool(result.success) and x_pred.ndim == 2 and x_pred.shape[0] >= 2 \
                 and x_pred.shape[1] >= 6 and bool(np.isfinite(x_pred).all())
@@ -449,12 +484,15 @@ class Navigator:
 
     def _finish(self, plan: _Plan, command: np.ndarray) -> CycleOutput:
         limits = self._bank.config(self._mode)
+        reverse = 0.0
+        if plan.state is NavState.YIELDING:         # people.py: may step back out of the way
+            reverse = self._config.yield_reverse_mps
         safe, clamped = clamp_command(command, self._adaptive.value, limits.vy_max,
-                                      limits.omega_max)
+                                      limits.omega_max, vx_min=-reverse)
         if clamped:
             self.counters['clamped_commands'] += 1
         out = CycleOutput(safe, plan.state, plan.reason, plan.level, plan.result,
-                          plan.prediction)
+                          plan.prediction, moving_predictions=plan.moving)
         out.diagnostics = self._diagnostics(plan, plan.result, safe)
         return out
 
@@ -488,4 +526,5 @@ class Navigator:
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
         }
         values.update({k: str(v) for k, v in self.counters.items()})
+        values.update(self._people.diagnostics(plan.moving_ids))
         return values

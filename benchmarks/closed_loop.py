@@ -13,7 +13,13 @@ under the same model and limits, :mod:`time_optimal`), T / T*, the contour error
 clearance (robot disc to the nearest obstacle), collisions, solve ms p50/p95 and failures.
 Solve times are wall-clock, quoted with the tracking MPC's p50 as the in-run baseline.
 
+Worlds with moving discs (people) also report the least clearance to a person, the run
+of the same world without its people (``T/T0``: time against that run) and how long the
+robot was YIELDING. ``--prediction off`` turns the moving-obstacle tracking (and so the
+YIELD behaviour) off: every lidar point is a static barrier point, as before issue 13.
+
     python benchmarks/closed_loop.py [--worlds office u_turn] [--modes contouring]
+                                     [--prediction on off]
 """
 
 import argparse
@@ -75,10 +81,25 @@ def certificate(world, costmap_cfg, goal_tolerance, tracker_cfg):
             solve_time_optimal(plan.path, start_state=start, config=facing), plan)
 
 
+def is_person(spec) -> bool:
+    """Tell whether a world obstacle is a moving disc (a person walking waypoints)."""
+    return spec.speed > 0.0 and len(spec.waypoints) > 1
+
+
+def without_people(world):
+    """Return the world with its moving discs removed (the T0 baseline of a people world)."""
+    return dataclasses.replace(world, obstacles=[o for o in world.obstacles
+                                                 if not is_person(o)])
+
+
 def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
     """One closed-loop run; returns its figures and trajectory."""
     navigator = Navigator(dataclasses.replace(node_cfg, mpc_mode=mode), tracker_cfgs)
+    navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
+                            world.map.resolution)
     sim = Simulator(sim_cfg, world=world)
+    people = {f'obstacle {i}' for i, spec in enumerate(world.obstacles) if is_person(spec)}
+    people_clearance, yielding_s = math.inf, 0.0
     base = Costmap.from_occupancy(world.map.data, world.map.resolution, world.map.origin_xy,
                                   costmap_cfg)
     replanner = Replanner()
@@ -113,9 +134,12 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
             break
         if len(path):
             errors.append(distance_to_polyline(sim.state[:2], path))
+        yielding_s += period if out.state == NavState.YIELDING else 0.0
         sim.set_command(*out.command)
         sim.step(period)
         clearances.append(sim.clearance())
+        people_clearance = min([people_clearance] + [g for g, what in sim.clearances()
+                                                     if what in people])
         states.append(sim.state.copy())
         speeds.append(float(np.hypot(*sim.state[3:5])))
         if speeds[-1] > 0.1:   # crab angle: body-frame velocity direction vs the heading
@@ -139,6 +163,10 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
                                   and o.spec.appear_within_m + o.spec.appear_time_s > 0.0),
         'max_speed': max(speeds) if speeds else 0.0,
         'crab_mean_deg': float(np.mean(crab)) if crab else 0.0,
+        'people': len(people),
+        'people_clearance_m': people_clearance,
+        'people_collisions': sum(1 for c in sim.collisions if c.what in people),
+        'yielding_s': yielding_s,
     }
 
 
@@ -153,6 +181,8 @@ def main(argv=None):
                         help='override a config field, GROUP one of contouring, tracking, '
                              'sim, node (e.g. contouring.Q_yaw_align=0)')
     parser.add_argument('--no-certificate', action='store_true', help='skip T*')
+    parser.add_argument('--prediction', nargs='*', default=['on'], choices=['on', 'off'],
+                        help='moving-obstacle prediction (and YIELD) on, off, or both')
     args = parser.parse_args(argv)
     worlds = args.worlds or builtin_world_names()
     configs = {'contouring': MPCCConfig(), 'tracking': MPCConfig(), 'sim': SimConfig(),
@@ -183,15 +213,23 @@ def main(argv=None):
                   flush=True)
         else:
             print(f'{name}:', flush=True)
-        for mode in args.modes:
+        has_people = any(is_person(spec) for spec in world.obstacles)
+        for mode, prediction in ((m, p) for m in args.modes for p in args.prediction):
             t0 = time.perf_counter()
-            row = run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, args.timeout)
+            if has_people and prediction == args.prediction[0]:
+                alone = run(without_people(world), mode, tracker_cfgs, node_cfg, sim_cfg,
+                            costmap_cfg, args.timeout)
+            cfg = dataclasses.replace(node_cfg, predict_moving_obstacles=prediction == 'on')
+            row = run(world, mode, tracker_cfgs, cfg, sim_cfg, costmap_cfg, args.timeout)
+            row['prediction'] = prediction
+            row['t_no_people_s'] = alone['time_to_goal_s'] if has_people else float('nan')
             row['t_star_s'] = t_star
             row['t_over_t_star'] = row['time_to_goal_s'] / t_star
             row['t_star_no_crab_s'] = t_face
             row['wall_s'] = time.perf_counter() - t0
             rows.append(row)
-            print(f'  {mode:<10} T = {row["time_to_goal_s"]:.2f} s  T/T* = '
+            print(f'  {mode:<10} prediction {prediction:<3} T = {row["time_to_goal_s"]:.2f} s  '
+                  f'T/T* = '
                   f'{row["t_over_t_star"]:.3f}  replans {row["replans"]} '
                   f'({row["blocked_replans"]} for a blocking obstacle; '
                   f'{row["obstacles_appeared"]} appeared)  ({row["wall_s"]:.1f} s wall)',
@@ -231,7 +269,8 @@ def print_table(rows):
               f'{r["contour_rms_m"]:>9.3f}{r["contour_max_m"]:>9.3f}'
               f'{r["min_clearance_m"]:>9.3f}{r["collisions"]:>5d}{r["solve_ms_p50"]:>8.1f}'
               f'{r["solve_ms_p95"]:>8.1f}{r["solve_failures"]:>6d}{r["crab_mean_deg"]:>7.1f}')
-    by = {(r['world'], r['mode']): r for r in rows}
+    print_people_table([r for r in rows if r['people']])
+    by = {(r['world'], r['mode']): r for r in rows if r['prediction'] == rows[0]['prediction']}
     pairs = [(w, by[(w, 'contouring')], by[(w, 'tracking')]) for w, m in by
              if m == 'contouring' and (w, 'tracking') in by]
     if pairs:
@@ -245,6 +284,22 @@ def print_table(rows):
         t50 = np.nanmedian([t['solve_ms_p50'] for _, _, t in pairs])
         print(f'solve ms p50 (median over worlds): contouring {c50:.1f}, tracking {t50:.1f} '
               f'(baseline) -> ratio {c50 / t50:.2f}')
+
+
+def print_people_table(rows):
+    """Print the runs among people: collisions, clearance to people, time against T0."""
+    if not rows:
+        return
+    head = (f'{"world":<19}{"mode":<11}{"pred":>5}{"goal":>5}{"T [s]":>8}{"T0 [s]":>8}'
+            f'{"T/T0":>7}{"ppl clr":>9}{"ppl coll":>9}{"coll":>5}{"yield s":>8}')
+    print('\namong people (T0: the same world without its people; ppl clr: least gap '
+          'between the robot disc and a person)\n' + head + '\n' + '-' * len(head))
+    for r in rows:
+        print(f'{r["world"]:<19}{r["mode"]:<11}{r["prediction"]:>5}'
+              f'{"yes" if r["reached"] else "NO":>5}{r["time_to_goal_s"]:>8.2f}'
+              f'{r["t_no_people_s"]:>8.2f}{r["time_to_goal_s"] / r["t_no_people_s"]:>7.3f}'
+              f'{r["people_clearance_m"]:>9.3f}{r["people_collisions"]:>9d}'
+              f'{r["collisions"]:>5d}{r["yielding_s"]:>8.1f}')
 
 
 if __name__ == '__main__':

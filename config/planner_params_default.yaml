@@ -8,6 +8,18 @@
     # controller: which tracker runs, and how often
     mpc_mode: contouring
     mpc_rate_hz: 10.0
+    # motion among people (people.py): moving-obstacle prediction and YIELD
+    predict_moving_obstacles: true
+    yield_to_moving_obstacles: true
+    yield_horizon_s: 2.0
+    yield_lookahead_m: 1.5
+    yield_clearance_m: 0.1
+    yield_min_progress_m: 0.4
+    yield_clear_s: 0.6
+    yield_timeout_s: 20.0
+    yield_step_m: 0.5
+    yield_gain: 1.5
+    yield_reverse_mps: 0.15
     # trackers, shared (mpc_*): horizon, actuator lag (spec section 2) and velocity limits
     mpc_N: 50
     mpc_dt: 0.1
@@ -27,6 +39,8 @@
     mpc_obs_alpha: 40.0
     mpc_obs_r: 0.3
     mpc_max_obs_constraints: 14
+    # trackers, shared: moving-obstacle slots (predicted discs per stage, moving_barrier)
+    mpc_max_moving_obstacles: 3
     # trackers, shared: solver (control-grade termination, spec section 7) and backend
     mpc_backend: fatrop
     mpc_jit: auto  # 'off' | auto | 'on' (quote off/on: bare, YAML reads them as booleans)

@@ -12,7 +12,8 @@ from PIL import Image
 import pytest
 
 WORLDS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'worlds')
-BUILTIN = ['appearing_obstacle', 'corridor_slalom', 'office', 'open_room', 'u_turn']
+BUILTIN = ['appearing_obstacle', 'corridor_slalom', 'office', 'open_room', 'people_crossing',
+           'person_head_on', 'u_turn']
 
 
 def write_pgm(path, pixels):

@@ -217,7 +217,7 @@ def test_straight_path_forward_command_and_diagnostics_at_rate(ros):
     assert len(robot.predicted[-1].poses) == 51                 # mpc_N + 1
     assert robot.predicted[-1].header.frame_id == 'map'
     assert {m.ns for m in robot.markers[-1].markers} == {
-        'predicted_path', 'obstacles_barrier', 'reference_point'}
+        'predicted_path', 'obstacles_barrier', 'reference_point', 'moving_obstacles_predicted'}
 
 
 def test_estop_stops_within_one_cycle_and_release_resumes(ros):
@@ -341,6 +341,41 @@ def test_obstacle_inside_the_robot_stops_with_error(ros):
         assert spin_until(executor, lambda: barrier_points() == [(2.0, 1.5)], 2.0), \
             barrier_points()
     finally:
+        robot.obstacles([], 'map')
+
+
+def test_a_walking_person_is_predicted_in_the_markers(ros):
+    """A disc of lidar points walking across the path shows as its predicted positions."""
+    executor = ros[0]
+    robot = drive(ros)
+    robot.held = True                                    # the robot stays at the origin
+    angles = np.linspace(-np.pi, 0.0, 9)                 # the near half of a 0.25 m disc
+    arc = 0.25 * np.column_stack([np.cos(angles), np.sin(angles)])
+    walked = [0]
+
+    def walk():
+        walked[0] += 1                                   # 0.6 m/s in +y at x = 2.5
+        robot.obstacles(arc + [2.5, -1.5 + 0.06 * walked[0]], 'map')
+
+    timer = robot.create_timer(0.1, walk)
+
+    def predicted():
+        for msg in reversed(robot.markers[-3:]):
+            marks = {m.ns: m for m in msg.markers}
+            points = np.array([(p.x, p.y) for p in marks['moving_obstacles_predicted'].points])
+            if len(points) > 2:
+                return points
+        return None
+    try:
+        assert spin_until(executor, lambda: predicted() is not None, 10.0), 'no prediction'
+        points = predicted()
+        # one track, along x = 2.5, going +y at about 0.6 m/s over the 5 s horizon
+        assert np.all(np.abs(points[:, 0] - 2.5) < 0.2), points
+        assert points[-1, 1] - points[0, 1] == pytest.approx(0.6 * 5.0, abs=0.8)
+        assert spin_until(executor, lambda: robot.last('moving_obstacles') == '1', 2.0)
+    finally:
+        robot.destroy_timer(timer)
+        robot.held = False
         robot.obstacles([], 'map')
 
 

@@ -24,6 +24,7 @@ class LimitsConfig:
     omega_max: float = 1.0
     Q_goal_yaw: float = 40.0
     N: int = 10
+    dt: float = 0.1
 
 
 class ScriptedTracker:
@@ -40,10 +41,12 @@ class ScriptedTracker:
         self.config, self.script = config, list(script)
         self.calls, self.limits, self.resets, self.updates = [], [], 0, []
 
-    def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None, goal_yaw_weight=0.0):
+    def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None, goal_yaw_weight=0.0,
+              moving_obstacles=None):
         self.calls.append(SimpleNamespace(state=np.array(state), path=np.array(path),
                                           obstacles=obstacle_points_2d, goal_yaw=goal_yaw,
-                                          goal_yaw_weight=goal_yaw_weight))
+                                          goal_yaw_weight=goal_yaw_weight,
+                                          moving=moving_obstacles))
         step = self.script[min(len(self.calls) - 1, len(self.script) - 1)]
         if isinstance(step, Exception):
             raise step

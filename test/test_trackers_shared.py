@@ -231,10 +231,45 @@ def test_cost_terms_are_named_and_add_up_to_the_cost(mode, own_terms):
     from a_star_mpc_planner.trackers.registry import make_tracker, TRACKERS
     tracker = make_tracker(mode, TRACKERS[mode].config_cls(N=10, jit='off'))
     path = [(0.0, 0.0), (1.0, 0.3), (3.0, 0.0)]
-    res = tracker.solve(np.zeros(6), path, [[1.0, 0.6]], goal_yaw=0.5, goal_yaw_weight=5.0)
+    person = np.tile([1.5, 0.2, 0.25], (1, 11, 1))              # a disc by the path
+    res = tracker.solve(np.zeros(6), path, [[1.0, 0.6]], goal_yaw=0.5, goal_yaw_weight=5.0,
+                        moving_obstacles=person)
     assert res.success, res.status
-    shared = {'yaw', 'effort', 'jerk', 'barrier', 'goal_heading'}
+    assert res.cost_terms['moving_barrier'] > 0.0
+    shared = {'yaw', 'effort', 'jerk', 'barrier', 'goal_heading', 'moving_barrier'}
     assert set(res.cost_terms) == shared | own_terms
     assert sum(res.cost_terms.values()) == pytest.approx(res.cost, rel=1e-9, abs=1e-9)
     assert res.cost_terms['barrier'] > 0.0 and res.cost_terms['goal_heading'] > 0.0
     assert tracker.solve(np.zeros(6), None).cost_terms == {}     # failure: no terms
+
+
+@pytest.mark.parametrize('mode', ['contouring', 'tracking'])
+def test_a_predicted_crossing_disc_is_barred_at_its_own_stage(mode):
+    """A person crossing the path at 0.8 m/s: the plan keeps clear of them at every stage."""
+    from a_star_mpc_planner.trackers.registry import make_tracker, TRACKERS
+    config = TRACKERS[mode].config_cls(jit='off')
+    tracker = make_tracker(mode, config)
+    path = np.column_stack([np.linspace(0.0, 6.0, 61), np.zeros(61)])
+    state = [0.0, 0.0, 0.0, 0.4, 0.0, 0.0]
+    t = config.dt * np.arange(config.N + 1)
+    radius = 0.3
+    person = np.column_stack([np.full_like(t, 1.5), -2.6 + 0.8 * t, np.full_like(t, radius)])
+    blind = tracker.solve(state, path)
+    tracker.reset()
+    seen = tracker.solve(state, path, moving_obstacles=person[None])
+    assert blind.success and seen.success, (blind.status, seen.status)
+
+    def gap(result):
+        return np.min(np.hypot(*(result.x_pred[:, :2] - person[:, :2]).T)) - radius
+
+    assert gap(blind) < config.obs_r                 # it would walk into the person's way
+    assert gap(seen) > config.obs_r - 0.05           # the barrier's radius is r + obs_r
+    # a disc standing where the person crosses, but only at stage 0, is far later: no effect
+    early = np.tile([1.5, 0.0, radius], (config.N + 1, 1))
+    early[1:, :2] = [1.5, -20.0]
+    tracker.reset()
+    assert tracker.solve(state, path, moving_obstacles=early[None]).progress_m == pytest.approx(
+        blind.progress_m, abs=0.05)
+    # bad input is refused with a clear status, never raised
+    assert tracker.solve(state, path, moving_obstacles=[[1.0, 2.0]]).status.startswith(
+        'bad_moving_obstacles')

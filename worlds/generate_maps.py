@@ -32,6 +32,10 @@ MAPS = {
     'u_turn': ((10.0, 6.0), [(0.0, 2.9, 7.5, 3.1)]),
     # 12 m x 4 m hall; the world file adds a disc that appears on the path mid-run.
     'appearing_obstacle': ((12.0, 4.0), []),
+    # 12 m x 6 m hall; the world file adds two people crossing the robot's line.
+    'people_crossing': ((12.0, 6.0), []),
+    # 12 m x 3 m corridor; the world file adds a person walking towards the robot.
+    'person_head_on': ((12.0, 3.0), []),
 }
 
 

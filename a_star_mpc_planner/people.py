@@ -1,0 +1,290 @@
+"""
+Motion among people for mpc_node, in plain Python (no rclpy): prediction feed and YIELD.
+
+:class:`PeopleMonitor` sits between the obstacle inputs and the tracker solve:
+
+* every obstacle scan goes through a :class:`~.moving_obstacles.MovingObstacleTracker`
+  (one per source); the points on moving tracks leave the static point barrier, and
+  :meth:`PeopleMonitor.predictions` gives the trackers each moving track's predicted
+  disc per stage (the ``moving_barrier`` term);
+* YIELD: after each solve, :meth:`PeopleMonitor.check` looks for a moving track whose
+  predicted disc comes onto the path ahead within the horizon (a *crossing*); when one
+  does and the solve cannot pass it safely (the solve failed, its plan overlaps the
+  predicted (inflated) disc, or its progress collapsed), the robot
+  yields. While yielding (:meth:`PeopleMonitor.keep_yielding`, no solve) it holds its
+  place when that place stays out of every predicted disc, else steps to the best of a
+  few nearby spots (forward and sideways: it is holonomic, but does not reverse) scored
+  by their predicted clearance to the people and to the static points. It goes on once
+  no crossing has been seen for ``yield_clear_s`` (or after ``yield_timeout_s``).
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from .config_fields import param
+from .frames import body_to_fixed
+from .geometry import arc_lengths, distance_to_polyline, points_at_arc_length
+from .moving_obstacles import MovingObstacleConfig, MovingObstacleTracker, StaticMapMask
+
+# Sidestep directions in the body frame [rad]; backwards ones at yield_reverse_mps.
+STEP_DIRECTIONS = np.radians([90.0, -90.0, 45.0, -45.0, 0.0, 180.0, 135.0, -135.0])
+
+
+@dataclass
+class PeopleConfig:
+    """Moving-obstacle prediction and the YIELD behaviour (mpc_node parameters)."""
+
+    predict_moving_obstacles: bool = param(
+        True, 'track moving obstacles in the obstacle points and give the trackers their '
+        'predicted discs per stage (off: every point is a static barrier point)')
+    yield_to_moving_obstacles: bool = param(
+        True, 'YIELD: when a predicted crossing of the path ahead cannot be passed safely, '
+        'wait out of the predicted way or step aside, and go on once it is clear')
+    yield_horizon_s: float = param(
+        2.0, 'how far ahead the predictions count for YIELD (crossing, planned gap, where '
+        'to wait) [s]', min=0.1, max=20.0)
+    yield_lookahead_m: float = param(1.5, 'path ahead checked for predicted crossings [m]',
+                                     min=0.1, max=50.0)
+    yield_clearance_m: float = param(
+        0.10, 'margin round a predicted disc: for a crossing of the path ahead, and the '
+        'least gap where the robot waits [m]', min=0.0, max=2.0)
+    yield_min_progress_m: float = param(
+        0.4, 'planned progress over the horizon below this, with a crossing ahead, is a '
+        'collapse [m]', min=0.0, max=50.0)
+    yield_clear_s: float = param(0.6, 'no crossing for this long before going on [s]',
+                                 min=0.0, max=30.0)
+    yield_timeout_s: float = param(20.0, 'stop yielding after this long (navigate again) [s]',
+                                   min=0.5, max=600.0)
+    yield_step_m: float = param(0.5, 'length of a sidestep [m]', min=0.05, max=3.0)
+    yield_gain: float = param(1.5, 'sidestep position gain [1/s]', min=0.05, max=20.0)
+    yield_reverse_mps: float = param(
+        0.15, 'YIELDING only: the robot may step back this fast (out of a crossing person\'s '
+        'way) [m/s]; 0 = never reverse', min=0.0, max=2.0)
+
+
+@dataclass
+class YieldStep:
+    """One yielding cycle: the command, why, and which track it yields to."""
+
+    command: np.ndarray          # (vx, vy, wz) body frame
+    reason: str
+    track_id: int
+
+
+class PeopleMonitor:
+    """Feed the moving-obstacle trackers, predict for the solve, and decide YIELD."""
+
+    def __init__(self, config: Optional[PeopleConfig] = None,
+                 tracking: Optional[MovingObstacleConfig] = None):
+        self.config = config or PeopleConfig()
+        self._tracking = tracking or MovingObstacleConfig()
+        self._trackers: Dict[str, MovingObstacleTracker] = {}
+        self._mask: Optional[StaticMapMask] = None
+        self._static = np.zeros((0, 2))
+        self.yielding = False
+        self._since = self._last_crossing = -math.inf
+        self._target: Optional[np.ndarray] = None
+        self._track_id = -1
+        self._dt = 0.1
+        self.reason = ''
+
+    # -- inputs ----------------------------------------------------------------------
+    def set_static_map(self, occupied, origin_xy: Sequence[float], resolution: float) -> None:
+        """Use a bool (H, W) occupancy grid (row 0 at the bottom) as the static structure."""
+        self._mask = StaticMapMask(occupied, origin_xy, resolution,
+                                   self._tracking.static_margin_m)
+        for tracker in self._trackers.values():
+            tracker.static_mask = self._mask
+
+    def on_points(self, source: str, now: float, points: np.ndarray,
+                  sensor_xy: Sequence[float]) -> np.ndarray:
+        """Track one scan of fixed-frame points; return those not on moving tracks."""
+        if not self.config.predict_moving_obstacles:
+            return points
+        tracker = self._trackers.get(source)
+        if tracker is None:
+            tracker = self._trackers[source] = MovingObstacleTracker(self._tracking,
+                                                                     self._mask)
+        return tracker.update(points, now, sensor_xy=sensor_xy)
+
+    def predictions(self, now: float, n_steps: int, dt: float):
+        """Return ``(ids, discs)``: moving track ids and their (n, N+1, 3) predictions."""
+        ids, discs = [], [np.zeros((0, n_steps + 1, 3))]
+        if self.config.predict_moving_obstacles:
+            for source, tracker in sorted(self._trackers.items()):
+                ids += [f'{source}/{t.id}' for t in tracker.moving_tracks()]
+                discs.append(tracker.predict(n_steps, dt, stamp_s=now))
+        return ids, np.concatenate(discs)
+
+    def moving_count(self) -> int:
+        """Return the number of moving tracks."""
+        return sum(len(t.moving_tracks()) for t in self._trackers.values())
+
+    # -- YIELD -----------------------------------------------------------------------
+    def check(self, now: float, state, path, result, discs, ids, robot_radius: float,
+              limits, static_points) -> Optional[YieldStep]:
+        """After a solve: start yielding (and return the first step) when crossing is unsafe."""
+        cfg = self.config
+        if not cfg.yield_to_moving_obstacles or len(discs) == 0:
+            return None
+        self._set_static(static_points)
+        discs, self._dt = self._near_term(discs, limits)
+        crossing = self._crossing(state, path, discs, robot_radius)
+        if crossing is None:
+            return None
+        why = self._unsafe(state, result, discs[crossing], robot_radius)
+        if not why:
+            return None
+        self.yielding, self._since, self._last_crossing = True, now, now
+        self._target, self._track_id = None, crossing
+        self.reason = f'yielding to moving obstacle {ids[crossing]}: {why}'
+        return self._step(state, discs, robot_radius, limits)
+
+    def keep_yielding(self, now: float, state, path, discs, ids, robot_radius: float,
+                      limits, static_points) -> Optional[YieldStep]:
+        """While yielding: the next step, or None once the way is clear (or on timeout)."""
+        cfg = self.config
+        if not self.yielding:
+            return None
+        self._set_static(static_points)
+        discs, self._dt = self._near_term(discs, limits)
+        crossing = (self._crossing(state, path, discs, robot_radius) if len(discs)
+                    else None)
+        if crossing is not None:
+            self._last_crossing, self._track_id = now, crossing
+            self.reason = f'yielding to moving obstacle {ids[crossing]}: predicted crossing'
+        if (now - self._last_crossing >= cfg.yield_clear_s
+                or now - self._since >= cfg.yield_timeout_s or not cfg.yield_to_moving_obstacles):
+            self.stop_yielding()
+            return None
+        return self._step(state, discs, robot_radius, limits)
+
+    def stop_yielding(self) -> None:
+        """Leave YIELDING (a new goal, a stop, or the way is clear)."""
+        self.yielding, self._target, self.reason = False, None, ''
+
+    def diagnostics(self, ids: List[str]) -> Dict[str, str]:
+        """Return the people-related diagnostics values."""
+        track = ids[self._track_id] if self.yielding and 0 <= self._track_id < len(ids) else ''
+        return {'moving_obstacles': str(self.moving_count()),
+                'yielding': 'true' if self.yielding else 'false',
+                'yield_reason': self.reason if self.yielding else '',
+                'yield_track': track}
+
+    def _near_term(self, discs, limits):
+        """Return the predicted stages within ``yield_horizon_s``, and the stage step [s]."""
+        dt = limits[2]
+        return discs[:, :max(2, int(round(self.config.yield_horizon_s / dt)) + 1)], dt
+
+    def _set_static(self, points) -> None:
+        self._static = (np.zeros((0, 2)) if points is None
+                        else np.asarray(points, dtype=float).reshape(-1, 2))
+
+    def _crossing(self, state, path, discs, robot_radius: float) -> Optional[int]:
+        """Index of the track whose predicted disc comes nearest the path ahead, if any."""
+        ahead = path_ahead(path, state[:2], self.config.yield_lookahead_m)
+        if len(ahead) == 0:
+            return None
+        band = discs[..., 2] + robot_radius + self.config.yield_clearance_m
+        gap = (distance_to_polyline(discs[..., :2].reshape(-1, 2), ahead).reshape(band.shape)
+               - band).min(axis=1)
+        best = int(np.argmin(gap))
+        return best if gap[best] < 0.0 else None
+
+    def _unsafe(self, state, result, disc, robot_radius: float) -> str:
+        """Why the solve cannot pass the crossing (empty when it can)."""
+        cfg = self.config
+        x_pred = None if result is None else np.asarray(getattr(result, 'x_pred', None))
+        if result is None or not getattr(result, 'success', False) or x_pred is None:
+            return 'solve failed'
+        stages = min(len(x_pred), len(disc))
+        gap = float(np.min(np.hypot(*(x_pred[:stages, :2] - disc[:stages, :2]).T)
+                           - disc[:stages, 2] - robot_radius))
+        if gap < 0.0:
+            return f'the plan overlaps its predicted disc ({gap:.2f} m)'
+        progress = float(getattr(result, 'progress_m', 0.0))
+        if progress < cfg.yield_min_progress_m:
+            return f'progress collapsed ({progress:.2f} m planned)'
+        return ''
+
+    def _step(self, state, discs, robot_radius: float, limits) -> YieldStep:
+        """Hold where the predicted discs stay clear, else go to the best nearby spot."""
+        cfg = self.config
+        here = np.asarray(state[:2], dtype=float)
+        offsets = cfg.yield_step_m * np.column_stack([np.cos(STEP_DIRECTIONS),
+                                                      np.sin(STEP_DIRECTIONS)])
+        spots = np.vstack([here, body_to_fixed(offsets, state[:3])])
+        if self._target is not None:
+            spots = np.vstack([spots, self._target])
+        score = self._spot_scores(state, spots, discs, robot_radius, limits)
+        if score[0] >= cfg.yield_clearance_m:
+            choice = 0                            # out of the predicted way: wait here
+        elif self._target is not None and score[-1] >= cfg.yield_clearance_m:
+            choice = len(spots) - 1               # keep going to the chosen spot
+        else:
+            choice = int(np.argmax(score))
+        self._target = None if choice == 0 else spots[choice].copy()
+        return YieldStep(self._command_to(state, spots[choice], limits), self.reason,
+                         self._track_id)
+
+    def _spot_scores(self, state, spots, discs, robot_radius: float, limits) -> np.ndarray:
+        """
+        Least predicted gap of the robot disc to the people on its way to each spot and there.
+
+        The robot goes straight to a spot at the speed its direction allows; a spot whose
+        gap to the static points is below ``yield_clearance_m`` scores -inf.
+        """
+        here = np.asarray(state[:2], dtype=float)
+        delta = spots - here
+        distance = np.hypot(delta[:, 0], delta[:, 1])
+        body = self._body_velocity(state, delta, limits)
+        speed = np.maximum(np.hypot(body[:, 0], body[:, 1]) / self.config.yield_gain, 1e-3)
+        t = self._dt * np.arange(discs.shape[1])
+        share = np.minimum(1.0, speed[:, None] * t[None, :]
+                           / np.maximum(distance, 1e-9)[:, None])          # (S, K)
+        path = here + share[..., None] * delta[:, None, :]                  # (S, K, 2)
+        score = np.full(len(spots), np.inf)
+        if len(discs):
+            d = np.hypot(path[:, None, :, 0] - discs[None, ..., 0],
+                         path[:, None, :, 1] - discs[None, ..., 1]) - discs[None, ..., 2]
+            score = d.min(axis=(1, 2)) - robot_radius
+        if len(self._static):
+            walls = np.hypot(*(spots[:, None, :] - self._static[None]).transpose(2, 0, 1))
+            static_gap = walls.min(axis=1) - robot_radius
+            score = np.where(static_gap < self.config.yield_clearance_m, -np.inf,
+                             np.minimum(score, static_gap))
+        return score
+
+    def _body_velocity(self, state, delta, limits) -> np.ndarray:
+        """Body-frame (vx, vy) towards world offsets ``delta`` (S, 2), within the limits."""
+        c, s = math.cos(state[2]), math.sin(state[2])
+        body = self.config.yield_gain * np.column_stack([c * delta[:, 0] + s * delta[:, 1],
+                                                         -s * delta[:, 0] + c * delta[:, 1]])
+        vx_max, vy_max = limits[0], limits[1]
+        reverse = self.config.yield_reverse_mps
+        scale = np.maximum.reduce([np.ones(len(body)),
+                                   np.maximum(body[:, 0], 0.0) / max(vx_max, 1e-9),
+                                   np.maximum(-body[:, 0], 0.0) / max(reverse, 1e-9),
+                                   np.abs(body[:, 1]) / max(vy_max, 1e-9)])
+        return body / scale[:, None]
+
+    def _command_to(self, state, target, limits) -> np.ndarray:
+        """Body-frame velocity towards ``target`` (proportional, within the limits)."""
+        delta = np.asarray(target, dtype=float).reshape(1, 2) - np.asarray(state[:2])
+        return np.r_[self._body_velocity(state, delta, limits)[0], 0.0]
+
+
+def path_ahead(path, position, length_m: float) -> np.ndarray:
+    """Return the part of ``path`` (K, 2+) from its point nearest ``position``, ``length_m`` on."""
+    path = np.asarray(path, dtype=float).reshape(-1, np.shape(path)[-1] if np.size(path) else 2)
+    if len(path) == 0:
+        return np.zeros((0, 2))
+    xy = path[:, :2]
+    arc = arc_lengths(xy)
+    nearest = int(np.argmin(np.hypot(*(xy - np.asarray(position)[:2]).T)))
+    s = np.linspace(arc[nearest], min(arc[-1], arc[nearest] + length_m),
+                    max(2, int(length_m / 0.05)))
+    return points_at_arc_length(xy, s, arc)

@@ -1,0 +1,75 @@
+"""Motion among people: YIELD in closed loop (Navigator + Simulator in process, no DDS)."""
+
+import numpy as np
+
+from a_star_mpc_planner.map_io import ObstacleSpec, occupancy_from_rectangles, World
+from a_star_mpc_planner.mpc_node_config import MPCNodeConfig
+from a_star_mpc_planner.navigator import Navigator, NavState
+from a_star_mpc_planner.people import path_ahead, PeopleMonitor
+from a_star_mpc_planner.simulator import SimConfig, Simulator
+from a_star_mpc_planner.trackers.registry import parameter_groups
+
+PERSON_RADIUS = 0.25
+
+
+def crossing_world(person_speed=0.8, person_x=2.6):
+    """Build a 7 m x 5 m room where a person walks across the robot's line at ``person_x``."""
+    grid = occupancy_from_rectangles((7.0, 5.0), 0.05, [])
+    person = ObstacleSpec(PERSON_RADIUS, np.array([[person_x, 0.4], [person_x, 4.6]]),
+                          person_speed)
+    return World('crossing', grid, (0.8, 2.5, 0.0), (6.0, 2.5, 0.0), [person])
+
+
+def drive(world, node_config, seconds):
+    """Run the navigator on the simulator along a straight path; return what happened."""
+    trackers = {mode: config for mode, (config, _) in parameter_groups().items()}
+    navigator = Navigator(node_config, trackers)
+    navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
+                            world.map.resolution)
+    sim = Simulator(SimConfig(), world=world)
+    path = np.column_stack([np.linspace(world.start[0], world.goal[0], 60),
+                            np.full(60, world.start[1])])
+    navigator.on_goal(0.0, *world.goal, frame_id='map')
+    states, reasons, person_gap = [], [], np.inf
+    while sim.time_s < seconds:
+        now = sim.time_s
+        navigator.on_odom(now, sim.odometry(), 'map', 'base_link')
+        navigator.on_obstacles(now, sim.scan().hits_xy, 'map')
+        navigator.on_path(now, path, 'map')
+        out = navigator.cycle(now)
+        states.append(out.state)
+        if out.state is NavState.YIELDING:
+            reasons.append(out.diagnostics['yield_reason'])
+            assert out.diagnostics['yielding'] == 'true' and out.diagnostics['yield_track']
+        if out.state is NavState.GOAL_REACHED:
+            break
+        sim.set_command(*out.command)
+        sim.step(0.1)
+        person_gap = min([person_gap] + [g for g, what in sim.clearances()
+                                         if what == 'obstacle 0'])
+    return states, reasons, sim, person_gap
+
+
+def test_robot_yields_to_a_crossing_person_and_reaches_the_goal():
+    states, reasons, sim, gap = drive(crossing_world(), MPCNodeConfig(), 30.0)
+    assert NavState.YIELDING in states, 'never yielded'
+    assert states[-1] is NavState.GOAL_REACHED
+    assert not sim.collisions and gap >= 0.05
+    assert 'moving obstacle' in reasons[0]
+
+
+def test_path_ahead_starts_at_the_nearest_point():
+    path = np.column_stack([np.linspace(0.0, 10.0, 11), np.zeros(11)])
+    ahead = path_ahead(path, (3.2, 0.5), 2.0)
+    assert np.allclose(ahead[0], [3.0, 0.0]) and np.allclose(ahead[-1], [5.0, 0.0])
+    assert len(path_ahead(np.zeros((0, 2)), (0.0, 0.0), 1.0)) == 0
+
+
+def test_monitor_off_passes_every_point_through():
+    monitor = PeopleMonitor(MPCNodeConfig(predict_moving_obstacles=False))
+    points = np.array([[1.0, 1.0], [1.1, 1.0], [1.2, 1.0]])
+    for k in range(10):
+        assert monitor.on_points('scan', 0.1 * k, points + [0.08 * k, 0.0],
+                                 (0.0, 0.0)).shape == (3, 2)
+    ids, discs = monitor.predictions(1.0, 5, 0.1)
+    assert ids == [] and discs.shape == (0, 6, 3)
