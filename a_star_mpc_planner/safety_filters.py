@@ -12,20 +12,22 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .trackers.lag_model import clamp_planar_velocity
+
 
 def clamp_command(command: Sequence[float], vx_max: float, vy_max: float, omega_max: float,
-                  vx_min: float = 0.0) -> Tuple[np.ndarray, bool]:
+                  vx_min: float = 0.0, shape: str = 'box') -> Tuple[np.ndarray, bool]:
     """
     Clip ``(vx, vy, wz)`` to the limits; zero it if anything is non-finite.
 
+    ``shape`` 'ellipse' also scales (vx, vy) onto (vx/vx_max)^2 + (vy/vy_max)^2 <= 1.
     Returns the safe command and whether it differs from the input.
     """
     cmd = np.asarray(command, dtype=float).reshape(3)
     if not np.isfinite(cmd).all():
         return np.zeros(3), True
-    lo = np.array([vx_min, -vy_max, -omega_max])
-    hi = np.array([vx_max, vy_max, omega_max])
-    safe = np.clip(cmd, lo, hi)
+    vx, vy = clamp_planar_velocity(cmd[0], cmd[1], vx_max, vy_max, shape, vx_min)
+    safe = np.array([vx, vy, min(max(cmd[2], -omega_max), omega_max)])
     return safe, bool(np.any(safe != cmd))
 
 

@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 from .config_fields import param
 from .geometry import arc_lengths, points_at_arc_length
 from .map_io import ObstacleSpec, OccupancyMap, World
-from .trackers.lag_model import lag_factor
+from .trackers.lag_model import clamp_planar_velocity, lag_factor, VELOCITY_LIMITS
 
 
 @dataclass
@@ -43,6 +43,12 @@ class SimConfig:
                               min=1e-4, max=0.05)
     robot_radius: float = param(0.20, 'Radius of the robot disc for collision checks [m]',
                                 min=0.01, max=2.0)
+    velocity_limits: str = param('none', 'the base\'s (vx, vy) command clamp: none, box or '
+                                 'ellipse (vx/vx_max)^2 + (vy/vy_max)^2 <= 1',
+                                 choices=('none',) + VELOCITY_LIMITS)
+    vx_max: float = param(0.45, 'forward speed limit of the clamp [m/s] (no reversing '
+                          'beyond it either)', min=0.0, max=5.0)
+    vy_max: float = param(0.20, 'lateral speed limit of the clamp [m/s]', min=0.0, max=5.0)
     odom_noise_xy: float = param(0.0, 'Std dev of the Gaussian noise on odometry x, y [m]',
                                  min=0.0, max=1.0)
     odom_noise_yaw: float = param(0.0, 'Std dev of the Gaussian noise on odometry yaw [rad]',
@@ -167,6 +173,10 @@ class Simulator:
         if not np.all(np.isfinite(cmd)):
             self.command = np.zeros(3)
             return False
+        cfg = self.config
+        if cfg.velocity_limits != 'none':            # the base's own limit (box or ellipse)
+            cmd[:2] = clamp_planar_velocity(cmd[0], cmd[1], cfg.vx_max, cfg.vy_max,
+                                            cfg.velocity_limits, -cfg.vx_max)
         self.command = cmd
         return True
 

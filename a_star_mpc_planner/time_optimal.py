@@ -9,13 +9,17 @@ time-optimality certificate for the closed-loop runs (``T_closed_loop / T*``)::
     s.t. x_0 = start state [px, py, yaw, vx, vy, wz]
          x_{k+1} = f(x_k, u_k; h)                     spec §2 lag model (trackers.lag_model)
          0 <= vx_cmd <= vx_max, |vy_cmd| <= vy_max, |wz_cmd| <= omega_max
+         vx_cmd^2 + vy_cmd^2 <= max_speed^2           T*_face (max_speed = vx_max), optional
+         (vx_cmd/vx_max)^2 + (vy_cmd/vy_max)^2 <= 1   velocity_limits = ellipse, optional
          |p_k - r(s_k)| <= corridor, k >= 1           lateral deviation in a small corridor
          0 <= s_k <= s_{k+1} <= L                      progress along the path, monotone
          |p_N - r(L)| <= goal_tolerance               arrive (speed free at arrival)
 
 ``r(s)`` is the path by arc length (a cubic B-spline through points resampled every
 ``resample_m``). The robot may crab (vy) and turn freely within the limits, so T* is the
-time of the best manoeuvre the model allows, not of one that faces the path. The problem
+time of the best manoeuvre the model allows, not of one that faces the path (T*_box).
+With ``max_speed = vx_max`` crabbing buys no speed: T*_face, the certificate of a robot
+that walks facing where it goes. The problem
 is non-convex (the yaw decides which body velocities are usable): it is solved from four
 initial guesses and the fastest local optimum is kept, so T* is the best time *found*
 (an upper bound on the true minimum; a ratio T / T* can only be flattered by a miss).
@@ -34,7 +38,7 @@ import numpy as np
 
 from .config_fields import param
 from .geometry import arc_lengths, distance_to_polyline, points_at_arc_length
-from .trackers.lag_model import lag_factor, lag_step
+from .trackers.lag_model import lag_factor, lag_step, VELOCITY_LIMITS
 
 
 @dataclass
@@ -46,6 +50,10 @@ class TimeOptimalConfig:
     omega_max: float = param(1.0, 'max yaw rate [rad/s]', min=0.0, max=10.0)
     tau_v: float = param(0.15, 'translational lag time constant [s]', min=1e-3, max=5.0)
     tau_w: float = param(0.10, 'rotational lag time constant [s]', min=1e-3, max=5.0)
+    velocity_limits: str = param('box', 'shape of the (vx, vy) limit: box or ellipse',
+                                 choices=VELOCITY_LIMITS)
+    max_speed: float = param(0.0, 'cap on the command speed norm [m/s]; 0 = none (box); '
+                             'vx_max = T*_face', min=0.0, max=5.0)
     corridor_m: float = param(0.05, 'allowed distance from the path [m]', min=1e-3, max=2.0)
     goal_tolerance_m: float = param(0.0, 'arrival radius round the path end [m] (0: exact)',
                                     min=0.0, max=2.0)
@@ -59,8 +67,8 @@ class TimeOptimalConfig:
     @classmethod
     def from_tracker(cls, tracker_config, **overrides) -> 'TimeOptimalConfig':
         """Take the limits and lag constants of a tracker config (``TrackerConfig``)."""
-        values = {name: getattr(tracker_config, name)
-                  for name in ('vx_max', 'vy_max', 'omega_max', 'tau_v', 'tau_w')}
+        values = {name: getattr(tracker_config, name) for name in (
+            'vx_max', 'vy_max', 'omega_max', 'tau_v', 'tau_w', 'velocity_limits')}
         values.update(overrides)
         return cls(**values)
 
@@ -109,7 +117,7 @@ def _rollout_guess(cfg, x_start, ref, s_grid, heading, h, n, crab_angle):
     the heading (yaw = path heading - crab_angle), steering back onto the path.
     """
     lag_v, lag_w = lag_factor(h, cfg.tau_v), lag_factor(h, cfg.tau_w)
-    speed = 0.9 * (math.hypot(cfg.vx_max, cfg.vy_max) if crab_angle else cfg.vx_max)
+    speed = 0.9 * _top_speed(cfg, crab_angle)
     length = float(s_grid[-1])
     x = np.array(x_start, dtype=float)
     states, controls, s_nodes = [x.copy()], [], [0.0]
@@ -136,6 +144,12 @@ def _rollout_guess(cfg, x_start, ref, s_grid, heading, h, n, crab_angle):
         controls.append(u)
         s_nodes.append(s_now)
     return np.array(states), np.array(controls), np.array(s_nodes)
+
+
+def _top_speed(cfg, crab_angle: float) -> float:
+    """Return the speed the limits allow crabbing (any ``crab_angle``) or facing the path."""
+    speed = math.hypot(cfg.vx_max, cfg.vy_max) if crab_angle else cfg.vx_max
+    return min(speed, cfg.max_speed) if cfg.max_speed > 0.0 else speed
 
 
 def _path_guess(x_start, ref, s_grid, heading, t_guess, n):
@@ -207,6 +221,10 @@ def solve_time_optimal(path, start_state: Optional[Sequence[float]] = None,
     opti.subject_to(opti.bounded(0.0, U[0, :], cfg.vx_max))
     opti.subject_to(opti.bounded(-cfg.vy_max, U[1, :], cfg.vy_max))
     opti.subject_to(opti.bounded(-cfg.omega_max, U[2, :], cfg.omega_max))
+    if cfg.max_speed > 0.0:
+        opti.subject_to(U[0, :] ** 2 + U[1, :] ** 2 <= cfg.max_speed ** 2)
+    if cfg.velocity_limits == 'ellipse' and cfg.vx_max > 0.0 and cfg.vy_max > 0.0:
+        opti.subject_to((U[0, :] / cfg.vx_max) ** 2 + (U[1, :] / cfg.vy_max) ** 2 <= 1.0)
     opti.subject_to(opti.bounded(0.0, S, length))
     opti.subject_to(S[1:] >= S[:-1])
     for k in range(1, n + 1):
@@ -248,7 +266,7 @@ def _solve_from_guess(opti, variables, cfg, x_start, ref, s_grid, heading, t_gue
     """
     T, X, U, S = variables
     n = U.shape[1]
-    speed = 0.9 * (math.hypot(cfg.vx_max, cfg.vy_max) if crab_angle else cfg.vx_max)
+    speed = 0.9 * _top_speed(cfg, crab_angle)
     t_guess = 1.1 * float(s_grid[-1]) / max(speed, 1e-3) + cfg.tau_v + 0.3
     if kind == 'rollout':
         states, controls, s_nodes = _rollout_guess(cfg, x_start, ref, s_grid, heading,

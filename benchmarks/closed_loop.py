@@ -64,8 +64,9 @@ def certificate(world, costmap_cfg, goal_tolerance, tracker_cfg):
     """
     T* along the A* path planned knowing every non-moving obstacle from the start.
 
-    Returns (T* result, T* result without lateral velocity, the plan): the second is the
-    best time for a robot that never crabs, to show how much of T* comes from crabbing.
+    Returns (T*_box, T*_face, the plan): T*_box under the body-frame limits as they are,
+    T*_face with the speed norm capped at vx_max, so that crabbing buys no time (the
+    certificate of a robot that walks facing where it goes).
     """
     base = Costmap.from_occupancy(world.map.data, world.map.resolution, world.map.origin_xy,
                                   costmap_cfg)
@@ -76,7 +77,7 @@ def certificate(world, costmap_cfg, goal_tolerance, tracker_cfg):
     cfg = TimeOptimalConfig.from_tracker(tracker_cfg, goal_tolerance_m=goal_tolerance)
     start = [world.start[0], world.start[1], world.start[2], 0.0, 0.0, 0.0]
     facing = TimeOptimalConfig.from_tracker(tracker_cfg, goal_tolerance_m=goal_tolerance,
-                                            vy_max=0.0)
+                                            max_speed=tracker_cfg.vx_max)
     return (solve_time_optimal(plan.path, start_state=start, config=cfg),
             solve_time_optimal(plan.path, start_state=start, config=facing), plan)
 
@@ -94,7 +95,9 @@ def without_people(world):
 
 def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
     """One closed-loop run; returns its figures and trajectory."""
-    navigator = Navigator(dataclasses.replace(node_cfg, mpc_mode=mode), tracker_cfgs)
+    # the simulator waits for each solve: the delay to compensate is the odometry's age only
+    navigator = Navigator(dataclasses.replace(node_cfg, mpc_mode=mode,
+                                              delay_includes_solve_time=False), tracker_cfgs)
     navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
                             world.map.resolution)
     sim = Simulator(sim_cfg, world=world)
@@ -114,7 +117,8 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
     while sim.time_s < timeout_s:
         now = sim.time_s
         odometry = sim.odometry()
-        navigator.on_odom(now, odometry, 'map', 'base_link')
+        navigator.on_odom(now, odometry, 'map', 'base_link',        # stamped when measured
+                          stamp=now - sim_cfg.odom_latency_s)
         replanner.on_pose(odometry[:2])
         if now - last_scan >= lidar_period - 1e-9:
             hits, last_scan = sim.scan().hits_xy, now
@@ -208,8 +212,8 @@ def main(argv=None):
         t_face = (cert_facing.t_star if cert_facing is not None and cert_facing.success
                   else float('nan'))
         if plan is not None:
-            print(f'{name}: A* path {plan.length_m:.2f} m, T* = {t_star:.2f} s, without '
-                  f'crabbing {t_face:.2f} s ({time.perf_counter() - t0:.1f} s to solve)',
+            print(f'{name}: A* path {plan.length_m:.2f} m, T*_box = {t_star:.2f} s, T*_face '
+                  f'{t_face:.2f} s ({time.perf_counter() - t0:.1f} s to solve)',
                   flush=True)
         else:
             print(f'{name}:', flush=True)
@@ -225,7 +229,7 @@ def main(argv=None):
             row['t_no_people_s'] = alone['time_to_goal_s'] if has_people else float('nan')
             row['t_star_s'] = t_star
             row['t_over_t_star'] = row['time_to_goal_s'] / t_star
-            row['t_star_no_crab_s'] = t_face
+            row['t_star_face_s'] = t_face
             row['wall_s'] = time.perf_counter() - t0
             rows.append(row)
             print(f'  {mode:<10} prediction {prediction:<3} T = {row["time_to_goal_s"]:.2f} s  '
@@ -257,15 +261,16 @@ def apply_override(configs, item, parser):
 def print_table(rows):
     """Print the per-run table, the mode comparison and the in-run solve-time baseline."""
     head = (f'{"world":<19}{"mode":<11}{"goal":>5}{"T [s]":>8}{"T* [s]":>8}{"T/T*":>7}'
-            f'{"T/T*nc":>7}{"e_c rms":>9}{"e_c max":>9}{"min clr":>9}{"coll":>5}{"p50 ms":>8}'
+            f'{"T/T*f":>7}{"e_c rms":>9}{"e_c max":>9}{"min clr":>9}{"coll":>5}{"p50 ms":>8}'
             f'{"p95 ms":>8}{"fail":>6}{"crab°":>7}')
     print('\n' + head + '\n' + '-' * len(head))
-    print('(T/T*nc: against T* for a robot that never crabs, vy_max = 0; crab°: mean angle '
-          'between heading and direction of travel while moving)')
+    print('(T*: T*_box, the body-frame limits as they are; T/T*f: against T*_face, the speed '
+          'norm capped at vx_max; crab°: mean angle between heading and direction of travel '
+          'while moving)')
     for r in rows:
         print(f'{r["world"]:<19}{r["mode"]:<11}{"yes" if r["reached"] else "NO":>5}'
               f'{r["time_to_goal_s"]:>8.2f}{r["t_star_s"]:>8.2f}{r["t_over_t_star"]:>7.3f}'
-              f'{r["time_to_goal_s"] / r["t_star_no_crab_s"]:>7.3f}'
+              f'{r["time_to_goal_s"] / r["t_star_face_s"]:>7.3f}'
               f'{r["contour_rms_m"]:>9.3f}{r["contour_max_m"]:>9.3f}'
               f'{r["min_clearance_m"]:>9.3f}{r["collisions"]:>5d}{r["solve_ms_p50"]:>8.1f}'
               f'{r["solve_ms_p95"]:>8.1f}{r["solve_failures"]:>6d}{r["crab_mean_deg"]:>7.1f}')

@@ -20,6 +20,10 @@
     yield_step_m: 0.5
     yield_gain: 1.5
     yield_reverse_mps: 0.15
+    # odometry delay compensation (odom_delay.py): the state predicted to when the command acts
+    compensate_odom_delay: true
+    delay_includes_solve_time: true
+    max_compensated_delay_s: 0.3
     # trackers, shared (mpc_*): horizon, actuator lag (spec section 2) and velocity limits
     mpc_N: 50
     mpc_dt: 0.1
@@ -28,6 +32,7 @@
     mpc_vx_max: 0.45
     mpc_vy_max: 0.2
     mpc_omega_max: 1.0
+    mpc_velocity_limits: box
     # trackers, shared: effort and smoothness weights
     mpc_R_vx: 0.5
     mpc_R_vy: 2.0
@@ -57,7 +62,7 @@
     mpcc_q_progress: 2.0
     mpcc_q_progress_terminal: 60.0
     mpcc_q_progress_stage: 20.0
-    mpcc_Q_yaw_align: 5.0
+    mpcc_Q_yaw_align: 40.0
     mpcc_Q_goal_yaw: 40.0
     mpcc_R_vtheta: 0.1
     # MPCC: local path fit (degree, window, near-end weighting, shorter window at sharp turns)
@@ -151,6 +156,9 @@
     physics_dt: 0.002
     robot_radius: 0.2
     # odometry imperfections (all off by default), reproducible from seed
+    velocity_limits: none
+    vx_max: 0.45
+    vy_max: 0.2
     odom_noise_xy: 0.0
     odom_noise_yaw: 0.0
     odom_noise_twist: 0.0

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..config_fields import param, param_specs
 from ..geometry import wrap_angle
-from .lag_model import lag_factor, lag_step
+from .lag_model import lag_factor, lag_step, VELOCITY_LIMITS
 from .obstacles import (moving_obstacle_cost, obstacle_cost, pack_obstacle_slots,
                         select_obstacles)
 from .ocp import OcpDefinition, OcpInstance, OcpSolution, ParamLayout, shift_trajectory
@@ -46,6 +46,8 @@ class TrackerConfig:
     vy_max: float = param(0.20, 'max lateral body velocity [m/s] (holonomic crab-walk)',
                           min=0.0, max=5.0)
     omega_max: float = param(1.0, 'max yaw rate [rad/s]', min=0.0, max=10.0)
+    velocity_limits: str = param('box', 'shape of the (vx, vy) command limit: box, or ellipse '
+                                 '(vx/vx_max)^2 + (vy/vy_max)^2 <= 1', choices=VELOCITY_LIMITS)
     R_vx: float = param(0.5, 'effort weight on the forward velocity command', min=0.0,
                         max=1e4)
     R_vy: float = param(2.0, 'effort weight on the lateral velocity command', min=0.0,
@@ -98,7 +100,7 @@ def structural_key(config, structural_fields: Sequence[str]) -> Tuple:
 
 
 # Shared structural fields: change the NLP's size or the solver's fixed options.
-SHARED_STRUCTURAL_FIELDS = ('N', 'dt', 'tau_v', 'tau_w', 'max_obs_constraints',
+SHARED_STRUCTURAL_FIELDS = ('N', 'dt', 'tau_v', 'tau_w', 'velocity_limits', 'max_obs_constraints',
                             'max_moving_obstacles', 'max_iter', 'tol', 'acceptable_tol',
                             'acceptable_iter', 'max_cpu_time', 'backend', 'jit')
 
@@ -357,6 +359,7 @@ class TrackerBase:
         layout.add('R_jerk', 1, per_stage=True)             # 0 at k = 0: no u_{-1}
         layout.add('obs', config.max_obs_constraints, 2)
         layout.add('moving', config.max_moving_obstacles, 3, per_stage=True)   # disc at t_k
+        layout.add('inv_v', 2)                  # 1 / vx_max, 1 / vy_max (ellipse limit)
         cls._add_params(layout, config)
         p, P = layout.build()                   # P: named views of the stage parameters
         x, u = ca.SX.sym('x', nx), ca.SX.sym('u', nu)
@@ -382,7 +385,11 @@ class TrackerBase:
         x_next = ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),  # spec section 2
                             *cls._extra_dynamics(x, u, dt),
                             u)                                   # previous control
-        return OcpDefinition.from_terms(x, u, p, x_next, stage, terminal, N, dt), layout
+        ellipse = None
+        if config.velocity_limits == 'ellipse':               # (vx/vx_max)^2 + (vy/vy_max)^2
+            ellipse = ((u[0] * P['inv_v'][0]) ** 2 + (u[1] * P['inv_v'][1]) ** 2, -np.inf, 1.0)
+        return OcpDefinition.from_terms(x, u, p, x_next, stage, terminal, N, dt,
+                                        ellipse), layout
 
     # -- one solve ---------------------------------------------------------------------
     def _solve(self, inputs: SolveInputs, start: float):
@@ -417,7 +424,8 @@ class TrackerBase:
                   'W_obs': cfg.W_obs_sigmoid, 'alpha': cfg.obs_alpha, 'r': cfg.obs_r,
                   'yaw_goal': inputs.goal_yaw, 'w_goal': inputs.goal_yaw_weight,
                   'goal_blend': self._goal_blend(inputs), 'obs': inputs.obstacles,
-                  'moving': inputs.moving}
+                  'moving': inputs.moving,
+                  'inv_v': [1.0 / max(self._limits[name], 1e-6) for name in ('vx_max', 'vy_max')]}
         values.update(self._tracker_param_values(inputs))
         return values
 

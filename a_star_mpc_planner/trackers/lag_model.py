@@ -26,3 +26,58 @@ def lag_step(x, u, lag_v: float, lag_w: float, dt: float):
             py + (vx_n * s + vy_n * c) * dt,
             yaw + wz_n * dt,
             vx_n, vy_n, wz_n]
+
+
+# The shapes of the body-frame velocity limit: box |vx| <= vx_max, |vy| <= vy_max, or
+# ellipse (vx / vx_max)^2 + (vy / vy_max)^2 <= 1 (a legged or mecanum base).
+VELOCITY_LIMITS = ('box', 'ellipse')
+
+
+def ellipse_ratio(vx, vy, vx_max: float, vy_max: float):
+    """(vx / vx_max)^2 + (vy / vy_max)^2, with a zero limit counting only a zero velocity."""
+    def term(v, v_max):
+        return (v / v_max) ** 2 if v_max > 0.0 else (0.0 if v == 0.0 else math.inf)
+    return term(vx, vx_max) + term(vy, vy_max)
+
+
+def clamp_planar_velocity(vx: float, vy: float, vx_max: float, vy_max: float,
+                          shape: str = 'box', vx_min: float = 0.0):
+    """
+    Return (vx, vy) inside the limit ``shape``: the box clipped, or the ellipse scaled.
+
+    The ellipse scales the velocity radially onto its edge (the direction is kept); a
+    negative vx (down to ``vx_min``) uses ``-vx_min`` as the semi-axis.
+    """
+    if shape == 'ellipse':
+        vy = vy if vy_max > 0.0 else 0.0           # a zero semi-axis: that velocity is 0
+        ratio = ellipse_ratio(vx, vy, -vx_min if vx < 0.0 else vx_max, vy_max)
+        if ratio > 1.0:
+            scale = 1.0 / math.sqrt(ratio) if math.isfinite(ratio) else 0.0
+            vx, vy = vx * scale, vy * scale
+    return min(max(vx, vx_min), vx_max), min(max(vy, -vy_max), vy_max)
+
+
+def lag_rollout(state, command_times, commands, t_from: float, t_to: float, tau_v: float,
+                tau_w: float, max_step_s: float = 0.005):
+    """
+    Predict ``state`` [px, py, yaw, vx, vy, wz] measured at ``t_from`` forward to ``t_to``.
+
+    The commands (K, 3) take effect at ``command_times`` (K,, increasing); before the first
+    one the first applies. Steps of at most ``max_step_s`` through :func:`lag_step`.
+    Returns the state at ``t_to`` (a copy of ``state`` when ``t_to <= t_from``).
+    """
+    x = [float(v) for v in state]
+    times = list(command_times)
+    t = float(t_from)
+    if not times or t_to <= t:
+        return x
+    edges = sorted({t, float(t_to)} | {c for c in times if t < c < t_to})
+    for start, end in zip(edges[:-1], edges[1:]):
+        index = max(0, sum(1 for c in times if c <= start + 1e-12) - 1)
+        u = [float(v) for v in commands[index]]
+        n = max(1, int(math.ceil((end - start) / max_step_s - 1e-9)))
+        h = (end - start) / n
+        lag_v, lag_w = lag_factor(h, tau_v), lag_factor(h, tau_w)
+        for _ in range(n):
+            x = [float(v) for v in lag_step(x, u, lag_v, lag_w, h)]
+    return x

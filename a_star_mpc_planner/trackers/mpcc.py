@@ -36,7 +36,8 @@ class MPCCConfig(TrackerConfig):
     q_progress_stage: float = param(
         20.0, 'extension: reward on every stage theta_k (x dt), rewards arriving sooner',
         min=0.0, max=1e5)
-    Q_yaw_align: float = param(5.0, 'face-the-path-tangent weight Q_psi', min=0.0, max=1e5)
+    Q_yaw_align: float = param(40.0, 'face-the-path-tangent weight Q_psi (spec value; walk '
+                               'facing where you go)', min=0.0, max=1e5)
     Q_goal_yaw: float = param(40.0, 'max terminal goal-heading weight (node ramps it in)',
                               min=0.0, max=1e5)
     R_vtheta: float = param(0.1, 'effort weight on v_theta', min=0.0, max=1e4)

@@ -9,6 +9,7 @@ instances; :mod:`.stagewise_nlp` is the casadi one (Fatrop or IPOPT)::
     min   sum_{k<N} stage_cost(x_k, u_k, p_k) + terminal_cost(x_N, p_N)
     s.t.  x_0 = x0,  x_{k+1} = dynamics(x_k, u_k),
           lbx_k <= x_k <= ubx_k (k <= N),  lbu_k <= u_k <= ubu_k (k < N)
+          lbh <= h(x_k, u_k, p_k) <= ubh (k < N; optional, e.g. an elliptic velocity limit)
 
 Every stage has the same parameter layout (:class:`ParamLayout`, n_p entries); what
 varies along the horizon (a tracking reference, a weight that is zero at k = 0) is a
@@ -18,7 +19,7 @@ be reported (:meth:`OcpDefinition.cost_terms`).
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Dict, List, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import casadi as ca
 import numpy as np
@@ -81,20 +82,38 @@ class OcpDefinition:
     terminal_terms: ca.Function   # (x, p_N) -> the terminal's named terms
     stage_term_names: Tuple[str, ...]
     terminal_term_names: Tuple[str, ...]
+    stage_constraint: Optional[ca.Function] = None   # (x, u, p_k) -> h (n_h,), k < N
+    constraint_bounds: Tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))  # lbh, ubh
+
+    @property
+    def n_h(self) -> int:
+        """Return the number of stage inequalities h (0: none)."""
+        return 0 if self.stage_constraint is None else int(self.stage_constraint.size1_out(0))
 
     @classmethod
     def from_terms(cls, x, u, p, x_next, stage_terms: Dict[str, ca.SX],
-                   terminal_terms: Dict[str, ca.SX], N: int, dt: float) -> 'OcpDefinition':
-        """Build the Functions from SX symbols and named cost terms (the costs are the sums)."""
+                   terminal_terms: Dict[str, ca.SX], N: int, dt: float,
+                   constraint=None) -> 'OcpDefinition':
+        """
+        Build the Functions from SX symbols and named cost terms (the costs are the sums).
+
+        ``constraint``: optional ``(h, lbh, ubh)``, an SX vector of x, u, p and its bounds.
+        """
         def function(name, args, terms):
             return ca.Function(name, args, [ca.vertcat(*terms.values())])
+        extra = {}
+        if constraint is not None:
+            h, lower, upper = constraint
+            extra = {'stage_constraint': ca.Function('h', [x, u, p], [h]),
+                     'constraint_bounds': (np.asarray(lower, dtype=float).reshape(-1),
+                                           np.asarray(upper, dtype=float).reshape(-1))}
         return cls(x.shape[0], u.shape[0], N, dt, p.shape[0],
                    ca.Function('f', [x, u], [x_next]),
                    ca.Function('stage', [x, u, p], [sum(stage_terms.values())]),
                    ca.Function('terminal', [x, p], [sum(terminal_terms.values())]),
                    function('stage_terms', [x, u, p], stage_terms),
                    function('terminal_terms', [x, p], terminal_terms),
-                   tuple(stage_terms), tuple(terminal_terms))
+                   tuple(stage_terms), tuple(terminal_terms), **extra)
 
     @cached_property
     def _stage_terms_map(self) -> ca.Function:

@@ -40,8 +40,11 @@ def horizon_nlp(ocp: OcpDefinition, sym) -> dict:
     Pose the whole horizon as an nlpsol problem, with ``sym`` (ca.SX or ca.MX) variables.
 
     w = [x0, u0, ..., xN]; p = [x0 (the initial state), p_0, ..., p_N];
-    g = [x0 - x0_param, x1 - f(x0, u0), ..., xN - f(x_{N-1}, u_{N-1})] (all equalities).
-    With MX the graph is N calls of the stage Functions (small generated C code).
+    g = [x0 - x0_param, x1 - f(x0, u0), h(x0, u0, p_0), x2 - f(x1, u1), h(x1, u1, p_1), ...]:
+    the gaps are equalities; the optional stage inequalities h of stage k follow its gap
+    (the order Fatrop's structure detection accepts; flagged in 'equality'). With MX the graph
+    is N calls of the stage Functions (small generated C code). Also returns the bounds
+    'lbg', 'ubg' and the 'equality' flags of g.
     """
     N, nx, nu = ocp.N, ocp.nx, ocp.nu
     X = [sym.sym(f'x{k}', nx) for k in range(N + 1)]
@@ -49,14 +52,25 @@ def horizon_nlp(ocp: OcpDefinition, sym) -> dict:
     x0, P = sym.sym('x0', nx), sym.sym('p', ocp.n_p, N + 1)
     cost = ocp.terminal_cost(X[N], P[:, N])
     gaps = [X[0] - x0]
+    lower, upper, equality = [np.zeros(nx)], [np.zeros(nx)], [True] * nx
+    lbh, ubh = ocp.constraint_bounds
     w = []
     for k in range(N):
         cost += ocp.stage_cost(X[k], U[k], P[:, k])
         gaps.append(X[k + 1] - ocp.dynamics(X[k], U[k]))
+        lower.append(np.zeros(nx))
+        upper.append(np.zeros(nx))
+        equality += [True] * nx
+        if ocp.n_h:
+            gaps.append(ocp.stage_constraint(X[k], U[k], P[:, k]))
+            lower.append(lbh)
+            upper.append(ubh)
+            equality += [False] * ocp.n_h
         w += [X[k], U[k]]
     w.append(X[N])
     return {'x': ca.vertcat(*w), 'p': ca.vertcat(x0, ca.vec(P)), 'f': cost,
-            'g': ca.vertcat(*gaps)}
+            'g': ca.vertcat(*gaps), 'lbg': np.concatenate(lower),
+            'ubg': np.concatenate(upper), 'equality': equality}
 
 
 class StagewiseNlp:
@@ -71,8 +85,11 @@ class StagewiseNlp:
     """
 
     def __init__(self, ocp: OcpDefinition, config, name: str, compiled=False):
-        self.nx, self.nu, self.N = ocp.nx, ocp.nu, ocp.N
+        self.nx, self.nu, self.N, self.n_h = ocp.nx, ocp.nu, ocp.N, ocp.n_h
         nlp = horizon_nlp(ocp, ca.MX if compiled else ca.SX)
+        self._lbg, self._ubg = nlp.pop('lbg'), nlp.pop('ubg')
+        self._equality = nlp.pop('equality')
+        self._gaps = np.array(self._equality, dtype=bool)
         self.nw = nlp['x'].shape[0]
         self.ng = nlp['g'].shape[0]
         self.backend = config.backend
@@ -105,7 +122,7 @@ class StagewiseNlp:
     def _solver_specs(self, config, name: str, expand: bool) -> dict:
         """{'cold': (solver name, options), 'warm': (...)} for ``config.backend``."""
         if config.backend == 'fatrop':
-            opts = {'structure_detection': 'auto', 'equality': [True] * self.ng,
+            opts = {'structure_detection': 'auto', 'equality': self._equality,
                     'expand': expand, 'print_time': False, 'debug': False,
                     'fatrop': {'print_level': 0, 'max_iter': config.max_iter,
                                'tol': config.tol, 'tol_acceptable': config.acceptable_tol,
@@ -148,9 +165,9 @@ class StagewiseNlp:
         w0 = np.clip(self._pack(problem.x_guess, problem.u_guess), lbw, ubw)
         p = np.concatenate([problem.x0, problem.params.reshape(-1)])
         solver = self._solvers['warm' if warm is not None else 'cold']
-        args = {'x0': w0, 'p': p, 'lbx': lbw, 'ubx': ubw, 'lbg': 0.0, 'ubg': 0.0}
+        args = {'x0': w0, 'p': p, 'lbx': lbw, 'ubx': ubw, 'lbg': self._lbg, 'ubg': self._ubg}
         if warm is not None and self.backend == 'ipopt':
-            args['lam_g0'] = shift_stagewise(warm.duals[0], (self.nx,))
+            args['lam_g0'] = shift_stagewise(warm.duals[0], (self.nx, self.n_h))
             args['lam_x0'] = shift_stagewise(warm.duals[1], (self.nx, self.nu))
         try:
             sol = solver(**args)
@@ -166,7 +183,11 @@ class StagewiseNlp:
         else:
             # Fatrop returns 1 both for early accept (acceptable_iter) and for max_iter.
             code, iters = stats.get('return_status'), int(stats.get('iter_count', 0))
-            gap = float(np.max(np.abs(np.asarray(sol['g'])))) if self.ng else 0.0
+            g = np.asarray(sol['g'], dtype=float).ravel()
+            gap = float(np.max(np.abs(g[self._gaps]), initial=0.0))
+            if not self._gaps.all():           # the inequalities, within a small tolerance
+                gap = max(gap, float(np.max(np.maximum(self._lbg - g, g - self._ubg)[
+                    ~self._gaps], initial=0.0)))
             ok = code == 0 or (code == 1 and iters <= self.max_iter and gap < 1e-4)
             status = {0: 'fatrop: solved', 1: 'fatrop: acceptable' if ok else
                       'fatrop: max_iter'}.get(code, f'fatrop: return {code}')
