@@ -10,14 +10,15 @@ import math
 from typing import Dict, List
 
 from .config_fields import param, param_specs
+from .odom_delay import DelayConfig
 from .people import PeopleConfig
 from .trackers import registry
 from .trackers.registry import MODES
 
 
 @dataclass
-class MPCNodeConfig(PeopleConfig):
-    """Parameters of mpc_node itself (the field name is the ROS name; people.py's first)."""
+class MPCNodeConfig(DelayConfig, PeopleConfig):
+    """Parameters of mpc_node itself (the field name is the ROS name; the bases' first)."""
 
     mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '
                           'tracking = reference-tracking MPC (fall-back)', choices=MODES)

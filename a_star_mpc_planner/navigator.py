@@ -27,6 +27,7 @@ import numpy as np
 from .frames import body_to_fixed
 from .geometry import wrap_angle
 from .mpc_node_config import MPCNodeConfig
+from .odom_delay import DelayCompensator
 from .people import PeopleMonitor
 from .safety_filters import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
 from .tracker_bank import default_tracker_factories, TrackerBank
@@ -82,6 +83,7 @@ class _Odom:
     state: np.ndarray                         # [px, py, yaw, vx, vy, wz]
     frame_id: str
     child_frame_id: str
+    stamp: float = math.nan                   # when the state was measured (same clock)
 
 
 @dataclass
@@ -122,6 +124,7 @@ class Navigator:
         self._solve_times = SolveTimes(config.diagnostics_window)
         self._mode = config.mpc_mode
         self._people = PeopleMonitor(config)    # moving-obstacle prediction and YIELD
+        self._delay = DelayCompensator(config)  # odometry delay compensation
         # inputs (guarded by _lock)
         self._odom: Optional[_Odom] = None
         self._odom_invalid = False
@@ -174,7 +177,7 @@ class Navigator:
 
     def _apply_config(self) -> None:
         cfg = self._config
-        self._people.config = cfg
+        self._people.config = self._delay.config = cfg
         self._soft_hold.decay, self._soft_hold.max_cycles = (cfg.soft_hold_decay,
                                                              cfg.soft_hold_cycles)
         if cfg.diagnostics_window != self._solve_times.window:
@@ -193,8 +196,12 @@ class Navigator:
 
     # ------------------------------------------------------------------ inputs
     def on_odom(self, now: float, state6: Sequence[float], frame_id: str = '',
-                child_frame_id: str = '') -> Optional[str]:
-        """Odometry: ``[px, py, yaw, vx, vy, wz]``, pose in ``frame_id``, twist in the body."""
+                child_frame_id: str = '', stamp: Optional[float] = None) -> Optional[str]:
+        """
+        Odometry: ``[px, py, yaw, vx, vy, wz]``, pose in ``frame_id``, twist in the body.
+
+        ``stamp``: when it was measured, on the clock of ``now`` (default: ``now``).
+        """
         state = np.asarray(state6, dtype=float).reshape(6)
         with self._lock:
             if not np.isfinite(state).all():
@@ -202,7 +209,8 @@ class Navigator:
                 self.counters['dropped_inputs'] += 1
                 return 'odometry contains NaN/inf: dropped, holding zero'
             self._odom_invalid = False
-            self._odom = _Odom(now, state, frame_id, child_frame_id)
+            self._odom = _Odom(now, state, frame_id, child_frame_id,
+                               now if stamp is None else float(stamp))
         return None
 
     def on_path(self, now: float, path: np.ndarray, frame_id: str = '',
@@ -308,6 +316,11 @@ class Navigator:
         ``period_s`` (the loop period) enables deadline-miss counting: a solve whose
         wall time exceeds the period counts as a miss.
         """
+        out = self._cycle(now, period_s)
+        self._delay.record(now, out.command)        # for the odometry delay compensation
+        return out
+
+    def _cycle(self, now: float, period_s: Optional[float]) -> CycleOutput:
         with self._lock:
             self._apply_config()
             cfg = self._config
@@ -338,7 +351,7 @@ class Navigator:
                  (self._adaptive.value, limits.vy_max, limits.dt), plan.obstacles)
         step = self._people.keep_yielding(now, plan.odom.state, plan.path, *scene)
         if step is None:
-            command = self._solve(plan, cfg, period_s)
+            command = self._solve(plan, cfg, period_s, now)
             step = self._people.check(now, plan.odom.state, plan.path, plan.result, *scene)
         if step is None:
             return command
@@ -434,7 +447,8 @@ class Navigator:
         plan.state = NavState.ALIGNING if aligning else NavState.NAVIGATING
         return plan
 
-    def _solve(self, plan: _Plan, cfg: MPCNodeConfig, period_s: Optional[float]) -> np.ndarray:
+    def _solve(self, plan: _Plan, cfg: MPCNodeConfig, period_s: Optional[float],
+               now: float) -> np.ndarray:
         """Call the active tracker; return the raw command (soft-hold on failure)."""
         goal_yaw, goal_yaw_weight = None, 0.0
         if cfg.require_goal_heading:
@@ -455,7 +469,10 @@ class Navigator:
                 tracker.reset()             # stale warm start after a stop or a switch
                 self._was_driving = True
             tracker.update_velocity_limits(vx_max=self._adaptive.value)
-            result = tracker.solve(plan.odom.state, plan.path, plan.obstacles,
+            state = self._delay.predict(plan.odom.state, plan.odom.stamp, now,
+                                        1e-3 * self._solve_times.percentiles((50,))[0],
+                                        tracker.config.tau_v, tracker.config.tau_w)
+            result = tracker.solve(state, plan.path, plan.obstacles,
                                    goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight,
                                    moving_obstacles=plan.moving)
             x_pred = np.asarray(result.x_pred, dtype=float)
@@ -488,7 +505,8 @@ class Navigator:
         if plan.state is NavState.YIELDING:         # people.py: may step back out of the way
             reverse = self._config.yield_reverse_mps
         safe, clamped = clamp_command(command, self._adaptive.value, limits.vy_max,
-                                      limits.omega_max, vx_min=-reverse)
+                                      limits.omega_max, vx_min=-reverse,
+                                      shape=getattr(limits, 'velocity_limits', 'box'))
         if clamped:
             self.counters['clamped_commands'] += 1
         out = CycleOutput(safe, plan.state, plan.reason, plan.level, plan.result,

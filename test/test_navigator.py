@@ -25,6 +25,8 @@ class LimitsConfig:
     Q_goal_yaw: float = 40.0
     N: int = 10
     dt: float = 0.1
+    tau_v: float = 0.15
+    tau_w: float = 0.1
 
 
 class ScriptedTracker:
