@@ -149,8 +149,11 @@ class MPCNode(Node):
         self._frames = (msg.header.frame_id, msg.child_frame_id)
         state = [p.position.x, p.position.y, yaw_from_quaternion(p.orientation),
                  t.linear.x, t.linear.y, t.angular.z]
-        self._warn('odom', self._nav.on_odom(time.monotonic(), state, *self._frames,
-                                             stamp_seconds(msg.header)))
+        now, stamp = time.monotonic(), stamp_seconds(msg.header)
+        # its age on the ROS clock, moved to ours: the delay compensation predicts from there
+        age = None if stamp is None else self.get_clock().now().nanoseconds * 1e-9 - stamp
+        self._warn('odom', self._nav.on_odom(
+            now, state, *self._frames, stamp, None if age is None or age < 0.0 else now - age))
 
     @_guarded
     def _on_path(self, msg: Path):
@@ -280,7 +283,7 @@ class MPCNode(Node):
                 self._tick.set()    # planned before an e-stop or a watchdog stop: void
                 return
             if out.prediction is not None:
-                self._publish_prediction(out.prediction, out.result)
+                self._publish_prediction(out.prediction, out.result, out.moving_predictions)
             self._publish_status(out)
         if out.state in (NavState.IDLE, NavState.STOPPED, NavState.NO_PROGRESS):
             missing = self._nav.waiting_for(time.monotonic())
@@ -324,13 +327,13 @@ class MPCNode(Node):
         self._tick.set()                         # wakes the control thread, which then exits
         self._cmd_pub.wait_for_all_acked(Duration(seconds=timeout_s))
 
-    def _publish_prediction(self, x_pred, result):
+    def _publish_prediction(self, x_pred, result, moving=None):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._frames[0])
         x_pred = x_pred[:, :3]
         self._pred_pub.publish(array_to_path(x_pred, header))
-        self._marker_pub.publish(self._markers(header, x_pred, result))
+        self._marker_pub.publish(self._markers(header, x_pred, result, moving))
 
-    def _markers(self, header, x_pred, result) -> MarkerArray:
+    def _markers(self, header, x_pred, result, moving=None) -> MarkerArray:
         def marker(ns, kind, scale, rgba, points):
             m = Marker(header=header, ns=ns, id=0, type=kind, action=Marker.ADD)
             m.pose.orientation.w = 1.0
@@ -350,6 +353,8 @@ class MPCNode(Node):
             marker('obstacles_barrier', Marker.SPHERE_LIST, 2.0 * obs_r,
                    (0.9, 0.2, 0.1, 0.35), obstacles[near]),
             marker('reference_point', Marker.SPHERE_LIST, 0.12, (0.2, 0.4, 1.0, 1.0), [ref]),
+            marker('moving_obstacles_predicted', Marker.SPHERE_LIST, 0.08, (1.0, 0.6, 0.0, 0.8),
+                   np.zeros((0, 2)) if moving is None else np.reshape(moving, (-1, 3))[:, :2]),
         ])
 
 

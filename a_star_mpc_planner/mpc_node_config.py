@@ -10,13 +10,15 @@ import math
 from typing import Dict, List
 
 from .config_fields import diagnostics_aggregator_period_param, param, param_specs
+from .odom_delay import DelayConfig
+from .people import PeopleConfig
 from .trackers import registry
 from .trackers.registry import MODES
 
 
 @dataclass
-class MPCNodeConfig:
-    """Parameters of mpc_node itself (the field name is the ROS name)."""
+class MPCNodeConfig(DelayConfig, PeopleConfig):
+    """Parameters of mpc_node itself (the field name is the ROS name; the bases' first)."""
 
     mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '
                           'tracking = reference-tracking MPC (fall-back)', choices=MODES)

@@ -11,7 +11,9 @@ a lock guards them and the tracker solve runs outside it.
 States: IDLE (no goal) -> NAVIGATING -> ALIGNING (only with
 ``require_goal_heading``) -> GOAL_REACHED (holds zero until a goal, the same one
 too); STOPPED holds zero and carries the reason; NO_PROGRESS (the progress checker,
-:mod:`progress_checker`) holds zero until a goal, a new path or the way ahead clears.
+:mod:`progress_checker`) holds zero until a goal, a new path or the way ahead clears;
+YIELDING (:mod:`.people`): a moving obstacle's predicted crossing could not be passed
+safely, so the robot waits out of its way or steps aside, then navigates again.
 The goal reached is the path's last pose when the path ends away from the goal.
 """
 
@@ -20,20 +22,21 @@ import enum
 import math
 import threading
 import time
-from typing import Callable, Dict, List, Optional, Sequence
+from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
 from . import nav_diagnostics
 from .geometry import wrap_angle
 from .mpc_node_config import MPCNodeConfig
+from .nav_inputs import _Odom, NavigatorInputs
 from .obstacle_inputs import ObstacleInputs
+from .odom_delay import DelayCompensator
+from .people import PeopleMonitor
 from .progress_checker import goal_shift_text, reachable_goal, StallMonitor
 from .safety_filters import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
 from .tracker_bank import cruise_speed, default_tracker_factories, TrackerBank
 
-# A goal closer than this (position [m] and yaw [rad]) to the current one is "the same goal".
-SAME_GOAL_EPS = 1e-3
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
 ALIGN_EXIT_FACTOR = 1.5
 
@@ -50,6 +53,7 @@ class NavState(str, enum.Enum):
     GOAL_REACHED = 'GOAL_REACHED'
     STOPPED = 'STOPPED'
     NO_PROGRESS = 'NO_PROGRESS'
+    YIELDING = 'YIELDING'
 
 
 def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
@@ -75,15 +79,7 @@ class CycleOutput:
     prediction: Optional[np.ndarray] = None   # its x_pred, when the solve succeeded
     diagnostics: Dict[str, str] = field(default_factory=dict)
     generation: int = 0                       # stop generation it was planned in
-
-
-@dataclass
-class _Odom:
-    time: float
-    state: np.ndarray                         # [px, py, yaw, vx, vy, wz]
-    frame_id: str
-    child_frame_id: str
-    stamp_s: Optional[float] = None           # header stamp on the ROS clock
+    moving_predictions: Optional[np.ndarray] = None   # (n, N+1, 3) discs given to the solve
 
 
 @dataclass
@@ -108,9 +104,11 @@ class _Plan:
     started: float = 0.0                      # perf_counter() when the cycle started
     obstacle_problems: List[str] = field(default_factory=list)
     frame_errors: List[str] = field(default_factory=list)    # obstacle frames refused
+    moving: Optional[np.ndarray] = None       # predicted moving-obstacle discs (people.py)
+    moving_ids: List[str] = field(default_factory=list)
 
 
-class Navigator:
+class Navigator(NavigatorInputs):
     """
     State machine, safety logic and tracker calls of mpc_node.
 
@@ -129,6 +127,8 @@ class Navigator:
         self._adaptive = self._new_adaptive(config, tracker_configs[config.mpc_mode])
         self._solve_times = SolveTimes(config.diagnostics_window)
         self._mode = config.mpc_mode
+        self._people = PeopleMonitor(config)    # moving-obstacle prediction and YIELD
+        self._delay = DelayCompensator(config)  # odometry delay compensation
         # inputs (guarded by _lock)
         self._odom: Optional[_Odom] = None
         self._odom_invalid = False
@@ -186,6 +186,7 @@ class Navigator:
     def _apply_config(self) -> None:
         cfg = self._config
         self._stall.configure(cfg)
+        self._people.config = self._delay.config = cfg
         self._soft_hold.decay, self._soft_hold.max_cycles = (cfg.soft_hold_decay,
                                                              cfg.soft_hold_cycles)
         if cfg.diagnostics_window != self._solve_times.window:
@@ -201,104 +202,6 @@ class Navigator:
         if cfg.mpc_mode != self._mode:
             self._mode = cfg.mpc_mode
             self._was_driving = False           # the new tracker starts cold
-
-    # ------------------------------------------------------------------ inputs
-    def on_odom(self, now: float, state6: Sequence[float], frame_id: str = '',
-                child_frame_id: str = '', stamp_s: Optional[float] = None) -> Optional[str]:
-        """Odometry: ``[px, py, yaw, vx, vy, wz]``, pose in ``frame_id``, twist in the body."""
-        state = np.asarray(state6, dtype=float).reshape(6)
-        with self._lock:
-            if not np.isfinite(state).all():
-                self._odom_invalid = True
-                self.counters['dropped_inputs'] += 1
-                return 'odometry contains NaN/inf: dropped, holding zero'
-            self._odom_invalid = False
-            self._odom = _Odom(now, state, frame_id, child_frame_id, stamp_s)
-        return None
-
-    def on_path(self, now: float, path: np.ndarray, frame_id: str = '',
-                dropped: int = 0) -> Optional[str]:
-        """Take the planner's path, (K, 2|3) rows in ``frame_id`` (``dropped`` non-finite)."""
-        path = np.asarray(path, dtype=float)
-        path = path.reshape(-1, path.shape[-1]) if path.size else np.zeros((0, 3))
-        path = path[np.isfinite(path).all(axis=1)] if path.size else path
-        with self._lock:
-            self._path, self._path_time, self._path_frame = path, now, frame_id
-            if dropped:
-                self.counters['dropped_inputs'] += 1
-        if dropped:
-            return f'path: dropped {dropped} pose(s) with NaN/inf'
-        return None
-
-    def on_goal(self, now: float, x: float, y: float, yaw: float,
-                frame_id: str = '') -> Optional[str]:
-        """
-        Take a new goal. Return a warning text if it is dropped.
-
-        A goal equal to the current one is ignored while it is driven to (no warning,
-        returns None); after GOAL_REACHED or NO_PROGRESS it starts a new run.
-        """
-        goal = np.array([x, y, yaw], dtype=float)
-        with self._lock:
-            if not np.isfinite(goal).all():
-                self.counters['dropped_inputs'] += 1
-                return 'goal contains NaN/inf: dropped'
-            if (self._goal is not None and frame_id == self._goal_frame
-                    and not self._goal_reached and not self._stall.stalled
-                    and math.hypot(*(goal[:2] - self._goal[:2])) < SAME_GOAL_EPS
-                    and abs(wrap_angle(goal[2] - self._goal[2])) < SAME_GOAL_EPS):
-                return None
-            self._goal, self._goal_frame, self._goal_reached = goal, frame_id, False
-            self._goal_time = now
-            self._stall.reset()
-        return None
-
-    def cancel_goal(self) -> bool:
-        """Forget the goal (back to IDLE, a new stop generation); return whether one was set."""
-        with self._lock:
-            had_goal, self._goal, self._goal_reached = self._goal is not None, None, False
-            self._stall.reset()
-            self._generation += 1
-        return had_goal
-
-    def on_obstacles(self, now: float, points: np.ndarray, frame_id: str,
-                     source: str = 'obstacles', dropped: int = 0,
-                     stamp_s: Optional[float] = None) -> Optional[str]:
-        """
-        Obstacle points (M, 2) or (M, 3) from ``source`` in ``frame_id``, stamped ``stamp_s``.
-
-        The odometry frame, the robot frame (odometry ``child_frame_id``, moved with
-        the current pose) and ``sensor_frame`` (through its mounting offset) are
-        accepted; 3-D points outside the z band are dropped. Another frame is refused:
-        the warning text is returned the first time, the diagnostics say it each cycle.
-        """
-        with self._lock:
-            odom = self._odom
-            if dropped:
-                self.counters['dropped_inputs'] += 1
-            if odom is None:
-                return f'{source}: no odometry yet, cannot place obstacle points'
-            refused = self._obstacles.add(now, source, points, frame_id, odom.frame_id,
-                                          odom.child_frame_id, odom.state[:3], self._config,
-                                          stamp_s)
-            if refused is not None:
-                return refused
-        if dropped:
-            return f'{source}: dropped {dropped} point(s) with NaN/inf'
-        return None
-
-    def on_estop(self, active: bool) -> bool:
-        """
-        E-stop: True stops the robot, False releases. Return whether it changed.
-
-        True also starts a new stop :attr:`generation`, so that a cycle planned before
-        it is not published after it.
-        """
-        with self._lock:
-            changed, self._estop = self._estop != bool(active), bool(active)
-            if self._estop:
-                self._generation += 1
-        return changed
 
     @property
     def generation(self) -> int:
@@ -329,14 +232,6 @@ class Navigator:
         return CycleOutput(np.zeros(3), NavState.STOPPED, reason, ERROR,
                            diagnostics=values, generation=generation)
 
-    def input_ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
-        """Return the inputs' ages as diagnostics (:func:`nav_diagnostics.input_ages`)."""
-        with self._lock:
-            odom, obstacles = self._odom, self._obstacles.newest()
-        return nav_diagnostics.input_ages(
-            now, wall_s, ros_s, (None, None) if odom is None else (odom.time, odom.stamp_s),
-            obstacles or (None, None))
-
     # ------------------------------------------------------------------ the cycle
     def waiting_for(self, now: float) -> List[str]:
         """Which inputs are missing or stale right now (for the 'waiting for inputs' log)."""
@@ -358,6 +253,11 @@ class Navigator:
         ``period_s`` (the loop period) enables deadline-miss counting: a solve whose
         wall time exceeds the period counts as a miss.
         """
+        out = self._cycle(now, period_s)
+        self._delay.record(now, out.command)        # for the odometry delay compensation
+        return out
+
+    def _cycle(self, now: float, period_s: Optional[float]) -> CycleOutput:
         started = time.perf_counter()
         with self._lock:
             self._apply_config()
@@ -374,6 +274,7 @@ class Navigator:
             self._was_driving = False
             self._soft_hold.clear()
             self._aligning = False
+            self._people.stop_yielding()
             return self._finish(plan, np.zeros(3))
         if plan.state is NavState.ALIGNING:
             self._was_driving = False
@@ -382,12 +283,29 @@ class Navigator:
             omega_max = self._bank.config(self._mode).omega_max
             wz = min(omega_max, max(-omega_max, cfg.align_yaw_gain * yaw_error))
             return self._finish(plan, np.array([0.0, 0.0, wz]))
-        command = self._solve(plan, cfg, period_s)
+        command = self._drive(now, plan, cfg, period_s)
         if self._stall.observe(now, plan.odom.state[:2], plan.state is NavState.NAVIGATING
                                and plan.prediction is not None, plan.path, plan.blocking):
             plan.prediction = None              # hold zero until released (see _plan)
             return self._hold(plan, self._stall.reason, ERROR, NavState.NO_PROGRESS)
         return self._finish(plan, command)
+
+    def _drive(self, now: float, plan: _Plan, cfg: MPCNodeConfig, period_s) -> np.ndarray:
+        """NAVIGATING: solve with the moving obstacles' predictions, or YIELD to them."""
+        limits = self._bank.config(self._mode)
+        plan.moving_ids, plan.moving = self._people.predictions(now, limits.N, limits.dt)
+        scene = (plan.moving, plan.moving_ids, cfg.robot_radius,
+                 (self._adaptive.value, limits.vy_max, limits.dt), plan.obstacles)
+        step = self._people.keep_yielding(now, plan.odom.state, plan.path, *scene)
+        if step is None:
+            command = self._solve(plan, cfg, period_s, now)
+            step = self._people.check(now, plan.odom.state, plan.path, plan.result, *scene)
+        if step is None:
+            return command
+        self._was_driving = False                   # the tracker restarts cold afterwards
+        self._soft_hold.clear()
+        plan.state, plan.reason = NavState.YIELDING, step.reason
+        return step.command
 
     def _update_trackers(self, plan: _Plan) -> Optional[CycleOutput]:
         """
@@ -491,7 +409,8 @@ class Navigator:
         plan.state = NavState.ALIGNING if aligning else NavState.NAVIGATING
         return plan
 
-    def _solve(self, plan: _Plan, cfg: MPCNodeConfig, period_s: Optional[float]) -> np.ndarray:
+    def _solve(self, plan: _Plan, cfg: MPCNodeConfig, period_s: Optional[float],
+               now: float) -> np.ndarray:
         """Call the active tracker; return the raw command (soft-hold on failure)."""
         goal_yaw, goal_yaw_weight = None, 0.0
         if cfg.require_goal_heading:
@@ -513,9 +432,12 @@ class Navigator:
                 tracker.reset()             # stale warm start after a stop or a switch
                 self._was_driving = True
             tracker.update_velocity_limits(vx_max=self._adaptive.value)
-            result = tracker.solve(plan.odom.state, plan.path, plan.obstacles,
+            state = self._delay.predict(plan.odom.state, plan.odom.measured_at, now,
+                                        1e-3 * self._solve_times.percentiles((50,))[0],
+                                        tracker.config.tau_v, tracker.config.tau_w)
+            result = tracker.solve(state, plan.path, plan.obstacles,
                                    goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight,
-                                   budget_s=budget_s)
+                                   moving_obstacles=plan.moving, budget_s=budget_s)
             x_pred = np.asarray(result.x_pred, dtype=float)
             ok = bool(result.success) and x_pred.ndim == 2 and x_pred.shape[0] >= 2 \
                 and x_pred.shape[1] >= 6 and bool(np.isfinite(x_pred).all())
@@ -563,12 +485,17 @@ class Navigator:
             plan.level = max(plan.level, ERROR if plan.frame_errors else WARN)
         plan.obstacle_problems = problems
         limits = self._bank.config(self._mode)
+        reverse = 0.0
+        if plan.state is NavState.YIELDING:         # people.py: may step back out of the way
+            reverse = self._config.yield_reverse_mps
         safe, clamped = clamp_command(command, self._adaptive.value, limits.vy_max,
-                                      limits.omega_max)
+                                      limits.omega_max, vx_min=-reverse,
+                                      shape=getattr(limits, 'velocity_limits', 'box'))
         if clamped:
             self.counters['clamped_commands'] += 1
         out = CycleOutput(safe, plan.state, plan.reason, plan.level, plan.result,
-                          plan.prediction, generation=plan.generation)
+                          plan.prediction, generation=plan.generation,
+                          moving_predictions=plan.moving)
         out.diagnostics = self._diagnostics(plan, plan.result, safe)
         return out
 
@@ -596,4 +523,5 @@ class Navigator:
         if hasattr(tracker_cfg, 'v_ref'):       # tracking: cruise at min(v_ref, vx_max)
             values['v_ref_eff'] = num(cruise_speed(tracker_cfg))
         values.update({k: str(v) for k, v in self.counters.items()})
+        values.update(self._people.diagnostics(plan.moving_ids))
         return values

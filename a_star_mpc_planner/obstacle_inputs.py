@@ -24,7 +24,7 @@ class ObstacleInputs:
 
     def add(self, now: float, source: str, points, frame_id: str, fixed_frame: str,
             robot_frame: str, robot_pose: Sequence[float], cfg,
-            stamp_s: Optional[float] = None) -> Optional[str]:
+            stamp_s: Optional[float] = None, keep=None) -> Optional[str]:
         """
         Take (M, 2) or (M, 3) ``points`` in ``frame_id``; return a warning text if refused.
 
@@ -32,6 +32,7 @@ class ObstacleInputs:
         3-D points outside ``[cfg.obstacle_z_min, cfg.obstacle_z_max]`` are dropped
         first. The frame rule is :func:`frames.points_to_fixed_frame` with the sensor
         mounting of ``cfg``. A refusal is returned once per source and frame.
+        ``keep`` (optional) maps the placed (M, 2) points to the ones to store.
         """
         pts = np.asarray(points, dtype=float)
         pts = pts.reshape(-1, pts.shape[-1] if pts.ndim == 2 else 2)
@@ -49,7 +50,7 @@ class ObstacleInputs:
             self._warned.add((source, frame_id))
             return self._refused[source] + ' (warned once)'
         self._refused.pop(source, None)
-        self._points[source] = (now, fixed, stamp_s)
+        self._points[source] = (now, fixed if keep is None else keep(fixed), stamp_s)
         return None
 
     def refusals(self) -> List[str]:

@@ -84,6 +84,7 @@ class BrokenBoundsMPCC(MPCCTracker):
 def problem_of(tracker, state):
     """Return the OcpInstance the tracker would solve from its cold guess at ``state``."""
     inputs, _ = tracker._check_inputs(state, PATH, OBSTACLES, None, 0.0)
+    assert tracker._check_moving(inputs, None) is None          # no moving obstacles
     x, u = tracker._cold_guess(inputs)
     params = tracker._layout.pack(tracker._param_values(inputs), tracker.config.N + 1)
     x[0, :6] = inputs.state

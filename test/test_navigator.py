@@ -26,6 +26,9 @@ class LimitsConfig:
     Q_goal_yaw: float = 40.0
     N: int = 10
     obs_r: float = 0.3
+    dt: float = 0.1
+    tau_v: float = 0.15
+    tau_w: float = 0.1
 
 
 @dataclass
@@ -51,10 +54,11 @@ class ScriptedTracker:
         self.delay_s = 0.0                  # wall time each solve takes
 
     def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None, goal_yaw_weight=0.0,
-              budget_s=None):
+              moving_obstacles=None, budget_s=None):
         self.calls.append(SimpleNamespace(state=np.array(state), path=np.array(path),
                                           obstacles=obstacle_points_2d, goal_yaw=goal_yaw,
-                                          goal_yaw_weight=goal_yaw_weight, budget_s=budget_s))
+                                          goal_yaw_weight=goal_yaw_weight, budget_s=budget_s,
+                                          moving=moving_obstacles))
         step = self.script[min(len(self.calls) - 1, len(self.script) - 1)]
         time.sleep(self.delay_s)
         if isinstance(step, Exception):

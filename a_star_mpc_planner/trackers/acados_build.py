@@ -162,7 +162,9 @@ def solver_key(ocp: OcpDefinition, options: AcadosOptions) -> str:
              platform.machine(), platform.system(),
              repr((ocp.nx, ocp.nu, ocp.N, float(ocp.dt), ocp.n_p, ocp.bounded_states)),
              json.dumps(asdict(options), sort_keys=True)]
-    parts += [fun.serialize() for fun in (ocp.dynamics, ocp.stage_cost, ocp.terminal_cost)]
+    parts += [fun.serialize() for fun in (ocp.dynamics, ocp.stage_cost, ocp.terminal_cost)
+              + ((ocp.stage_constraint,) if ocp.n_h else ())]
+    parts += [repr(np.asarray(b).tolist()) for b in ocp.constraint_bounds]
     with open(SHIM_SOURCE, 'rb') as f:
         parts.append(hashlib.sha1(f.read()).hexdigest())
     return hashlib.sha1('\n'.join(parts).encode()).hexdigest()[:16]
@@ -227,6 +229,8 @@ def _make_ocp(ocp: OcpDefinition, options: AcadosOptions, tag: str, model: str,
     acados_model.cost_expr_ext_cost_0 = ocp.stage_cost(x, u, p)
     acados_model.cost_expr_ext_cost = ocp.stage_cost(x, u, p)
     acados_model.cost_expr_ext_cost_e = ocp.terminal_cost(x, p)
+    if ocp.n_h:                      # stage inequalities (e.g. the velocity ellipse), k < N
+        acados_model.con_h_expr = ocp.stage_constraint(x, u, p)
     result = AcadosOcp()
     result.model = acados_model
     result.dims.N = ocp.N
@@ -242,6 +246,10 @@ def _make_ocp(ocp: OcpDefinition, options: AcadosOptions, tag: str, model: str,
         bounds.idxbx = bounds.idxbx_e = np.array(ocp.bounded_states)
         bounds.lbx = bounds.lbx_e = -ACADOS_INF * np.ones(n)
         bounds.ubx = bounds.ubx_e = ACADOS_INF * np.ones(n)
+    if ocp.n_h:                      # acados takes no infinite bound: clip to its infinity
+        lower, upper = ocp.constraint_bounds
+        bounds.lh = np.clip(lower, -ACADOS_INF, ACADOS_INF)
+        bounds.uh = np.clip(upper, -ACADOS_INF, ACADOS_INF)
     so = result.solver_options
     so.tf = ocp.N * ocp.dt
     so.integrator_type = 'DISCRETE'

@@ -1,7 +1,8 @@
 """
-What both trackers share: the config fields, the OCP's common parts, and the solve flow.
+What both trackers share: the OCP's common parts and the solve flow.
 
-A tracker's state is ``[px, py, yaw, vx, vy, wz] + EXTRA_STATES`` and its control
+The shared config fields are in :mod:`.config`. A tracker's state is
+``[px, py, yaw, vx, vy, wz] + EXTRA_STATES`` and its control
 ``[vx_cmd, vy_cmd, wz_cmd] + EXTRA_CONTROLS``; each stage also carries the previous
 control (so the jerk term is stage-wise, as Fatrop needs). :class:`TrackerBase` writes
 once the lag dynamics, the control bounds, the path errors e_c / e_l, the yaw term with
@@ -14,93 +15,22 @@ import atexit
 from dataclasses import dataclass, field, replace
 import math
 import time
-from typing import Dict, List, NamedTuple, Sequence, Tuple
+from typing import Dict, NamedTuple, Tuple
 
 import casadi as ca
 import numpy as np
 
-from ..config_fields import param, param_specs
 from ..geometry import wrap_angle
+from .config import (SHARED_STRUCTURAL_FIELDS, structural_key,  # noqa: F401 (re-exported)
+                     TrackerConfig)
 from .lag_model import lag_factor, lag_step
-from .obstacles import obstacle_cost, select_obstacles
+from .obstacles import (moving_obstacle_cost, obstacle_cost, pack_obstacle_slots,
+                        select_obstacles)
 from .ocp import OcpDefinition, OcpInstance, OcpSolution, ParamLayout, shift_trajectory
 from .path_fit import fit_path, path_errors, PathFit
-from .acados_backend import build_ocp_solver, TRACKER_BACKENDS
-from .stagewise_nlp import JIT_MODES
+from .acados_backend import build_ocp_solver
 
 PHYSICAL_NX, PHYSICAL_NU = 6, 3   # [px, py, yaw, vx, vy, wz], [vx, vy, wz]_cmd
-
-
-@dataclass
-class TrackerConfig:
-    """Fields shared by the MPCC and the tracking MPC (ROS names: ``mpc_`` + field)."""
-
-    N: int = param(50, 'horizon length [steps]', min=5, max=200)
-    dt: float = param(0.1, 'horizon step [s]', min=0.01, max=1.0)
-    tau_v: float = param(0.15, 'translational actuator lag time constant [s]', min=1e-3,
-                         max=5.0)
-    tau_w: float = param(0.10, 'rotational actuator lag time constant [s]', min=1e-3,
-                         max=5.0)
-    vx_max: float = param(0.45, 'max forward body velocity [m/s] (no reversing)', min=0.0,
-                          max=5.0)
-    vy_max: float = param(0.20, 'max lateral body velocity [m/s] (holonomic crab-walk)',
-                          min=0.0, max=5.0)
-    omega_max: float = param(1.0, 'max yaw rate [rad/s]', min=0.0, max=10.0)
-    R_vx: float = param(0.5, 'effort weight on the forward velocity command', min=0.0,
-                        max=1e4)
-    R_vy: float = param(2.0, 'effort weight on the lateral velocity command', min=0.0,
-                        max=1e4)
-    R_omega: float = param(0.5, 'effort weight on the yaw-rate command', min=0.0, max=1e4)
-    R_jerk: float = param(2.0, 'weight on the change of command between steps', min=0.0,
-                          max=1e4)
-    W_obs_sigmoid: float = param(100.0, 'obstacle barrier weight W (per point, per step)',
-                                 min=0.0, max=1e5)
-    obs_alpha: float = param(40.0, 'obstacle barrier sharpness alpha [1/m]', min=0.1,
-                             max=100.0)
-    obs_r: float = param(0.30, 'obstacle barrier radius r, robot centre to point [m]',
-                         min=0.0, max=5.0)
-    max_obs_constraints: int = param(14, 'obstacle points in the barrier (one per sector)',
-                                     min=0, max=64)
-    max_iter: int = param(100, 'solver iteration cap', min=1, max=10000)
-    tol: float = param(1e-3, 'solver KKT tolerance (control-grade)', min=1e-12, max=1.0)
-    acceptable_tol: float = param(1e-2, 'early-accept KKT tolerance', min=1e-12, max=10.0)
-    acceptable_iter: int = param(3, 'iterations at acceptable_tol before early accept',
-                                 min=0, max=1000)
-    max_cpu_time: float = param(0.3, 'IPOPT hang guard [s], CPU and wall (no per-cycle budget)',
-                                min=0.001, max=60.0)
-    warm_start: bool = param(True, 'warm-start each solve from the previous one, shifted')
-    backend: str = param('fatrop', 'OCP solver: fatrop (casadi, structure-exploiting interior '
-                         'point), ipopt (casadi, general interior point) or acados (SQP-RTI + '
-                         'HPIPM, generated C built once into the cache; falls back to fatrop '
-                         'where acados or a C compiler is missing)', choices=TRACKER_BACKENDS)
-    jit: str = param('auto', 'compiled (C) solver: auto = if already in the on-disk cache '
-                     '(fill it with python -m a_star_mpc_planner.trackers.precompile), else '
-                     'not '
-                     'compiled; on = compile when missing (~40 s once); off = never',
-                     choices=JIT_MODES, read_only=True)
-
-    def validate(self) -> List[str]:
-        """Cross-field problems (an empty list when the config is usable)."""
-        problems = []
-        for spec in param_specs(type(self)):
-            reason = spec.validate(getattr(self, spec.field_name))
-            if reason:
-                problems.append(reason)
-        if self.acceptable_tol < self.tol:
-            problems.append(f'acceptable_tol ({self.acceptable_tol}) must be >= tol '
-                            f'({self.tol})')
-        return problems
-
-
-def structural_key(config, structural_fields: Sequence[str]) -> Tuple:
-    """Return the values of the fields that shape the NLP (a change needs a rebuild)."""
-    return tuple((name, getattr(config, name)) for name in structural_fields)
-
-
-# Shared structural fields: change the NLP's size or the solver's fixed options.
-SHARED_STRUCTURAL_FIELDS = ('N', 'dt', 'tau_v', 'tau_w', 'max_obs_constraints', 'max_iter',
-                            'tol', 'acceptable_tol', 'acceptable_iter', 'max_cpu_time',
-                            'backend', 'jit')
 
 
 @dataclass
@@ -134,6 +64,7 @@ class SolveInputs:
     n_obstacles: int          # real points among them
     goal_yaw: float
     goal_yaw_weight: float
+    moving: np.ndarray = None  # (N+1, K, 3) predicted discs [x, y, r] per stage (sentinels)
 
 
 class StageReference(NamedTuple):
@@ -238,10 +169,13 @@ class TrackerBase:
         return True
 
     def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None,
-              goal_yaw_weight=0.0, budget_s=None):
+              goal_yaw_weight=0.0, moving_obstacles=None, budget_s=None):
         """
         One receding-horizon solve; never raises (see the result's ``status``).
 
+        ``moving_obstacles``: predicted discs (n, S, 3) [x, y, radius], stage k at time
+        k dt (``MovingObstacleTracker.predict``); the ones nearest the robot fill the
+        ``max_moving_obstacles`` slots, stages past S repeat the last.
         ``budget_s`` (wall time [s], None = unbounded): a failed warm solve is retried
         cold only while the time spent so far leaves room for a second solve.
         """
@@ -249,6 +183,8 @@ class TrackerBase:
         try:
             inputs, problem = self._check_inputs(state, path, obstacle_points_2d, goal_yaw,
                                                  goal_yaw_weight)
+            if inputs is not None:
+                problem = self._check_moving(inputs, moving_obstacles)
             if problem:
                 return self._failure(state, problem, start)
             return self._solve(inputs, start, budget_s)
@@ -314,6 +250,27 @@ class TrackerBase:
         obs, n_used = select_obstacles(x[:2], obstacles, self.config.max_obs_constraints)
         return SolveInputs(x, fit, obs, n_used, yaw_goal, weight), None
 
+    def _check_moving(self, inputs: SolveInputs, predictions) -> str:
+        """Pack the predicted discs into ``inputs.moving``; return a problem text or None."""
+        n_stages, slots = self.config.N + 1, self.config.max_moving_obstacles
+        pred = np.zeros((0, n_stages, 3))
+        if predictions is not None:
+            try:
+                pred = np.asarray(predictions, dtype=float)
+            except (TypeError, ValueError):
+                return 'bad_moving_obstacles: expected (n, stages, 3) [x, y, radius]'
+            if pred.size == 0:
+                pred = np.zeros((0, n_stages, 3))
+            elif pred.ndim != 3 or pred.shape[2] != 3 or pred.shape[1] == 0:
+                return 'bad_moving_obstacles: expected (n, stages, 3) [x, y, radius]'
+            pred = pred[np.isfinite(pred).all(axis=(1, 2))]
+            pick = np.minimum(np.arange(n_stages), pred.shape[1] - 1)
+            pred = pred[:, pick]
+        packed, _ = pack_obstacle_slots(pred.reshape(-1, n_stages, 3), slots,
+                                        inputs.state[:2])
+        inputs.moving = packed.transpose(1, 0, 2)
+        return None
+
     # -- the OCP, built once per structure ---------------------------------------------
     def _build_solver(self) -> None:
         key = (type(self).__name__, structural_key(self.config, self.STRUCTURAL_FIELDS))
@@ -333,6 +290,8 @@ class TrackerBase:
             layout.add(name, size)
         layout.add('R_jerk', 1, per_stage=True)             # 0 at k = 0: no u_{-1}
         layout.add('obs', config.max_obs_constraints, 2)
+        layout.add('moving', config.max_moving_obstacles, 3, per_stage=True)   # disc at t_k
+        layout.add('inv_v', 2)                  # 1 / vx_max, 1 / vy_max (ellipse limit)
         cls._add_params(layout, config)
         p, P = layout.build()                   # P: named views of the stage parameters
         x, u = ca.SX.sym('x', nx), ca.SX.sym('u', nu)
@@ -340,6 +299,7 @@ class TrackerBase:
         ref = StageReference(xr, yr, cos_phi, sin_phi,
                              *path_errors(x[0], x[1], xr, yr, cos_phi, sin_phi))
         barrier = obstacle_cost(x[0], x[1], P['obs'], P['W_obs'], P['alpha'], P['r'])
+        moving = moving_obstacle_cost(x[0], x[1], P['moving'], P['W_obs'], P['alpha'], P['r'])
         off_goal_yaw = 1 - ca.cos(x[2] - P['yaw_goal'])
         cos_yaw_err = ca.cos(x[2]) * cos_phi + ca.sin(x[2]) * sin_phi     # cos(yaw - phi)
         beta = P['goal_blend']                                   # extension, 0 in transit
@@ -348,15 +308,20 @@ class TrackerBase:
             'yaw': P['Q_yaw'] * ((1 - beta) * (1 - cos_yaw_err) + beta * off_goal_yaw),
             'effort': ca.dot(P['R'], u ** 2),                    # u' R u
             'jerk': P['R_jerk'] * ca.sumsqr(u - x[nx_result:]),  # ||u_k - u_{k-1}||^2
-            'barrier': barrier})                                 # obstacle barrier
+            'barrier': barrier,                                  # obstacle barrier
+            'moving_barrier': moving})                           # predicted discs at t_k
         terminal = cls._terminal_terms(x, P, ref, dt)
-        terminal.update({'goal_heading': P['w_goal'] * off_goal_yaw, 'barrier': barrier})
+        terminal.update({'goal_heading': P['w_goal'] * off_goal_yaw, 'barrier': barrier,
+                         'moving_barrier': moving})
         lag_v, lag_w = lag_factor(dt, config.tau_v), lag_factor(dt, config.tau_w)
         x_next = ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),  # spec section 2
                             *cls._extra_dynamics(x, u, dt),
                             u)                                   # previous control
+        ellipse = None
+        if config.velocity_limits == 'ellipse':               # (vx/vx_max)^2 + (vy/vy_max)^2
+            ellipse = ((u[0] * P['inv_v'][0]) ** 2 + (u[1] * P['inv_v'][1]) ** 2, -np.inf, 1.0)
         return OcpDefinition.from_terms(x, u, p, x_next, stage, terminal, N, dt,
-                                        tuple(range(PHYSICAL_NX, nx_result))), layout
+                                        tuple(range(PHYSICAL_NX, nx_result)), ellipse), layout
 
     # -- one solve ---------------------------------------------------------------------
     def _solve(self, inputs: SolveInputs, start: float, budget_s=None):
@@ -395,7 +360,9 @@ class TrackerBase:
                   'R_jerk': np.r_[0.0, np.full(cfg.N, cfg.R_jerk)],
                   'W_obs': cfg.W_obs_sigmoid, 'alpha': cfg.obs_alpha, 'r': cfg.obs_r,
                   'yaw_goal': inputs.goal_yaw, 'w_goal': inputs.goal_yaw_weight,
-                  'goal_blend': self._goal_blend(inputs), 'obs': inputs.obstacles}
+                  'goal_blend': self._goal_blend(inputs), 'obs': inputs.obstacles,
+                  'moving': inputs.moving,
+                  'inv_v': [1.0 / max(self._limits[name], 1e-6) for name in ('vx_max', 'vy_max')]}
         values.update(self._tracker_param_values(inputs))
         return values
 
