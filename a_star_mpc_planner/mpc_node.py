@@ -359,25 +359,32 @@ class MPCNode(Node):
 
 
 def main(args=None):
-    """Run mpc_node until Ctrl-C, then publish one zero command and exit."""
+    """Run mpc_node until Ctrl-C or SIGTERM, then publish one zero command and exit."""
     # rclpy's own handlers would shut the context down before we can send the final zero.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    # Both stop the node the same way, even when started from a shell that ignores SIGINT
-    # (a background job of a non-interactive shell inherits SIGINT ignored).
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    # Both signals only set a flag: an exception raised inside rclpy (a KeyboardInterrupt
+    # in take_message) would end the process with an error. Installed here, they work
+    # even when started from a shell that ignores SIGINT (a non-interactive background job).
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     try:
         node = MPCNode()
-    except (KeyboardInterrupt, Exception) as exc:   # bad parameters, a tracker build error
+    except Exception as exc:                         # bad parameters, a tracker build error
         reason = str(exc) if isinstance(exc, ParameterError) else repr(exc)
         print(f'mpc_node: failed to start: {reason}', file=sys.stderr)
         rclpy.try_shutdown()
         sys.exit(1)
+    if stop.is_set():                                # stopped while the trackers were built
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except ExternalShutdownException:
         pass
     finally:
         if rclpy.ok():
