@@ -50,6 +50,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .config_fields import param
+from .geometry import wrap_angle
 from .trackers.obstacles import pack_obstacle_slots, SENTINEL_DISTANCE_M  # noqa: F401 (API)
 
 
@@ -217,7 +218,7 @@ def occluded_clusters(clusters: Sequence[Cluster], points_xy: np.ndarray,
     bearings = np.arctan2(offset[:, 1], offset[:, 0])
     for i, cluster in enumerate(clusters):
         mid = math.atan2(*(cluster.centre - np.asarray(sensor_xy, dtype=float)[:2])[::-1])
-        relative = np.angle(np.exp(1j * (bearings - mid)))
+        relative = wrap_angle(bearings - mid)
         own = relative[cluster.indices]
         candidates = ((relative >= own.min() - gap_rad) & (relative <= own.max() + gap_rad)
                       & (ranges < ranges[cluster.indices].max()))
