@@ -20,7 +20,7 @@ import io
 import math
 import os
 import time
-from typing import List, Optional, Tuple
+from typing import List, Optional
 
 import numpy as np
 
@@ -73,13 +73,19 @@ class _Solver:
         set_cost.argtypes = [_VP, _VP, _VP, _INT, ctypes.c_char_p, _VP]
         for k in range(s.N):
             set_cost(s.nlp_config, s.nlp_dims, s.nlp_in, k, b'scaling', ctypes.byref(one))
+        # the handles of every shim call, looked up once
+        self._load_args = (s.nlp_config, s.nlp_dims, s.nlp_in, s.nlp_out, s.capsule,
+                           self.update_params)
+        self._solve_args = (s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in, s.nlp_out)
+        self._get_args = (s.nlp_config, s.nlp_dims, s.nlp_solver, s.nlp_in, s.nlp_out)
 
-    def load(self, sizes, arrays, duals: int) -> None:
-        """Set x0, parameters, bounds and the guess; duals 0 keep, 1 shift, 2 zero."""
-        s = self.acados
-        self.shim.shim_load(s.nlp_config, s.nlp_dims, s.nlp_in, s.nlp_out, s.capsule,
-                            self.update_params, *sizes, *(a.ctypes.data for a in arrays),
-                            1, duals)
+    def load(self, sizes, pointers, duals: int) -> None:
+        """
+        Set x0, parameters, bounds and the guess; duals 0 keep, 1 shift, 2 zero.
+
+        ``pointers``: the addresses of the C-contiguous float64 arrays shim_load takes.
+        """
+        self.shim.shim_load(*self._load_args, *sizes, *pointers, 1, duals)
 
     def run(self, steps: int = 1) -> int:
         """
@@ -88,8 +94,7 @@ class _Solver:
         SQP: iterate. RTI: preparation then feedback phase, then ``steps - 1`` more full
         RTI steps (undamped SQP iterations), stopping on an error.
         """
-        s = self.acados
-        args = (s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in, s.nlp_out)
+        args = self._solve_args
         if not self.rti:
             return self.shim.shim_solve(*args, -1)
         self.shim.shim_solve(*args, 1)
@@ -102,10 +107,8 @@ class _Solver:
 
     def fetch(self, N: int, x: np.ndarray, u: np.ndarray, info: np.ndarray) -> None:
         """Read the trajectory and the solve's figures (see shim_get)."""
-        s = self.acados
-        self.shim.shim_get(s.nlp_config, s.nlp_dims, s.nlp_solver, s.nlp_in, s.nlp_out,
-                           N, x.shape[1], u.shape[1], x.ctypes.data, u.ctypes.data,
-                           info.ctypes.data, int(self.rti))
+        self.shim.shim_get(*self._get_args, N, x.shape[1], u.shape[1], x.ctypes.data,
+                           u.ctypes.data, info.ctypes.data, int(self.rti))
 
 
 class AcadosStagewise:
@@ -135,8 +138,15 @@ class AcadosStagewise:
         self._idx = np.array(ocp.bounded_states, dtype=int)
         free = np.ones(ocp.nx, dtype=bool)
         free[self._idx] = False
-        self._free = free
+        self._free = np.flatnonzero(free)
         self._info = np.zeros(_INFO_SIZE)
+        # shim_load's inputs, filled in place every solve (their addresses never change)
+        N, nx, nu = ocp.N, ocp.nx, ocp.nu
+        self._inputs = (np.empty(nx), np.empty((N + 1, ocp.n_p)), np.empty((N, nu)),
+                        np.empty((N, nu)), np.zeros((N, max(len(self._idx), 1))),
+                        np.zeros((N, max(len(self._idx), 1))), np.empty((N + 1, nx)),
+                        np.empty((N, nu)))
+        self._pointers = tuple(a.ctypes.data for a in self._inputs)
 
     def solve(self, problem: OcpInstance, warm: Optional[OcpSolution] = None,
               deadline: Optional[float] = None) -> OcpSolution:
@@ -149,7 +159,7 @@ class AcadosStagewise:
         then a failure, its attempts ending in ':deadline').
         """
         ocp = self.ocp
-        arrays, guess = self._numbers(problem)
+        x0 = self._numbers(problem)
         if warm is not None:
             shift = 1 if warm.info.get('stage', '').startswith('rti') else 2  # RTI's duals
             plan = [('rti', 1, shift), ('sqp_warm', 1, 2)]
@@ -162,15 +172,17 @@ class AcadosStagewise:
                 attempts.append(f'{stage}:deadline')
                 break
             solver = self._solvers['rti' if stage.startswith('rti') else 'sqp']
-            solver.load((ocp.N, ocp.nx, ocp.nu, ocp.n_p, len(self._idx)), arrays, duals)
+            solver.load((ocp.N, ocp.nx, ocp.nu, ocp.n_p, len(self._idx)), self._pointers,
+                        duals)
             status = solver.run(steps)
-            answer = self._check(solver, status, problem.x0, steps)
+            answer = self._check(solver, status, x0, steps)
             iterations += answer[4]
             attempts.append(f'{stage}:{answer[3] or "ok"}')
             if not answer[3]:
                 break
         x, u, info, reason, _, defect = answer if answer is not None else (
-            *guess, np.full(_INFO_SIZE, math.nan), 'deadline', 0, math.inf)
+            self._inputs[6].copy(), self._inputs[7].copy(), np.full(_INFO_SIZE, math.nan),
+            'deadline', 0, math.inf)
         ok = not reason and not attempts[-1].endswith(':deadline')
         stage = attempts[-1].split(':')[0] if ok else 'failed'
         qp_status = int(info[1]) if math.isfinite(info[1]) else -1
@@ -181,26 +193,24 @@ class AcadosStagewise:
         return OcpSolution(x, u, float(info[12]) if ok else math.inf, ok, status, iterations,
                            (), detail)
 
-    def _numbers(self, problem: OcpInstance) -> Tuple[tuple, tuple]:
-        """Return the C-contiguous arrays shim_load takes, and the clipped guess."""
-        ocp = self.ocp
+    def _numbers(self, problem: OcpInstance) -> np.ndarray:
+        """Write ``problem`` into the inputs of shim_load (guess clipped to the bounds); return x0."""
+        x0, params, lbu, ubu, blx, bux, x, u = self._inputs
         lbx, ubx = (np.asarray(b, dtype=float) for b in (problem.lbx, problem.ubx))
-        if np.any(np.abs(lbx[1:, self._free]) < ACADOS_INF) or np.any(
-                np.abs(ubx[1:, self._free]) < ACADOS_INF):
+        if (np.abs(lbx[1:, self._free]) < ACADOS_INF).any() or (
+                np.abs(ubx[1:, self._free]) < ACADOS_INF).any():
             raise ValueError('finite state bounds outside OcpDefinition.bounded_states '
-                             f'{ocp.bounded_states}')
-        lbu, ubu = (np.ascontiguousarray(b, dtype=float) for b in (problem.lbu, problem.ubu))
-        x0 = np.ascontiguousarray(problem.x0, dtype=float)
-        x = np.ascontiguousarray(np.clip(problem.x_guess, lbx, ubx))
+                             f'{self.ocp.bounded_states}')
+        x0[:] = problem.x0
+        params[:] = problem.params
+        lbu[:], ubu[:] = problem.lbu, problem.ubu
+        np.minimum(np.maximum(problem.x_guess, lbx), ubx, out=x)    # np.clip, cheaper
         x[0] = x0
-        u = np.ascontiguousarray(np.clip(problem.u_guess, lbu, ubu))
+        np.minimum(np.maximum(problem.u_guess, lbu), ubu, out=u)
         if len(self._idx):
-            blx = np.clip(lbx[1:, self._idx], -ACADOS_INF, ACADOS_INF)
-            bux = np.clip(ubx[1:, self._idx], -ACADOS_INF, ACADOS_INF)
-        else:
-            blx = bux = np.zeros(1)
-        params = np.ascontiguousarray(problem.params, dtype=float)
-        return (x0, params, lbu, ubu, blx, bux, x, u), (x, u)
+            np.minimum(np.maximum(lbx[1:, self._idx], -ACADOS_INF), ACADOS_INF, out=blx)
+            np.minimum(np.maximum(ubx[1:, self._idx], -ACADOS_INF), ACADOS_INF, out=bux)
+        return x0
 
     def _check(self, solver: _Solver, status: int, x0: np.ndarray, steps: int):
         """Read an attempt: (x, u, info, why it is unusable or '', iterations, defect)."""
@@ -218,13 +228,13 @@ class AcadosStagewise:
             reason = 'non_finite'
         elif status != 0 and not (status == 2 and not solver.rti):   # SQP: maxiter usable
             reason = STATUS_NAMES.get(status, f'status_{status}')
-        elif not (np.all(np.isfinite(info[3:7])) and math.isfinite(info[12])):
+        elif not (np.isfinite(info[3:7]).all() and math.isfinite(info[12])):
             reason = 'non_finite_residual'
         elif not defect <= MAX_DEFECT:
             reason = f'defect_{defect:.2g}'
         elif not info[3] <= MAX_RESIDUAL:
             reason = f'residual_{info[3]:.2g}'
-        elif np.max(np.abs(x[0] - x0)) > 1e-6:
+        elif np.abs(x[0] - x0).max() > 1e-6:
             reason = 'x0_not_embedded'
         return x, u, info, reason, iterations, defect
 

@@ -279,7 +279,7 @@ class TrackerBase:
             x = np.asarray(state, dtype=float).reshape(6)
         except (TypeError, ValueError):
             return None, 'bad_state: expected 6 values [px, py, yaw, vx, vy, wz]'
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             return None, 'non_finite_input: state'
         try:
             pts = np.asarray(path if path is not None else [], dtype=float)
@@ -289,7 +289,7 @@ class TrackerBase:
             return None, 'empty_path'
         if pts.ndim != 2 or pts.shape[1] not in (2, 3):
             return None, 'bad_path: expected (K, 2) or (K, 3) points'
-        if not np.all(np.isfinite(pts[:, :2])):
+        if not np.isfinite(pts[:, :2]).all():
             return None, 'non_finite_input: path'
         try:
             weight = 0.0 if goal_yaw is None else float(goal_yaw_weight)
@@ -389,10 +389,12 @@ class TrackerBase:
 
     def _param_values(self, inputs: SolveInputs) -> dict:
         cfg = self.config
+        r_jerk = np.full(cfg.N + 1, float(cfg.R_jerk))
+        r_jerk[0] = 0.0                              # no u_{-1} at k = 0
         values = {'Q_yaw': getattr(cfg, self.YAW_WEIGHT_FIELD),
                   'R': [cfg.R_vx, cfg.R_vy, cfg.R_omega]
                   + [getattr(cfg, name) for name in self.EXTRA_EFFORT_FIELDS],
-                  'R_jerk': np.r_[0.0, np.full(cfg.N, cfg.R_jerk)],
+                  'R_jerk': r_jerk,
                   'W_obs': cfg.W_obs_sigmoid, 'alpha': cfg.obs_alpha, 'r': cfg.obs_r,
                   'yaw_goal': inputs.goal_yaw, 'w_goal': inputs.goal_yaw_weight,
                   'goal_blend': self._goal_blend(inputs), 'obs': inputs.obstacles}
@@ -408,14 +410,14 @@ class TrackerBase:
     def _bounds(self, inputs: SolveInputs):
         """Box constraints (spec section 5) per stage: lbx, ubx (N+1, nx), lbu, ubu (N, nu)."""
         lim, n = self._limits, self.config.N
-        nx_result, _, nx = self.sizes()
-        x_lo, x_hi = np.full(nx, -np.inf), np.full(nx, np.inf)
+        nx_result, nu, nx = self.sizes()
         extra_x_lo, extra_x_hi, extra_u_lo, extra_u_hi = self._extra_bounds(inputs)
-        x_lo[PHYSICAL_NX:nx_result], x_hi[PHYSICAL_NX:nx_result] = extra_x_lo, extra_x_hi
-        u_lo = np.r_[0.0, -lim['vy_max'], -lim['omega_max'], extra_u_lo]
-        u_hi = np.r_[lim['vx_max'], lim['vy_max'], lim['omega_max'], extra_u_hi]
-        return (np.tile(x_lo, (n + 1, 1)), np.tile(x_hi, (n + 1, 1)),
-                np.tile(u_lo, (n, 1)), np.tile(u_hi, (n, 1)))
+        lbx, ubx = np.full((n + 1, nx), -np.inf), np.full((n + 1, nx), np.inf)
+        lbx[:, PHYSICAL_NX:nx_result], ubx[:, PHYSICAL_NX:nx_result] = extra_x_lo, extra_x_hi
+        lbu, ubu = np.empty((n, nu)), np.empty((n, nu))
+        lbu[:] = (0.0, -lim['vy_max'], -lim['omega_max'], *extra_u_lo)
+        ubu[:] = (lim['vx_max'], lim['vy_max'], lim['omega_max'], *extra_u_hi)
+        return lbx, ubx, lbu, ubu
 
     def _cold_guess(self, inputs: SolveInputs):
         """Follow the fit at the tracker's guessed arc lengths (they stop short of obstacles)."""
@@ -437,8 +439,8 @@ class TrackerBase:
         e_c, e_l = path_errors(x[:, 0], x[:, 1], pos[:, 0], pos[:, 1], tan[:, 0], tan[:, 1])
         return self.RESULT_CLS(
             True, x[:, :self.nx_result].copy(), u.copy(), sol.cost, solve_ms, sol.iterations,
-            sol.status, self._progress_m(inputs, x), float(np.max(np.abs(e_c))),
-            float(np.max(np.abs(e_l))), inputs.obstacles[:inputs.n_obstacles].copy(),
+            sol.status, self._progress_m(inputs, x), float(np.abs(e_c).max()),
+            float(np.abs(e_l).max()), inputs.obstacles[:inputs.n_obstacles].copy(),
             pos[min(self.REF_POINT_STAGE, len(pos) - 1)], fit.status,
             self._ocp.cost_terms(x, u, params), dict(sol.info))
 

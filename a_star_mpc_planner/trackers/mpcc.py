@@ -138,7 +138,7 @@ class MPCCTracker(TrackerBase):
     def _rebase(self, x, u, inputs: SolveInputs):
         """Shifted guess: theta is measured from the new closest point, so re-zero it."""
         x = x.copy()
-        x[:, THETA] = np.clip(x[:, THETA] - x[0, THETA], 0.0, inputs.fit.s_max)
+        x[:, THETA] = np.minimum(np.maximum(x[:, THETA] - x[0, THETA], 0.0), inputs.fit.s_max)
         return x, u
 
     def _reference_track(self, inputs: SolveInputs, x):

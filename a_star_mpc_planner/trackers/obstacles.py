@@ -22,26 +22,31 @@ def select_obstacles(position: Sequence[float], points, slots: int) -> Tuple[np.
     Non-finite rows are ignored.
     """
     pos = np.asarray(position, dtype=float)[:2]
-    out = np.tile(pos + SENTINEL_DISTANCE_M, (slots, 1))
+    out = np.empty((slots, 2))
+    out[:] = pos + SENTINEL_DISTANCE_M
     if points is None or slots == 0:
         return out, 0
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    pts = pts[np.isfinite(pts).all(axis=1)]
+    finite = np.isfinite(pts).all(axis=1)
+    if not finite.all():
+        pts = pts[finite]
     if len(pts) == 0:
         return out, 0
     rel = pts - pos
     dist = np.hypot(rel[:, 0], rel[:, 1])
     sector = ((np.arctan2(rel[:, 1], rel[:, 0]) + math.pi) / (2 * math.pi) * slots).astype(int)
-    sector = np.minimum(sector, slots - 1)
+    np.minimum(sector, slots - 1, out=sector)
     order = np.lexsort((dist, sector))               # by sector, then distance
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = sector[order][1:] != sector[order][:-1]
-    chosen = list(order[first])
+    by_sector = sector[order]
+    first = np.empty(len(order), dtype=bool)         # the nearest point of its sector
+    first[0] = True
+    np.not_equal(by_sector[1:], by_sector[:-1], out=first[1:])
+    chosen = order[first]
     if len(chosen) < slots:
         rest = order[~first]
         rest = rest[np.argsort(dist[rest])][:slots - len(chosen)]
-        chosen.extend(rest)
-    chosen = np.array(chosen[:slots], dtype=int)
+        chosen = np.concatenate([chosen, rest])
+    chosen = chosen[:slots]
     out[:len(chosen)] = pts[chosen]
     return out, len(chosen)
 

@@ -54,14 +54,21 @@ class ParamLayout:
         A per-stage block takes an array whose first axis is the stage; any other block
         takes one value, the same at every stage.
         """
-        out = np.zeros((n_stages, self.size))
-        offset = 0
-        for name, (rows, cols), per_stage in self._blocks:
+        out = np.empty((n_stages, self.size))
+        offset, per_stage_blocks = 0, []
+        for name, (rows, cols), per_stage in self._blocks:  # the same at every stage: row 0
             n = rows * cols
-            value = np.asarray(values[name], dtype=float)
-            out[:, offset:offset + n] = (value.reshape(n_stages, n) if per_stage
-                                         else value.reshape(1, n))
+            if per_stage:
+                per_stage_blocks.append((name, offset, n))
+            elif n == 1 and isinstance(values[name], (float, int)):
+                out[0, offset] = values[name]
+            else:
+                out[0, offset:offset + n] = np.asarray(values[name], dtype=float).reshape(n)
             offset += n
+        out[1:] = out[0]
+        for name, offset, n in per_stage_blocks:
+            out[:, offset:offset + n] = np.asarray(values[name], dtype=float).reshape(
+                n_stages, n)
         return out
 
 
@@ -190,4 +197,4 @@ class OcpSolution:
 
 def shift_trajectory(x: np.ndarray, u: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """Shift a solution one stage ahead (the last stage repeated): the warm-start guess."""
-    return np.vstack([x[1:], x[-1:]]), np.vstack([u[1:], u[-1:]])
+    return np.concatenate([x[1:], x[-1:]]), np.concatenate([u[1:], u[-1:]])

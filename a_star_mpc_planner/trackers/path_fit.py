@@ -1,13 +1,14 @@
 """The local path fit p(theta) of MPCC_spec section 3, and the errors from it (section 4)."""
 
 from dataclasses import dataclass
+from functools import cached_property
 import math
 from typing import Sequence
 
 import casadi as ca
 import numpy as np
 
-from ..geometry import arc_lengths, points_at_arc_length
+from ..geometry import points_at_arc_length
 
 
 @dataclass
@@ -26,16 +27,36 @@ class PathFit:
     def point(self, theta) -> np.ndarray:
         """p(theta), shape (..., 2)."""
         tau = np.asarray(theta, dtype=float) / self.length
-        return np.stack([np.polynomial.polynomial.polyval(tau, self.cx),
-                         np.polynomial.polynomial.polyval(tau, self.cy)], axis=-1)
+        out = np.empty(tau.shape + (2,))
+        out[..., 0] = _horner(self.cx, tau)
+        out[..., 1] = _horner(self.cy, tau)
+        return out
 
     def tangent(self, theta) -> np.ndarray:
         """Return the unit tangent t(theta), shape (..., 2)."""
         tau = np.asarray(theta, dtype=float) / self.length
-        d = np.stack([np.polynomial.polynomial.polyval(tau, np.polynomial.polynomial.polyder(
-            self.cx)), np.polynomial.polynomial.polyval(tau, np.polynomial.polynomial.polyder(
-                self.cy))], axis=-1)
-        return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-9)
+        dx, dy = _horner(self._dcx, tau), _horner(self._dcy, tau)
+        norm = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-9)
+        out = np.empty(tau.shape + (2,))
+        out[..., 0] = dx / norm
+        out[..., 1] = dy / norm
+        return out
+
+    @cached_property
+    def _dcx(self) -> np.ndarray:
+        return np.polynomial.polynomial.polyder(self.cx)
+
+    @cached_property
+    def _dcy(self) -> np.ndarray:
+        return np.polynomial.polynomial.polyder(self.cy)
+
+
+def _horner(coef: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Evaluate sum_j coef_j tau^j as numpy's polyval does (same operations, less overhead)."""
+    value = coef[-1] + tau * 0
+    for c in coef[-2::-1]:
+        value = c + value * tau
+    return value
 
 
 def _line_fit(point: np.ndarray, direction: np.ndarray, degree: int, status: str,
@@ -53,10 +74,13 @@ def _line_fit(point: np.ndarray, direction: np.ndarray, degree: int, status: str
 def _shorten_at_corner(pts, cum, s0, length, corner_window_m, turn_rad=math.pi / 4):
     """Cut the fit window ``corner_window_m`` past the first sharp turn (> ``turn_rad``)."""
     s = np.linspace(s0, s0 + length, 60)
-    xy = points_at_arc_length(pts, s, cum)
-    d = np.diff(xy, axis=0)
-    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
-    turned = np.nonzero(np.abs(heading - heading[0]) > turn_rad)[0]
+    d = np.diff(points_at_arc_length(pts, s, cum), axis=0)
+    # heading of each step relative to the first one, in (-pi, pi]: until the first
+    # turn past turn_rad it equals the unwrapped heading change, so the first index over
+    # turn_rad is the same (and no unwrap is needed)
+    turn = np.arctan2(d[0, 0] * d[:, 1] - d[0, 1] * d[:, 0],
+                      d[0, 0] * d[:, 0] + d[0, 1] * d[:, 1])
+    turned = np.flatnonzero(np.abs(turn) > turn_rad)
     if len(turned) == 0:
         return length
     return float(min(length, s[turned[0]] - s0 + corner_window_m))
@@ -79,22 +103,25 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
     """
     pos = np.asarray(position, dtype=float)[:2]
     pts = np.asarray(path, dtype=float).reshape(len(path), -1)[:, :2]
-    heading = np.array([math.cos(yaw), math.sin(yaw)])
-    seg = np.diff(pts, axis=0)
-    keep = np.concatenate([[True], np.linalg.norm(seg, axis=1) > 1e-6])
-    pts = pts[keep]                                  # drop duplicate points
-    if len(pts) == 1:
-        to_goal = pts[0] - pos
-        dist = float(np.linalg.norm(to_goal))
-        if dist < 1e-3:
-            return _line_fit(pts[0], heading, degree, 'at_goal', 0.0)
-        pts = np.vstack([pos, pts[0]])               # one point: a line robot -> goal
-        single = True
-    else:
-        single = False
+    n_given = len(pts)
     seg = np.diff(pts, axis=0)
     seg_len = np.linalg.norm(seg, axis=1)
-    cum = arc_lengths(pts)
+    apart = seg_len > 1e-6
+    duplicates = not apart.all()
+    if duplicates:
+        pts = pts[np.concatenate([[True], apart])]   # drop duplicate points
+    single = len(pts) == 1
+    if single:
+        dist = float(np.linalg.norm(pts[0] - pos))
+        if dist < 1e-3:
+            heading = np.array([math.cos(yaw), math.sin(yaw)])
+            return _line_fit(pts[0], heading, degree, 'at_goal', 0.0)
+        pts = np.vstack([pos, pts[0]])               # one point: a line robot -> goal
+    if duplicates or single:
+        seg = np.diff(pts, axis=0)
+        seg_len = np.linalg.norm(seg, axis=1)
+    cum = np.zeros(len(pts))                         # geometry.arc_lengths, from seg
+    np.cumsum(np.hypot(seg[:, 0], seg[:, 1]), out=cum[1:])
     # closest point on each segment
     t = np.clip(np.einsum('ij,ij->i', pos - pts[:-1], seg) / seg_len ** 2, 0.0, 1.0)
     proj = pts[:-1] + t[:, None] * seg
@@ -120,7 +147,7 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
     fit_error = float(np.max(np.hypot(fitted[:, 0] - xs, fitted[:, 1] - ys)))
     if single:
         status = 'single_point_goal'
-    elif len(keep) < degree + 1 or keep.sum() < len(keep):
+    elif n_given < degree + 1 or duplicates:
         status = 'short_or_duplicate_path_resampled'
     else:
         status = 'ok'
