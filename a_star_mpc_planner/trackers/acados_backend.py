@@ -194,7 +194,7 @@ class AcadosStagewise:
                            (), detail)
 
     def _numbers(self, problem: OcpInstance) -> np.ndarray:
-        """Write ``problem`` into the inputs of shim_load (guess clipped to the bounds); return x0."""
+        """Write ``problem`` into shim_load's inputs (guess clipped to the bounds); return x0."""
         x0, params, lbu, ubu, blx, bux, x, u = self._inputs
         lbx, ubx = (np.asarray(b, dtype=float) for b in (problem.lbx, problem.ubx))
         if (np.abs(lbx[1:, self._free]) < ACADOS_INF).any() or (
