@@ -8,8 +8,6 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-from ..geometry import points_at_arc_length
-
 
 @dataclass
 class PathFit:
@@ -44,11 +42,16 @@ class PathFit:
 
     @cached_property
     def _dcx(self) -> np.ndarray:
-        return np.polynomial.polynomial.polyder(self.cx)
+        return _derivative(self.cx)
 
     @cached_property
     def _dcy(self) -> np.ndarray:
-        return np.polynomial.polynomial.polyder(self.cy)
+        return _derivative(self.cy)
+
+
+def _derivative(coef: np.ndarray) -> np.ndarray:
+    """Coefficients of d/dtau sum_j coef_j tau^j (numpy's polyder, without its overhead)."""
+    return np.arange(1, len(coef)) * coef[1:] if len(coef) > 1 else np.zeros(1)
 
 
 def _horner(coef: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -74,12 +77,12 @@ def _line_fit(point: np.ndarray, direction: np.ndarray, degree: int, status: str
 def _shorten_at_corner(pts, cum, s0, length, corner_window_m, turn_rad=math.pi / 4):
     """Cut the fit window ``corner_window_m`` past the first sharp turn (> ``turn_rad``)."""
     s = np.linspace(s0, s0 + length, 60)
-    d = np.diff(points_at_arc_length(pts, s, cum), axis=0)
+    dx = np.diff(np.interp(s, cum, pts[:, 0]))
+    dy = np.diff(np.interp(s, cum, pts[:, 1]))
     # heading of each step relative to the first one, in (-pi, pi]: until the first
     # turn past turn_rad it equals the unwrapped heading change, so the first index over
     # turn_rad is the same (and no unwrap is needed)
-    turn = np.arctan2(d[0, 0] * d[:, 1] - d[0, 1] * d[:, 0],
-                      d[0, 0] * d[:, 0] + d[0, 1] * d[:, 1])
+    turn = np.arctan2(dx[0] * dy - dy[0] * dx, dx[0] * dx + dy[0] * dy)
     turned = np.flatnonzero(np.abs(turn) > turn_rad)
     if len(turned) == 0:
         return length
@@ -122,8 +125,9 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
         seg_len = np.linalg.norm(seg, axis=1)
     cum = np.zeros(len(pts))                         # geometry.arc_lengths, from seg
     np.cumsum(np.hypot(seg[:, 0], seg[:, 1]), out=cum[1:])
-    # closest point on each segment
-    t = np.clip(np.einsum('ij,ij->i', pos - pts[:-1], seg) / seg_len ** 2, 0.0, 1.0)
+    # closest point on each segment (np.minimum/maximum: np.clip, cheaper)
+    t = np.minimum(np.maximum(np.einsum('ij,ij->i', pos - pts[:-1], seg) / seg_len ** 2,
+                              0.0), 1.0)
     proj = pts[:-1] + t[:, None] * seg
     i = int(np.argmin(np.linalg.norm(proj - pos, axis=1)))
     s0 = cum[i] + t[i] * seg_len[i]
@@ -136,15 +140,17 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
     if corner_window_m > 0.0:
         length = _shorten_at_corner(pts, cum, s0, length, corner_window_m)
     s = np.linspace(0.0, length, samples)
-    xs, ys = points_at_arc_length(pts, s0 + s, cum).T
+    xy = np.empty((samples, 2))                      # the path at s0 + s
+    xy[:, 0] = np.interp(s0 + s, cum, pts[:, 0])
+    xy[:, 1] = np.interp(s0 + s, cum, pts[:, 1])
     tau = s / length
     vander = np.vander(tau, degree + 1, increasing=True)
     weights = np.exp(-s / near_weight_m) if near_weight_m > 0 else np.ones_like(s)
     weights[0] = 10.0 * weights.max()                # pin the start at the closest point
     sw = np.sqrt(weights)[:, None]
-    coef = np.linalg.lstsq(vander * sw, np.column_stack([xs, ys]) * sw, rcond=None)[0]
-    fitted = vander @ coef
-    fit_error = float(np.max(np.hypot(fitted[:, 0] - xs, fitted[:, 1] - ys)))
+    coef = np.linalg.lstsq(vander * sw, xy * sw, rcond=None)[0]
+    miss = vander @ coef - xy
+    fit_error = float(np.hypot(miss[:, 0], miss[:, 1]).max())
     if single:
         status = 'single_point_goal'
     elif n_given < degree + 1 or duplicates:
