@@ -10,11 +10,10 @@ kept here) and made unique by a sub-millimetre offset, so the state a cycle used
 back from the first pose of the cycle's predicted path, which the node publishes just
 before that cycle's cmd_vel. Per cycle:
 
-- latency: from the publish of the odometry the cycle used to the arrival of its cmd_vel
-  (includes waiting for the next cycle, at most one odometry period);
-- after the next odometry: from the publish of the odometry after that one (which the
-  cycle had not seen, so it started before it arrived) to the cmd_vel: a lower bound of
-  the cycle's own time (solve, messages, DDS).
+the latency from the publish of the odometry the cycle used to the arrival of the cycle's
+cmd_vel (the one nearest in time to its prediction; cycles are >= 10 ms apart, a cycle's
+two messages < 1 ms). It includes the odometry's wait for the next cycle (< one odometry
+period), the cycle (the node's solve_ms is reported beside it) and DDS both ways.
 
 CPU is mpc_node's user + system time from /proc/<pid>/stat over the measuring window.
 
@@ -126,8 +125,9 @@ def cpu_seconds(pid: int) -> float:
 
 
 def latencies(robot: Robot, since: float):
-    """Per cycle after ``since``: (latency, after-next-odometry) [ms] and match errors [m]."""
+    """Per cycle after ``since``: the latency [ms], and how far each match was [m]."""
     sent_t, sent_xy = np.array(robot.sent_t), np.array(robot.sent_x)
+    cmd_t = np.array(robot.cmd_t)
     out, misses = [], []
     for arrival, px, py in robot.pred:
         if arrival < since:
@@ -139,11 +139,9 @@ def latencies(robot: Robot, since: float):
         d = np.hypot(sent_xy[first:last, 0] - px, sent_xy[first:last, 1] - py)
         k = first + int(np.argmin(d))
         misses.append(float(d.min()))
-        c = bisect.bisect_left(robot.cmd_t, arrival)     # the cmd_vel after this prediction
-        if c == len(robot.cmd_t) or k + 1 >= len(sent_t):
-            continue
-        out.append(((robot.cmd_t[c] - sent_t[k]) * 1e3, (robot.cmd_t[c] - sent_t[k + 1]) * 1e3))
-    return np.array(out).reshape(-1, 2), np.array(misses)
+        c = int(np.argmin(np.abs(cmd_t - arrival)))     # this cycle's cmd_vel
+        out.append((cmd_t[c] - sent_t[k]) * 1e3)
+    return np.array(out), np.array(misses)
 
 
 def measure(backend: str, rate_hz: float, seconds: float, odom_hz: float) -> dict:
@@ -169,8 +167,7 @@ def measure(backend: str, rate_hz: float, seconds: float, odom_hz: float) -> dic
         wall, cpu = time.monotonic() - start, cpu_seconds(proc.pid) - cpu0
         lat, misses = latencies(robot, start)
         return {'backend': backend, 'rate': rate_hz, 'solver': robot.diag.get('solver', '?'),
-                'lat50': np.percentile(lat[:, 0], 50), 'lat95': np.percentile(lat[:, 0], 95),
-                'own50': np.percentile(lat[:, 1], 50), 'own95': np.percentile(lat[:, 1], 95),
+                'lat50': np.percentile(lat, 50), 'lat95': np.percentile(lat, 95),
                 'cpu': 100.0 * cpu / wall, 'cmd_hz': (len(robot.cmd_t) - cmds0) / wall,
                 'solve50': robot.diag.get('solve_ms_p50', '?'),
                 'solve95': robot.diag.get('solve_ms_p95', '?'),
@@ -199,18 +196,18 @@ def main():
     print(f'load average {os.getloadavg()[0]:.2f}, odometry at {args.odom_hz:g} Hz, '
           f'{args.seconds:g} s per run; latency = odometry publish -> its cmd_vel [ms]')
     print(f'{"backend":8s} {"rate":>5s} {"solver":24s} {"lat50":>6s} {"lat95":>6s} '
-          f'{"own50":>6s} {"own95":>6s} {"solve50":>7s} {"solve95":>7s} {"cpu%":>5s} '
+          f'{"solve50":>7s} {"solve95":>7s} {"cpu%":>5s} '
           f'{"cmd Hz":>6s} {"miss":>4s} {"n":>4s} {"match_m":>8s}')
     for backend in args.backends:
         for rate in args.rates:
             r = measure(backend, rate, args.seconds, args.odom_hz)
             print(f'{r["backend"]:8s} {r["rate"]:5.0f} {r["solver"][:24]:24s} '
-                  f'{r["lat50"]:6.1f} {r["lat95"]:6.1f} {r["own50"]:6.1f} {r["own95"]:6.1f} '
+                  f'{r["lat50"]:6.1f} {r["lat95"]:6.1f} '
                   f'{r["solve50"]:>7s} {r["solve95"]:>7s} {r["cpu"]:5.1f} {r["cmd_hz"]:6.1f} '
                   f'{r["misses"]:>4s} {r["n"]:4d} {r["match_m"]:8.1e}', flush=True)
-    print(f'load average now {os.getloadavg()[0]:.2f}; own = from the next odometry '
-          '(a lower bound of the cycle itself); miss = deadline_misses; match_m = max '
-          'distance of a prediction\'s first pose from its odometry')
+    print(f'load average now {os.getloadavg()[0]:.2f}; solve = the node\'s solve_ms '
+          'p50/p95; miss = deadline_misses; match_m = max distance of a prediction\'s '
+          'first pose from its odometry')
 
 
 if __name__ == '__main__':
