@@ -28,7 +28,7 @@ from tracker_harness import closed_loop  # noqa: E402
 
 
 def corner_path():
-    """An L-shaped path: 2.5 m straight, a 90 degree turn, 2.5 m up."""
+    """Return an L-shaped path: 2.5 m straight, a 90 degree turn, 2.5 m up."""
     return np.vstack([np.column_stack([np.linspace(0, 2.5, 26), np.zeros(26)]),
                       np.column_stack([np.full(25, 2.5), np.linspace(0.1, 2.5, 25)])])
 
@@ -52,7 +52,7 @@ def runs(steps):
 
 
 def figures(run) -> dict:
-    """The numbers of every solve of a run, stacked."""
+    """Return the numbers of every solve of a run, stacked."""
     res = run.results
     terms = sorted(res[0].cost_terms)
     return {
