@@ -24,15 +24,13 @@ import argparse
 import bisect
 import math
 import os
-import signal
-import subprocess
 import sys
 import time
 
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path[:0] = [ROOT, os.path.join(ROOT, 'benchmarks')]
+sys.path[:0] = [ROOT, os.path.join(ROOT, 'benchmarks'), os.path.join(ROOT, 'test')]
 # a domain of its own: other processes' DDS traffic on this machine stays out
 os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
 
@@ -49,8 +47,8 @@ from std_msgs.msg import Header  # noqa: E402
 from a_star_mpc_planner.ros_msgs import (array_to_path, quaternion_from_yaw,  # noqa: E402
                                          xy_to_pointcloud2)
 from bench_controllers import s_curve  # noqa: E402
+from ros_test_utils import node_process  # noqa: E402
 
-PARAMS = os.path.join(ROOT, 'config', 'planner_params_default.yaml')
 TAG_M = 1e-5                  # odometry k is offset by (k % TAG_CYCLE) * TAG_M in x
 TAG_CYCLE = 50
 
@@ -147,42 +145,35 @@ def latencies(robot: Robot, since: float):
 def measure(backend: str, rate_hz: float, seconds: float, odom_hz: float) -> dict:
     """Run one mpc_node and the robot; return the figures."""
     namespace = f'/latency_{os.getpid()}'
-    cmd = [sys.executable, '-m', 'a_star_mpc_planner.mpc_node', '--ros-args', '--params-file',
-           PARAMS, '-r', f'__ns:={namespace}', '-p', f'mpc_backend:={backend}',
-           '-p', f'mpc_rate_hz:={rate_hz}', '--log-level', 'warn']
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    rclpy.init()
-    robot = Robot(namespace, odom_hz)
-    executor = SingleThreadedExecutor()
-    executor.add_node(robot)
-    try:
-        deadline = time.monotonic() + 90.0               # start-up: both trackers built
-        while time.monotonic() < deadline and len(robot.pred) < 5:
-            executor.spin_once(timeout_sec=0.01)
-        if len(robot.pred) < 5:
-            raise RuntimeError(f'mpc_node ({backend}, {rate_hz} Hz) sent no predictions')
-        start, cpu0, cmds0 = time.monotonic(), cpu_seconds(proc.pid), len(robot.cmd_t)
-        while time.monotonic() < start + seconds:
-            executor.spin_once(timeout_sec=0.005)
-        wall, cpu = time.monotonic() - start, cpu_seconds(proc.pid) - cpu0
-        lat, misses = latencies(robot, start)
-        return {'backend': backend, 'rate': rate_hz, 'solver': robot.diag.get('solver', '?'),
-                'lat50': np.percentile(lat, 50), 'lat95': np.percentile(lat, 95),
-                'cpu': 100.0 * cpu / wall, 'cmd_hz': (len(robot.cmd_t) - cmds0) / wall,
-                'solve50': robot.diag.get('solve_ms_p50', '?'),
-                'solve95': robot.diag.get('solve_ms_p95', '?'),
-                'misses': robot.diag.get('deadline_misses', '?'), 'n': len(lat),
-                'match_m': float(np.max(misses)) if len(misses) else math.nan}
-    finally:
-        executor.shutdown()
-        robot.destroy_node()
-        rclpy.shutdown()
-        proc.send_signal(signal.SIGINT)
+    with node_process('mpc_node', '-p', f'mpc_backend:={backend}', '-p',
+                      f'mpc_rate_hz:={rate_hz}', '--log-level', 'warn',
+                      namespace=namespace) as proc:
+        rclpy.init()
+        robot = Robot(namespace, odom_hz)
+        executor = SingleThreadedExecutor()
+        executor.add_node(robot)
         try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+            deadline = time.monotonic() + 90.0           # start-up: both trackers built
+            while time.monotonic() < deadline and len(robot.pred) < 5:
+                executor.spin_once(timeout_sec=0.01)
+            if len(robot.pred) < 5:
+                raise RuntimeError(f'mpc_node ({backend}, {rate_hz} Hz) sent no predictions')
+            start, cpu0, cmds0 = time.monotonic(), cpu_seconds(proc.pid), len(robot.cmd_t)
+            while time.monotonic() < start + seconds:
+                executor.spin_once(timeout_sec=0.005)
+            wall, cpu = time.monotonic() - start, cpu_seconds(proc.pid) - cpu0
+        finally:
+            executor.shutdown()
+            robot.destroy_node()
+            rclpy.shutdown()
+    lat, misses = latencies(robot, start)
+    return {'backend': backend, 'rate': rate_hz, 'solver': robot.diag.get('solver', '?'),
+            'lat50': np.percentile(lat, 50), 'lat95': np.percentile(lat, 95),
+            'cpu': 100.0 * cpu / wall, 'cmd_hz': (len(robot.cmd_t) - cmds0) / wall,
+            'solve50': robot.diag.get('solve_ms_p50', '?'),
+            'solve95': robot.diag.get('solve_ms_p95', '?'),
+            'misses': robot.diag.get('deadline_misses', '?'), 'n': len(lat),
+            'match_m': float(np.max(misses)) if len(misses) else math.nan}
 
 
 def main():
