@@ -58,6 +58,7 @@ def test_the_ellipse_bound_holds_on_every_command_in_closed_loop():
     trackers = {mode: type(c)(**{**c.__dict__, 'velocity_limits': 'ellipse'})
                 for mode, c in trackers.items()}
     navigator = Navigator(MPCNodeConfig(), trackers)
+    navigator.tracker()             # built before the loop, as mpc_node does at start-up
     sim = Simulator(SimConfig(velocity_limits='ellipse'), start=(0.0, 0.0, 0.0))
     path = np.column_stack([np.linspace(0.0, 2.0, 21), np.linspace(0.0, 1.5, 21)])
     navigator.on_goal(0.0, 2.0, 1.5, 0.0, frame_id='map')
