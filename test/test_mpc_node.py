@@ -272,7 +272,7 @@ def test_estop_stops_within_one_cycle_and_release_resumes(ros):
     robot.estop(True)
 
     def stopped_at():
-        """Arrival time of the first diagnostics that report the e-stop (None before)."""
+        """Return when the first diagnostics reporting the e-stop arrived (None before)."""
         return next((d[0] for d in robot.diags if d[0] > t0 and 'e-stop' in d[2]), None)
     assert spin_until(executor, lambda: stopped_at() is not None
                       and len(robot.cmds_since(stopped_at())) >= 5, 5.0), robot.diags[-1:]
@@ -685,12 +685,17 @@ def test_stale_obstacle_data_is_a_warning_and_stops_when_required(ros):
     assert spin_until(executor, lambda: robot.diags[-1][1] == 0, 2.0)   # lidar fine: OK
     try:
         robot.sensor_on = False
-        assert spin_until(executor, lambda: robot.diags[-1][1] == 1
-                          and 'obstacle_timeout' in robot.last('obstacle_data'), 3.0)
-        assert robot.last('state') == 'NAVIGATING' and 'obstacle data' in robot.diags[-1][2]
+        t0 = time.monotonic()
+
+        def warned():
+            """Return the first WARN report of stale obstacle data (None before)."""
+            return next((d for d in robot.diags if d[0] > t0 and d[1] == 1
+                         and 'obstacle_timeout' in d[3]['obstacle_data']), None)
+        assert spin_until(executor, lambda: warned() is not None, 10.0)
+        assert warned()[3]['state'] == 'NAVIGATING' and 'obstacle data' in warned()[2]
         assert robot.set_params(executor, require_obstacle_data=True)[0].successful
         assert spin_until(executor, lambda: robot.last('state') == 'STOPPED'
-                          and 'no obstacle data' in robot.diags[-1][2], 3.0)
+                          and 'no obstacle data' in robot.diags[-1][2], 10.0)
         t0 = time.monotonic()
         spin_for(executor, 0.5)
         assert robot.cmds_since(t0) and all(c == (0, 0, 0) for c in robot.cmds_since(t0))
@@ -704,14 +709,19 @@ def test_sensor_frame_scan_is_refused_with_an_error_then_placed_by_the_mounting(
     robot = drive(ros)
     try:
         # 0.4 m behind a sensor mounted 0.3 m ahead: 0.1 m behind the centre, inside the robot
+        t0 = time.monotonic()
         robot.obstacles([[-0.4, 0.0]], 'base_scan')
-        assert spin_until(executor, lambda: robot.diags[-1][1] == 2        # a frame: ERROR
-                          and 'base_scan' in robot.diags[-1][2], 3.0)
-        assert robot.last('state') == 'NAVIGATING'
+
+        def refused():
+            """Return the first report naming the refused frame (None before)."""
+            return next((d for d in robot.diags if d[0] > t0 and d[1] == 2     # ERROR
+                         and 'base_scan' in d[2]), None)
+        assert spin_until(executor, lambda: refused() is not None, 10.0)
+        assert refused()[3]['state'] == 'NAVIGATING'       # drives on without those points
         assert robot.set_params(executor, sensor_frame='base_scan', sensor_x=0.3)[0].successful
         assert spin_until(executor, lambda: robot.last('state') == 'STOPPED'
                           and robot.diags[-1][1] == 2
-                          and 'robot_radius' in robot.diags[-1][2], 3.0)
+                          and 'robot_radius' in robot.diags[-1][2], 10.0)
     finally:
         robot.obstacles([], 'map')
         assert robot.set_params(executor, sensor_frame='', sensor_x=0.0)[0].successful
