@@ -30,8 +30,8 @@ from .frames import points_to_fixed_frame
 from .replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
 from .ros_diagnostics import NodeDiagnostics
 from .ros_logging import KeyedThrottle
-from .ros_msgs import (array_to_path, LATCHED_QOS, occupancy_grid, pointcloud2_to_xy,
-                       yaw_from_quaternion)
+from .ros_msgs import (array_to_path, LATCHED_QOS, occupancy_grid, occupancy_grid_cells,
+                       pointcloud2_to_xy, yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
 
 THROTTLE_S = 5.0
@@ -78,20 +78,14 @@ class AStarNode(Node):
 
     # ------------------------------------------------------------------ inputs
     def _on_map(self, msg: OccupancyGrid):
-        info = msg.info
-        if len(msg.data) != info.width * info.height:
-            self._warn('map', f'map: {len(msg.data)} cells for '
-                       f'{info.width}x{info.height}: ignored')
-            return
         try:
-            costmap = Costmap.from_occupancy(
-                np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width),
-                info.resolution, (info.origin.position.x, info.origin.position.y),
-                self._params.config('costmap'))
+            cells, origin_xy, resolution = occupancy_grid_cells(msg)
+            costmap = Costmap.from_occupancy(cells, resolution, origin_xy,
+                                             self._params.config('costmap'))
         except ValueError as exc:
             self._warn('map', f'map ignored: {exc}')
             return
-        if abs(yaw_from_quaternion(info.origin.orientation)) > 1e-6:
+        if abs(yaw_from_quaternion(msg.info.origin.orientation)) > 1e-6:
             self.get_logger().warning('map origin is rotated: rotation ignored', once=True)
         self._map_msg = msg
         self._publish_costmap(costmap)

@@ -17,7 +17,7 @@ import threading
 import time
 
 from geometry_msgs.msg import Point, PoseStamped, Twist, TwistStamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
 import rclpy
 from rclpy.duration import Duration
@@ -33,12 +33,13 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .frames import body_to_fixed
+from .map_io import OCCUPIED
 from .mpc_node_config import mpc_node_parameter_groups
 from .navigator import Navigator, NavState, WARN
 from .ros_diagnostics import NodeDiagnostics
 from .ros_logging import KeyedThrottle
-from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, path_to_array,
-                       pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
+from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, occupancy_grid_cells,
+                       path_to_array, pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
 from .safety_filters import CycleWatchdog
 from .tracker_bank import MODES
@@ -82,6 +83,7 @@ class MPCNode(Node):
         self._params = ParameterRegistry(self, mpc_node_parameter_groups())
         cfg = self._params.config('node')
         self._nav = Navigator(cfg, {m: self._params.config(m) for m in MODES})
+        self._nav.set_moving_obstacle_config(self._params.config('moving'))
         for mode in (cfg.mpc_mode,) + tuple(m for m in MODES if m != cfg.mpc_mode):
             started = time.perf_counter()
             tracker = self._nav.tracker(mode)    # both cached: a mode switch is immediate
@@ -130,6 +132,9 @@ class MPCNode(Node):
         if cfg.scan_topic:
             self._inputs.append(self.create_subscription(
                 LaserScan, cfg.scan_topic, self._on_scan, qos_profile_sensor_data))
+        if cfg.map_topic:       # latched by map_server / sim_node
+            self._inputs.append(self.create_subscription(
+                OccupancyGrid, cfg.map_topic, self._on_map, LATCHED_QOS))
         self._period = 1.0 / cfg.mpc_rate_hz
         self._tick = threading.Event()           # set by the timer, taken by the control thread
         self._watchdog = CycleWatchdog(self._period, cfg.watchdog_periods, time.monotonic())
@@ -182,6 +187,19 @@ class MPCNode(Node):
         self._warn(('scan', frame), self._nav.on_obstacles(
             time.monotonic(), points, frame, 'scan', stamp_s=stamp_seconds(msg.header)))
 
+    @_guarded
+    def _on_map(self, msg: OccupancyGrid):
+        try:
+            cells, origin_xy, resolution = occupancy_grid_cells(msg)
+            self._nav.on_static_map(cells >= OCCUPIED, origin_xy, resolution)
+        except ValueError as exc:
+            self._warn('map', f'map ignored: {exc}')
+            return
+        if abs(yaw_from_quaternion(msg.info.origin.orientation)) > 1e-6:
+            self.get_logger().warning('map origin is rotated: rotation ignored', once=True)
+        self.get_logger().info(f'static map {cells.shape[1]}x{cells.shape[0]} cells in '
+                               f'{msg.header.frame_id!r}: its walls are never moving obstacles')
+
     def _into_odom_frame(self, rows, frame_id: str, with_yaw: bool = False):
         """
         Return ``rows`` (x, y[, yaw or z]) moved into the odometry frame by tf2, and their frame.
@@ -233,6 +251,8 @@ class MPCNode(Node):
 
     @_guarded
     def _on_params(self, changed: set):
+        if 'moving' in changed:
+            self._nav.set_moving_obstacle_config(self._params.config('moving'))
         if 'node' in changed:
             self._nav.set_node_config(self._params.config('node'))
             self._watchdog.periods = self._params.config('node').watchdog_periods

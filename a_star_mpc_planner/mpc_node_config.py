@@ -10,10 +10,13 @@ import math
 from typing import Dict, List
 
 from .config_fields import diagnostics_aggregator_period_param, param, param_specs
+from .moving_obstacles import MovingObstacleConfig
 from .odom_delay import DelayConfig
 from .people import PeopleConfig
 from .trackers import registry
 from .trackers.registry import MODES
+
+MOVING_OBSTACLE_PREFIX = 'moving_'   # ROS names of the MovingObstacleConfig fields
 
 
 @dataclass
@@ -124,6 +127,9 @@ class MPCNodeConfig(DelayConfig, PeopleConfig):
     diagnostics_topic: str = param('mpc/diagnostics', 'diagnostic_msgs/DiagnosticArray output',
                                    read_only=True)
     state_topic: str = param('navigation/state', 'std_msgs/String state output', read_only=True)
+    map_topic: str = param('map', 'nav_msgs/OccupancyGrid input (transient-local): its '
+                           'occupied cells are static structure, never moving obstacles '
+                           '(empty = off)', read_only=True)
     diagnostics_aggregator_period_s: float = diagnostics_aggregator_period_param()
 
     def validate(self) -> List[str]:
@@ -145,8 +151,11 @@ def mpc_node_parameter_groups() -> Dict[str, tuple]:
     """
     Return the mpc_node parameter groups ``{key: (config, specs)}``.
 
-    ``'node'`` is :class:`MPCNodeConfig`; ``'contouring'`` and ``'tracking'`` are
-    the two trackers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
+    ``'node'`` is :class:`MPCNodeConfig`; ``'moving'`` the moving-obstacle tracker's
+    :class:`~.moving_obstacles.MovingObstacleConfig` (``moving_*``); ``'contouring'`` and
+    ``'tracking'`` are the two trackers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
     """
     return {'node': (MPCNodeConfig(), param_specs(MPCNodeConfig)),
+            'moving': (MovingObstacleConfig(),
+                       param_specs(MovingObstacleConfig, MOVING_OBSTACLE_PREFIX)),
             **registry.parameter_groups()}

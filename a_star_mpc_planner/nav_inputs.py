@@ -136,6 +136,11 @@ class NavigatorInputs:
         with self._lock:
             self._people.set_static_map(occupied, origin_xy, resolution)
 
+    def set_moving_obstacle_config(self, config) -> None:
+        """Take a new :class:`~.moving_obstacles.MovingObstacleConfig` for the people tracks."""
+        with self._lock:
+            self._people.set_tracking_config(config)
+
     def on_estop(self, active: bool) -> bool:
         """
         E-stop: True stops the robot, False releases. Return whether it changed.

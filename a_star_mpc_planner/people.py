@@ -83,6 +83,7 @@ class PeopleMonitor:
         self._tracking = tracking or MovingObstacleConfig()
         self._trackers: Dict[str, MovingObstacleTracker] = {}
         self._mask: Optional[StaticMapMask] = None
+        self._static_map = None                 # (occupied, origin_xy, resolution)
         self._static = np.zeros((0, 2))
         self.yielding = False
         self._since = self._last_crossing = -math.inf
@@ -94,10 +95,25 @@ class PeopleMonitor:
     # -- inputs ----------------------------------------------------------------------
     def set_static_map(self, occupied, origin_xy: Sequence[float], resolution: float) -> None:
         """Use a bool (H, W) occupancy grid (row 0 at the bottom) as the static structure."""
+        self._static_map = (occupied, origin_xy, resolution)
         self._mask = StaticMapMask(occupied, origin_xy, resolution,
                                    self._tracking.static_margin_m)
         for tracker in self._trackers.values():
             tracker.static_mask = self._mask
+
+    @property
+    def tracking_config(self) -> MovingObstacleConfig:
+        """Return the moving-obstacle trackers' config."""
+        return self._tracking
+
+    def set_tracking_config(self, config: MovingObstacleConfig) -> None:
+        """Give every moving-obstacle tracker ``config`` (their tracks are kept)."""
+        margin_changed = config.static_margin_m != self._tracking.static_margin_m
+        self._tracking = config
+        for tracker in self._trackers.values():
+            tracker.config = config
+        if margin_changed and self._static_map is not None:
+            self.set_static_map(*self._static_map)
 
     def on_points(self, source: str, now: float, points: np.ndarray,
                   sensor_xy: Sequence[float]) -> np.ndarray:

@@ -108,6 +108,19 @@ def occupancy_grid(cells: np.ndarray, resolution: float, origin_xy_yaw: Sequence
     return msg
 
 
+def occupancy_grid_cells(msg: OccupancyGrid) -> Tuple[np.ndarray, Tuple[float, float], float]:
+    """
+    Read an OccupancyGrid as ``(cells (H, W) int8, origin_xy, resolution)``, row 0 at the origin.
+
+    Raises ValueError when the cell count does not match width x height.
+    """
+    info = msg.info
+    if len(msg.data) != info.width * info.height:
+        raise ValueError(f'{len(msg.data)} cells for {info.width}x{info.height}')
+    cells = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
+    return cells, (info.origin.position.x, info.origin.position.y), float(info.resolution)
+
+
 def laserscan_to_xy(msg: LaserScan) -> np.ndarray:
     """Convert the valid returns of a LaserScan to (M, 2) points in the scan's frame."""
     ranges = np.asarray(msg.ranges, dtype=np.float64)

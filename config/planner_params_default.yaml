@@ -133,7 +133,29 @@
     markers_topic: mpc/markers
     diagnostics_topic: mpc/diagnostics
     state_topic: navigation/state
+    map_topic: map
     diagnostics_aggregator_period_s: 1.0
+    # moving obstacles (people): clustering, Kalman tracks, moving/static, prediction
+    moving_static_margin_m: 0.15
+    moving_cluster_distance_m: 0.3
+    moving_min_cluster_points: 3
+    moving_max_cluster_radius_m: 1.0
+    moving_near_side_offset: 0.7853981633974483
+    moving_min_radius_m: 0.1
+    moving_radius_smoothing: 0.3
+    moving_gate_distance_m: 0.6
+    moving_gate_k_sigma: 2.0
+    moving_max_gate_distance_m: 1.5
+    moving_measurement_sigma_m: 0.05
+    moving_accel_sigma_mps2: 0.5
+    moving_initial_speed_sigma_mps: 1.0
+    moving_occlusion_gap_rad: 0.035
+    moving_confirm_hits: 3
+    moving_track_timeout_s: 0.5
+    moving_moving_speed_mps: 0.15
+    moving_moving_confidence_sigma: 1.0
+    moving_prediction_k_sigma: 2.0
+    moving_max_inflation_m: 0.5
 
 /**/a_star_node:
   ros__parameters:

@@ -16,7 +16,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
 import pytest
 from rclpy.duration import Duration
@@ -31,7 +31,8 @@ from std_msgs.msg import Bool, Empty, Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from a_star_mpc_planner.ros_msgs import array_to_path, quaternion_from_yaw, xy_to_pointcloud2
+from a_star_mpc_planner.ros_msgs import (array_to_path, occupancy_grid, quaternion_from_yaw,
+                                         xy_to_pointcloud2)
 from ros_test_utils import node_process, PACKAGE_DIR, ros_context, spin_for, spin_until
 
 RATE_HZ = 8.0                # not the default (10), to see the parameter work
@@ -420,6 +421,42 @@ def test_a_walking_person_is_predicted_in_the_markers(ros):
         robot.destroy_timer(timer)
         robot.held = False
         robot.obstacles([], 'map')
+
+
+def test_with_the_map_a_wall_seen_from_the_moving_robot_is_no_moving_track(ros):
+    """The lidar sees the stretch of a wall beside the robot: moving without the map only."""
+    executor, _, robots = ros
+    robot = drive(ros, '/robot2')
+    map_pub = robot.create_publisher(OccupancyGrid, 'map', LATCHED)
+    wall_y, resolution, origin = 1.5, 0.05, (-2.0, -3.0, 0.0)
+    cells = np.zeros((120, 240), dtype=np.int8)              # 12 m x 6 m from origin
+    cells[int(round((wall_y - origin[1]) / resolution)), :] = 100
+
+    def see_the_wall():                                      # 0.8 m of it, abreast
+        xs = np.arange(-0.4, 0.41, 0.05) + robot.pose[0]
+        robot.obstacles(np.column_stack([xs, np.full(len(xs), wall_y)]), 'map')
+
+    def moving_counts_since(t):
+        return [d[3].get('moving_obstacles') for d in robot.diags if d[0] > t]
+
+    timer = robot.create_timer(0.1, see_the_wall)
+    try:        # no map: the stretch moves with the robot, so it is a moving track
+        assert spin_until(executor, lambda: robot.last('moving_obstacles') not in (None, '0'),
+                          6.0), 'without the map the wall stretch never became a track'
+        map_pub.publish(occupancy_grid(cells, resolution, origin, Header(frame_id='map')))
+        assert spin_until(executor, lambda: robot.last('moving_obstacles') == '0', 3.0)
+        t0, x0 = time.monotonic(), robot.pose[0]
+        spin_for(executor, 3.0)
+        assert robot.pose[0] - x0 > 0.6, 'the robot did not drive past the wall'
+        counts = moving_counts_since(t0)
+        assert counts and set(counts) == {'0'}, counts
+    finally:
+        robot.destroy_timer(timer)
+        map_pub.publish(occupancy_grid(np.zeros_like(cells), resolution, origin,
+                                       Header(frame_id='map')))
+        robot.obstacles([], 'map')
+        spin_for(executor, 0.5)                              # the free map delivered
+        robots['/robot2'].destroy_publisher(map_pub)
 
 
 def test_goal_reached_holds_zero_until_a_new_goal(ros):

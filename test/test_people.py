@@ -3,6 +3,7 @@
 import numpy as np
 
 from a_star_mpc_planner.map_io import ObstacleSpec, occupancy_from_rectangles, World
+from a_star_mpc_planner.moving_obstacles import MovingObstacleConfig
 from a_star_mpc_planner.mpc_node_config import MPCNodeConfig
 from a_star_mpc_planner.navigator import Navigator, NavState
 from a_star_mpc_planner.people import path_ahead, PeopleMonitor
@@ -73,3 +74,31 @@ def test_monitor_off_passes_every_point_through():
                                  (0.0, 0.0)).shape == (3, 2)
     ids, discs = monitor.predictions(1.0, 5, 0.1)
     assert ids == [] and discs.shape == (0, 6, 3)
+
+
+def walk_a_disc(monitor, t0=0.0, scans=10):
+    """Feed ``monitor`` scans of a 3-point cluster walking +x at 0.8 m/s from time ``t0``."""
+    points = np.array([[1.0, 1.0], [1.1, 1.0], [1.2, 1.0]])
+    for t in t0 + 0.1 * np.arange(scans):
+        monitor.on_points('scan', t, points + [0.8 * t, 0.0], (0.0, 0.0))
+
+
+def test_live_tracker_config_reaches_the_existing_tracks():
+    trackers = {mode: config for mode, (config, _) in parameter_groups().items()}
+    navigator = Navigator(MPCNodeConfig(), trackers)
+    monitor = navigator._people
+    walk_a_disc(monitor)
+    assert monitor.moving_count() == 1
+    # a higher speed threshold: from the next scan on, the same track is no longer moving
+    navigator.set_moving_obstacle_config(MovingObstacleConfig(moving_speed_mps=2.0))
+    walk_a_disc(monitor, t0=1.0, scans=1)
+    assert monitor.moving_count() == 0
+    # a static margin change rebuilds the map mask with it
+    grid = np.zeros((40, 40), dtype=bool)
+    grid[20, :] = True                                         # a wall at y = 1.0 (0.05 m)
+    monitor.set_static_map(grid, (0.0, 0.0), 0.05)
+    monitor.set_tracking_config(MovingObstacleConfig(static_margin_m=0.0))
+    assert monitor.on_points('scan', 5.0, np.array([[1.0, 1.04]]), (0.0, 0.0)).shape == (1, 2)
+    assert not monitor._mask(np.array([[1.0, 1.1]]))[0]
+    monitor.set_tracking_config(MovingObstacleConfig(static_margin_m=0.3))
+    assert monitor._mask(np.array([[1.0, 1.2]]))[0]
