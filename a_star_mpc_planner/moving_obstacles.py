@@ -112,7 +112,9 @@ class MovingObstacleConfig:
         2.0, 'Predicted radius = extent + this * sqrt(largest position covariance '
         'eigenvalue)', min=0.0, max=10.0)
     max_inflation_m: float = param(
-        0.5, 'Cap on the uncertainty added to a predicted radius [m]', min=0.0, max=10.0)
+        0.25, 'Cap on the uncertainty added to a predicted radius [m] (the controller '
+        'replans at its rate, so the far stages need not bar a whole corridor; 0.5 blocks '
+        'a person walking head-on down a 3 m corridor)', min=0.0, max=10.0)
 
 
 class StaticMapMask:

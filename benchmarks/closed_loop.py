@@ -38,6 +38,7 @@ from a_star_mpc_planner.a_star import plan_path, PlannerConfig  # noqa: E402
 from a_star_mpc_planner.costmap import Costmap, CostmapConfig  # noqa: E402
 from a_star_mpc_planner.geometry import distance_to_polyline  # noqa: E402
 from a_star_mpc_planner.map_io import builtin_world_names, load_world, resolve_world  # noqa
+from a_star_mpc_planner.moving_obstacles import MovingObstacleConfig  # noqa: E402
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
 from a_star_mpc_planner.mpc_node_config import MPCNodeConfig  # noqa: E402
@@ -105,10 +106,13 @@ class ClosedLoop:
 
     LIDAR_PERIOD_S = 0.1
 
-    def __init__(self, world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg):
+    def __init__(self, world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg,
+                 moving_cfg=None):
         # the simulator waits for each solve: the delay to compensate is the odometry's age
         self.navigator = Navigator(dataclasses.replace(
             node_cfg, mpc_mode=mode, delay_includes_solve_time=False), tracker_cfgs)
+        if moving_cfg is not None:
+            self.navigator.set_moving_obstacle_config(moving_cfg)
         self.navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
                                      world.map.resolution)
         self.sim = Simulator(sim_cfg, world=world)
@@ -157,9 +161,10 @@ class ClosedLoop:
         self.sim.step(self.period if dt is None else dt)
 
 
-def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s):
+def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
+        moving_cfg=None):
     """One closed-loop run; returns its figures and trajectory."""
-    loop = ClosedLoop(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg)
+    loop = ClosedLoop(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, moving_cfg)
     sim, navigator = loop.sim, loop.navigator
     people = {f'obstacle {i}' for i, spec in enumerate(world.obstacles) if is_person(spec)}
     people_clearance, yielding_s = math.inf, 0.0
@@ -220,7 +225,8 @@ def main(argv=None):
     parser.add_argument('--json', default='', help='also write the rows to this file')
     parser.add_argument('--set', nargs='*', default=[], metavar='GROUP.FIELD=VALUE',
                         help='override a config field, GROUP one of contouring, tracking, '
-                             'sim, node (e.g. contouring.Q_yaw_align=0)')
+                             'sim, node, moving (e.g. contouring.Q_yaw_align=0, '
+                             'moving.max_inflation_m=0.5)')
     parser.add_argument('--no-certificate', action='store_true', help='skip T*')
     parser.add_argument('--backend', default='', choices=('',) + TRACKER_BACKENDS,
                         help='both trackers\' mpc_backend (default: the dataclass default)')
@@ -229,7 +235,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     worlds = args.worlds or builtin_world_names()
     configs = {'contouring': MPCCConfig(), 'tracking': MPCConfig(), 'sim': SimConfig(),
-               'node': MPCNodeConfig()}
+               'node': MPCNodeConfig(), 'moving': MovingObstacleConfig()}
     for item in args.set:
         configs = apply_override(configs, item, parser)
     if args.backend:
@@ -265,9 +271,10 @@ def main(argv=None):
             t0 = time.perf_counter()
             if has_people and prediction == args.prediction[0]:
                 alone = run(without_people(world), mode, tracker_cfgs, node_cfg, sim_cfg,
-                            costmap_cfg, args.timeout)
+                            costmap_cfg, args.timeout, configs['moving'])
             cfg = dataclasses.replace(node_cfg, predict_moving_obstacles=prediction == 'on')
-            row = run(world, mode, tracker_cfgs, cfg, sim_cfg, costmap_cfg, args.timeout)
+            row = run(world, mode, tracker_cfgs, cfg, sim_cfg, costmap_cfg, args.timeout,
+                      configs['moving'])
             row['prediction'] = prediction
             row['t_no_people_s'] = alone['time_to_goal_s'] if has_people else float('nan')
             row['t_star_s'] = t_star

@@ -155,7 +155,7 @@
     moving_moving_speed_mps: 0.15
     moving_moving_confidence_sigma: 1.0
     moving_prediction_k_sigma: 2.0
-    moving_max_inflation_m: 0.5
+    moving_max_inflation_m: 0.25
 
 /**/a_star_node:
   ros__parameters:

@@ -52,7 +52,9 @@ def drive(world, node_config, seconds):
 
 
 def test_robot_yields_to_a_crossing_person_and_reaches_the_goal():
-    states, reasons, sim, gap = drive(crossing_world(), MPCNodeConfig(), 30.0)
+    # at 0.5 m/s, 1.2 m ahead of the start: the plan cannot keep clear of it, so it yields
+    # (at 0.8 m/s 1.8 m ahead the plan passes behind the person without yielding)
+    states, reasons, sim, gap = drive(crossing_world(0.5, 2.0), MPCNodeConfig(), 30.0)
     assert NavState.YIELDING in states, 'never yielded'
     assert states[-1] is NavState.GOAL_REACHED
     assert not sim.collisions and gap >= 0.05
