@@ -21,7 +21,7 @@ Each scan (obstacle points in the fixed map/odom frame, plus a timestamp) goes t
    ``track_timeout_s`` is deleted; a track is confirmed after ``confirm_hits`` hits.
    Track ids are never reused.
 5. Classification: a confirmed track is moving when its speed, less
-   ``moving_confidence_sigma`` standard deviations, exceeds ``moving_speed_mps``.
+   ``speed_confidence_sigma`` standard deviations, exceeds ``speed_threshold_mps``.
 
 :meth:`MovingObstacleTracker.update` returns the points that are not on a moving track
 (static structure and static clusters), for the existing point barrier.
@@ -104,11 +104,11 @@ class MovingObstacleConfig:
         3, 'Scans with a matched cluster before a track is confirmed', min=1, max=100)
     track_timeout_s: float = param(
         0.5, 'A track unseen for longer than this is deleted [s]', min=0.01, max=10.0)
-    moving_speed_mps: float = param(
+    speed_threshold_mps: float = param(
         0.15, 'Speed a confirmed track must exceed (with confidence) to be moving [m/s]',
         min=0.0, max=10.0)
-    moving_confidence_sigma: float = param(
-        1.0, 'Moving when speed - this * speed std dev > moving_speed_mps', min=0.0, max=10.0)
+    speed_confidence_sigma: float = param(
+        1.0, 'Moving when speed - this * speed std dev > speed_threshold_mps', min=0.0, max=10.0)
     prediction_k_sigma: float = param(
         2.0, 'Predicted radius = extent + this * sqrt(largest position covariance '
         'eigenvalue)', min=0.0, max=10.0)
@@ -478,8 +478,8 @@ class MovingObstacleTracker:
 
     def _classify(self, track: Track) -> None:
         cfg = self.config
-        confident_speed = track.speed - cfg.moving_confidence_sigma * track.speed_sigma
-        track.moving = track.confirmed and confident_speed > cfg.moving_speed_mps
+        confident_speed = track.speed - cfg.speed_confidence_sigma * track.speed_sigma
+        track.moving = track.confirmed and confident_speed > cfg.speed_threshold_mps
 
     def _points_off_moving_tracks(self, points: np.ndarray) -> np.ndarray:
         """Return the points not in a cluster near a moving track (for an ignored scan)."""

@@ -152,8 +152,8 @@
     moving_occlusion_gap_rad: 0.035
     moving_confirm_hits: 3
     moving_track_timeout_s: 0.5
-    moving_moving_speed_mps: 0.15
-    moving_moving_confidence_sigma: 1.0
+    moving_speed_threshold_mps: 0.15
+    moving_speed_confidence_sigma: 1.0
     moving_prediction_k_sigma: 2.0
     moving_max_inflation_m: 0.25
 

@@ -436,10 +436,10 @@ def test_a_walking_person_is_predicted_in_the_markers(ros):
         # the tracker's parameters live: faster than it walks is moving, so it is not
         refused = robot.set_params(executor, moving_confirm_hits=0)[0]
         assert not refused.successful and 'moving_confirm_hits' in refused.reason
-        assert robot.set_params(executor, moving_moving_speed_mps=2.0)[0].successful
+        assert robot.set_params(executor, moving_speed_threshold_mps=2.0)[0].successful
         assert spin_until(executor, lambda: robot.last('moving_obstacles') == '0', 2.0)
     finally:
-        robot.set_params(executor, moving_moving_speed_mps=0.15)
+        robot.set_params(executor, moving_speed_threshold_mps=0.15)
         robot.destroy_timer(timer)
         robot.held = False
         robot.obstacles([], 'map')

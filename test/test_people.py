@@ -92,7 +92,7 @@ def test_live_tracker_config_reaches_the_existing_tracks():
     walk_a_disc(monitor)
     assert monitor.moving_count() == 1
     # a higher speed threshold: from the next scan on, the same track is no longer moving
-    navigator.set_moving_obstacle_config(MovingObstacleConfig(moving_speed_mps=2.0))
+    navigator.set_moving_obstacle_config(MovingObstacleConfig(speed_threshold_mps=2.0))
     walk_a_disc(monitor, t0=1.0, scans=1)
     assert monitor.moving_count() == 0
     # a static margin change rebuilds the map mask with it
