@@ -111,6 +111,7 @@ class ClosedLoop:
         # the simulator waits for each solve: the delay to compensate is the odometry's age
         self.navigator = Navigator(dataclasses.replace(
             node_cfg, mpc_mode=mode, delay_includes_solve_time=False), tracker_cfgs)
+        self.navigator.tracker()    # built before the loop, as mpc_node does at start-up
         if moving_cfg is not None:
             self.navigator.set_moving_obstacle_config(moving_cfg)
         self.navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,

@@ -25,6 +25,7 @@ def drive(world, node_config, seconds):
     """Run the navigator on the simulator along a straight path; return what happened."""
     trackers = {mode: config for mode, (config, _) in parameter_groups().items()}
     navigator = Navigator(node_config, trackers)
+    navigator.tracker()             # built before the loop, as mpc_node does at start-up
     navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
                             world.map.resolution)
     sim = Simulator(SimConfig(), world=world)
