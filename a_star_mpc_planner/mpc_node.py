@@ -42,7 +42,7 @@ from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, occupancy_gr
                        path_to_array, pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
 from .ros_params import ParameterError, ParameterRegistry
 from .safety_filters import CycleWatchdog
-from .tracker_bank import MODES
+from .trackers.registry import MODES
 
 try:            # tf2_ros comes with ROS from apt, not from PyPI: optional (use_tf2)
     import tf2_ros

@@ -1,9 +1,9 @@
 """
 The mpc_node's trackers by mode, in plain Python (no rclpy).
 
-:data:`MODES` names the controllers and :func:`default_tracker_factories` builds
-them; :class:`TrackerBank` keeps one built tracker per mode, so a mode switch is
-immediate, and hands queued config changes to them on the control thread.
+:func:`default_tracker_factories` builds the controllers of every mode
+(:mod:`trackers.registry`); :class:`TrackerBank` keeps one built tracker per mode, so a
+mode switch is immediate, and hands queued config changes to them on the control thread.
 """
 
 import dataclasses
@@ -11,7 +11,6 @@ import threading
 from typing import Callable, Dict, List
 
 from .trackers import registry
-from .trackers.registry import MODES  # noqa: F401 (re-exported: the modes the bank serves)
 
 
 def default_tracker_factories() -> Dict[str, Callable]:
