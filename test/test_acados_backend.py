@@ -15,6 +15,7 @@ import time
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
 from a_star_mpc_planner.trackers.acados_build import availability
@@ -117,6 +118,24 @@ def test_a_forced_qp_failure_ends_in_the_safety_net_never_in_a_non_finite_comman
         assert 'ok' not in sol.info['attempts']
     stopped = nlp.solve(problem_of(tracker, START), warm, deadline=time.perf_counter())
     assert stopped.info['attempts'].endswith('sqp_warm:deadline') and not stopped.success
+
+
+def test_the_compiled_defect_check_agrees_with_casadi():
+    """The shim's max |x_{k+1} - f(x_k, u_k)| is the one OcpDefinition computes."""
+    tracker = acados_tracker()
+    if PROBLEM:
+        assert_fallback(tracker)
+        return
+    nlp = tracker._nlp
+    assert all(solver.dynamics is not None for solver in nlp._solvers.values())
+    cold = nlp.solve(problem_of(tracker, START))
+    state = np.array([0.2, 0.1, 0.35, 0.3, 0.0, 0.1])
+    warm = nlp.solve(problem_of(tracker, state), cold)     # one RTI step: a small defect
+    for sol in (cold, warm):
+        assert sol.success, sol.status
+        reference = tracker._ocp.dynamics_defect(sol.x, sol.u)
+        assert sol.info['defect'] == pytest.approx(reference, rel=1e-9, abs=1e-15)
+    assert warm.info['stage'] == 'rti' and warm.info['defect'] > 0.0
 
 
 def run_python(code, env):

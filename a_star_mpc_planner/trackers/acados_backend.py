@@ -38,7 +38,8 @@ MAX_RESIDUAL = 1e4            # max KKT stationarity residual (closed loop: p50 
 # A cold start: full RTI steps from the cold guess. At N=50 on the S-curve, 5 steps put
 # u0 within 6e-3 of Fatrop's in ~3 ms; the globalised SQP needs 15 iterations (15-23 ms).
 COLD_RTI_STEPS = 5
-_INFO_SIZE = 13               # see shim_get
+_INFO_SIZE = 14               # see shim_get
+_SHIM_MAX_WORK = 4096         # acados_shim.c: the casadi work the defect check provides
 _VP, _INT = ctypes.c_void_p, ctypes.c_int
 
 
@@ -48,7 +49,8 @@ def _load_shim(path: str):
     for fn, args, res in (
             ('shim_load', [_VP] * 6 + [_INT] * 5 + [_VP] * 8 + [_INT] * 2, _INT),
             ('shim_solve', [_VP] * 5 + [_INT], _INT),
-            ('shim_get', [_VP] * 5 + [_INT] * 3 + [_VP] * 3 + [_INT], None)):
+            ('shim_get', [_VP] * 5 + [_INT] * 3 + [_VP] * 3 + [_INT, _VP, _INT, _VP],
+             None)):
         getattr(shim, fn).argtypes = args
         getattr(shim, fn).restype = res
     return shim
@@ -57,12 +59,15 @@ def _load_shim(path: str):
 class _Solver:
     """One loaded generated solver, driven through the shim."""
 
-    def __init__(self, json_file: str, model: str, shim, rti: bool):
+    def __init__(self, json_file: str, model: str, shim, rti: bool, qp_warm_start: int = 0):
         from acados_template import AcadosOcpSolver
         with contextlib.redirect_stdout(io.StringIO()):      # "compiled without OpenMP"
             self.acados = AcadosOcpSolver(None, json_file=json_file, build=False,
                                           generate=False)
         s = self.acados
+        if qp_warm_start:              # an RTI step's QP is its solve's first: warm it too
+            s.options_set('qp_warm_start', qp_warm_start)
+            s.options_set('warm_start_first_qp', 1)
         self.rti, self.shim = rti, shim
         self.update_params = ctypes.cast(getattr(s.shared_lib,
                                                  f'{model}_acados_update_params'), _VP)
@@ -78,6 +83,23 @@ class _Solver:
                            self.update_params)
         self._solve_args = (s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in, s.nlp_out)
         self._get_args = (s.nlp_config, s.nlp_dims, s.nlp_solver, s.nlp_in, s.nlp_out)
+        self.dynamics = self._compiled_dynamics(s.shared_lib, model)
+
+    @staticmethod
+    def _compiled_dynamics(lib, model: str) -> Optional[int]:
+        """
+        Address of the generated x_{k+1} = phi(x, u, p), for shim_get's defect check.
+
+        None (the caller then evaluates the defect with casadi) if it needs more work
+        memory than the shim provides.
+        """
+        work = getattr(lib, f'{model}_dyn_disc_phi_fun_work')
+        sizes = [ctypes.c_int(0) for _ in range(4)]
+        work(*(ctypes.byref(v) for v in sizes))
+        n_arg, n_res, n_iw, n_w = (v.value for v in sizes)
+        if n_arg != 3 or n_res != 1 or max(n_iw, n_w) > _SHIM_MAX_WORK:
+            return None
+        return ctypes.cast(getattr(lib, f'{model}_dyn_disc_phi_fun'), _VP).value
 
     def load(self, sizes, pointers, duals: int) -> None:
         """
@@ -105,10 +127,12 @@ class _Solver:
             status = self.shim.shim_solve(*args, 0)
         return status
 
-    def fetch(self, N: int, x: np.ndarray, u: np.ndarray, info: np.ndarray) -> None:
-        """Read the trajectory and the solve's figures (see shim_get)."""
+    def fetch(self, N: int, x: np.ndarray, u: np.ndarray, info: np.ndarray,
+              params: np.ndarray) -> None:
+        """Read the trajectory and the solve's figures (see shim_get) at ``params``."""
         self.shim.shim_get(*self._get_args, N, x.shape[1], u.shape[1], x.ctypes.data,
-                           u.ctypes.data, info.ctypes.data, int(self.rti))
+                           u.ctypes.data, info.ctypes.data, int(self.rti), self.dynamics,
+                           params.shape[1], params.ctypes.data)
 
 
 class AcadosStagewise:
@@ -132,7 +156,8 @@ class AcadosStagewise:
             '.dylib' if os.uname().sysname == 'Darwin' else '.so')))
         self._solvers = {tag: _Solver(os.path.join(self.directory, f'{tag}.json'),
                                       model_name(name, self.directory, tag), shim,
-                                      tag == 'rti')
+                                      tag == 'rti',
+                                      options.rti_qp_warm_start if tag == 'rti' else 0)
                          for tag in SOLVER_TYPES}
         self.load_s = time.perf_counter() - started
         self._idx = np.array(ocp.bounded_states, dtype=int)
@@ -217,12 +242,13 @@ class AcadosStagewise:
         ocp = self.ocp
         x, u = np.empty((ocp.N + 1, ocp.nx)), np.empty((ocp.N, ocp.nu))
         info = self._info
-        solver.fetch(ocp.N, x, u, info)
+        solver.fetch(ocp.N, x, u, info, self._inputs[1])
         info = info.copy()
         iterations = steps if solver.rti else int(info[0])
         defect = math.inf
         if info[11] == 0:
-            defect = ocp.dynamics_defect(x, u)
+            defect = (float(info[13]) if solver.dynamics is not None
+                      else ocp.dynamics_defect(x, u))
         reason = ''
         if info[11]:
             reason = 'non_finite'

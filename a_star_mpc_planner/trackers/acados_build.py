@@ -55,6 +55,9 @@ class AcadosOptions:
     sqp_max_iter: int = 15
     sqp_tol: float = 1e-4
     qp_iter_max: int = 50
+    # RTI: HPIPM starts from the previous QP's primal-dual point (2, 'hot start'; 0 cold).
+    # Same QP answer (|du0| <= 2e-4 over the S-curve), fewer interior-point iterations.
+    rti_qp_warm_start: int = 2
     hpipm_mode: str = 'SPEED'         # SPEED_ABS: a faster but inexact QP (SQP then fails)
     compile_flags: str = '-O2'
 

@@ -12,8 +12,11 @@
 #include "acados_c/ocp_nlp_interface.h"
 
 typedef int (*update_params_t)(void *capsule, int stage, double *p, int np);
+/* a casadi-generated function (the discrete dynamics x_{k+1} = phi(x_k, u_k, p_k)) */
+typedef int (*casadi_fun_t)(const double **arg, double **res, int *iw, double *w, void *mem);
 
 #define SHIM_MAX_DIM 4096
+#define SHIM_MAX_WORK 4096   /* casadi work vector sizes the defect check can provide */
 
 /* x0 -> stage 0 bounds; params (N+1, np); lbu/ubu (N, nu); lbx/ubx (N, nbx) for stages 1..N
  * (values of the structural idxbx); X (N+1, nx), U (N, nu) initial guess when set_guess;
@@ -98,10 +101,35 @@ int shim_solve(void *config_, void *opts, void *solver, void *in, void *out, int
     return ocp_nlp_solve(solver, in, out);
 }
 
-/* X (N+1, nx), U (N, nu); info: [sqp_iter, qp_status, qp_iter, res_stat, res_eq, res_ineq,
- * res_comp, time_tot, time_lin, time_qp, time_reg, n_nonfinite, cost] (13 values) */
+/* max_k |x_{k+1} - phi(x_k, u_k, p_k)|; phi needs at most SHIM_MAX_WORK iw and w entries */
+static double defect(casadi_fun_t phi, int N, int nx, int nu, int np, const double *X,
+                     const double *U, const double *P)
+{
+    int iw[SHIM_MAX_WORK];
+    double w[SHIM_MAX_WORK], next[SHIM_MAX_DIM], worst = 0.0;
+    int k, i;
+    for (k = 0; k < N; k++)
+    {
+        const double *arg[3] = {X + k * nx, U + k * nu, P + k * np};
+        double *res[1] = {next};
+        phi(arg, res, iw, w, NULL);
+        for (i = 0; i < nx; i++)
+        {
+            double gap = fabs(X[(k + 1) * nx + i] - next[i]);
+            if (!(gap <= worst))             /* also takes a NaN */
+                worst = gap;
+        }
+    }
+    return worst;
+}
+
+/* X (N+1, nx), U (N, nu); P (N+1, np) the parameters, for phi (NULL: no defect);
+ * info: [sqp_iter, qp_status, qp_iter, res_stat, res_eq, res_ineq, res_comp, time_tot,
+ * time_lin, time_qp, time_reg, n_nonfinite, cost, defect] (14 values; defect NAN when not
+ * evaluated) */
 void shim_get(void *config_, void *dims_, void *solver_, void *in_, void *out_, int N, int nx,
-              int nu, double *X, double *U, double *info, int eval_residuals)
+              int nu, double *X, double *U, double *info, int eval_residuals,
+              casadi_fun_t phi, int np, const double *P)
 {
     ocp_nlp_config *config = config_;
     ocp_nlp_dims *dims = dims_;
@@ -139,9 +167,12 @@ void shim_get(void *config_, void *dims_, void *solver_, void *in_, void *out_, 
     ocp_nlp_get(config, solver, "time_reg", info + 10);
     info[11] = bad;
     info[12] = NAN;
+    info[13] = NAN;
     if (bad == 0)
     {
         ocp_nlp_eval_cost(solver, in_, out_);
         ocp_nlp_get(config, solver, "cost_value", info + 12);
+        if (phi != NULL && nx <= SHIM_MAX_DIM)
+            info[13] = defect(phi, N, nx, nu, np, X, U, P);
     }
 }
