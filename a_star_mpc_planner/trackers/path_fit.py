@@ -1,7 +1,7 @@
 """The local path fit p(theta) of MPCC_spec section 3, and the errors from it (section 4)."""
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 import math
 from typing import Sequence
 
@@ -74,19 +74,42 @@ def _line_fit(point: np.ndarray, direction: np.ndarray, degree: int, status: str
     return PathFit(cx, cy, length, 0.0, status, point.copy(), remaining, 0.0)
 
 
-def _shorten_at_corner(pts, cum, s0, length, corner_window_m, turn_rad=math.pi / 4):
-    """Cut the fit window ``corner_window_m`` past the first sharp turn (> ``turn_rad``)."""
+def _shorten_at_corner(path_z, cum, s0, length, corner_window_m, turn_rad=math.pi / 4):
+    """
+    Cut the fit window ``corner_window_m`` past the first sharp turn (> ``turn_rad``).
+
+    ``path_z``: the path points as complex numbers x + iy, ``cum`` their arc lengths.
+    """
     s = np.linspace(s0, s0 + length, 60)
-    dx = np.diff(np.interp(s, cum, pts[:, 0]))
-    dy = np.diff(np.interp(s, cum, pts[:, 1]))
+    step = np.diff(np.interp(s, cum, path_z))
     # heading of each step relative to the first one, in (-pi, pi]: until the first
     # turn past turn_rad it equals the unwrapped heading change, so the first index over
     # turn_rad is the same (and no unwrap is needed)
-    turn = np.arctan2(dx[0] * dy - dy[0] * dx, dx[0] * dx + dy[0] * dy)
+    turn = np.angle(step * step[0].conjugate())
     turned = np.flatnonzero(np.abs(turn) > turn_rad)
     if len(turned) == 0:
         return length
     return float(min(length, s[turned[0]] - s0 + corner_window_m))
+
+
+@lru_cache(maxsize=32)
+def _fit_matrices(length: float, degree: int, near_weight_m: float, samples: int):
+    """
+    The weighted least-squares fit over a window of ``length``, once per window.
+
+    Returns (s, vander, solve): sample arc lengths, the Vandermonde matrix in tau = s / L,
+    and the (degree + 1, samples) matrix with coefficients = solve @ points. Samples are
+    weighted by exp(-s / near_weight_m) (if > 0), the first one pinned.
+    """
+    s = np.linspace(0.0, length, samples)
+    vander = np.vander(s / length, degree + 1, increasing=True)
+    weights = np.exp(-s / near_weight_m) if near_weight_m > 0 else np.ones_like(s)
+    weights[0] = 10.0 * weights.max()                # pin the start at the closest point
+    sw = np.sqrt(weights)
+    solve = np.linalg.lstsq(vander * sw[:, None], np.diag(sw), rcond=None)[0]
+    for matrix in (s, vander, solve):
+        matrix.flags.writeable = False
+    return s, vander, solve
 
 
 def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m: float,
@@ -108,7 +131,7 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
     pts = np.asarray(path, dtype=float).reshape(len(path), -1)[:, :2]
     n_given = len(pts)
     seg = np.diff(pts, axis=0)
-    seg_len = np.linalg.norm(seg, axis=1)
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
     apart = seg_len > 1e-6
     duplicates = not apart.all()
     if duplicates:
@@ -122,14 +145,15 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
         pts = np.vstack([pos, pts[0]])               # one point: a line robot -> goal
     if duplicates or single:
         seg = np.diff(pts, axis=0)
-        seg_len = np.linalg.norm(seg, axis=1)
+        seg_len = np.hypot(seg[:, 0], seg[:, 1])
     cum = np.zeros(len(pts))                         # geometry.arc_lengths, from seg
-    np.cumsum(np.hypot(seg[:, 0], seg[:, 1]), out=cum[1:])
+    np.cumsum(seg_len, out=cum[1:])
     # closest point on each segment (np.minimum/maximum: np.clip, cheaper)
     t = np.minimum(np.maximum(np.einsum('ij,ij->i', pos - pts[:-1], seg) / seg_len ** 2,
                               0.0), 1.0)
     proj = pts[:-1] + t[:, None] * seg
-    i = int(np.argmin(np.linalg.norm(proj - pos, axis=1)))
+    gap = proj - pos
+    i = int(np.argmin(np.einsum('ij,ij->i', gap, gap)))
     s0 = cum[i] + t[i] * seg_len[i]
     remaining = float(cum[-1] - s0)
     closest = proj[i]
@@ -137,18 +161,12 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
         status = 'path_behind_robot' if not single else 'at_goal'
         return _line_fit(pts[-1], seg[-1] / seg_len[-1], degree, status, 0.0)
     length = float(min(remaining, window_m))
+    path_z = pts[:, 0] + 1j * pts[:, 1]              # complex: one np.interp for x and y
     if corner_window_m > 0.0:
-        length = _shorten_at_corner(pts, cum, s0, length, corner_window_m)
-    s = np.linspace(0.0, length, samples)
-    xy = np.empty((samples, 2))                      # the path at s0 + s
-    xy[:, 0] = np.interp(s0 + s, cum, pts[:, 0])
-    xy[:, 1] = np.interp(s0 + s, cum, pts[:, 1])
-    tau = s / length
-    vander = np.vander(tau, degree + 1, increasing=True)
-    weights = np.exp(-s / near_weight_m) if near_weight_m > 0 else np.ones_like(s)
-    weights[0] = 10.0 * weights.max()                # pin the start at the closest point
-    sw = np.sqrt(weights)[:, None]
-    coef = np.linalg.lstsq(vander * sw, xy * sw, rcond=None)[0]
+        length = _shorten_at_corner(path_z, cum, s0, length, corner_window_m)
+    s, vander, solve = _fit_matrices(length, degree, near_weight_m, samples)
+    xy = np.interp(s0 + s, cum, path_z).view(float).reshape(samples, 2)  # the path at s0 + s
+    coef = solve @ xy
     miss = vander @ coef - xy
     fit_error = float(np.hypot(miss[:, 0], miss[:, 1]).max())
     if single:
