@@ -95,7 +95,7 @@ def _shorten_at_corner(path_z, cum, s0, length, corner_window_m, turn_rad=math.p
 @lru_cache(maxsize=32)
 def _fit_matrices(length: float, degree: int, near_weight_m: float, samples: int):
     """
-    The weighted least-squares fit over a window of ``length``, once per window.
+    Build the weighted least-squares fit over a window of ``length`` (once per window).
 
     Returns (s, vander, solve): sample arc lengths, the Vandermonde matrix in tau = s / L,
     and the (degree + 1, samples) matrix with coefficients = solve @ points. Samples are
