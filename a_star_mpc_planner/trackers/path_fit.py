@@ -74,13 +74,22 @@ def _line_fit(point: np.ndarray, direction: np.ndarray, degree: int, status: str
     return PathFit(cx, cy, length, 0.0, status, point.copy(), remaining, 0.0)
 
 
+@lru_cache(maxsize=8)
+def _unit_grid(degree: int, samples: int):
+    """Return the sample grid tau in [0, 1] and its Vandermonde matrix (read-only)."""
+    tau = np.linspace(0.0, 1.0, samples)
+    vander = np.vander(tau, degree + 1, increasing=True)
+    tau.flags.writeable = vander.flags.writeable = False
+    return tau, vander
+
+
 def _shorten_at_corner(path_z, cum, s0, length, corner_window_m, turn_rad=math.pi / 4):
     """
     Cut the fit window ``corner_window_m`` past the first sharp turn (> ``turn_rad``).
 
     ``path_z``: the path points as complex numbers x + iy, ``cum`` their arc lengths.
     """
-    s = np.linspace(s0, s0 + length, 60)
+    s = s0 + length * _unit_grid(0, 60)[0]
     step = np.diff(np.interp(s, cum, path_z))
     # heading of each step relative to the first one, in (-pi, pi]: until the first
     # turn past turn_rad it equals the unwrapped heading change, so the first index over
@@ -90,26 +99,6 @@ def _shorten_at_corner(path_z, cum, s0, length, corner_window_m, turn_rad=math.p
     if len(turned) == 0:
         return length
     return float(min(length, s[turned[0]] - s0 + corner_window_m))
-
-
-@lru_cache(maxsize=32)
-def _fit_matrices(length: float, degree: int, near_weight_m: float, samples: int):
-    """
-    Build the weighted least-squares fit over a window of ``length`` (once per window).
-
-    Returns (s, vander, solve): sample arc lengths, the Vandermonde matrix in tau = s / L,
-    and the (degree + 1, samples) matrix with coefficients = solve @ points. Samples are
-    weighted by exp(-s / near_weight_m) (if > 0), the first one pinned.
-    """
-    s = np.linspace(0.0, length, samples)
-    vander = np.vander(s / length, degree + 1, increasing=True)
-    weights = np.exp(-s / near_weight_m) if near_weight_m > 0 else np.ones_like(s)
-    weights[0] = 10.0 * weights.max()                # pin the start at the closest point
-    sw = np.sqrt(weights)
-    solve = np.linalg.lstsq(vander * sw[:, None], np.diag(sw), rcond=None)[0]
-    for matrix in (s, vander, solve):
-        matrix.flags.writeable = False
-    return s, vander, solve
 
 
 def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m: float,
@@ -164,9 +153,13 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
     path_z = pts[:, 0] + 1j * pts[:, 1]              # complex: one np.interp for x and y
     if corner_window_m > 0.0:
         length = _shorten_at_corner(path_z, cum, s0, length, corner_window_m)
-    s, vander, solve = _fit_matrices(length, degree, near_weight_m, samples)
+    tau, vander = _unit_grid(degree, samples)
+    s = tau * length
     xy = np.interp(s0 + s, cum, path_z).view(float).reshape(samples, 2)  # the path at s0 + s
-    coef = solve @ xy
+    weights = np.exp(-s / near_weight_m) if near_weight_m > 0 else np.ones_like(s)
+    weights[0] = 10.0 * weights.max()                # pin the start at the closest point
+    weighted = vander.T * weights                    # weighted least squares, normal equations
+    coef = np.linalg.solve(weighted @ vander, weighted @ xy)
     miss = vander @ coef - xy
     fit_error = float(np.hypot(miss[:, 0], miss[:, 1]).max())
     if single:
