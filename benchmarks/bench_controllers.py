@@ -10,13 +10,15 @@ and the S-curve, with and without the stage-theta reward extension.
 
     python benchmarks/bench_controllers.py [--steps 250] [--no-jit] [--scenarios] [--sweep]
 
-The 'acados rti' row (mpc_backend: acados) is checked against the issue-12 targets: p50
-<= 1 ms, p95 <= 2 ms, >= 40x the baseline's p50, cold <= 10 ms, 100 % success, time to
-goal within 2 % of the default's. ``--sweep`` prints solve ms against N and obstacle slots
-for acados and Fatrop (jit when cached, else sx: the row says which).
+The default row (mpc_backend: acados, SQP-RTI) is checked against the issue-12 targets:
+p50 <= 1 ms, p95 <= 2 ms, >= 40x the baseline's p50, cold <= 10 ms, 100 % success, time
+to goal within 2 % of Fatrop's (the 'fatrop (jit auto)' row: the default before acados).
+``--sweep`` prints solve ms against N and obstacle slots for acados and Fatrop (jit when
+cached, else sx: the row says which).
 
-The product's default is ``mpc_jit: auto``; its row is labelled with what it resolved to
-(compiled solvers from the cache, or the non-jit SX ones when the cache lacks them).
+The default and 'fatrop (jit auto)' rows are labelled with what they resolved to (acados
+or its Fatrop fallback; Fatrop's compiled solvers from the cache, or the non-jit SX ones
+when the cache lacks them).
 'jit' variants (mpc_jit 'on') compile C once (~30 s each at N=50) and then load from
 the cache (~/.cache/a_star_mpc_planner or $XDG_CACHE_HOME; filled by
 ``python -m a_star_mpc_planner.trackers.precompile``).
@@ -286,7 +288,8 @@ def main():
           f'load average {os.getloadavg()[0]:.2f}')
     variants = [('baseline Opti MX + IPOPT', lambda: OptiBaseline(cfg)),
                 ('default', lambda: MPCCTracker(cfg)),
-                ('acados rti', lambda: MPCCTracker(replace(cfg, backend='acados')))]
+                ('fatrop (jit auto)', lambda: MPCCTracker(replace(cfg, backend='fatrop',
+                                                                  jit='auto')))]
     for backend in BACKENDS:
         for jit in ('off', 'on'):
             if jit == 'on' and args.no_jit:
@@ -297,10 +300,9 @@ def main():
     rows = []
     for name, make in variants:
         rows.append(run_variant(name, make, path, obstacles, args.steps))
-        if name in ('default', 'acados rti'):
+        if name in ('default', 'fatrop (jit auto)'):
             print(f'  {name} resolved to: {rows[-1]["solver"]}')
-        if name == 'default':
-            rows[-1]['name'] = 'default = ' + rows[-1]['solver'].split(' (')[0]
+            rows[-1]['name'] += ' = ' + rows[-1]['solver'].split(' (')[0]
         print(f'  done: {rows[-1]["name"]} ({rows[-1]["p50"]:.2f} ms p50)', flush=True)
     print_table(rows)
     print(f'T* = {path_length(path) / cfg.vx_max:.2f} s (length / vx_max); '
@@ -313,9 +315,8 @@ def main():
 
 
 def check_targets(rows):
-    """Print the acados row against the issue-12 targets (baseline and default: same run)."""
-    base, default = rows[0], rows[1]
-    row = next(r for r in rows if r['name'] == 'acados rti')
+    """Print the default (acados) row against the issue-12 targets, all from the same run."""
+    base, row, fatrop = rows[0], rows[1], rows[2]
     if not row['solver'].startswith('acados'):
         print(f'acados targets: not measured, the backend fell back ({row["solver"]})')
         return
@@ -325,8 +326,8 @@ def check_targets(rows):
                f'{base["p50"] / row["p50"]:.0f}x'),
               ('cold <= 10 ms', row['cold_ms'] <= 10.0, f'{row["cold_ms"]:.2f}'),
               ('success 100 %', row['success'] == 100.0, f'{row["success"]:.1f}'),
-              ('T within 2 % of default', abs(row['ttg'] / default['ttg'] - 1) <= 0.02,
-               f'{row["ttg"] / default["ttg"]:.3f}')]
+              ('T within 2 % of Fatrop', abs(row['ttg'] / fatrop['ttg'] - 1) <= 0.02,
+               f'{row["ttg"] / fatrop["ttg"]:.3f}')]
     print('acados targets: ' + '; '.join(f'{name} {"MET" if ok else "MISSED"} ({value})'
                                          for name, ok, value in checks))
 

@@ -46,9 +46,10 @@
     mpc_max_obs_constraints: 14
     # trackers, shared: moving-obstacle slots (predicted discs per stage, moving_barrier)
     mpc_max_moving_obstacles: 3
-    # trackers, shared: solver (control-grade termination, spec section 7) and backend
-    mpc_backend: fatrop
-    mpc_jit: auto  # 'off' | auto | 'on' (quote off/on: bare, YAML reads them as booleans)
+    # trackers, shared: backend (acados SQP-RTI; falls back to fatrop where acados or a C
+    # compiler is missing) and the fatrop/ipopt termination (control-grade, spec section 7)
+    mpc_backend: acados
+    mpc_jit: auto  # fatrop/ipopt: 'off' | auto | 'on' (quote off/on: YAML reads them as booleans)
     mpc_max_iter: 100
     mpc_tol: 0.001
     mpc_acceptable_tol: 0.01

@@ -20,6 +20,7 @@ import pytest
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
 from a_star_mpc_planner.trackers.acados_build import availability
 from a_star_mpc_planner.trackers.ocp import OcpInstance
+from a_star_mpc_planner.trackers.registry import TRACKERS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PROBLEM = availability()          # None: acados usable here
@@ -48,8 +49,19 @@ def test_casadi_is_the_pinned_one_not_the_acados_wheels_copy():
     assert ca.has_nlpsol('fatrop') and ca.has_nlpsol('ipopt')   # the slim copy lacks plugins
 
 
+def test_acados_is_the_default_backend_of_both_trackers():
+    for mode, entry in TRACKERS.items():
+        config = entry.config_cls(N=20, max_obs_constraints=4)
+        assert config.backend == 'acados', mode
+        tracker = entry.tracker_cls(config)
+        if PROBLEM:
+            assert_fallback(tracker)
+        else:
+            assert tracker.solver_summary.startswith('acados rti ('), tracker.solver_summary
+
+
 def test_first_command_matches_fatrop_on_fixed_inputs():
-    acados, fatrop = acados_tracker(), MPCCTracker(SMALL)
+    acados, fatrop = acados_tracker(), MPCCTracker(replace(SMALL, backend='fatrop'))
     if PROBLEM:
         assert_fallback(acados)
     else:

@@ -169,7 +169,7 @@ def test_jit_auto_with_an_empty_cache_builds_the_sx_solver_at_once(jit_cache, mo
     from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
     forbid_compiling(monkeypatch)
     assert MPCCConfig().jit == 'auto'
-    tracker = MPCCTracker(MPCCConfig(N=5, max_obs_constraints=1))
+    tracker = MPCCTracker(MPCCConfig(N=5, max_obs_constraints=1, backend='fatrop'))
     assert tracker.solver_variant == 'sx'
     assert tracker.solver_summary == 'fatrop sx (jit auto: not cached)'
     res = tracker.solve(np.zeros(6), [(0.0, 0.0), (2.0, 0.0)], [[1.0, 1.0]])
@@ -182,7 +182,7 @@ def test_jit_solvers_are_precompiled_once_and_reused_from_disk(jit_cache, monkey
     from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
     params = jit_cache.parent / 'params.yaml'
     params.write_text('/**/mpc_node:\n  ros__parameters:\n    mpc_N: 5\n'
-                      '    mpc_max_obs_constraints: 1\n')
+                      '    mpc_max_obs_constraints: 1\n    mpc_backend: fatrop\n')
     lines = precompile(str(params))
     assert len(lines) == 2 and all('N=5 fatrop jit (compiled)' in line for line in lines)
     cached = sorted(p.name for p in jit_cache.iterdir())
@@ -191,7 +191,7 @@ def test_jit_solvers_are_precompiled_once_and_reused_from_disk(jit_cache, monkey
     assert any(n.startswith('mpc_warm_') for n in cached)
     forbid_compiling(monkeypatch)
     monkeypatch.setattr(base, '_BUILD_CACHE', {})      # forget the in-memory builds
-    config = MPCConfig(N=5, max_obs_constraints=1)
+    config = MPCConfig(N=5, max_obs_constraints=1, backend='fatrop')
     trackers = {jit: MPCTracker(replace(config, jit=jit)) for jit in ('on', 'auto', 'off')}
     assert trackers['on'].solver_summary == 'fatrop jit (cache)'
     assert trackers['auto'].solver_summary == 'fatrop jit (cache)'
@@ -208,7 +208,7 @@ def test_jit_solvers_are_precompiled_once_and_reused_from_disk(jit_cache, monkey
 
 def test_unreadable_cache_entry_auto_falls_back_and_on_rebuilds_it(jit_cache, monkeypatch):
     from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
-    config = MPCConfig(N=5, max_obs_constraints=1, jit='on')
+    config = MPCConfig(N=5, max_obs_constraints=1, jit='on', backend='fatrop')
     MPCTracker(config)
     warm = next(p for p in jit_cache.iterdir() if p.name.startswith('mpc_warm_'))
     warm.write_bytes(b'truncated')

@@ -48,19 +48,21 @@ class TrackerConfig:
                                      min=0, max=64)
     max_moving_obstacles: int = param(3, 'moving-obstacle slots: discs predicted per stage '
                                       'in the barrier (radius + obs_r)', min=0, max=16)
-    max_iter: int = param(100, 'solver iteration cap', min=1, max=10000)
-    tol: float = param(1e-3, 'solver KKT tolerance (control-grade)', min=1e-12, max=1.0)
-    acceptable_tol: float = param(1e-2, 'early-accept KKT tolerance', min=1e-12, max=10.0)
+    max_iter: int = param(100, 'fatrop/ipopt iteration cap', min=1, max=10000)
+    tol: float = param(1e-3, 'fatrop/ipopt KKT tolerance (control-grade)', min=1e-12, max=1.0)
+    acceptable_tol: float = param(1e-2, 'fatrop/ipopt early-accept KKT tolerance', min=1e-12,
+                                  max=10.0)
     acceptable_iter: int = param(3, 'iterations at acceptable_tol before early accept',
                                  min=0, max=1000)
     max_cpu_time: float = param(0.3, 'IPOPT hang guard [s], CPU and wall (no per-cycle budget)',
                                 min=0.001, max=60.0)
     warm_start: bool = param(True, 'warm-start each solve from the previous one, shifted')
-    backend: str = param('fatrop', 'OCP solver: fatrop (casadi, structure-exploiting interior '
-                         'point), ipopt (casadi, general interior point) or acados (SQP-RTI + '
-                         'HPIPM, generated C built once into the cache; falls back to fatrop '
-                         'where acados or a C compiler is missing)', choices=TRACKER_BACKENDS)
-    jit: str = param('auto', 'compiled (C) solver: auto = if already in the on-disk cache '
+    backend: str = param('acados', 'OCP solver: acados (SQP-RTI + HPIPM, generated C built once '
+                         'into the cache; falls back to fatrop where acados or a C compiler is '
+                         'missing), fatrop (casadi, structure-exploiting interior point) or '
+                         'ipopt (casadi, general interior point)', choices=TRACKER_BACKENDS)
+    jit: str = param('auto', 'fatrop/ipopt compiled (C) solver: auto = if already in the '
+                     'on-disk cache '
                      '(fill it with python -m a_star_mpc_planner.trackers.precompile), else '
                      'not '
                      'compiled; on = compile when missing (~40 s once); off = never',
