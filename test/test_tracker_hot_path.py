@@ -1,9 +1,9 @@
 """
-The trackers' per-solve shortcuts give numpy's own numbers, bit for bit.
+The trackers' per-solve shortcuts give numpy's own numbers.
 
-The acados RTI closed loop amplifies a last-ulp change of its inputs to ~1e-9 in the
-commands within 170 steps, and it can flip a QP failure at a corner
-(benchmarks/same_solutions.py), so the cheaper code must be exact, not just close.
+Bit for bit where they can: the acados RTI closed loop amplifies a last-ulp change of its
+inputs to ~1e-9 in the commands within 170 steps (benchmarks/same_solutions.py). The path
+fit solves its normal equations, which equal the plain least-squares fit to rounding.
 """
 
 import math
@@ -47,6 +47,31 @@ def test_fit_path_arc_lengths_match_geometry_and_corner_cut_still_works():
                        corner_window_m=0.8)                  # every point twice: dropped
     assert doubled.status == 'short_or_duplicate_path_resampled'
     assert np.array_equal(doubled.cx, cut.cx) and np.array_equal(doubled.cy, cut.cy)
+
+
+def reference_fit(path, vertex, degree, window_m, near_weight_m, samples=40):
+    """The weighted Vandermonde fit by numpy's lstsq, from the path vertex ``vertex`` on."""
+    cum = arc_lengths(path)
+    length = min(window_m, cum[-1] - cum[vertex])
+    s = np.linspace(0.0, length, samples)
+    xy = np.column_stack([np.interp(cum[vertex] + s, cum, path[:, 0]),
+                          np.interp(cum[vertex] + s, cum, path[:, 1])])
+    vander = np.vander(s / length, degree + 1, increasing=True)
+    weights = np.exp(-s / near_weight_m)
+    weights[0] = 10.0 * weights.max()
+    sw = np.sqrt(weights)[:, None]
+    return np.linalg.lstsq(vander * sw, xy * sw, rcond=None)[0], length
+
+
+def test_fit_path_equals_the_least_squares_fit():
+    x = np.linspace(0.0, 6.0, 61)
+    path = np.column_stack([x, 0.7 * np.sin(x)])
+    for vertex in (0, 20, 44):                      # the robot on a vertex: theta = 0 there
+        fit = fit_path(path[vertex], 0.0, path, 3, 3.0, 2.75, near_weight_m=1.5)
+        coef, length = reference_fit(path, vertex, 3, 3.0, 1.5)
+        assert fit.status == 'ok' and math.isclose(fit.length, length, rel_tol=1e-12)
+        np.testing.assert_allclose(fit.cx, coef[:, 0], rtol=0, atol=1e-10)
+        np.testing.assert_allclose(fit.cy, coef[:, 1], rtol=0, atol=1e-10)
 
 
 def reference_select(position, points, slots):
