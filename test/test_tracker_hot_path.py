@@ -50,7 +50,7 @@ def test_fit_path_arc_lengths_match_geometry_and_corner_cut_still_works():
 
 
 def reference_fit(path, vertex, degree, window_m, near_weight_m, samples=40):
-    """The weighted Vandermonde fit by numpy's lstsq, from the path vertex ``vertex`` on."""
+    """Fit the weighted Vandermonde polynomial by numpy's lstsq, from path vertex ``vertex``."""
     cum = arc_lengths(path)
     length = min(window_m, cum[-1] - cum[vertex])
     s = np.linspace(0.0, length, samples)
