@@ -150,6 +150,25 @@ def test_the_compiled_defect_check_agrees_with_casadi():
     assert warm.info['stage'] == 'rti' and warm.info['defect'] > 0.0
 
 
+def test_a_solve_after_reset_does_not_depend_on_earlier_solves():
+    """The QP hot start never reaches across a reset: the same inputs, the same answers."""
+    tracker = acados_tracker()
+    states = [START + [0.1 * k, 0.02 * k, 0.0, 0.1, 0.0, 0.0] for k in range(4)]
+
+    def episode(path, obstacles):
+        tracker.reset()
+        return [tracker.solve(state, path, obstacles) for state in states]
+
+    first = episode(PATH, OBSTACLES)
+    episode(PATH[:, ::-1] * [1.0, -2.0], OBSTACLES[:1])       # another problem in between
+    again = episode(PATH, OBSTACLES)
+    for a, b in zip(first, again):
+        assert a.success and b.success, (a.status, b.status)
+        assert np.array_equal(a.u_opt, b.u_opt) and np.array_equal(a.x_pred, b.x_pred)
+    if not PROBLEM:
+        assert [r.solver_info['stage'] for r in again] == ['rti_cold'] + ['rti'] * 3
+
+
 def run_python(code, env):
     """Run ``code`` in a fresh interpreter from the repository; return (stdout, seconds)."""
     started = time.perf_counter()

@@ -48,7 +48,7 @@ def _load_shim(path: str):
     shim = ctypes.CDLL(path)
     for fn, args, res in (
             ('shim_load', [_VP] * 6 + [_INT] * 5 + [_VP] * 8 + [_INT] * 2, _INT),
-            ('shim_solve', [_VP] * 5 + [_INT], _INT),
+            ('shim_solve', [_VP] * 5 + [_INT, _INT], _INT),
             ('shim_get', [_VP] * 5 + [_INT] * 3 + [_VP] * 3 + [_INT, _VP, _INT, _VP],
              None)):
         getattr(shim, fn).argtypes = args
@@ -65,8 +65,8 @@ class _Solver:
             self.acados = AcadosOcpSolver(None, json_file=json_file, build=False,
                                           generate=False)
         s = self.acados
+        self.qp_warm_start = qp_warm_start
         if qp_warm_start:              # an RTI step's QP is its solve's first: warm it too
-            s.options_set('qp_warm_start', qp_warm_start)
             s.options_set('warm_start_first_qp', 1)
         self.rti, self.shim = rti, shim
         self.update_params = ctypes.cast(getattr(s.shared_lib,
@@ -109,22 +109,25 @@ class _Solver:
         """
         self.shim.shim_load(*self._load_args, *sizes, *pointers, 1, duals)
 
-    def run(self, steps: int = 1) -> int:
+    def run(self, steps: int = 1, hot_qp: bool = False) -> int:
         """
         Solve and return the acados status.
 
         SQP: iterate. RTI: preparation then feedback phase, then ``steps - 1`` more full
-        RTI steps (undamped SQP iterations), stopping on an error.
+        RTI steps (undamped SQP iterations), stopping on an error. The first QP starts from
+        the last QP's solution only with ``hot_qp`` (the same problem a cycle on: the
+        answer must not depend on what the solver solved before a reset); later ones
+        always do (with ``qp_warm_start``).
         """
         args = self._solve_args
         if not self.rti:
-            return self.shim.shim_solve(*args, -1)
-        self.shim.shim_solve(*args, 1)
-        status = self.shim.shim_solve(*args, 2)
+            return self.shim.shim_solve(*args, -1, -1)
+        self.shim.shim_solve(*args, 1, self.qp_warm_start if hot_qp else 0)
+        status = self.shim.shim_solve(*args, 2, -1)
         for _ in range(steps - 1):
             if status != 0:
                 break
-            status = self.shim.shim_solve(*args, 0)
+            status = self.shim.shim_solve(*args, 0, self.qp_warm_start)
         return status
 
     def fetch(self, N: int, x: np.ndarray, u: np.ndarray, info: np.ndarray,
@@ -187,7 +190,7 @@ class AcadosStagewise:
         x0 = self._numbers(problem)
         if warm is not None:
             shift = 1 if warm.info.get('stage', '').startswith('rti') else 2  # RTI's duals
-            plan = [('rti', 1, shift), ('sqp_warm', 1, 2)]
+            plan = [('rti', 1, shift), ('sqp_warm', 1, 2)]      # RTI's QP then hot if shift
         else:
             plan = [('rti_cold', COLD_RTI_STEPS, 2), ('sqp_cold', 1, 2)]
         attempts: List[str] = []
@@ -199,7 +202,7 @@ class AcadosStagewise:
             solver = self._solvers['rti' if stage.startswith('rti') else 'sqp']
             solver.load((ocp.N, ocp.nx, ocp.nu, ocp.n_p, len(self._idx)), self._pointers,
                         duals)
-            status = solver.run(steps)
+            status = solver.run(steps, hot_qp=duals == 1)
             answer = self._check(solver, status, x0, steps)
             iterations += answer[4]
             attempts.append(f'{stage}:{answer[3] or "ok"}')

@@ -92,12 +92,15 @@ int shim_load(void *config_, void *dims_, void *in_, void *out_, void *capsule,
     return 0;
 }
 
-/* rti_phase < 0: leave the option alone (SQP solvers). Returns the acados status. */
-int shim_solve(void *config_, void *opts, void *solver, void *in, void *out, int rti_phase)
+/* rti_phase, qp_warm_start < 0: leave that option alone. Returns the acados status. */
+int shim_solve(void *config_, void *opts, void *solver, void *in, void *out, int rti_phase,
+               int qp_warm_start)
 {
     ocp_nlp_config *config = config_;
     if (rti_phase >= 0)
         ocp_nlp_solver_opts_set(config, opts, "rti_phase", &rti_phase);
+    if (qp_warm_start >= 0)
+        ocp_nlp_solver_opts_set(config, opts, "qp_warm_start", &qp_warm_start);
     return ocp_nlp_solve(solver, in, out);
 }
 
