@@ -39,6 +39,7 @@ MAX_RESIDUAL = 1e4            # max KKT stationarity residual (closed loop: p50 
 # u0 within 6e-3 of Fatrop's in ~3 ms; the globalised SQP needs 15 iterations (15-23 ms).
 COLD_RTI_STEPS = 5
 _INFO_SIZE = 14               # see shim_get
+_SHIM_MAX_DIM = 4096          # acados_shim.c: the largest nx the defect check takes
 _SHIM_MAX_WORK = 4096         # acados_shim.c: the casadi work the defect check provides
 _VP, _INT = ctypes.c_void_p, ctypes.c_int
 
@@ -59,7 +60,8 @@ def _load_shim(path: str):
 class _Solver:
     """One loaded generated solver, driven through the shim."""
 
-    def __init__(self, json_file: str, model: str, shim, rti: bool, qp_warm_start: int = 0):
+    def __init__(self, json_file: str, model: str, shim, rti: bool, nx: int,
+                 qp_warm_start: int = 0):
         from acados_template import AcadosOcpSolver
         with contextlib.redirect_stdout(io.StringIO()):      # "compiled without OpenMP"
             self.acados = AcadosOcpSolver(None, json_file=json_file, build=False,
@@ -83,16 +85,18 @@ class _Solver:
                            self.update_params)
         self._solve_args = (s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in, s.nlp_out)
         self._get_args = (s.nlp_config, s.nlp_dims, s.nlp_solver, s.nlp_in, s.nlp_out)
-        self.dynamics = self._compiled_dynamics(s.shared_lib, model)
+        self.dynamics = self._compiled_dynamics(s.shared_lib, model, nx)
 
     @staticmethod
-    def _compiled_dynamics(lib, model: str) -> Optional[int]:
+    def _compiled_dynamics(lib, model: str, nx: int) -> Optional[int]:
         """
         Address of the generated x_{k+1} = phi(x, u, p), for shim_get's defect check.
 
-        None (the caller then evaluates the defect with casadi) if it needs more work
-        memory than the shim provides.
+        None (the caller then evaluates the defect with casadi) if the state or the work
+        memory it needs is larger than the shim provides.
         """
+        if nx > _SHIM_MAX_DIM:
+            return None
         work = getattr(lib, f'{model}_dyn_disc_phi_fun_work')
         sizes = [ctypes.c_int(0) for _ in range(4)]
         work(*(ctypes.byref(v) for v in sizes))
@@ -159,7 +163,7 @@ class AcadosStagewise:
             '.dylib' if os.uname().sysname == 'Darwin' else '.so')))
         self._solvers = {tag: _Solver(os.path.join(self.directory, f'{tag}.json'),
                                       model_name(name, self.directory, tag), shim,
-                                      tag == 'rti',
+                                      tag == 'rti', ocp.nx,
                                       options.rti_qp_warm_start if tag == 'rti' else 0)
                          for tag in SOLVER_TYPES}
         self.load_s = time.perf_counter() - started
@@ -190,7 +194,7 @@ class AcadosStagewise:
         x0 = self._numbers(problem)
         if warm is not None:
             shift = 1 if warm.info.get('stage', '').startswith('rti') else 2  # RTI's duals
-            plan = [('rti', 1, shift), ('sqp_warm', 1, 2)]      # RTI's QP then hot if shift
+            plan = [('rti', 1, shift), ('sqp_warm', 1, 2)]
         else:
             plan = [('rti_cold', COLD_RTI_STEPS, 2), ('sqp_cold', 1, 2)]
         attempts: List[str] = []
@@ -202,6 +206,7 @@ class AcadosStagewise:
             solver = self._solvers['rti' if stage.startswith('rti') else 'sqp']
             solver.load((ocp.N, ocp.nx, ocp.nu, ocp.n_p, len(self._idx)), self._pointers,
                         duals)
+            # duals shifted: the last answer is this RTI solver's own, so is its QP memory
             status = solver.run(steps, hot_qp=duals == 1)
             answer = self._check(solver, status, x0, steps)
             iterations += answer[4]

@@ -62,10 +62,9 @@ class TrackerConfig:
                          'missing), fatrop (casadi, structure-exploiting interior point) or '
                          'ipopt (casadi, general interior point)', choices=TRACKER_BACKENDS)
     jit: str = param('auto', 'fatrop/ipopt compiled (C) solver: auto = if already in the '
-                     'on-disk cache '
-                     '(fill it with python -m a_star_mpc_planner.trackers.precompile), else '
-                     'not '
-                     'compiled; on = compile when missing (~40 s once); off = never',
+                     'on-disk cache (fill it with python -m '
+                     'a_star_mpc_planner.trackers.precompile), else not compiled; on = '
+                     'compile when missing (~40 s once); off = never',
                      choices=JIT_MODES, read_only=True)
 
     def validate(self) -> List[str]:

@@ -75,12 +75,19 @@ def _line_fit(point: np.ndarray, direction: np.ndarray, degree: int, status: str
 
 
 @lru_cache(maxsize=8)
-def _unit_grid(degree: int, samples: int):
-    """Return the sample grid tau in [0, 1] and its Vandermonde matrix (read-only)."""
+def _unit_samples(samples: int) -> np.ndarray:
+    """Return ``samples`` evenly spaced values in [0, 1] (read-only, np.linspace once)."""
     tau = np.linspace(0.0, 1.0, samples)
-    vander = np.vander(tau, degree + 1, increasing=True)
-    tau.flags.writeable = vander.flags.writeable = False
-    return tau, vander
+    tau.flags.writeable = False
+    return tau
+
+
+@lru_cache(maxsize=8)
+def _unit_vandermonde(degree: int, samples: int) -> np.ndarray:
+    """Return the Vandermonde matrix of :func:`_unit_samples` (read-only)."""
+    vander = np.vander(_unit_samples(samples), degree + 1, increasing=True)
+    vander.flags.writeable = False
+    return vander
 
 
 def _shorten_at_corner(path_z, cum, s0, length, corner_window_m, turn_rad=math.pi / 4):
@@ -89,7 +96,7 @@ def _shorten_at_corner(path_z, cum, s0, length, corner_window_m, turn_rad=math.p
 
     ``path_z``: the path points as complex numbers x + iy, ``cum`` their arc lengths.
     """
-    s = s0 + length * _unit_grid(0, 60)[0]
+    s = s0 + length * _unit_samples(60)
     step = np.diff(np.interp(s, cum, path_z))
     # heading of each step relative to the first one, in (-pi, pi]: until the first
     # turn past turn_rad it equals the unwrapped heading change, so the first index over
@@ -153,8 +160,8 @@ def fit_path(position: Sequence[float], yaw: float, path, degree: int, window_m:
     path_z = pts[:, 0] + 1j * pts[:, 1]              # complex: one np.interp for x and y
     if corner_window_m > 0.0:
         length = _shorten_at_corner(path_z, cum, s0, length, corner_window_m)
-    tau, vander = _unit_grid(degree, samples)
-    s = tau * length
+    vander = _unit_vandermonde(degree, samples)
+    s = _unit_samples(samples) * length
     xy = np.interp(s0 + s, cum, path_z).view(float).reshape(samples, 2)  # the path at s0 + s
     weights = np.exp(-s / near_weight_m) if near_weight_m > 0 else np.ones_like(s)
     weights[0] = 10.0 * weights.max()                # pin the start at the closest point
