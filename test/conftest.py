@@ -8,6 +8,7 @@ its nodes and processes start; they inherit it), and at the end of the module ev
 child process it started must be gone.
 """
 
+import fcntl
 import os
 import random
 
@@ -20,6 +21,24 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # recommends, never 0 (the default domain of robots and of `ros2` on this machine).
 _DOMAINS = list(range(1, 102))
 random.Random(os.getpid()).shuffle(_DOMAINS)
+# A domain in use is held by an advisory lock on its file here, so that two test sessions
+# on one machine (a developer's and a clone's CI run, say) never share a domain.
+_LOCK_DIR = os.path.join(os.environ.get('TMPDIR', '/tmp'), 'a_star_mpc_planner_ros_domains')
+
+
+def _claim_domain():
+    """Return (domain, lock file) for a domain no other live test session holds."""
+    os.makedirs(_LOCK_DIR, exist_ok=True)
+    while _DOMAINS:
+        domain = _DOMAINS.pop()
+        lock = open(os.path.join(_LOCK_DIR, f'{domain}.lock'), 'w')
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.close()
+            continue
+        return domain, lock
+    raise RuntimeError(f'every ROS domain in 1-101 is held by another test session ({_LOCK_DIR})')
 
 
 def _children(pid: int):
@@ -41,7 +60,7 @@ def _children(pid: int):
 @pytest.fixture(autouse=True, scope='module')
 def own_ros_domain(request):
     """Run the module in a ROS domain no other module of this session uses."""
-    domain = _DOMAINS.pop()
+    domain, lock = _claim_domain()
     previous = os.environ.get('ROS_DOMAIN_ID')
     os.environ['ROS_DOMAIN_ID'] = str(domain)
     yield domain
@@ -49,5 +68,6 @@ def own_ros_domain(request):
         del os.environ['ROS_DOMAIN_ID']
     else:
         os.environ['ROS_DOMAIN_ID'] = previous
+    lock.close()
     left = _children(os.getpid())
     assert not left, f'{request.module.__name__} left child processes running: {left}'
