@@ -150,7 +150,8 @@ class Navigator(NavigatorInputs):
         self._rebuilding = False                # read by stall_output (another thread)
         self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
                          'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0,
-                         'stale_commands': 0, 'watchdog_stops': 0}
+                         'stale_commands': 0, 'watchdog_stops': 0, 'rebuilds': 0}
+        self._rebuild_s = math.nan              # how long the last NLP rebuild took
 
     @staticmethod
     def _new_adaptive(cfg: MPCNodeConfig, tracker_cfg) -> AdaptiveVxLimit:
@@ -311,8 +312,12 @@ class Navigator(NavigatorInputs):
         """
         Apply queued tracker configs; a rebuild is announced by one zero cycle first.
 
-        An NLP rebuild blocks this thread for seconds, so the cycle before it publishes
-        zero (STOPPED, the reason names the fields) and the next cycle rebuilds.
+        An NLP rebuild blocks this thread for seconds (an acados code generation and
+        compile: 5-20 s, more on a small ARM board), so the cycle before it publishes zero
+        (STOPPED, the reason names the fields) and the next cycle rebuilds; that cycle's
+        reason says ``tracker rebuilt in X s`` when it is done, and the ``rebuilds``
+        counter and ``rebuild_s`` diagnostics keep it (that cycle's output is void when the
+        watchdog stopped the robot meanwhile).
         """
         structural = self._bank.pending_rebuilds()
         if structural and not self._rebuild_announced:
@@ -320,6 +325,7 @@ class Navigator(NavigatorInputs):
             return self._hold(plan, 'rebuilding the tracker NLP ('
                               + ', '.join(structural) + ' changed)', WARN)
         self._rebuild_announced = False
+        started = time.perf_counter()
         try:
             self._rebuilding = bool(structural)
             self._bank.apply_pending()
@@ -329,6 +335,11 @@ class Navigator(NavigatorInputs):
             self._rebuilding = False
         if structural:
             self._was_driving = False           # the rebuilt NLP starts cold
+            self._rebuild_s = time.perf_counter() - started
+            self.counters['rebuilds'] += 1
+            rebuilt = (f'tracker rebuilt in {self._rebuild_s:.1f} s ('
+                       + ', '.join(structural) + ' changed)')
+            plan.notice = '; '.join(filter(None, (rebuilt, plan.notice)))
         return None
 
     def _hold(self, plan: _Plan, reason: str, level: int,
@@ -517,6 +528,7 @@ class Navigator(NavigatorInputs):
             'distance_to_goal_m': num(plan.distance_to_goal),
             'goal_shift_m': num(plan.goal_shift),
             'no_progress_s': num(self._stall.checker.elapsed_s, '.1f'),
+            'rebuild_s': num(self._rebuild_s, '.1f'),
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
         }
         tracker_cfg = self._bank.config(self._mode)

@@ -12,6 +12,7 @@ import fcntl
 import os
 import random
 
+from machine_speed import measure_speed_factor, SPEED_FACTOR_ENV
 import pytest
 
 # Before anything imports rclpy: keep DDS traffic on this machine.
@@ -39,6 +40,18 @@ def _claim_domain():
             continue
         return domain, lock
     raise RuntimeError(f'every ROS domain in 1-101 is held by another test session ({_LOCK_DIR})')
+
+
+def pytest_configure(config):
+    """Measure the speed factor once per session (unless set): child processes inherit it."""
+    if not os.environ.get(SPEED_FACTOR_ENV):
+        os.environ[SPEED_FACTOR_ENV] = f'{measure_speed_factor():.2f}'
+
+
+def pytest_report_header(config):
+    """Show the speed factor in the session header."""
+    return (f'machine speed factor {os.environ[SPEED_FACTOR_ENV]} (time bounds of the ROS '
+            f'tests are scaled by it; set {SPEED_FACTOR_ENV} to choose it)')
 
 
 def _children(pid: int):

@@ -3,7 +3,8 @@ Helpers for tests that run real rclpy nodes over real DDS.
 
 Nodes under test run either in-process (in their own executor) or as
 subprocesses. Tests wait on conditions with :func:`spin_until`, never on
-blind sleeps, because DDS discovery between processes can take seconds.
+blind sleeps, because DDS discovery between processes can take seconds. Every
+bound on a wait is stretched by the machine's speed factor (:mod:`machine_speed`).
 """
 
 import os
@@ -13,6 +14,7 @@ import sys
 import time
 from contextlib import contextmanager
 
+from machine_speed import scaled
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
@@ -47,8 +49,12 @@ def ros_context():
 
 
 def spin_until(executor, predicate, timeout_s, step_s=0.02):
-    """Spin ``executor`` until ``predicate()`` is true; return whether it became true."""
-    deadline = time.monotonic() + timeout_s
+    """
+    Spin ``executor`` until ``predicate()`` is true; return whether it became true.
+
+    It gives up after ``timeout_s`` on the reference machine, stretched for this one.
+    """
+    deadline = time.monotonic() + scaled(timeout_s)
     while time.monotonic() < deadline:
         executor.spin_once(timeout_sec=step_s)
         if predicate():
@@ -85,7 +91,7 @@ def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None):
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
             try:
-                proc.wait(timeout=10)
+                proc.wait(timeout=scaled(10))
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()

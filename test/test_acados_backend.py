@@ -21,6 +21,7 @@ from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
 from a_star_mpc_planner.trackers.acados_build import availability
 from a_star_mpc_planner.trackers.ocp import OcpInstance
 from a_star_mpc_planner.trackers.registry import TRACKERS
+from machine_speed import scaled
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PROBLEM = availability()          # None: acados usable here
@@ -173,7 +174,7 @@ def run_python(code, env):
     """Run ``code`` in a fresh interpreter from the repository; return (stdout, seconds)."""
     started = time.perf_counter()
     done = subprocess.run([sys.executable, '-c', code], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=scaled(300))
     assert done.returncode == 0, done.stderr[-2000:]
     return done.stdout, time.perf_counter() - started
 
@@ -207,7 +208,7 @@ def test_the_cache_is_reused_across_processes(tmp_path):
         return
     assert 'SUMMARY acados rti (built)' in first
     assert 'SUMMARY acados rti (cache)' in second          # loaded, nothing generated
-    assert float(second.split('BUILD_S ')[1].split()[0]) < 2.0
+    assert float(second.split('BUILD_S ')[1].split()[0]) < scaled(2.0)
     entries = os.listdir(tmp_path / 'a_star_mpc_planner' / 'acados')
     assert len([e for e in entries if not e.endswith('.lock')]) == 1   # no leftovers
     assert not os.path.exists(os.path.join(ROOT, 'c_generated_code'))   # nothing in the cwd

@@ -13,6 +13,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
 import rclpy
+from machine_speed import scaled
 from ros_test_utils import ros_context
 from std_msgs.msg import Header
 
@@ -36,18 +37,19 @@ def decoy_robot():
         spinner.start()
         yield int(os.environ['ROS_DOMAIN_ID'])
         executor.shutdown()                  # ends spin(); then ros_context destroys it all
-        spinner.join(timeout=5.0)
+        spinner.join(timeout=scaled(5.0))
 
 
 def test_demo_reaches_the_goal_in_the_open_room(tmp_path, decoy_robot):
     out = tmp_path / 'demo_output'
-    # Held to a timeout: 60 s to start, 60 s to drive the 7.2 m diagonal (~17 s at 0.45 m/s).
-    # The decoy publishes its map and odometry in this process's domain throughout; the
-    # demo must not see them.
+    # Held to a timeout: 60 s to start, 60 s to drive the 7.2 m diagonal (~17 s at 0.45 m/s),
+    # on the reference machine. The decoy publishes its map and odometry in this process's
+    # domain throughout; the demo must not see them.
     proc = subprocess.run(
         [sys.executable, '-m', 'a_star_mpc_planner.demo', '--world', 'open_room',
-         '--output', str(out), '--timeout', '60', '--startup-timeout', '60'],
-        capture_output=True, text=True, timeout=170, env=dict(os.environ))
+         '--output', str(out), '--timeout', f'{scaled(60):.0f}',
+         '--startup-timeout', f'{scaled(60):.0f}'],
+        capture_output=True, text=True, timeout=scaled(170), env=dict(os.environ))
     domain = re.search(r'ROS_DOMAIN_ID (\d+)', proc.stdout)
     assert domain and int(domain.group(1)) != decoy_robot, proc.stdout[-2000:]
     logs = '\n'.join(f'--- {f}\n' + (out / 'logs' / f).read_text()[-2000:]
@@ -68,7 +70,7 @@ def test_demo_reaches_the_goal_in_the_open_room(tmp_path, decoy_robot):
 def test_demo_refuses_an_unknown_world(tmp_path):
     proc = subprocess.run([sys.executable, '-m', 'a_star_mpc_planner.demo', '--world', 'nope',
                            '--output', str(tmp_path)], capture_output=True, text=True,
-                          timeout=60)
+                          timeout=scaled(60))
     assert proc.returncode == EXIT_NO_START and "unknown world 'nope'" in proc.stderr
 
 

@@ -33,11 +33,13 @@ from visualization_msgs.msg import MarkerArray
 
 from a_star_mpc_planner.ros_msgs import (array_to_path, occupancy_grid, quaternion_from_yaw,
                                          xy_to_pointcloud2)
+from machine_speed import scaled
 from ros_test_utils import node_process, PACKAGE_DIR, ros_context, spin_for, spin_until
 
 RATE_HZ = 8.0                # not the default (10), to see the parameter work
 PATH_LENGTH_M = 6.0
 DISCOVERY_S = 30.0           # node start-up (both trackers built) plus DDS discovery
+REBUILD_S = 60.0             # a new horizon's NLP: an acados code generation and compile
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -284,8 +286,8 @@ def test_estop_stops_within_one_cycle_and_release_resumes(ros):
     # deliver a cycle or two of them late, hence a time bound rather than a count).
     assert all(c == (0.0, 0.0, 0.0) for t, c in cmds if t >= stopped_at()), cmds
     moving = [t for t, c in cmds if c != (0.0, 0.0, 0.0)]
-    assert not moving or moving[-1] - t0 < 1.0, cmds
-    assert stopped_at() - t0 < 2.0
+    assert not moving or moving[-1] - t0 < scaled(1.0), cmds
+    assert stopped_at() - t0 < scaled(2.0)
     assert robot.last('state') == 'STOPPED' and 'e-stop' in robot.diags[-1][2]
     t1 = time.monotonic()
     robot.estop(False)
@@ -339,10 +341,24 @@ def test_vx_max_parameter_change_caps_the_next_commands(ros):
     assert spin_until(executor, lambda: any(c[0] > 0.2 for c in robot.cmds_since(t1)), 3.0)
 
 
+def change_horizon(executor, robot, n):
+    """
+    Set mpc_N to ``n``; wait for the node's report that it rebuilt the NLP, then for its plan.
+
+    The rebuild takes seconds (far more on a slow machine): the wait follows the node's
+    ``rebuilds`` counter, so it is as long as the build and no longer.
+    """
+    before = int(robot.last('rebuilds'))
+    assert robot.set_params(executor, mpc_N=n)[0].successful
+    assert spin_until(executor, lambda: int(robot.last('rebuilds')) > before, REBUILD_S), \
+        robot.diags[-1:]
+    assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == n + 1
+                      and robot.last('state') == 'NAVIGATING', 5.0), robot.diags[-1:]
+
+
 def restore_horizon(executor, robot):
     """Set mpc_N back to its default (50) and wait for the 51-point prediction."""
-    assert robot.set_params(executor, mpc_N=50)[0].successful
-    assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 51, 20.0)
+    change_horizon(executor, robot, 50)
 
 
 def test_horizon_change_rebuilds_after_a_zero_command(ros):
@@ -350,11 +366,10 @@ def test_horizon_change_rebuilds_after_a_zero_command(ros):
     robot = drive(ros)
     t0 = time.monotonic()
     try:
-        assert robot.set_params(executor, mpc_N=30)[0].successful
-        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 31
-                          and robot.last('state') == 'NAVIGATING', 20.0)
+        change_horizon(executor, robot, 30)
         assert any('rebuilding the tracker NLP (N changed)' in d[2]
                    for d in robot.diags if d[0] > t0)
+        assert float(robot.last('rebuild_s')) > 0.0
         assert (0.0, 0.0, 0.0) in robot.cmds_since(t0)   # the hold before the blocking rebuild
     finally:
         restore_horizon(executor, robot)
@@ -630,7 +645,7 @@ def test_twist_stamped_option(ros):
 
 def test_unknown_mode_is_rejected_at_start_up():
     with node_process('mpc_node', '-p', 'mpc_mode:=bogus') as proc:
-        proc.wait(timeout=30)
+        proc.wait(timeout=scaled(30))
     assert proc.returncode != 0
     assert 'mpc_mode must be one of' in proc.output, proc.output
 
@@ -693,9 +708,7 @@ def test_watchdog_publishes_zero_and_error_while_the_cycle_is_stalled(ros):
     robot = drive(ros)
     t0 = time.monotonic()
     try:    # a horizon change blocks the control thread for the NLP rebuild (over 1 s)
-        assert robot.set_params(executor, mpc_N=80)[0].successful
-        assert spin_until(executor, lambda: len(robot.predicted[-1].poses) == 81
-                          and robot.last('state') == 'NAVIGATING', 30.0)
+        change_horizon(executor, robot, 80)
         stalled = [d for d in robot.diags if d[0] > t0 and 'watchdog' in d[2]]
         assert len(stalled) >= 2 and all(d[1] == 2 for d in stalled), stalled
         assert all(d[3]['state'] == 'STOPPED' for d in stalled)
@@ -711,9 +724,9 @@ def test_a_command_on_odometry_older_than_odom_timeout_is_not_published(ros):
     t0 = time.monotonic()
     try:    # the cycle that rebuilds the NLP (seconds) has odometry that old when it is done
         assert robot.set_params(executor, watchdog_periods=1000)[0].successful
-        assert robot.set_params(executor, mpc_N=90)[0].successful
+        change_horizon(executor, robot, 90)
         assert spin_until(executor, lambda: any(
-            'command not published' in d[2] for d in robot.diags if d[0] > t0), 30.0)
+            'command not published' in d[2] for d in robot.diags if d[0] > t0), 5.0)
         late = next(d for d in robot.diags if d[0] > t0 and 'command not published' in d[2])
         assert late[1] == 1 and late[3]['cmd_vx'] == '0.000' and 'odom_timeout' in late[2]
         assert int(late[3]['stale_commands']) >= 1

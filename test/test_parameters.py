@@ -15,6 +15,7 @@ import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from machine_speed import scaled
 from ros_test_utils import (DEFAULT_PARAMS, node_process, PACKAGE_DIR, ros_context,
                             spin_until)
 import yaml
@@ -224,7 +225,7 @@ def test_mpc_node_takes_an_int_warns_about_typos_and_describes_choices(tmp_path)
         executor.remove_node(client_node)
         client_node.destroy_node()
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=15)
+        proc.wait(timeout=scaled(15))
     assert "'mpc_vxmax' is not a parameter of mpc_node" in proc.output, proc.output
     assert 'did you mean mpc_vx_max?' in proc.output
     assert "section '/**/mpc_nodes' matches no node" in proc.output

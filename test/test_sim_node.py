@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from machine_speed import scaled
 from ros_test_utils import (DEFAULT_PARAMS, node_process, PACKAGE_DIR, ros_context, spin_for,
                             spin_until)
 from sensor_msgs.msg import PointCloud2
@@ -141,7 +142,7 @@ def test_driving_into_a_wall_reports_one_collision(sim):
 def test_unknown_world_exits_with_a_clear_error():
     out = subprocess.run([sys.executable, '-m', 'a_star_mpc_planner.sim_node', '--ros-args',
                           '-p', 'world:=no_such_world'], capture_output=True, text=True,
-                         timeout=60)
+                         timeout=scaled(60))
     assert out.returncode != 0
     assert "unknown world 'no_such_world'" in out.stderr
 
