@@ -18,7 +18,10 @@ from .stagewise_nlp import JIT_MODES
 class TrackerConfig:
     """Fields shared by the MPCC and the tracking MPC (ROS names: ``mpc_`` + field)."""
 
-    N: int = param(50, 'horizon length [steps]', min=5, max=200)
+    N: int = param(50, 'horizon length [steps]; a change at run time rebuilds the solver, '
+                   'holding the robot stopped meanwhile: with acados a new horizon is a code '
+                   'generation and compile (5-20 s, more on an Orin Nano), a cached one '
+                   'loads in under 1 s', min=5, max=200)
     dt: float = param(0.1, 'horizon step [s]', min=0.01, max=1.0)
     tau_v: float = param(0.15, 'translational actuator lag time constant [s]', min=1e-3,
                          max=5.0)
