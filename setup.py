@@ -16,7 +16,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(include=[package_name, package_name + '.*']),
-    package_data={package_name + '.trackers': ['acados_shim.c']},   # built per cached solver
+    # acados_shim.c is compiled beside each cached acados solver
+    package_data={package_name + '.control.mpc.backends': ['acados_shim.c']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -34,10 +35,10 @@ setup(
     extras_require={'test': ['pytest', 'hypothesis']},
     entry_points={
         'console_scripts': [
-            'mpc_node = a_star_mpc_planner.mpc_node:main',
-            'a_star_node = a_star_mpc_planner.a_star_node:main',
-            'sim_node = a_star_mpc_planner.sim_node:main',
-            'demo = a_star_mpc_planner.demo:main',
+            'mpc_node = a_star_mpc_planner.ros.mpc_node:main',
+            'a_star_node = a_star_mpc_planner.ros.a_star_node:main',
+            'sim_node = a_star_mpc_planner.ros.sim_node:main',
+            'demo = a_star_mpc_planner.ros.demo:main',
         ],
     },
 )

@@ -1,5 +1,5 @@
 """The reference-tracking MPC: the public names (see :mod:`.trackers.tracking`)."""
 
-from .trackers.tracking import MPCConfig, MPCResult, MPCTracker
+from .control.mpc.tracking import MPCConfig, MPCResult, MPCTracker
 
 __all__ = ['MPCConfig', 'MPCResult', 'MPCTracker']

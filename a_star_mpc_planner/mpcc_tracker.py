@@ -1,5 +1,5 @@
 """MPCC, the time-optimal contouring tracker: the public names (see :mod:`.trackers.mpcc`)."""
 
-from .trackers.mpcc import MPCCConfig, MPCCResult, MPCCTracker
+from .control.mpc.mpcc import MPCCConfig, MPCCResult, MPCCTracker
 
 __all__ = ['MPCCConfig', 'MPCCResult', 'MPCCTracker']

@@ -21,7 +21,7 @@ or its Fatrop fallback; Fatrop's compiled solvers from the cache, or the non-jit
 when the cache lacks them).
 'jit' variants (mpc_jit 'on') compile C once (~30 s each at N=50) and then load from
 the cache (~/.cache/a_star_mpc_planner or $XDG_CACHE_HOME; filled by
-``python -m a_star_mpc_planner.trackers.precompile``).
+``python -m a_star_mpc_planner.control.mpc.precompile``).
 """
 
 import argparse
@@ -35,16 +35,16 @@ import casadi as ca
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path[:0] = [ROOT, os.path.join(ROOT, 'test')]     # the package, the tracker harness
+sys.path.insert(0, ROOT)     # the package, from source
 
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker  # noqa: E402
-from a_star_mpc_planner.trackers.base import cold_guess_states, SolveInputs  # noqa: E402
-from a_star_mpc_planner.trackers.lag_model import lag_factor  # noqa: E402
-from a_star_mpc_planner.trackers.obstacles import (select_obstacles,  # noqa: E402
-                                                   stop_short_distance)
-from a_star_mpc_planner.trackers.path_fit import fit_path  # noqa: E402
-from a_star_mpc_planner.trackers.stagewise_nlp import BACKENDS  # noqa: E402
-from tracker_harness import closed_loop  # noqa: E402
+from a_star_mpc_planner.control.mpc.base import cold_guess_states, SolveInputs  # noqa: E402
+from a_star_mpc_planner.control.mpc.lag_model import lag_factor  # noqa: E402
+from a_star_mpc_planner.control.mpc.obstacles import (select_obstacles,  # noqa: E402
+                                                      stop_short_distance)
+from a_star_mpc_planner.control.mpc.path_fit import fit_path  # noqa: E402
+from a_star_mpc_planner.control.mpc.backends.casadi_nlp import BACKENDS  # noqa: E402
+from a_star_mpc_planner.simulation.closed_loop import closed_loop  # noqa: E402
 
 
 @dataclass

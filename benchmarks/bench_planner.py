@@ -38,8 +38,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from a_star_mpc_planner.a_star import _astar_grid, plan_path, PlannerConfig  # noqa: E402
-from a_star_mpc_planner.costmap import Costmap, CostmapConfig  # noqa: E402
+from a_star_mpc_planner.planning.a_star import _astar_grid, plan_path, PlannerConfig  # noqa: E402
+from a_star_mpc_planner.planning.costmap import Costmap, CostmapConfig  # noqa: E402
 
 RES = 0.05
 SIZE = 400

@@ -34,19 +34,19 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from a_star_mpc_planner.a_star import plan_path, PlannerConfig  # noqa: E402
-from a_star_mpc_planner.costmap import Costmap, CostmapConfig  # noqa: E402
-from a_star_mpc_planner.geometry import distance_to_polyline  # noqa: E402
-from a_star_mpc_planner.map_io import builtin_world_names, load_world, resolve_world  # noqa
-from a_star_mpc_planner.moving_obstacles import MovingObstacleConfig  # noqa: E402
+from a_star_mpc_planner.planning.a_star import plan_path, PlannerConfig  # noqa: E402
+from a_star_mpc_planner.planning.costmap import Costmap, CostmapConfig  # noqa: E402
+from a_star_mpc_planner.common.geometry import distance_to_polyline  # noqa: E402
+from a_star_mpc_planner.simulation.worlds import builtin_world_names, load_world, resolve_world  # noqa
+from a_star_mpc_planner.perception.moving_obstacles import MovingObstacleConfig  # noqa: E402
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
-from a_star_mpc_planner.mpc_node_config import MPCNodeConfig  # noqa: E402
-from a_star_mpc_planner.navigator import Navigator, NavState  # noqa: E402
-from a_star_mpc_planner.replanner import Replanner  # noqa: E402
-from a_star_mpc_planner.simulator import SimConfig, Simulator  # noqa: E402
-from a_star_mpc_planner.time_optimal import solve_time_optimal, TimeOptimalConfig  # noqa
-from a_star_mpc_planner.trackers.acados_backend import TRACKER_BACKENDS  # noqa: E402
+from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig  # noqa: E402
+from a_star_mpc_planner.control.navigator import Navigator, NavState  # noqa: E402
+from a_star_mpc_planner.planning.replanner import Replanner  # noqa: E402
+from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator  # noqa: E402
+from a_star_mpc_planner.simulation.time_optimal import solve_time_optimal, TimeOptimalConfig  # noqa
+from a_star_mpc_planner.control.mpc.backends.acados_solver import TRACKER_BACKENDS  # noqa: E402
 
 
 def static_obstacle_points(world, resolution):

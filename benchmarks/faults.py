@@ -30,15 +30,15 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from a_star_mpc_planner.a_star import plan_path, PlannerConfig  # noqa: E402
-from a_star_mpc_planner.costmap import CostmapConfig  # noqa: E402
-from a_star_mpc_planner.map_io import load_world, resolve_world  # noqa: E402
-from a_star_mpc_planner.mpc_node_config import MPCNodeConfig  # noqa: E402
+from a_star_mpc_planner.planning.a_star import plan_path, PlannerConfig  # noqa: E402
+from a_star_mpc_planner.planning.costmap import CostmapConfig  # noqa: E402
+from a_star_mpc_planner.simulation.worlds import load_world, resolve_world  # noqa: E402
+from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig  # noqa: E402
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
-from a_star_mpc_planner.navigator import NavState  # noqa: E402
-from a_star_mpc_planner.safety_filters import CycleWatchdog  # noqa: E402
-from a_star_mpc_planner.simulator import SimConfig  # noqa: E402
+from a_star_mpc_planner.control.navigator import NavState  # noqa: E402
+from a_star_mpc_planner.control.safety import CycleWatchdog  # noqa: E402
+from a_star_mpc_planner.simulation.simulator import SimConfig  # noqa: E402
 from closed_loop import ClosedLoop  # noqa: E402
 
 SUBSTEP_S = 0.025           # input events run at 40 Hz, the control cycle at mpc_rate_hz

@@ -44,8 +44,8 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 
-from a_star_mpc_planner.ros_msgs import (array_to_path, quaternion_from_yaw,  # noqa: E402
-                                         xy_to_pointcloud2)
+from a_star_mpc_planner.ros.messages import (array_to_path, quaternion_from_yaw,  # noqa: E402
+                                             xy_to_pointcloud2)
 from bench_controllers import s_curve  # noqa: E402
 from ros_test_utils import node_process  # noqa: E402
 

@@ -19,12 +19,12 @@ import sys
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path[:0] = [ROOT, os.path.join(ROOT, 'test'), os.path.join(ROOT, 'benchmarks')]
+sys.path[:0] = [ROOT, os.path.join(ROOT, 'benchmarks')]
 
 from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker  # noqa: E402
 from bench_controllers import s_curve  # noqa: E402
-from tracker_harness import closed_loop  # noqa: E402
+from a_star_mpc_planner.simulation.closed_loop import closed_loop  # noqa: E402
 
 
 def corner_path():

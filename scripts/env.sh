@@ -70,7 +70,7 @@ build_ws() {
   # mpc_jit 'auto' finds them: once per machine (~1-2 min), then a 1-2 s no-op. A failure
   # (no C compiler, ...) only warns: 'auto' then runs the non-jit solvers.
   local share="$INSTALL/a_star_mpc_planner/share/a_star_mpc_planner" out
-  if out="$(python -m a_star_mpc_planner.trackers.precompile \
+  if out="$(python -m a_star_mpc_planner.control.mpc.precompile \
       --params-file "$share/config/planner_params_default.yaml" 2>&1)"; then
     echo "[setup] ${out##*$'\n'}"
   else

@@ -66,12 +66,12 @@ def spin_for(executor, duration_s, step_s=0.02):
 @contextmanager
 def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None):
     """
-    Run ``python -m a_star_mpc_planner.<module>`` with ``--ros-args``; stop it on exit.
+    Run ``python -m a_star_mpc_planner.ros.<module>`` with ``--ros-args``; stop it on exit.
 
     ``ros_args`` are extra ``--ros-args`` items, e.g. ``'-p', 'mpc_rate_hz:=20.0'``.
     Yields the Popen; its combined output is readable after exit via ``.output``.
     """
-    cmd = [sys.executable, '-m', f'a_star_mpc_planner.{module}', '--ros-args']
+    cmd = [sys.executable, '-m', f'a_star_mpc_planner.ros.{module}', '--ros-args']
     if params_file:
         cmd += ['--params-file', params_file]
     if namespace:

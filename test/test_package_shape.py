@@ -75,7 +75,7 @@ def import_graph():
 
 def test_no_import_cycle_in_the_package():
     graph = import_graph()
-    assert 'a_star_mpc_planner.trackers.base' in graph['a_star_mpc_planner.trackers.mpcc']
+    assert 'a_star_mpc_planner.control.mpc.base' in graph['a_star_mpc_planner.control.mpc.mpcc']
     assert find_cycle(graph) is None, ' -> '.join(find_cycle(graph))
 
 
@@ -92,10 +92,10 @@ def test_cycle_finder_sees_a_function_level_import(tmp_path):
 
 def test_only_the_registry_knows_both_trackers():
     graph = import_graph()
-    both = {'a_star_mpc_planner.trackers.mpcc', 'a_star_mpc_planner.trackers.tracking'}
+    both = {'a_star_mpc_planner.control.mpc.mpcc', 'a_star_mpc_planner.control.mpc.tracking'}
     knowing = {name for name, deps in graph.items()
-               if name.startswith('a_star_mpc_planner.trackers') and both <= deps}
-    assert knowing == {'a_star_mpc_planner.trackers.registry'}
+               if name.startswith('a_star_mpc_planner.control.mpc') and both <= deps}
+    assert knowing == {'a_star_mpc_planner.control.mpc.registry'}
 
 
 @pytest.mark.parametrize('name', sorted(package_modules()))

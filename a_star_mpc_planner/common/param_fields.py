@@ -3,7 +3,7 @@ Parameter metadata carried by the config dataclasses (no ROS import).
 
 Every tunable lives once, as a dataclass field declared with :func:`param`:
 its default, a one-line description and its valid range. The ROS layer
-(:mod:`a_star_mpc_planner.ros_params`) declares ROS parameters from these
+(:mod:`a_star_mpc_planner.ros.parameter_registry`) declares ROS parameters from these
 fields, so names, defaults and ranges are never repeated elsewhere.
 """
 

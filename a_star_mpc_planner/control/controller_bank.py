@@ -10,7 +10,7 @@ import dataclasses
 import threading
 from typing import Callable, Dict, List
 
-from .trackers import registry
+from .mpc import registry
 
 
 def default_tracker_factories() -> Dict[str, Callable]:

@@ -2,19 +2,19 @@
 The parameters of mpc_node: its own :class:`MPCNodeConfig` and the parameter groups.
 
 :func:`mpc_node_parameter_groups` is what the node hands to
-:class:`~a_star_mpc_planner.ros_params.ParameterRegistry`.
+:class:`~a_star_mpc_planner.ros.parameter_registry.ParameterRegistry`.
 """
 
 from dataclasses import dataclass
 import math
 from typing import Dict, List
 
-from .config_fields import diagnostics_aggregator_period_param, param, param_specs
-from .moving_obstacles import MovingObstacleConfig
+from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
+from ..perception.moving_obstacles import MovingObstacleConfig
 from .odom_delay import DelayConfig
-from .people import PeopleConfig
-from .trackers import registry
-from .trackers.registry import MODES
+from ..perception.yielding import PeopleConfig
+from .mpc import registry
+from .mpc.registry import MODES
 
 MOVING_OBSTACLE_PREFIX = 'moving_'   # ROS names of the MovingObstacleConfig fields
 

@@ -26,16 +26,16 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from . import nav_diagnostics
-from .geometry import wrap_angle
+from . import diagnostic_values
+from ..common.geometry import wrap_angle
 from .mpc_node_config import MPCNodeConfig
-from .nav_inputs import _Odom, NavigatorInputs
-from .obstacle_inputs import ObstacleInputs
+from .navigator_inputs import _Odom, NavigatorInputs
+from .obstacle_sources import ObstacleInputs
 from .odom_delay import DelayCompensator
-from .people import PeopleMonitor
-from .progress_checker import goal_shift_text, reachable_goal, StallMonitor
-from .safety_filters import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
-from .tracker_bank import cruise_speed, default_tracker_factories, TrackerBank
+from ..perception.yielding import PeopleMonitor
+from .progress import goal_shift_text, reachable_goal, StallMonitor
+from .safety import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
+from .controller_bank import cruise_speed, default_tracker_factories, TrackerBank
 
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
 ALIGN_EXIT_FACTOR = 1.5
@@ -500,7 +500,7 @@ class Navigator(NavigatorInputs):
         return out
 
     def _diagnostics(self, plan: _Plan, result, command: np.ndarray) -> Dict[str, str]:
-        num = nav_diagnostics.number
+        num = diagnostic_values.number
         p50, p95 = self._solve_times.percentiles((50, 95))
         values = {
             'mode': self._mode,
@@ -508,7 +508,7 @@ class Navigator(NavigatorInputs):
             'state': plan.state.value,
             'reason': plan.reason,
             'success': 'true' if plan.prediction is not None else 'false',
-            **nav_diagnostics.solve_values(result),
+            **diagnostic_values.solve_values(result),
             'solve_ms_p50': num(p50, '.2f'),
             'solve_ms_p95': num(p95, '.2f'),
             'vx_max_eff': num(self._adaptive.value),

@@ -12,8 +12,8 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from . import nav_diagnostics
-from .geometry import wrap_angle
+from . import diagnostic_values
+from ..common.geometry import wrap_angle
 
 # A goal closer than this (position [m] and yaw [rad]) to the current one is "the same goal".
 SAME_GOAL_EPS = 1e-3
@@ -155,9 +155,9 @@ class NavigatorInputs:
         return changed
 
     def input_ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
-        """Return the inputs' ages as diagnostics (:func:`nav_diagnostics.input_ages`)."""
+        """Return the inputs' ages as diagnostics (:func:`diagnostic_values.input_ages`)."""
         with self._lock:
             odom, obstacles = self._odom, self._obstacles.newest()
-        return nav_diagnostics.input_ages(
+        return diagnostic_values.input_ages(
             now, wall_s, ros_s, (None, None) if odom is None else (odom.time, odom.stamp_s),
             obstacles or (None, None))

@@ -11,7 +11,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .frames import points_to_fixed_frame
+from ..common.frames import points_to_fixed_frame
 
 
 class ObstacleInputs:

@@ -15,8 +15,8 @@ from typing import Optional
 
 import numpy as np
 
-from .config_fields import param
-from .trackers.lag_model import lag_rollout
+from ..common.param_fields import param
+from .mpc.lag_model import lag_rollout
 
 HISTORY_S = 1.0               # commands kept for the rollout [s]
 

@@ -12,7 +12,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .trackers.lag_model import clamp_planar_velocity
+from .mpc.lag_model import clamp_planar_velocity
 
 
 def clamp_command(command: Sequence[float], vx_max: float, vy_max: float, omega_max: float,

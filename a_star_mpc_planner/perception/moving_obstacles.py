@@ -34,7 +34,7 @@ a scan with a non-finite timestamp or the same timestamp as the last is ignored,
 timestamp earlier than the last resets the tracker (as after a bag loop or a simulator
 restart) and the scan starts it afresh, and a long gap deletes the tracks by timeout.
 
-Run ``python -m a_star_mpc_planner.moving_obstacles`` for the per-scan update time.
+Run ``python -m a_star_mpc_planner.perception.moving_obstacles`` for the per-scan update time.
 """
 
 from dataclasses import dataclass
@@ -49,9 +49,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from .config_fields import param
-from .geometry import wrap_angle
-from .trackers.obstacles import pack_obstacle_slots, SENTINEL_DISTANCE_M  # noqa: F401 (API)
+from ..common.param_fields import param
+from ..common.geometry import wrap_angle
+from ..control.mpc.obstacles import pack_obstacle_slots, SENTINEL_DISTANCE_M  # noqa: F401 (API)
 
 
 StaticMask = Callable[[np.ndarray], np.ndarray]

@@ -3,7 +3,7 @@ A* on an inflated costmap: grid search, shortcuts, smoothing and resampling (no 
 
 Pipeline of :func:`plan_path`, every step keeping the path collision-free (no point of it in
 a lethal cell, so no point closer than ``robot_radius`` to an obstacle, see
-:mod:`a_star_mpc_planner.costmap`):
+:mod:`a_star_mpc_planner.planning.costmap`):
 
 1. **Hard cases**: start or goal off the map, an empty map; a start in a lethal cell moves to
    the nearest free cell within ``start_escape_radius``, a goal in one to the nearest free
@@ -22,7 +22,7 @@ a lethal cell, so no point closer than ``robot_radius`` to an obstacle, see
 
 The search and the segment checks are compiled with numba (``cache=True``: the first call in
 a fresh checkout compiles for a few seconds, later processes load the cache). Run
-``python -m a_star_mpc_planner.a_star`` to plot a plan.
+``python -m a_star_mpc_planner.planning.a_star`` to plot a plan.
 """
 
 from dataclasses import dataclass, field
@@ -35,9 +35,9 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .config_fields import param
+from ..common.param_fields import param
 from .costmap import Costmap, CostmapConfig
-from .geometry import arc_lengths, points_at_arc_length
+from ..common.geometry import arc_lengths, points_at_arc_length
 
 SQRT2 = math.sqrt(2.0)
 # 8-connected moves (d_row, d_col): 4 straight, then 4 diagonal.

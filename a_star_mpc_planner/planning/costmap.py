@@ -16,7 +16,7 @@ Layers, all (H, W) with row 0 at the bottom (the OccupancyGrid convention), so c
   ``obstacle_cost_weight`` at ``robot_radius``; unknown cells that are not obstacles add
   ``unknown_cost``. The A* step cost is ``step_length * (1 + cost)``.
 
-Run ``python -m a_star_mpc_planner.costmap`` to plot the layers of a small example.
+Run ``python -m a_star_mpc_planner.planning.costmap`` to plot the layers of a small example.
 """
 
 from dataclasses import dataclass
@@ -27,7 +27,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .config_fields import param
+from ..common.param_fields import param
 
 LETHAL_OCCUPANCY = 100
 UNKNOWN_OCCUPANCY = -1

@@ -1,7 +1,7 @@
 """
 a_star_node: plans the A* path that mpc_node follows.
 
-A thin rclpy shell around :class:`a_star_mpc_planner.replanner.Replanner`, which owns the
+A thin rclpy shell around :class:`a_star_mpc_planner.planning.replanner.Replanner`, which owns the
 policy: the map becomes a :class:`Costmap`, odometry the start, ``goal_pose`` the goal and
 live obstacle points are handed over in the map frame. It replans at ``replan_rate_hz`` and at
 once on a new goal, a new map, or live obstacles that block the current path; a failed plan
@@ -24,15 +24,15 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 
-from .a_star import plan_path
-from .costmap import Costmap
-from .frames import points_to_fixed_frame
-from .replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
-from .ros_diagnostics import NodeDiagnostics
-from .ros_logging import KeyedThrottle
-from .ros_msgs import (array_to_path, LATCHED_QOS, occupancy_grid, occupancy_grid_cells,
+from ..planning.a_star import plan_path
+from ..planning.costmap import Costmap
+from ..common.frames import points_to_fixed_frame
+from ..planning.replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
+from .diagnostics_publisher import NodeDiagnostics
+from ..common.log_throttle import KeyedThrottle
+from .messages import (array_to_path, LATCHED_QOS, occupancy_grid, occupancy_grid_cells,
                        pointcloud2_to_xy, yaw_from_quaternion)
-from .ros_params import ParameterError, ParameterRegistry
+from .parameter_registry import ParameterError, ParameterRegistry
 
 THROTTLE_S = 5.0
 _LEVEL = {'PLANNED': DiagnosticStatus.OK, 'IDLE': DiagnosticStatus.OK,

@@ -34,11 +34,11 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, String
 
-from .geometry import distance_to_polyline
-from .map_io import (builtin_world_names, load_world, MapFormatError, package_path,
-                     resolve_world)
-from .ros_msgs import LATCHED_QOS, path_to_array, pointcloud2_to_xy, quaternion_from_yaw
-from .trackers.registry import MODES
+from ..common.geometry import distance_to_polyline
+from ..simulation.worlds import (builtin_world_names, load_world, MapFormatError, package_path,
+                                 resolve_world)
+from .messages import LATCHED_QOS, path_to_array, pointcloud2_to_xy, quaternion_from_yaw
+from ..control.mpc.registry import MODES
 
 NODES = ('sim_node', 'a_star_node', 'mpc_node')
 DEFAULT_WORLD = 'office'     # three rooms joined by 1 m doorways: the first thing a user sees
@@ -162,7 +162,7 @@ class Supervisor:
                  'mpc_node': ['-p', f'mpc_mode:={mode}']}
         os.makedirs(log_dir, exist_ok=True)
         for name in NODES:
-            cmd = [sys.executable, '-m', f'a_star_mpc_planner.{name}', '--ros-args',
+            cmd = [sys.executable, '-m', f'a_star_mpc_planner.ros.{name}', '--ros-args',
                    '--params-file', params_file] + extra.get(name, [])
             self.logs[name] = open(os.path.join(log_dir, f'{name}.log'), 'w')
             self.procs[name] = subprocess.Popen(cmd, stdout=self.logs[name],

@@ -1,7 +1,7 @@
 """
 mpc_node: runs the MPCC (or the tracking MPC) on a robot.
 
-A thin rclpy shell around :class:`a_star_mpc_planner.navigator.Navigator`:
+A thin rclpy shell around :class:`a_star_mpc_planner.control.navigator.Navigator`:
 messages become numpy arrays, parameters become config dataclasses (through
 :class:`ParameterRegistry`), and each timer cycle's decision is published.
 The ROS timer only wakes a dedicated control thread, which runs the solve and
@@ -32,17 +32,17 @@ from std_msgs.msg import Bool, ColorRGBA, Empty, Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .frames import body_to_fixed
-from .map_io import OCCUPIED
-from .mpc_node_config import mpc_node_parameter_groups
-from .navigator import Navigator, NavState, WARN
-from .ros_diagnostics import NodeDiagnostics
-from .ros_logging import KeyedThrottle
-from .ros_msgs import (array_to_path, laserscan_to_xy, LATCHED_QOS, occupancy_grid_cells,
+from ..common.frames import body_to_fixed
+from ..simulation.worlds import OCCUPIED
+from ..control.mpc_node_config import mpc_node_parameter_groups
+from ..control.navigator import Navigator, NavState, WARN
+from .diagnostics_publisher import NodeDiagnostics
+from ..common.log_throttle import KeyedThrottle
+from .messages import (array_to_path, laserscan_to_xy, LATCHED_QOS, occupancy_grid_cells,
                        path_to_array, pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
-from .ros_params import ParameterError, ParameterRegistry
-from .safety_filters import CycleWatchdog
-from .trackers.registry import MODES
+from .parameter_registry import ParameterError, ParameterRegistry
+from ..control.safety import CycleWatchdog
+from ..control.mpc.registry import MODES
 
 try:            # tf2_ros comes with ROS from apt, not from PyPI: optional (use_tf2)
     import tf2_ros

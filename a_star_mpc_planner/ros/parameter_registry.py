@@ -19,8 +19,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 import yaml
 
-from .config_fields import (apply_params, params_files_in_args, ParamSpec,
-                            unknown_parameter_warnings, unmatched_section_warnings)
+from ..common.param_fields import (apply_params, params_files_in_args, ParamSpec,
+                                   unknown_parameter_warnings, unmatched_section_warnings)
 
 # The nodes of this package (their names in mpc_node.py, a_star_node.py, sim_node.py);
 # a params-file section naming none of them is reported as a likely typo.

@@ -19,11 +19,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, Header, String
 
-from .map_io import load_world, MapFormatError, resolve_world
-from .ros_msgs import LATCHED_QOS, occupancy_grid, quaternion_from_yaw, xy_to_pointcloud2
-from .ros_params import ParameterError, ParameterRegistry
-from .sim_node_config import sim_node_param_groups
-from .simulator import Simulator
+from ..simulation.worlds import load_world, MapFormatError, resolve_world
+from .messages import LATCHED_QOS, occupancy_grid, quaternion_from_yaw, xy_to_pointcloud2
+from .parameter_registry import ParameterError, ParameterRegistry
+from ..simulation.sim_node_config import sim_node_param_groups
+from ..simulation.simulator import Simulator
 
 
 class SimNode(Node):

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from a_star_mpc_planner.trackers.lag_model import lag_factor, lag_step
+from ..control.mpc.lag_model import lag_factor, lag_step
 
 
 def simulate_step(state: np.ndarray, command: np.ndarray, config) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-from .config_fields import param, param_specs
+from ..common.param_fields import param, param_specs
 from .simulator import SimConfig
 
 

@@ -25,10 +25,10 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .config_fields import param
-from .geometry import arc_lengths, points_at_arc_length
-from .map_io import ObstacleSpec, OccupancyMap, World
-from .trackers.lag_model import clamp_planar_velocity, lag_factor, VELOCITY_LIMITS
+from ..common.param_fields import param
+from ..common.geometry import arc_lengths, points_at_arc_length
+from .worlds import ObstacleSpec, OccupancyMap, World
+from ..control.mpc.lag_model import clamp_planar_velocity, lag_factor, VELOCITY_LIMITS
 
 
 @dataclass
@@ -133,7 +133,7 @@ def ray_circle_distances(origin: np.ndarray, directions: np.ndarray, centre: np.
 
 class Simulator:
     """
-    A holonomic robot in a :class:`~a_star_mpc_planner.map_io.World` (or a bare map).
+    A holonomic robot in a :class:`~a_star_mpc_planner.simulation.worlds.World` (or a bare map).
 
     Call :meth:`set_command` with a body-frame ``(vx, vy, wz)``, then :meth:`step` to
     advance time; read :attr:`state`, :meth:`odometry`, :meth:`scan`, :meth:`clearance`

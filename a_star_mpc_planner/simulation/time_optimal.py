@@ -36,9 +36,9 @@ from typing import Optional, Sequence
 import casadi as ca
 import numpy as np
 
-from .config_fields import param
-from .geometry import arc_lengths, distance_to_polyline, points_at_arc_length
-from .trackers.lag_model import lag_factor, lag_step, VELOCITY_LIMITS
+from ..common.param_fields import param
+from ..common.geometry import arc_lengths, distance_to_polyline, points_at_arc_length
+from ..control.mpc.lag_model import lag_factor, lag_step, VELOCITY_LIMITS
 
 
 @dataclass

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from a_star_mpc_planner.frames import body_to_fixed, points_to_fixed_frame
+from a_star_mpc_planner.common.frames import body_to_fixed, points_to_fixed_frame
 
 POSE = (2.0, 3.0, math.pi / 2)          # robot at (2, 3) facing +y
 

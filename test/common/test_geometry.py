@@ -1,6 +1,6 @@
 """Path geometry helpers."""
 
-from a_star_mpc_planner.geometry import distance_to_polyline
+from a_star_mpc_planner.common.geometry import distance_to_polyline
 import numpy as np
 import pytest
 

@@ -2,18 +2,19 @@
 
 from dataclasses import dataclass, replace
 import math
-import os
 import subprocess
 import sys
 import time
 from types import SimpleNamespace
 
-from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
-from a_star_mpc_planner.geometry import wrap_angle
-from a_star_mpc_planner.mpc_node_config import mpc_node_parameter_groups, MPCNodeConfig
-from a_star_mpc_planner.navigator import ERROR, goal_heading_weight, Navigator, NavState, OK, WARN
+from a_star_mpc_planner.common.param_fields import load_node_params, yaml_mismatches
+from a_star_mpc_planner.common.geometry import wrap_angle
+from a_star_mpc_planner.control.mpc_node_config import mpc_node_parameter_groups, MPCNodeConfig
+from a_star_mpc_planner.control.navigator import (ERROR, goal_heading_weight, Navigator, NavState,
+                                                  OK, WARN)
 import numpy as np
 import pytest
+from repo_paths import DEFAULT_PARAMS
 
 
 @dataclass
@@ -84,8 +85,6 @@ class ScriptedTracker:
         return rebuilt
 
 
-DEFAULT_PARAMS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                              'config', 'planner_params_default.yaml')
 STRAIGHT_PATH = np.column_stack([np.linspace(0.0, 3.0, 31), np.zeros(31), np.zeros(31)])
 
 
@@ -487,8 +486,9 @@ def test_node_config_defaults_are_valid_and_cross_checked():
 
 
 def test_core_does_not_import_rclpy():
-    code = ('import sys, a_star_mpc_planner.navigator, a_star_mpc_planner.mpc_node_config as c, '
-            'a_star_mpc_planner.tracker_bank as b; c.mpc_node_parameter_groups(); '
+    code = ('import sys, a_star_mpc_planner.control.navigator, '
+            'a_star_mpc_planner.control.mpc_node_config as c, '
+            'a_star_mpc_planner.control.controller_bank as b; c.mpc_node_parameter_groups(); '
             'b.default_tracker_factories(); print("rclpy" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
@@ -508,7 +508,7 @@ def test_real_tracker_arrives_aligned_with_the_goal_heading(mode):
     """Closed loop on the plant model: the section 4 ramp turns the robot on the way in."""
     from a_star_mpc_planner.mpc_tracker import MPCConfig
     from a_star_mpc_planner.mpcc_tracker import MPCCConfig
-    from tracker_harness import simulate_step
+    from a_star_mpc_planner.simulation.closed_loop import simulate_step
     cfg = MPCNodeConfig(mpc_mode=mode, require_goal_heading=True)
     nav = Navigator(cfg, {'contouring': MPCCConfig(), 'tracking': MPCConfig()})
     path = np.column_stack([np.linspace(0.0, 2.0, 41), np.zeros(41)])

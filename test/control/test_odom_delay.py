@@ -2,8 +2,8 @@
 
 import math
 
-from a_star_mpc_planner.odom_delay import DelayCompensator, DelayConfig
-from a_star_mpc_planner.trackers.lag_model import lag_rollout
+from a_star_mpc_planner.control.odom_delay import DelayCompensator, DelayConfig
+from a_star_mpc_planner.control.mpc.lag_model import lag_rollout
 import numpy as np
 import pytest
 

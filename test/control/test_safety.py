@@ -2,7 +2,7 @@
 
 import math
 
-from a_star_mpc_planner.safety_filters import (AdaptiveVxLimit, clamp_command, CycleWatchdog,
+from a_star_mpc_planner.control.safety import (AdaptiveVxLimit, clamp_command, CycleWatchdog,
                                                SoftHold, SolveTimes)
 import numpy as np
 import pytest

@@ -2,11 +2,11 @@
 
 import math
 
-from a_star_mpc_planner.map_io import ObstacleSpec, occupancy_from_rectangles, World
-from a_star_mpc_planner.moving_obstacles import (
+from a_star_mpc_planner.simulation.worlds import ObstacleSpec, occupancy_from_rectangles, World
+from a_star_mpc_planner.perception.moving_obstacles import (
     cluster_points, MovingObstacleConfig, MovingObstacleTracker, pack_obstacle_slots,
     SENTINEL_DISTANCE_M, StaticMapMask)
-from a_star_mpc_planner.simulator import SimConfig, Simulator
+from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest

@@ -2,13 +2,13 @@
 
 import numpy as np
 
-from a_star_mpc_planner.map_io import ObstacleSpec, occupancy_from_rectangles, World
-from a_star_mpc_planner.moving_obstacles import MovingObstacleConfig
-from a_star_mpc_planner.mpc_node_config import MPCNodeConfig
-from a_star_mpc_planner.navigator import Navigator, NavState
-from a_star_mpc_planner.people import path_ahead, PeopleMonitor
-from a_star_mpc_planner.simulator import SimConfig, Simulator
-from a_star_mpc_planner.trackers.registry import parameter_groups
+from a_star_mpc_planner.simulation.worlds import ObstacleSpec, occupancy_from_rectangles, World
+from a_star_mpc_planner.perception.moving_obstacles import MovingObstacleConfig
+from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
+from a_star_mpc_planner.control.navigator import Navigator, NavState
+from a_star_mpc_planner.perception.yielding import path_ahead, PeopleMonitor
+from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
+from a_star_mpc_planner.control.mpc.registry import parameter_groups
 
 PERSON_RADIUS = 0.25
 

@@ -2,9 +2,9 @@
 
 import math
 
-from a_star_mpc_planner.a_star import (path_is_collision_free, plan_path, PlannerConfig,
-                                       points_near_path)
-from a_star_mpc_planner.costmap import Costmap, CostmapConfig
+from a_star_mpc_planner.planning.a_star import (path_is_collision_free, plan_path, PlannerConfig,
+                                                points_near_path)
+from a_star_mpc_planner.planning.costmap import Costmap, CostmapConfig
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 from scipy import ndimage

@@ -2,7 +2,7 @@
 
 import math
 
-from a_star_mpc_planner.costmap import Costmap, CostmapConfig
+from a_star_mpc_planner.planning.costmap import Costmap, CostmapConfig
 import numpy as np
 import pytest
 

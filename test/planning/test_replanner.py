@@ -3,9 +3,9 @@
 import subprocess
 import sys
 
-from a_star_mpc_planner.a_star import path_is_collision_free
-from a_star_mpc_planner.costmap import Costmap
-from a_star_mpc_planner.replanner import AStarNodeConfig, Replanner
+from a_star_mpc_planner.planning.a_star import path_is_collision_free
+from a_star_mpc_planner.planning.costmap import Costmap
+from a_star_mpc_planner.planning.replanner import AStarNodeConfig, Replanner
 import numpy as np
 import pytest
 
@@ -168,6 +168,7 @@ def test_a_planner_error_is_a_failure_not_an_exception():
 
 
 def test_the_replanner_and_the_node_configs_import_without_ros():
-    code = ('import sys, a_star_mpc_planner.replanner, a_star_mpc_planner.sim_node_config; '
+    code = ('import sys, a_star_mpc_planner.planning.replanner, '
+            'a_star_mpc_planner.simulation.sim_node_config; '
             'sys.exit(any(m.split(".")[0] == "rclpy" for m in sys.modules))')
     assert subprocess.run([sys.executable, '-c', code]).returncode == 0

@@ -7,8 +7,8 @@ import subprocess
 import sys
 import threading
 
-from a_star_mpc_planner.demo import EXIT_NO_START
-from a_star_mpc_planner.ros_msgs import LATCHED_QOS
+from a_star_mpc_planner.ros.demo import EXIT_NO_START
+from a_star_mpc_planner.ros.messages import LATCHED_QOS
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
@@ -45,7 +45,7 @@ def test_demo_reaches_the_goal_in_the_open_room(tmp_path, decoy_robot):
     # The decoy publishes its map and odometry in this process's domain throughout; the
     # demo must not see them.
     proc = subprocess.run(
-        [sys.executable, '-m', 'a_star_mpc_planner.demo', '--world', 'open_room',
+        [sys.executable, '-m', 'a_star_mpc_planner.ros.demo', '--world', 'open_room',
          '--output', str(out), '--timeout', '60', '--startup-timeout', '60'],
         capture_output=True, text=True, timeout=170, env=dict(os.environ))
     domain = re.search(r'ROS_DOMAIN_ID (\d+)', proc.stdout)
@@ -66,14 +66,14 @@ def test_demo_reaches_the_goal_in_the_open_room(tmp_path, decoy_robot):
 
 
 def test_demo_refuses_an_unknown_world(tmp_path):
-    proc = subprocess.run([sys.executable, '-m', 'a_star_mpc_planner.demo', '--world', 'nope',
+    proc = subprocess.run([sys.executable, '-m', 'a_star_mpc_planner.ros.demo', '--world', 'nope',
                            '--output', str(tmp_path)], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == EXIT_NO_START and "unknown world 'nope'" in proc.stderr
 
 
 def test_the_main_command_shows_the_office_with_the_legend_off_the_map():
-    from a_star_mpc_planner.demo import _parse_args, legend_below
+    from a_star_mpc_planner.ros.demo import _parse_args, legend_below
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

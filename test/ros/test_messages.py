@@ -2,9 +2,9 @@
 
 import math
 
-from a_star_mpc_planner.ros_msgs import (array_to_path, occupancy_grid, path_to_array,
-                                         pointcloud2_to_xy, quaternion_from_yaw,
-                                         xy_to_pointcloud2, yaw_from_quaternion)
+from a_star_mpc_planner.ros.messages import (array_to_path, occupancy_grid, path_to_array,
+                                             pointcloud2_to_xy, quaternion_from_yaw,
+                                             xy_to_pointcloud2, yaw_from_quaternion)
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message

@@ -31,8 +31,8 @@ from std_msgs.msg import Bool, Empty, Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from a_star_mpc_planner.ros_msgs import (array_to_path, occupancy_grid, quaternion_from_yaw,
-                                         xy_to_pointcloud2)
+from a_star_mpc_planner.ros.messages import (array_to_path, occupancy_grid, quaternion_from_yaw,
+                                             xy_to_pointcloud2)
 from ros_test_utils import node_process, PACKAGE_DIR, ros_context, spin_for, spin_until
 
 RATE_HZ = 8.0                # not the default (10), to see the parameter work

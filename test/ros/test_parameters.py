@@ -5,12 +5,13 @@ from dataclasses import dataclass
 import os
 import signal
 
-from a_star_mpc_planner.config_fields import (apply_params, node_sections, param, param_specs,
-                                              params_files_in_args,
-                                              unknown_parameter_warnings,
-                                              unmatched_section_warnings, yaml_mismatches)
-from a_star_mpc_planner.ros_params import PACKAGE_NODE_NAMES, ParameterError, ParameterRegistry
-from a_star_mpc_planner.trackers.acados_backend import TRACKER_BACKENDS
+from a_star_mpc_planner.common.param_fields import (apply_params, node_sections, param,
+                                                    param_specs, params_files_in_args,
+                                                    unknown_parameter_warnings,
+                                                    unmatched_section_warnings, yaml_mismatches)
+from a_star_mpc_planner.ros.parameter_registry import (PACKAGE_NODE_NAMES, ParameterError,
+                                                       ParameterRegistry)
+from a_star_mpc_planner.control.mpc.backends.acados_solver import TRACKER_BACKENDS
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter

@@ -6,9 +6,9 @@ import subprocess
 import sys
 import time
 
-from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
-from a_star_mpc_planner.ros_msgs import pointcloud2_to_xy
-from a_star_mpc_planner.sim_node_config import sim_node_param_groups
+from a_star_mpc_planner.common.param_fields import load_node_params, yaml_mismatches
+from a_star_mpc_planner.ros.messages import pointcloud2_to_xy
+from a_star_mpc_planner.simulation.sim_node_config import sim_node_param_groups
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
@@ -139,7 +139,7 @@ def test_driving_into_a_wall_reports_one_collision(sim):
 
 
 def test_unknown_world_exits_with_a_clear_error():
-    out = subprocess.run([sys.executable, '-m', 'a_star_mpc_planner.sim_node', '--ros-args',
+    out = subprocess.run([sys.executable, '-m', 'a_star_mpc_planner.ros.sim_node', '--ros-args',
                           '-p', 'world:=no_such_world'], capture_output=True, text=True,
                          timeout=60)
     assert out.returncode != 0

@@ -2,10 +2,10 @@
 
 import math
 
-from a_star_mpc_planner.map_io import ObstacleSpec, occupancy_from_rectangles, World
-from a_star_mpc_planner.simulator import (ray_circle_distances, run_steps,
-                                          SimConfig, Simulator)
-from a_star_mpc_planner.trackers.lag_model import lag_factor
+from a_star_mpc_planner.simulation.worlds import ObstacleSpec, occupancy_from_rectangles, World
+from a_star_mpc_planner.simulation.simulator import (ray_circle_distances, run_steps, SimConfig,
+                                                     Simulator)
+from a_star_mpc_planner.control.mpc.lag_model import lag_factor
 import numpy as np
 import pytest
 

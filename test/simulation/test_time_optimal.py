@@ -2,8 +2,8 @@
 
 import math
 
-from a_star_mpc_planner.time_optimal import (solve_time_optimal, straight_line_time,
-                                             TimeOptimalConfig)
+from a_star_mpc_planner.simulation.time_optimal import (solve_time_optimal, straight_line_time,
+                                                        TimeOptimalConfig)
 import numpy as np
 import pytest
 

@@ -4,14 +4,16 @@ import os
 import subprocess
 import sys
 
-from a_star_mpc_planner.map_io import (builtin_world_names, FREE, load_map, load_world,
-                                       MapFormatError, OCCUPIED, occupancy_from_rectangles,
-                                       package_path, resolve_world, save_map, UNKNOWN)
+from a_star_mpc_planner.simulation.worlds import (builtin_world_names, FREE, load_map, load_world,
+                                                  MapFormatError, OCCUPIED,
+                                                  occupancy_from_rectangles, package_path,
+                                                  resolve_world, save_map, UNKNOWN)
 import numpy as np
 from PIL import Image
 import pytest
+from repo_paths import WORLDS_DIR
 
-WORLDS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'worlds')
+WORLDS = WORLDS_DIR
 BUILTIN = ['appearing_obstacle', 'corridor_slalom', 'office', 'open_room', 'people_crossing',
            'person_head_on', 'u_turn']
 
@@ -122,7 +124,7 @@ def test_package_path_finds_shipped_files_installed_or_not():
     assert os.path.isfile(params) and os.path.isdir(package_path('worlds'))
     # Without an ament index (a plain source checkout), the source tree's files.
     env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
-    code = ('from a_star_mpc_planner.map_io import package_path, worlds_dir; '
+    code = ('from a_star_mpc_planner.simulation.worlds import package_path, worlds_dir; '
             'print(package_path("config", "planner_params_default.yaml")); print(worlds_dir())')
     out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
                          cwd=os.path.dirname(WORLDS), check=True).stdout.split()

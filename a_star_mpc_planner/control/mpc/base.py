@@ -20,7 +20,7 @@ from typing import Dict, NamedTuple, Tuple
 import casadi as ca
 import numpy as np
 
-from ..geometry import wrap_angle
+from ...common.geometry import wrap_angle
 from .config import (SHARED_STRUCTURAL_FIELDS, structural_key,  # noqa: F401 (re-exported)
                      TrackerConfig)
 from .lag_model import lag_factor, lag_step
@@ -28,7 +28,7 @@ from .obstacles import (moving_obstacle_cost, obstacle_cost, pack_obstacle_slots
                         select_obstacles)
 from .ocp import OcpDefinition, OcpInstance, OcpSolution, ParamLayout, shift_trajectory
 from .path_fit import fit_path, path_errors, PathFit
-from .acados_backend import build_ocp_solver
+from .backends.acados_solver import build_ocp_solver
 
 PHYSICAL_NX, PHYSICAL_NU = 6, 3   # [px, py, yaw, vx, vy, wz], [vx, vy, wz]_cmd
 

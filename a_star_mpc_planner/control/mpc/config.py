@@ -8,10 +8,10 @@ rebuilds the solver (:func:`structural_key`); the others are per-solve parameter
 from dataclasses import dataclass
 from typing import List, Sequence, Tuple
 
-from ..config_fields import param, param_specs
-from .acados_backend import TRACKER_BACKENDS
+from ...common.param_fields import param, param_specs
+from .backends.acados_solver import TRACKER_BACKENDS
 from .lag_model import VELOCITY_LIMITS
-from .stagewise_nlp import JIT_MODES
+from .backends.casadi_nlp import JIT_MODES
 
 
 @dataclass
@@ -63,7 +63,7 @@ class TrackerConfig:
                          'ipopt (casadi, general interior point)', choices=TRACKER_BACKENDS)
     jit: str = param('auto', 'fatrop/ipopt compiled (C) solver: auto = if already in the '
                      'on-disk cache (fill it with python -m '
-                     'a_star_mpc_planner.trackers.precompile), else not compiled; on = '
+                     'a_star_mpc_planner.control.mpc.precompile), else not compiled; on = '
                      'compile when missing (~40 s once); off = never',
                      choices=JIT_MODES, read_only=True)
 

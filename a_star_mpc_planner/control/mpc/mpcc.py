@@ -12,7 +12,7 @@ from typing import List, Tuple
 
 import numpy as np
 
-from ..config_fields import param
+from ...common.param_fields import param
 from .base import (SHARED_STRUCTURAL_FIELDS, SolveInputs, TrackerBase, TrackerConfig,
                    TrackerResult)
 from .obstacles import stop_short_distance

@@ -1,7 +1,7 @@
 """
 Fill the on-disk cache with the compiled (jit) solvers a node would use.
 
-    python -m a_star_mpc_planner.trackers.precompile --params-file F [--node-name mpc_node]
+    python -m a_star_mpc_planner.control.mpc.precompile --params-file F [--node-name mpc_node]
 """
 
 import argparse
@@ -9,9 +9,9 @@ from dataclasses import replace
 import time
 from typing import List
 
-from ..config_fields import apply_params, load_node_params
+from ...common.param_fields import apply_params, load_node_params
 from .registry import tracker_param_specs, TRACKERS
-from .stagewise_nlp import CACHE_DIR
+from .backends.casadi_nlp import CACHE_DIR
 
 
 def precompile(params_file: str = '', node_name: str = 'mpc_node') -> List[str]:

@@ -7,7 +7,7 @@ and are the same ParamSpec objects in every group.
 
 from typing import Callable, Dict, NamedTuple
 
-from ..config_fields import param_specs
+from ...common.param_fields import param_specs
 from .base import TrackerConfig
 from .mpcc import MPCCConfig, MPCCTracker
 from .tracking import MPCConfig, MPCTracker

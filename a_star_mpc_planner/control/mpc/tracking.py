@@ -13,7 +13,7 @@ from typing import Tuple
 
 import numpy as np
 
-from ..config_fields import param
+from ...common.param_fields import param
 from .base import SolveInputs, TrackerBase, TrackerConfig, TrackerResult
 from .obstacles import stop_short_distance
 

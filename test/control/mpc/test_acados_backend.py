@@ -16,13 +16,14 @@ import time
 import casadi as ca
 import numpy as np
 import pytest
+from repo_paths import REPO_ROOT
 
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
-from a_star_mpc_planner.trackers.acados_build import availability
-from a_star_mpc_planner.trackers.ocp import OcpInstance
-from a_star_mpc_planner.trackers.registry import TRACKERS
+from a_star_mpc_planner.control.mpc.backends.acados_build import availability
+from a_star_mpc_planner.control.mpc.ocp import OcpInstance
+from a_star_mpc_planner.control.mpc.registry import TRACKERS
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = REPO_ROOT
 PROBLEM = availability()          # None: acados usable here
 # small structure: one acados build of ~5 s per cache directory
 SMALL = MPCCConfig(N=20, max_obs_constraints=4, fit_window_m=3.0)

@@ -11,10 +11,10 @@ import math
 import numpy as np
 from numpy.polynomial import polynomial as P
 
-from a_star_mpc_planner.geometry import arc_lengths
-from a_star_mpc_planner.trackers.obstacles import select_obstacles, SENTINEL_DISTANCE_M
-from a_star_mpc_planner.trackers.ocp import ParamLayout
-from a_star_mpc_planner.trackers.path_fit import fit_path, PathFit
+from a_star_mpc_planner.common.geometry import arc_lengths
+from a_star_mpc_planner.control.mpc.obstacles import select_obstacles, SENTINEL_DISTANCE_M
+from a_star_mpc_planner.control.mpc.ocp import ParamLayout
+from a_star_mpc_planner.control.mpc.path_fit import fit_path, PathFit
 
 
 def test_fit_point_and_tangent_equal_numpy_polyval_exactly():

@@ -2,26 +2,26 @@
 
 from dataclasses import replace
 import math
-import os
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from a_star_mpc_planner.config_fields import load_node_params, yaml_mismatches
-from a_star_mpc_planner.trackers import base, stagewise_nlp
-from a_star_mpc_planner.trackers.base import TrackerConfig
-from a_star_mpc_planner.trackers.lag_model import lag_factor
-from a_star_mpc_planner.trackers.obstacles import (barrier, select_obstacles,
-                                                   SENTINEL_DISTANCE_M, stop_short_distance)
-from a_star_mpc_planner.trackers.path_fit import fit_path
-from a_star_mpc_planner.trackers.precompile import precompile
-from a_star_mpc_planner.trackers.registry import tracker_param_specs
-from a_star_mpc_planner.trackers.stagewise_nlp import shift_stagewise
-from tracker_harness import simulate_step
+from a_star_mpc_planner.common.param_fields import load_node_params, yaml_mismatches
+from a_star_mpc_planner.control.mpc import base
+from a_star_mpc_planner.control.mpc.backends import casadi_nlp
+from a_star_mpc_planner.control.mpc.base import TrackerConfig
+from a_star_mpc_planner.control.mpc.lag_model import lag_factor
+from a_star_mpc_planner.control.mpc.obstacles import (barrier, select_obstacles,
+                                                      SENTINEL_DISTANCE_M, stop_short_distance)
+from a_star_mpc_planner.control.mpc.path_fit import fit_path
+from a_star_mpc_planner.control.mpc.precompile import precompile
+from a_star_mpc_planner.control.mpc.registry import tracker_param_specs
+from a_star_mpc_planner.control.mpc.backends.casadi_nlp import shift_stagewise
+from a_star_mpc_planner.simulation.closed_loop import simulate_step
+from repo_paths import DEFAULT_PARAMS
 
-PARAMS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                      'config', 'planner_params_default.yaml')
+PARAMS = DEFAULT_PARAMS
 
 
 def test_params_file_carries_the_tracker_defaults():
@@ -152,7 +152,7 @@ def test_config_validate():
 def jit_cache(tmp_path, monkeypatch):
     """Point the jit cache at an empty temp directory and forget in-memory builds."""
     cache = tmp_path / 'cache'
-    monkeypatch.setattr(stagewise_nlp, 'CACHE_DIR', str(cache))
+    monkeypatch.setattr(casadi_nlp, 'CACHE_DIR', str(cache))
     monkeypatch.setattr(base, '_BUILD_CACHE', {})
     return cache
 
@@ -162,7 +162,7 @@ def forbid_compiling(monkeypatch):
 
     def compile_to_cache(*args, **kwargs):
         raise AssertionError('compiled a solver')
-    monkeypatch.setattr(stagewise_nlp, '_compile_to_cache', compile_to_cache)
+    monkeypatch.setattr(casadi_nlp, '_compile_to_cache', compile_to_cache)
 
 
 def test_jit_auto_with_an_empty_cache_builds_the_sx_solver_at_once(jit_cache, monkeypatch):
@@ -228,7 +228,7 @@ def test_unreadable_cache_entry_auto_falls_back_and_on_rebuilds_it(jit_cache, mo
 @pytest.mark.parametrize('mode, own_terms', [
     ('contouring', {'contour', 'lag', 'progress'}), ('tracking', {'position'})])
 def test_cost_terms_are_named_and_add_up_to_the_cost(mode, own_terms):
-    from a_star_mpc_planner.trackers.registry import make_tracker, TRACKERS
+    from a_star_mpc_planner.control.mpc.registry import make_tracker, TRACKERS
     tracker = make_tracker(mode, TRACKERS[mode].config_cls(N=10, jit='off'))
     path = [(0.0, 0.0), (1.0, 0.3), (3.0, 0.0)]
     person = np.tile([1.5, 0.2, 0.25], (1, 11, 1))              # a disc by the path
@@ -246,7 +246,7 @@ def test_cost_terms_are_named_and_add_up_to_the_cost(mode, own_terms):
 @pytest.mark.parametrize('mode', ['contouring', 'tracking'])
 def test_a_predicted_crossing_disc_is_barred_at_its_own_stage(mode):
     """A person crossing the path at 0.8 m/s: the plan keeps clear of them at every stage."""
-    from a_star_mpc_planner.trackers.registry import make_tracker, TRACKERS
+    from a_star_mpc_planner.control.mpc.registry import make_tracker, TRACKERS
     config = TRACKERS[mode].config_cls(jit='off')
     tracker = make_tracker(mode, config)
     path = np.column_stack([np.linspace(0.0, 6.0, 61), np.zeros(61)])

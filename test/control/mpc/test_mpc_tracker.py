@@ -8,7 +8,7 @@ import pytest
 
 from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCResult, MPCTracker
 from a_star_mpc_planner.mpcc_tracker import MPCCTracker
-from tracker_harness import closed_loop
+from a_star_mpc_planner.simulation.closed_loop import closed_loop
 
 STRAIGHT = np.column_stack([np.linspace(0.0, 5.0, 51), np.zeros(51)])
 AT_ORIGIN = np.zeros(6)

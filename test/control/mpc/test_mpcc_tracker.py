@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from a_star_mpc_planner.geometry import distance_to_polyline
+from a_star_mpc_planner.common.geometry import distance_to_polyline
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCResult, MPCCTracker
-from tracker_harness import closed_loop
+from a_star_mpc_planner.simulation.closed_loop import closed_loop
 
 STRAIGHT = np.column_stack([np.linspace(0.0, 5.0, 51), np.zeros(51)])
 AT_ORIGIN = np.zeros(6)

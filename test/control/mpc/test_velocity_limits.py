@@ -2,13 +2,13 @@
 
 import math
 
-from a_star_mpc_planner.mpc_node_config import MPCNodeConfig
-from a_star_mpc_planner.navigator import Navigator, NavState
-from a_star_mpc_planner.safety_filters import clamp_command
-from a_star_mpc_planner.simulator import SimConfig, Simulator
-from a_star_mpc_planner.time_optimal import (solve_time_optimal, straight_line_time,
-                                             TimeOptimalConfig)
-from a_star_mpc_planner.trackers.registry import make_tracker, parameter_groups, TRACKERS
+from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
+from a_star_mpc_planner.control.navigator import Navigator, NavState
+from a_star_mpc_planner.control.safety import clamp_command
+from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
+from a_star_mpc_planner.simulation.time_optimal import (solve_time_optimal, straight_line_time,
+                                                        TimeOptimalConfig)
+from a_star_mpc_planner.control.mpc.registry import make_tracker, parameter_groups, TRACKERS
 import numpy as np
 import pytest
 

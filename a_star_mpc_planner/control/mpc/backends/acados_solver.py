@@ -26,8 +26,8 @@ import numpy as np
 
 from .acados_build import (ACADOS_INF, AcadosOptions, AcadosUnavailable, ensure_built,
                            model_name, SOLVER_TYPES)
-from .ocp import OcpDefinition, OcpInstance, OcpSolution
-from .stagewise_nlp import BACKENDS, build_stagewise_nlp
+from ..ocp import OcpDefinition, OcpInstance, OcpSolution
+from .casadi_nlp import BACKENDS, build_stagewise_nlp
 
 TRACKER_BACKENDS = BACKENDS + ('acados',)
 

@@ -16,7 +16,7 @@ from typing import Dict, Optional, Sequence
 import casadi as ca
 import numpy as np
 
-from .ocp import OcpDefinition, OcpInstance, OcpSolution
+from ..ocp import OcpDefinition, OcpInstance, OcpSolution
 
 BACKENDS = ('fatrop', 'ipopt')
 # jit: 'off' never compiles; 'on' compiles on a cache miss (27-39 s at N=50); 'auto' uses
