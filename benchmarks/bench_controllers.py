@@ -43,7 +43,7 @@ from a_star_mpc_planner.control.mpc.lag_model import lag_factor  # noqa: E402
 from a_star_mpc_planner.control.mpc.obstacles import (select_obstacles,  # noqa: E402
                                                       stop_short_distance)
 from a_star_mpc_planner.control.mpc.path_fit import fit_path  # noqa: E402
-from a_star_mpc_planner.control.mpc.backends.casadi_nlp import BACKENDS  # noqa: E402
+from a_star_mpc_planner.control.mpc.backends.interface import CASADI_BACKENDS  # noqa: E402
 from a_star_mpc_planner.simulation.closed_loop import closed_loop  # noqa: E402
 
 
@@ -290,7 +290,7 @@ def main():
                 ('default', lambda: MPCCTracker(cfg)),
                 ('fatrop (jit auto)', lambda: MPCCTracker(replace(cfg, backend='fatrop',
                                                                   jit='auto')))]
-    for backend in BACKENDS:
+    for backend in CASADI_BACKENDS:
         for jit in ('off', 'on'):
             if jit == 'on' and args.no_jit:
                 continue

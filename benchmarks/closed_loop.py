@@ -46,7 +46,7 @@ from a_star_mpc_planner.control.navigator import Navigator, NavState  # noqa: E4
 from a_star_mpc_planner.planning.replanner import Replanner  # noqa: E402
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator  # noqa: E402
 from a_star_mpc_planner.simulation.time_optimal import solve_time_optimal, TimeOptimalConfig  # noqa
-from a_star_mpc_planner.control.mpc.backends.acados_solver import TRACKER_BACKENDS  # noqa: E402
+from a_star_mpc_planner.control.mpc.backends.interface import SOLVER_BACKENDS  # noqa: E402
 
 
 def static_obstacle_points(world, resolution):
@@ -229,7 +229,7 @@ def main(argv=None):
                              'sim, node, moving (e.g. contouring.Q_yaw_align=0, '
                              'moving.max_inflation_m=0.5)')
     parser.add_argument('--no-certificate', action='store_true', help='skip T*')
-    parser.add_argument('--backend', default='', choices=('',) + TRACKER_BACKENDS,
+    parser.add_argument('--backend', default='', choices=('',) + SOLVER_BACKENDS,
                         help='both trackers\' mpc_backend (default: the dataclass default)')
     parser.add_argument('--prediction', nargs='*', default=['on'], choices=['on', 'off'],
                         help='moving-obstacle prediction (and YIELD) on, off, or both')

@@ -1,43 +1,19 @@
 """
-The mpc_node's trackers by mode, in plain Python (no rclpy).
+The mpc_node's MPC controllers by mode.
 
-:func:`default_tracker_factories` builds the controllers of every mode
-(:mod:`trackers.registry`); :class:`TrackerBank` keeps one built tracker per mode, so a
-mode switch is immediate, and hands queued config changes to them on the control thread.
+:class:`ControllerBank` keeps one built controller per mode (the factories are
+:func:`.mpc.registry.tracker_factories`), so a mode switch is immediate, and hands queued
+config changes to them on the control thread. Each controller gets its config
+``in_force()`` (the tracking MPC's cruise speed capped at vx_max).
 """
 
-import dataclasses
 import threading
 from typing import Callable, Dict, List
 
-from .mpc import registry
 
-
-def default_tracker_factories() -> Dict[str, Callable]:
-    """Map each mode to the tracker class built from its config."""
-    return registry.tracker_factories()
-
-
-def cruise_speed(config) -> float:
-    """Return the tracking cruise speed in force: min(v_ref, vx_max)."""
-    return min(config.v_ref, config.vx_max)
-
-
-def config_in_force(config):
+class ControllerBank:
     """
-    Return ``config`` as the tracker gets it: a tracking cruise speed capped at vx_max.
-
-    So a lower mpc_vx_max is always accepted at run time; the diagnostics show the
-    capped speed as ``v_ref_eff``.
-    """
-    if hasattr(config, 'v_ref') and config.v_ref > config.vx_max:
-        return dataclasses.replace(config, v_ref=cruise_speed(config))
-    return config
-
-
-class TrackerBank:
-    """
-    Both trackers, built on first use and kept, so a mode switch is immediate.
+    Both MPC controllers, built on first use and kept, so a mode switch is immediate.
 
     ``factories[mode](config)`` builds a tracker. Config changes are queued by
     :meth:`set_config` (any thread) and applied with ``update_config`` on the
@@ -96,7 +72,7 @@ class TrackerBank:
             config = self._configs[mode]
         tracker = self._trackers.get(mode)
         if tracker is None:
-            tracker = self._trackers[mode] = self._factories[mode](config_in_force(config))
+            tracker = self._trackers[mode] = self._factories[mode](config.in_force())
         elif pending is not None:
-            tracker.update_config(config_in_force(config))
+            tracker.update_config(config.in_force())
         return tracker

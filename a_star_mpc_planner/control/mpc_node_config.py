@@ -10,11 +10,11 @@ import math
 from typing import Dict, List
 
 from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
-from ..perception.moving_obstacles import MovingObstacleConfig
-from .odom_delay import DelayConfig
-from ..perception.yielding import PeopleConfig
 from .mpc import registry
 from .mpc.registry import MODES
+from .odom_delay import DelayConfig
+from ..perception.moving_obstacles import MovingObstacleConfig
+from ..perception.yielding import PeopleConfig
 
 MOVING_OBSTACLE_PREFIX = 'moving_'   # ROS names of the MovingObstacleConfig fields
 

@@ -26,16 +26,17 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from . import diagnostic_values
 from ..common.geometry import wrap_angle
+from . import diagnostic_values
+from .controller_bank import ControllerBank
+from .mpc import registry
 from .mpc_node_config import MPCNodeConfig
 from .navigator_inputs import _Odom, NavigatorInputs
 from .obstacle_sources import ObstacleInputs
 from .odom_delay import DelayCompensator
-from ..perception.yielding import PeopleMonitor
 from .progress import goal_shift_text, reachable_goal, StallMonitor
 from .safety import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
-from .controller_bank import cruise_speed, default_tracker_factories, TrackerBank
+from ..perception.yielding import PeopleMonitor
 
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
 ALIGN_EXIT_FACTOR = 1.5
@@ -121,8 +122,8 @@ class Navigator(NavigatorInputs):
                  tracker_factories: Optional[Dict[str, Callable]] = None):
         self._lock = threading.Lock()
         self._config = config
-        self._bank = TrackerBank(tracker_factories or default_tracker_factories(),
-                                 tracker_configs)
+        self._bank = ControllerBank(tracker_factories or registry.tracker_factories(),
+                                    tracker_configs)
         self._soft_hold = SoftHold(config.soft_hold_decay, config.soft_hold_cycles)
         self._adaptive = self._new_adaptive(config, tracker_configs[config.mpc_mode])
         self._solve_times = SolveTimes(config.diagnostics_window)
@@ -520,8 +521,8 @@ class Navigator(NavigatorInputs):
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
         }
         tracker_cfg = self._bank.config(self._mode)
-        if hasattr(tracker_cfg, 'v_ref'):       # tracking: cruise at min(v_ref, vx_max)
-            values['v_ref_eff'] = num(cruise_speed(tracker_cfg))
+        if tracker_cfg.cruise_speed() is not None:      # tracking: min(v_ref, vx_max)
+            values['v_ref_eff'] = num(tracker_cfg.cruise_speed())
         values.update({k: str(v) for k, v in self.counters.items()})
         values.update(self._people.diagnostics(plan.moving_ids))
         return values

@@ -12,8 +12,8 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from . import diagnostic_values
 from ..common.geometry import wrap_angle
+from . import diagnostic_values
 
 # A goal closer than this (position [m] and yaw [rad]) to the current one is "the same goal".
 SAME_GOAL_EPS = 1e-3

@@ -49,8 +49,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..common.param_fields import param
 from ..common.geometry import wrap_angle
+from ..common.param_fields import param
 from ..control.mpc.obstacles import pack_obstacle_slots, SENTINEL_DISTANCE_M  # noqa: F401 (API)
 
 

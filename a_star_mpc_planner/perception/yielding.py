@@ -24,9 +24,9 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..common.param_fields import param
 from ..common.frames import body_to_fixed
 from ..common.geometry import arc_lengths, distance_to_polyline, points_at_arc_length
+from ..common.param_fields import param
 from .moving_obstacles import MovingObstacleConfig, MovingObstacleTracker, StaticMapMask
 
 # Sidestep directions in the body frame [rad]; backwards ones at yield_reverse_mps.

@@ -35,9 +35,9 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from ..common.geometry import arc_lengths, points_at_arc_length
 from ..common.param_fields import param
 from .costmap import Costmap, CostmapConfig
-from ..common.geometry import arc_lengths, points_at_arc_length
 
 SQRT2 = math.sqrt(2.0)
 # 8-connected moves (d_row, d_col): 4 straight, then 4 diagonal.

@@ -16,9 +16,9 @@ from typing import Optional
 
 import numpy as np
 
+from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
 from .a_star import path_is_collision_free, plan_path, PlannerConfig, PlanResult, \
     points_near_path
-from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
 from .costmap import Costmap, CostmapConfig
 
 # The periodic replan is due once a period has passed, to within this much [s].

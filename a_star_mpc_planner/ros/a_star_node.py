@@ -24,12 +24,12 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 
+from ..common.frames import points_to_fixed_frame
+from ..common.log_throttle import KeyedThrottle
 from ..planning.a_star import plan_path
 from ..planning.costmap import Costmap
-from ..common.frames import points_to_fixed_frame
 from ..planning.replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
 from .diagnostics_publisher import NodeDiagnostics
-from ..common.log_throttle import KeyedThrottle
 from .messages import (array_to_path, LATCHED_QOS, occupancy_grid, occupancy_grid_cells,
                        pointcloud2_to_xy, yaw_from_quaternion)
 from .parameter_registry import ParameterError, ParameterRegistry

@@ -35,10 +35,10 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, String
 
 from ..common.geometry import distance_to_polyline
-from ..simulation.worlds import (builtin_world_names, load_world, MapFormatError, package_path,
-                                 resolve_world)
-from .messages import LATCHED_QOS, path_to_array, pointcloud2_to_xy, quaternion_from_yaw
 from ..control.mpc.registry import MODES
+from .messages import LATCHED_QOS, path_to_array, pointcloud2_to_xy, quaternion_from_yaw
+from .share import package_path, worlds_dir
+from ..simulation.worlds import builtin_world_names, load_world, MapFormatError, resolve_world
 
 NODES = ('sim_node', 'a_star_node', 'mpc_node')
 DEFAULT_WORLD = 'office'     # three rooms joined by 1 m doorways: the first thing a user sees
@@ -325,7 +325,7 @@ def plot_run(rec: Recorder, summary: dict, goal, start, out_dir) -> list:
 def _parse_args(argv):
     parser = argparse.ArgumentParser(prog='demo', description=__doc__.split('\n\n')[1])
     parser.add_argument('--world', default=DEFAULT_WORLD,
-                        help=f'built-in world ({", ".join(builtin_world_names())}) '
+                        help=f'built-in world ({", ".join(builtin_world_names(worlds_dir()))}) '
                              'or a *.world.yaml path')
     parser.add_argument('--mode', default='contouring', choices=MODES)
     parser.add_argument('--goal', nargs='+', type=float, metavar='X Y [YAW]',
@@ -367,7 +367,7 @@ def _spin_until(executor, predicate, timeout_s, on_tick=None):
 def run(args) -> int:
     """Run the demo; return the exit status."""
     try:
-        world_path = resolve_world(args.world)
+        world_path = resolve_world(args.world, worlds_dir())
         world = load_world(world_path)
     except MapFormatError as exc:
         print(f'demo: {exc}', file=sys.stderr)

@@ -33,16 +33,16 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..common.frames import body_to_fixed
-from ..simulation.worlds import OCCUPIED
+from ..common.log_throttle import KeyedThrottle
+from ..control.mpc.registry import MODES
 from ..control.mpc_node_config import mpc_node_parameter_groups
 from ..control.navigator import Navigator, NavState, WARN
+from ..control.safety import CycleWatchdog
 from .diagnostics_publisher import NodeDiagnostics
-from ..common.log_throttle import KeyedThrottle
 from .messages import (array_to_path, laserscan_to_xy, LATCHED_QOS, occupancy_grid_cells,
                        path_to_array, pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
 from .parameter_registry import ParameterError, ParameterRegistry
-from ..control.safety import CycleWatchdog
-from ..control.mpc.registry import MODES
+from ..simulation.worlds import OCCUPIED
 
 try:            # tf2_ros comes with ROS from apt, not from PyPI: optional (use_tf2)
     import tf2_ros

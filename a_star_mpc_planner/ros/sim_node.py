@@ -19,11 +19,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, Header, String
 
-from ..simulation.worlds import load_world, MapFormatError, resolve_world
 from .messages import LATCHED_QOS, occupancy_grid, quaternion_from_yaw, xy_to_pointcloud2
 from .parameter_registry import ParameterError, ParameterRegistry
+from .share import worlds_dir
 from ..simulation.sim_node_config import sim_node_param_groups
 from ..simulation.simulator import Simulator
+from ..simulation.worlds import load_world, MapFormatError, resolve_world
 
 
 class SimNode(Node):
@@ -34,7 +35,7 @@ class SimNode(Node):
         self._params = ParameterRegistry(self, sim_node_param_groups())
         self._params.on_change(self._on_params)
         cfg = self._params.config('node')
-        self.world = load_world(resolve_world(cfg.world))
+        self.world = load_world(resolve_world(cfg.world, worlds_dir()))
         self.sim = Simulator(self._params.config('sim'), world=self.world)
         self._last_cmd_time = -math.inf
         self._last_tick = time.monotonic()

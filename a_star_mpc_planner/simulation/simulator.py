@@ -25,10 +25,10 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..common.param_fields import param
 from ..common.geometry import arc_lengths, points_at_arc_length
-from .worlds import ObstacleSpec, OccupancyMap, World
+from ..common.param_fields import param
 from ..control.mpc.lag_model import clamp_planar_velocity, lag_factor, VELOCITY_LIMITS
+from .worlds import ObstacleSpec, OccupancyMap, World
 
 
 @dataclass

@@ -36,8 +36,8 @@ from typing import Optional, Sequence
 import casadi as ca
 import numpy as np
 
-from ..common.param_fields import param
 from ..common.geometry import arc_lengths, distance_to_polyline, points_at_arc_length
+from ..common.param_fields import param
 from ..control.mpc.lag_model import lag_factor, lag_step, VELOCITY_LIMITS
 
 

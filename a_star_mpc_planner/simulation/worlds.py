@@ -29,6 +29,9 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
+# The repository root (which is the ROS package): three levels above this file.
+SOURCE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
 OCCUPIED = 100
 FREE = 0
 UNKNOWN = -1
@@ -259,21 +262,14 @@ def load_world(world_path: str) -> World:
                  map_yaml_path=map_path)
 
 
-def package_path(*parts: str) -> str:
-    """Return a file or folder the package ships: in its installed share, else the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory('a_star_mpc_planner'), *parts)
-        if os.path.exists(path):
-            return path
-    except Exception:   # ImportError, PackageNotFoundError, or AMENT_PREFIX_PATH unset
-        pass
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), *parts)
+def source_path(*parts: str) -> str:
+    """Return a file or folder of the source tree (the repository root is the package)."""
+    return os.path.join(SOURCE_ROOT, *parts)
 
 
 def worlds_dir() -> str:
-    """Return the built-in worlds' directory (installed share, else the source tree)."""
-    return package_path('worlds')
+    """Return the source tree's built-in worlds (the ROS layer's share.worlds_dir: installed)."""
+    return source_path('worlds')
 
 
 def builtin_world_names(directory: Optional[str] = None) -> List[str]:

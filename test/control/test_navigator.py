@@ -9,6 +9,8 @@ from types import SimpleNamespace
 
 from a_star_mpc_planner.common.param_fields import load_node_params, yaml_mismatches
 from a_star_mpc_planner.common.geometry import wrap_angle
+from a_star_mpc_planner.control.mpc.config import TrackerConfig
+from a_star_mpc_planner.control.mpc.tracking import MPCConfig
 from a_star_mpc_planner.control.mpc_node_config import mpc_node_parameter_groups, MPCNodeConfig
 from a_star_mpc_planner.control.navigator import (ERROR, goal_heading_weight, Navigator, NavState,
                                                   OK, WARN)
@@ -30,6 +32,8 @@ class LimitsConfig:
     dt: float = 0.1
     tau_v: float = 0.15
     tau_w: float = 0.1
+    cruise_speed = TrackerConfig.cruise_speed     # the real configs' interface
+    in_force = TrackerConfig.in_force
 
 
 @dataclass
@@ -37,6 +41,8 @@ class TrackingLimitsConfig(LimitsConfig):
     """The tracking config adds the cruise speed."""
 
     v_ref: float = 0.3
+    cruise_speed = MPCConfig.cruise_speed
+    in_force = MPCConfig.in_force
 
 
 class ScriptedTracker:
@@ -488,8 +494,8 @@ def test_node_config_defaults_are_valid_and_cross_checked():
 def test_core_does_not_import_rclpy():
     code = ('import sys, a_star_mpc_planner.control.navigator, '
             'a_star_mpc_planner.control.mpc_node_config as c, '
-            'a_star_mpc_planner.control.controller_bank as b; c.mpc_node_parameter_groups(); '
-            'b.default_tracker_factories(); print("rclpy" in sys.modules)')
+            'a_star_mpc_planner.control.mpc.registry as r; c.mpc_node_parameter_groups(); '
+            'r.tracker_factories(); print("rclpy" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == 'False'

@@ -11,7 +11,7 @@ from a_star_mpc_planner.common.param_fields import (apply_params, node_sections,
                                                     unmatched_section_warnings, yaml_mismatches)
 from a_star_mpc_planner.ros.parameter_registry import (PACKAGE_NODE_NAMES, ParameterError,
                                                        ParameterRegistry)
-from a_star_mpc_planner.control.mpc.backends.acados_solver import TRACKER_BACKENDS
+from a_star_mpc_planner.control.mpc.backends.interface import SOLVER_BACKENDS
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
@@ -220,7 +220,7 @@ def test_mpc_node_takes_an_int_warns_about_typos_and_describes_choices(tmp_path)
         descriptors = call(client.describe_parameters(
             ['mpc_mode', 'mpc_backend', 'mpc_jit'])).descriptors
         assert [d.additional_constraints for d in descriptors] == [
-            'one of: contouring, tracking', 'one of: ' + ', '.join(TRACKER_BACKENDS),
+            'one of: contouring, tracking', 'one of: ' + ', '.join(SOLVER_BACKENDS),
             'one of: off, auto, on']
         executor.remove_node(client_node)
         client_node.destroy_node()

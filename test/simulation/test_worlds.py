@@ -4,10 +4,11 @@ import os
 import subprocess
 import sys
 
+from a_star_mpc_planner.ros.share import package_path
 from a_star_mpc_planner.simulation.worlds import (builtin_world_names, FREE, load_map, load_world,
                                                   MapFormatError, OCCUPIED,
-                                                  occupancy_from_rectangles, package_path,
-                                                  resolve_world, save_map, UNKNOWN)
+                                                  occupancy_from_rectangles, resolve_world,
+                                                  save_map, UNKNOWN)
 import numpy as np
 from PIL import Image
 import pytest
@@ -124,7 +125,7 @@ def test_package_path_finds_shipped_files_installed_or_not():
     assert os.path.isfile(params) and os.path.isdir(package_path('worlds'))
     # Without an ament index (a plain source checkout), the source tree's files.
     env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
-    code = ('from a_star_mpc_planner.simulation.worlds import package_path, worlds_dir; '
+    code = ('from a_star_mpc_planner.ros.share import package_path, worlds_dir; '
             'print(package_path("config", "planner_params_default.yaml")); print(worlds_dir())')
     out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
                          cwd=os.path.dirname(WORLDS), check=True).stdout.split()

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from ...common.geometry import wrap_angle
+from .backends.factory import build_ocp_solver
 from .config import (SHARED_STRUCTURAL_FIELDS, structural_key,  # noqa: F401 (re-exported)
                      TrackerConfig)
 from .lag_model import lag_factor, lag_step
@@ -28,7 +29,6 @@ from .obstacles import (moving_obstacle_cost, obstacle_cost, pack_obstacle_slots
                         select_obstacles)
 from .ocp import OcpDefinition, OcpInstance, OcpSolution, ParamLayout, shift_trajectory
 from .path_fit import fit_path, path_errors, PathFit
-from .backends.acados_solver import build_ocp_solver
 
 PHYSICAL_NX, PHYSICAL_NU = 6, 3   # [px, py, yaw, vx, vy, wz], [vx, vy, wz]_cmd
 
@@ -206,7 +206,7 @@ class TrackerBase:
             how = '/'.join(sorted(set(nlp.origin.values())))
         else:
             how = 'jit auto: not cached' if self.config.jit == 'auto' else 'jit off'
-        fallback = getattr(nlp, 'fallback_reason', '')
+        fallback = nlp.fallback_reason
         return f'{nlp.backend} {nlp.variant} ({how})' + (
             f' [acados unavailable: {fallback}]' if fallback else '')
 

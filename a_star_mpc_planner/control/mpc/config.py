@@ -6,12 +6,11 @@ rebuilds the solver (:func:`structural_key`); the others are per-solve parameter
 """
 
 from dataclasses import dataclass
-from typing import List, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 from ...common.param_fields import param, param_specs
-from .backends.acados_solver import TRACKER_BACKENDS
+from .backends.interface import JIT_MODES, SOLVER_BACKENDS
 from .lag_model import VELOCITY_LIMITS
-from .backends.casadi_nlp import JIT_MODES
 
 
 @dataclass
@@ -60,12 +59,20 @@ class TrackerConfig:
     backend: str = param('acados', 'OCP solver: acados (SQP-RTI + HPIPM, generated C built once '
                          'into the cache; falls back to fatrop where acados or a C compiler is '
                          'missing), fatrop (casadi, structure-exploiting interior point) or '
-                         'ipopt (casadi, general interior point)', choices=TRACKER_BACKENDS)
+                         'ipopt (casadi, general interior point)', choices=SOLVER_BACKENDS)
     jit: str = param('auto', 'fatrop/ipopt compiled (C) solver: auto = if already in the '
                      'on-disk cache (fill it with python -m '
                      'a_star_mpc_planner.control.mpc.precompile), else not compiled; on = '
                      'compile when missing (~40 s once); off = never',
                      choices=JIT_MODES, read_only=True)
+
+    def cruise_speed(self) -> Optional[float]:
+        """Return the cruise speed in force, for a controller that has one (else None)."""
+        return None
+
+    def in_force(self) -> 'TrackerConfig':
+        """Return this config as its controller gets it (here: unchanged)."""
+        return self
 
     def validate(self) -> List[str]:
         """Cross-field problems (an empty list when the config is usable)."""

@@ -10,8 +10,8 @@ import time
 from typing import List
 
 from ...common.param_fields import apply_params, load_node_params
-from .registry import tracker_param_specs, TRACKERS
 from .backends.casadi_nlp import CACHE_DIR
+from .registry import tracker_param_specs, TRACKERS
 
 
 def precompile(params_file: str = '', node_name: str = 'mpc_node') -> List[str]:

@@ -7,7 +7,7 @@ The shared parts (lag model, bounds, yaw, effort, jerk, barrier, goal heading) a
 from the fitted path each solve (a per-stage parameter), and the position term.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import Tuple
 
@@ -32,6 +32,21 @@ class MPCConfig(TrackerConfig):
                          min=0.0, max=1e5)
     Q_goal_yaw: float = param(40.0, 'max terminal goal-heading weight (node ramps it in)',
                               min=0.0, max=1e5)
+
+    def cruise_speed(self) -> float:
+        """Return the cruise speed in force: min(v_ref, vx_max)."""
+        return min(self.v_ref, self.vx_max)
+
+    def in_force(self) -> 'MPCConfig':
+        """
+        Return this config with its cruise speed capped at vx_max.
+
+        So a lower mpc_vx_max is always accepted at run time; the diagnostics show the
+        capped speed as ``v_ref_eff``.
+        """
+        if self.v_ref > self.vx_max:
+            return replace(self, v_ref=self.cruise_speed())
+        return self
 
 
 class MPCResult(TrackerResult):

@@ -29,8 +29,8 @@ from typing import Dict, Optional, Tuple
 import casadi as ca
 import numpy as np
 
-from ..ocp import OcpDefinition
 from .casadi_nlp import CACHE_DIR
+from ..ocp import OcpDefinition
 
 ACADOS_INF = 1.0e9            # acados' own infinity (v0.2.x): |bound| >= this is no bound
 CACHE_VERSION = '1'           # bump when the generated structure or the shim changes

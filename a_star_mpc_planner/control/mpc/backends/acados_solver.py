@@ -15,7 +15,6 @@ Python wrapper every set/get costs 5-10 us, ~3 ms per solve at N=50.
 
 import contextlib
 import ctypes
-from dataclasses import replace
 import io
 import math
 import os
@@ -24,12 +23,9 @@ from typing import List, Optional
 
 import numpy as np
 
-from .acados_build import (ACADOS_INF, AcadosOptions, AcadosUnavailable, ensure_built,
-                           model_name, SOLVER_TYPES)
+from .acados_build import ACADOS_INF, AcadosOptions, ensure_built, model_name, SOLVER_TYPES
 from ..ocp import OcpDefinition, OcpInstance, OcpSolution
-from .casadi_nlp import BACKENDS, build_stagewise_nlp
 
-TRACKER_BACKENDS = BACKENDS + ('acados',)
 
 STATUS_NAMES = {0: 'success', 1: 'nan_detected', 2: 'maxiter', 3: 'minstep',
                 4: 'qp_failure', 5: 'ready'}
@@ -152,6 +148,7 @@ class AcadosStagewise:
 
     backend = 'acados'
     variant = 'rti'
+    fallback_reason = ''
 
     def __init__(self, ocp: OcpDefinition, name: str,
                  options: AcadosOptions = AcadosOptions(), allow_build: bool = True):
@@ -271,21 +268,3 @@ class AcadosStagewise:
         elif np.abs(x[0] - x0).max() > 1e-6:
             reason = 'x0_not_embedded'
         return x, u, info, reason, iterations, defect
-
-
-def build_ocp_solver(config, ocp: OcpDefinition, name: str):
-    """
-    Build ``ocp``'s solver for ``config.backend`` (and ``config.jit`` for the casadi ones).
-
-    'acados' loads its compiled solvers from the cache, building them on a miss; where
-    that cannot work (no acados, no C compiler, a failed build) it falls back to Fatrop,
-    and the returned solver's ``fallback_reason`` says why.
-    """
-    if config.backend != 'acados':
-        return build_stagewise_nlp(config, ocp, name)
-    try:
-        return AcadosStagewise(ocp, name)
-    except (AcadosUnavailable, OSError, RuntimeError, ValueError) as exc:
-        fallback = build_stagewise_nlp(replace(config, backend='fatrop'), ocp, name)
-        fallback.fallback_reason = str(exc).splitlines()[0][:200]
-        return fallback

@@ -18,10 +18,6 @@ import numpy as np
 
 from ..ocp import OcpDefinition, OcpInstance, OcpSolution
 
-BACKENDS = ('fatrop', 'ipopt')
-# jit: 'off' never compiles; 'on' compiles on a cache miss (27-39 s at N=50); 'auto' uses
-# the compiled solvers when the cache has them, else the non-jit ones (no compile).
-JIT_MODES = ('off', 'auto', 'on')
 # Cache of compiled solver code (jit); keyed by a hash of the NLP and solver options.
 CACHE_DIR = os.path.join(os.path.expanduser(os.environ.get('XDG_CACHE_HOME', '~/.cache')),
                          'a_star_mpc_planner')
@@ -83,6 +79,8 @@ class StagewiseNlp:
     them only, raising :class:`SolverNotCached` before building anything when one is
     missing or unreadable.
     """
+
+    fallback_reason = ''      # set by the factory when this stands in for acados
 
     def __init__(self, ocp: OcpDefinition, config, name: str, compiled=False):
         self.nx, self.nu, self.N, self.n_h = ocp.nx, ocp.nu, ocp.N, ocp.n_h
