@@ -18,21 +18,20 @@ The goal reached is the path's last pose when the path ends away from the goal.
 """
 
 from dataclasses import dataclass, field
-import enum
 import math
 import threading
 import time
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
 from ..common.geometry import wrap_angle
 from . import diagnostic_values
 from .controller_bank import ControllerBank
+from .cycle_output import CycleOutput, ERROR, NavState, OK, WARN
 from .mpc import registry
 from .mpc_node_config import MPCNodeConfig
-from .navigator_inputs import _Odom, NavigatorInputs
-from .obstacle_sources import ObstacleInputs
+from .navigator_inputs import NavigatorInputs, Odom
 from .odom_delay import DelayCompensator
 from .progress import goal_shift_text, reachable_goal, StallMonitor
 from .safety import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
@@ -40,21 +39,6 @@ from ..perception.yielding import PeopleMonitor
 
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
 ALIGN_EXIT_FACTOR = 1.5
-
-# Diagnostic levels (same values as diagnostic_msgs/DiagnosticStatus).
-OK, WARN, ERROR = 0, 1, 2
-
-
-class NavState(str, enum.Enum):
-    """The navigation state published on ``navigation/state``."""
-
-    IDLE = 'IDLE'
-    NAVIGATING = 'NAVIGATING'
-    ALIGNING = 'ALIGNING'
-    GOAL_REACHED = 'GOAL_REACHED'
-    STOPPED = 'STOPPED'
-    NO_PROGRESS = 'NO_PROGRESS'
-    YIELDING = 'YIELDING'
 
 
 def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
@@ -69,28 +53,13 @@ def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
 
 
 @dataclass
-class CycleOutput:
-    """What one control cycle decided; the node publishes it."""
-
-    command: np.ndarray                       # (vx, vy, wz) body frame, safe to publish
-    state: NavState
-    reason: str = ''                          # why STOPPED (or what went wrong)
-    level: int = OK
-    result: object = None                     # tracker result when a solve ran
-    prediction: Optional[np.ndarray] = None   # its x_pred, when the solve succeeded
-    diagnostics: Dict[str, str] = field(default_factory=dict)
-    generation: int = 0                       # stop generation it was planned in
-    moving_predictions: Optional[np.ndarray] = None   # (n, N+1, 3) discs given to the solve
-
-
-@dataclass
 class _Plan:
     """One cycle's decision before the solve."""
 
     state: NavState
     reason: str = ''
     level: int = OK
-    odom: Optional[_Odom] = None
+    odom: Optional[Odom] = None
     path: Optional[np.ndarray] = None
     goal: Optional[np.ndarray] = None
     obstacles: Optional[np.ndarray] = None
@@ -109,7 +78,7 @@ class _Plan:
     moving_ids: List[str] = field(default_factory=list)
 
 
-class Navigator(NavigatorInputs):
+class Navigator:
     """
     State machine, safety logic and tracker calls of mpc_node.
 
@@ -130,28 +99,19 @@ class Navigator(NavigatorInputs):
         self._mode = config.mpc_mode
         self._people = PeopleMonitor(config)    # moving-obstacle prediction and YIELD
         self._delay = DelayCompensator(config)  # odometry delay compensation
-        # inputs (guarded by _lock)
-        self._odom: Optional[_Odom] = None
-        self._odom_invalid = False
-        self._path: Optional[np.ndarray] = None
-        self._path_time = -math.inf
-        self._path_frame = ''
-        self._goal: Optional[np.ndarray] = None
-        self._goal_frame = ''
+        self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
+                         'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0,
+                         'stale_commands': 0, 'watchdog_stops': 0}
+        # guarded by _lock: the inputs, and what they change
+        self._inputs = NavigatorInputs(self.counters)
         self._goal_reached = False
-        self._goal_time = -math.inf
         self._stall = StallMonitor()            # the progress checker and NO_PROGRESS
-        self._obstacles = ObstacleInputs()
-        self._estop = False
         self._generation = 0                    # bumped by every stop: see :attr:`generation`
         # cycle bookkeeping (cycle thread)
         self._was_driving = False
         self._aligning = False
         self._rebuild_announced = False
         self._rebuilding = False                # read by stall_output (another thread)
-        self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
-                         'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0,
-                         'stale_commands': 0, 'watchdog_stops': 0}
 
     @staticmethod
     def _new_adaptive(cfg: MPCNodeConfig, tracker_cfg) -> AdaptiveVxLimit:
@@ -159,6 +119,97 @@ class Navigator(NavigatorInputs):
                                cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
                                cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow,
                                cfg.adaptive_vx_floor_ratio)
+
+    # ------------------------------------------------------------------ inputs (any thread)
+    def on_odom(self, now: float, state6: Sequence[float], frame_id: str = '',
+                child_frame_id: str = '', stamp_s: Optional[float] = None,
+                measured_at: Optional[float] = None) -> Optional[str]:
+        """
+        Odometry: ``[px, py, yaw, vx, vy, wz]``, pose in ``frame_id``, twist in the body.
+
+        ``stamp_s``: its header stamp on the ROS clock (for the age diagnostics);
+        ``measured_at``: when it was measured, on the clock of ``now`` (default ``now``),
+        which the delay compensation predicts forward from.
+        """
+        with self._lock:
+            return self._inputs.on_odom(now, state6, frame_id, child_frame_id, stamp_s,
+                                        measured_at)
+
+    def on_path(self, now: float, path: np.ndarray, frame_id: str = '',
+                dropped: int = 0) -> Optional[str]:
+        """Take the planner's path, (K, 2|3) rows in ``frame_id`` (``dropped`` non-finite)."""
+        with self._lock:
+            return self._inputs.on_path(now, path, frame_id, dropped)
+
+    def on_goal(self, now: float, x: float, y: float, yaw: float,
+                frame_id: str = '') -> Optional[str]:
+        """
+        Take a new goal. Return a warning text if it is dropped.
+
+        A goal equal to the current one is ignored while it is driven to (no warning,
+        returns None); after GOAL_REACHED or NO_PROGRESS it starts a new run.
+        """
+        with self._lock:
+            warning, new = self._inputs.on_goal(
+                now, (x, y, yaw), frame_id, not self._goal_reached and not self._stall.stalled)
+            if new:
+                self._goal_reached = False
+                self._stall.reset()
+        return warning
+
+    def cancel_goal(self) -> bool:
+        """Forget the goal (back to IDLE, a new stop generation); return whether one was set."""
+        with self._lock:
+            had_goal, self._goal_reached = self._inputs.clear_goal(), False
+            self._stall.reset()
+            self._generation += 1
+        return had_goal
+
+    def on_obstacles(self, now: float, points: np.ndarray, frame_id: str,
+                     source: str = 'obstacles', dropped: int = 0,
+                     stamp_s: Optional[float] = None) -> Optional[str]:
+        """
+        Obstacle points (M, 2) or (M, 3) from ``source`` in ``frame_id``, stamped ``stamp_s``.
+
+        The odometry frame, the robot frame (odometry ``child_frame_id``, moved with
+        the current pose) and ``sensor_frame`` (through its mounting offset) are
+        accepted; 3-D points outside the z band are dropped. Another frame is refused:
+        the warning text is returned the first time, the diagnostics say it each cycle.
+        """
+        def keep(pts, odom):                    # moving points leave for the people tracks
+            return self._people.on_points(source, now, pts, odom.state[:2])
+        with self._lock:
+            return self._inputs.on_obstacles(now, points, frame_id, source, dropped, stamp_s,
+                                             self._config, keep)
+
+    def on_static_map(self, occupied: np.ndarray, origin_xy: Sequence[float],
+                      resolution: float) -> None:
+        """Take the static map (bool (H, W), row 0 at the bottom): never a moving obstacle."""
+        with self._lock:
+            self._people.set_static_map(occupied, origin_xy, resolution)
+
+    def set_moving_obstacle_config(self, config) -> None:
+        """Take a new :class:`~.moving_obstacles.MovingObstacleConfig` for the people tracks."""
+        with self._lock:
+            self._people.set_tracking_config(config)
+
+    def on_estop(self, active: bool) -> bool:
+        """
+        E-stop: True stops the robot, False releases. Return whether it changed.
+
+        True also starts a new stop :attr:`generation`, so that a cycle planned before
+        it is not published after it.
+        """
+        with self._lock:
+            changed = self._inputs.on_estop(active)
+            if self._inputs.estop:
+                self._generation += 1
+        return changed
+
+    def input_ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
+        """Return the inputs' ages as diagnostics (:func:`.diagnostic_values.input_ages`)."""
+        with self._lock:
+            return self._inputs.ages(now, wall_s, ros_s)
 
     # ------------------------------------------------------------------ configuration
     @property
@@ -239,11 +290,12 @@ class Navigator(NavigatorInputs):
         cfg = self._config
         missing = []
         with self._lock:
-            if self._odom is None or now - self._odom.time > cfg.odom_timeout:
+            inputs = self._inputs
+            if inputs.odom is None or now - inputs.odom.time > cfg.odom_timeout:
                 missing.append('odom')
-            if self._path is None or now - self._path_time > cfg.path_timeout:
+            if inputs.path is None or now - inputs.path_time > cfg.path_timeout:
                 missing.append('path')
-            if self._goal is None:
+            if inputs.goal is None:
                 missing.append('goal')
         return missing
 
@@ -341,12 +393,13 @@ class Navigator(NavigatorInputs):
 
     def _plan(self, now: float, cfg: MPCNodeConfig) -> _Plan:
         """Pick this cycle's state from the inputs (called under the lock)."""
-        odom, goal, path = self._odom, self._goal, self._path
+        inputs = self._inputs
+        odom, goal, path = inputs.odom, inputs.goal, inputs.path
         plan = _Plan(NavState.IDLE, odom=odom, goal=goal, path=path, time=now)
-        plan.frame_errors = self._obstacles.refusals()
+        plan.frame_errors = inputs.obstacles.refusals()
         if odom is not None and goal is not None:   # a path planned for this goal: its end
             target, plan.goal_shift = reachable_goal(
-                goal, path if self._path_time >= self._goal_time else None,
+                goal, path if inputs.path_time >= inputs.goal_time else None,
                 cfg.goal_xy_tolerance, cfg.path_end_goal_max_shift)
             plan.distance_to_goal = float(math.hypot(*(target - odom.state[:2])))
 
@@ -354,21 +407,21 @@ class Navigator(NavigatorInputs):
             plan.state, plan.reason, plan.level = NavState.STOPPED, reason, level
             return plan
 
-        if self._estop:
+        if inputs.estop:
             return stop('e-stop active')
         if goal is None:
             return plan
         if self._goal_reached:
             plan.state = NavState.GOAL_REACHED
             return plan
-        if self._odom_invalid:
+        if inputs.odom_invalid:
             return stop('odometry contains NaN/inf')
         if odom is None:
             return stop('no odometry received')
         if now - odom.time > cfg.odom_timeout:
             return stop(f'odometry stale ({now - odom.time:.2f} s > {cfg.odom_timeout:.2f} s)')
-        if self._goal_frame and odom.frame_id and self._goal_frame != odom.frame_id:
-            return stop(f'goal frame "{self._goal_frame}" is not the odometry frame '
+        if inputs.goal_frame and odom.frame_id and inputs.goal_frame != odom.frame_id:
+            return stop(f'goal frame "{inputs.goal_frame}" is not the odometry frame '
                         f'"{odom.frame_id}"', ERROR)
         # goal reached / aligning
         yaw_error = abs(wrap_angle(goal[2] - odom.state[2]))
@@ -383,15 +436,15 @@ class Navigator(NavigatorInputs):
         # inputs needed to drive
         if path is None:
             return stop('no path received')
-        if now - self._path_time > cfg.path_timeout:
-            return stop(f'path stale ({now - self._path_time:.2f} s > {cfg.path_timeout:.2f} s)')
+        if now - inputs.path_time > cfg.path_timeout:
+            return stop(f'path stale ({now - inputs.path_time:.2f} s > {cfg.path_timeout:.2f} s)')
         if len(path) == 0:
             return stop('path is empty')
-        if self._path_frame and odom.frame_id and self._path_frame != odom.frame_id:
-            return stop(f'path frame "{self._path_frame}" is not the odometry frame '
+        if inputs.path_frame and odom.frame_id and inputs.path_frame != odom.frame_id:
+            return stop(f'path frame "{inputs.path_frame}" is not the odometry frame '
                         f'"{odom.frame_id}"', ERROR)
-        fresh = self._obstacles.fresh_time()
-        plan.obstacles, plan.obstacle_problems = self._obstacles.usable(now, cfg.obstacle_timeout)
+        fresh = inputs.obstacles.fresh_time()
+        plan.obstacles, plan.obstacle_problems = inputs.obstacles.usable(now, cfg.obstacle_timeout)
         if cfg.require_obstacle_data and (fresh is None or now - fresh > cfg.obstacle_timeout):
             return stop(f'no obstacle data for over {cfg.obstacle_timeout:.2f} s ('
                         + '; '.join(plan.obstacle_problems) + ')')

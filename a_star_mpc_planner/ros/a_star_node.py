@@ -30,9 +30,10 @@ from ..planning.a_star import plan_path
 from ..planning.costmap import Costmap
 from ..planning.replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
 from .diagnostics_publisher import NodeDiagnostics
-from .messages import (array_to_path, LATCHED_QOS, occupancy_grid, occupancy_grid_cells,
-                       pointcloud2_to_xy, yaw_from_quaternion)
+from .messages import (array_to_path, occupancy_grid, occupancy_grid_cells, pointcloud2_to_xy,
+                       yaw_from_quaternion)
 from .parameter_registry import ParameterError, ParameterRegistry
+from .qos import LATCHED_QOS
 
 THROTTLE_S = 5.0
 _LEVEL = {'PLANNED': DiagnosticStatus.OK, 'IDLE': DiagnosticStatus.OK,

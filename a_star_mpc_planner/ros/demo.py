@@ -36,7 +36,8 @@ from std_msgs.msg import Float64, String
 
 from ..common.geometry import distance_to_polyline
 from ..control.mpc.registry import MODES
-from .messages import LATCHED_QOS, path_to_array, pointcloud2_to_xy, quaternion_from_yaw
+from .messages import path_to_array, pointcloud2_to_xy, quaternion_from_yaw
+from .qos import LATCHED_QOS
 from .share import package_path, worlds_dir
 from ..simulation.worlds import builtin_world_names, load_world, MapFormatError, resolve_world
 

@@ -12,13 +12,8 @@ from typing import Optional, Sequence, Tuple
 from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid, Path
 import numpy as np
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import LaserScan, PointCloud2, PointField
 from std_msgs.msg import Header
-
-# Latched topics (map, costmap, e-stop): a late subscriber still gets the last message.
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 _FLOAT32 = PointField.FLOAT32
 _NUMPY_OF_FIELD = {

@@ -16,7 +16,7 @@ import sys
 import threading
 import time
 
-from geometry_msgs.msg import Point, PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
 import rclpy
@@ -24,44 +24,28 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
-from rclpy.time import Time
 from sensor_msgs.msg import LaserScan, PointCloud2
-from std_msgs.msg import Bool, ColorRGBA, Empty, Header, String
+from std_msgs.msg import Bool, Empty, Header, String
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
-from ..common.frames import body_to_fixed
 from ..common.log_throttle import KeyedThrottle
 from ..control.mpc.registry import MODES
 from ..control.mpc_node_config import mpc_node_parameter_groups
 from ..control.navigator import Navigator, NavState, WARN
 from ..control.safety import CycleWatchdog
 from .diagnostics_publisher import NodeDiagnostics
-from .messages import (array_to_path, laserscan_to_xy, LATCHED_QOS, occupancy_grid_cells,
-                       path_to_array, pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
+from .markers import prediction_markers
+from .messages import (array_to_path, laserscan_to_xy, occupancy_grid_cells, path_to_array,
+                       pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
 from .parameter_registry import ParameterError, ParameterRegistry
+from .qos import CANCEL_QOS, ESTOP_VOLATILE_QOS, LATCHED_QOS
+from .transforms import OdomFrameTransforms
 from ..simulation.worlds import OCCUPIED
 
-try:            # tf2_ros comes with ROS from apt, not from PyPI: optional (use_tf2)
-    import tf2_ros
-except ImportError:
-    tf2_ros = None
-
 WARN_PERIOD_S = 5.0          # throttle for repeated warnings
-# The e-stop is subscribed twice, so that every reliable publisher reaches the node.
-# Reliable + volatile matches volatile publishers (`ros2 topic pub`, rclpy's and rclcpp's
-# defaults) and latched ones alike, but gets no history. Reliable + transient-local (the
-# latched profile) matches latched publishers only and gets the e-stop set before this
-# node started. (A best-effort publisher matches neither: an e-stop must be reliable.)
-ESTOP_VOLATILE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.VOLATILE)
-# The cancel topic is best effort + volatile: every publisher matches it (the service is the
-# reliable way to cancel).
-CANCEL_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
-                        durability=DurabilityPolicy.VOLATILE)
-MARKER_RANGE_M = 100.0       # obstacle slots farther than this are solver sentinels
 
 
 def _guarded(callback):
@@ -95,16 +79,7 @@ class MPCNode(Node):
         self._publish_lock = threading.Lock()  # no cycle output after a stop's zero
         self._halted = False
         self._frames = ('', '')                  # odometry frame_id, child_frame_id
-        self._tf_buffer, self._tf_state = None, 'off (use_tf2 false)'
-        if cfg.use_tf2 and tf2_ros is None:
-            self._tf_state = ('unavailable: use_tf2 is true but tf2_ros is not importable (it '
-                              'comes with ROS from apt): path, goal and obstacles must be in '
-                              'the odometry frame')
-            self.get_logger().error(self._tf_state)
-        elif cfg.use_tf2:
-            self._tf_buffer = tf2_ros.Buffer()
-            self._tf_listener = tf2_ros.TransformListener(self._tf_buffer, self)
-            self._tf_state = 'on'
+        self._tf = OdomFrameTransforms(self, cfg.use_tf2)
 
         twist_type = TwistStamped if cfg.use_twist_stamped else Twist
         self._cmd_pub = self.create_publisher(twist_type, cfg.cmd_vel_topic, 10)
@@ -201,29 +176,11 @@ class MPCNode(Node):
                                f'{msg.header.frame_id!r}: its walls are never moving obstacles')
 
     def _into_odom_frame(self, rows, frame_id: str, with_yaw: bool = False):
-        """
-        Return ``rows`` (x, y[, yaw or z]) moved into the odometry frame by tf2, and their frame.
-
-        Only with use_tf2 and tf2_ros importable, for a frame other than the odometry's
-        and the robot's (the navigator places those itself); else ``rows`` as given.
-        """
-        odom_frame, robot_frame = self._frames
-        if self._tf_buffer is None or not odom_frame or frame_id in ('', odom_frame,
-                                                                     robot_frame):
-            return rows, frame_id
-        try:                    # the latest transform: the path and goal are slow, a 2-D
-            t = self._tf_buffer.lookup_transform(            # robot's sensor mount is fixed
-                odom_frame, frame_id, Time()).transform
-        except tf2_ros.TransformException as exc:
-            self._warn(('tf2', frame_id), f'tf2: no transform {frame_id} -> {odom_frame}: '
-                       f'{exc}; the frames are compared as they are')
-            return rows, frame_id
-        pose = (t.translation.x, t.translation.y, yaw_from_quaternion(t.rotation))
-        rows = np.array(rows, dtype=float, ndmin=2)
-        rows[:, :2] = body_to_fixed(rows[:, :2], pose)
-        if with_yaw and rows.shape[1] > 2:
-            rows[:, 2] += pose[2]
-        return rows, odom_frame
+        """Return ``rows`` in the odometry frame by tf2 (with use_tf2), and their frame."""
+        rows, frame, warning = self._tf.into_odom_frame(rows, frame_id, *self._frames,
+                                                        with_yaw=with_yaw)
+        self._warn(('tf2', frame_id), warning)
+        return rows, frame
 
     @_guarded
     def _on_estop(self, msg: Bool):
@@ -323,10 +280,10 @@ class MPCNode(Node):
         ages = self._nav.input_ages(time.monotonic(), time.time(),
                                     self.get_clock().now().nanoseconds * 1e-9)
         level, message = out.level, out.reason or out.state.value
-        if self._tf_state.startswith('unavailable') and level < WARN:
-            level, message = WARN, f'tf2 {self._tf_state}'
+        if self._tf.state.startswith('unavailable') and level < WARN:
+            level, message = WARN, f'tf2 {self._tf.state}'
         self._diagnostics.publish(level, message, {**out.diagnostics, **ages,   # last: the
-                                                   'tf2': self._tf_state})   # cycle's summary
+                                                   'tf2': self._tf.state})   # cycle's summary
 
     def publish_command(self, command):
         """Publish (vx, vy, wz) on cmd_vel as Twist or TwistStamped."""
@@ -351,31 +308,8 @@ class MPCNode(Node):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._frames[0])
         x_pred = x_pred[:, :3]
         self._pred_pub.publish(array_to_path(x_pred, header))
-        self._marker_pub.publish(self._markers(header, x_pred, result, moving))
-
-    def _markers(self, header, x_pred, result, moving=None) -> MarkerArray:
-        def marker(ns, kind, scale, rgba, points):
-            m = Marker(header=header, ns=ns, id=0, type=kind, action=Marker.ADD)
-            m.pose.orientation.w = 1.0
-            m.scale.x = m.scale.y = m.scale.z = float(scale)
-            m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
-            m.points = [Point(x=float(x), y=float(y)) for x, y in points]
-            return m
-
-        obstacles = np.asarray(getattr(result, 'obstacles_used', np.zeros((0, 2))))
-        obstacles = obstacles.reshape(-1, 2)
-        near = np.hypot(*(obstacles - x_pred[0, :2]).T) < MARKER_RANGE_M
         obs_r = self._params.config(self._nav.mode).obs_r
-        ref = np.asarray(getattr(result, 'ref_point', x_pred[0, :2])).reshape(-1)[:2]
-        return MarkerArray(markers=[
-            marker('predicted_path', Marker.LINE_STRIP, 0.03, (0.1, 0.8, 0.2, 1.0),
-                   x_pred[:, :2]),
-            marker('obstacles_barrier', Marker.SPHERE_LIST, 2.0 * obs_r,
-                   (0.9, 0.2, 0.1, 0.35), obstacles[near]),
-            marker('reference_point', Marker.SPHERE_LIST, 0.12, (0.2, 0.4, 1.0, 1.0), [ref]),
-            marker('moving_obstacles_predicted', Marker.SPHERE_LIST, 0.08, (1.0, 0.6, 0.0, 0.8),
-                   np.zeros((0, 2)) if moving is None else np.reshape(moving, (-1, 3))[:, :2]),
-        ])
+        self._marker_pub.publish(prediction_markers(header, x_pred, result, obs_r, moving))
 
 
 def main(args=None):

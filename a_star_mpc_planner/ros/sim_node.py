@@ -19,8 +19,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, Header, String
 
-from .messages import LATCHED_QOS, occupancy_grid, quaternion_from_yaw, xy_to_pointcloud2
+from .messages import occupancy_grid, quaternion_from_yaw, xy_to_pointcloud2
 from .parameter_registry import ParameterError, ParameterRegistry
+from .qos import LATCHED_QOS
 from .share import worlds_dir
 from ..simulation.sim_node_config import sim_node_param_groups
 from ..simulation.simulator import Simulator

@@ -8,7 +8,7 @@ import sys
 import threading
 
 from a_star_mpc_planner.ros.demo import EXIT_NO_START
-from a_star_mpc_planner.ros.messages import LATCHED_QOS
+from a_star_mpc_planner.ros.qos import LATCHED_QOS
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest

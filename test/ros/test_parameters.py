@@ -186,7 +186,7 @@ def test_undeclared_keys_are_reported_with_the_nearest_declared_name():
 def test_package_node_names_are_the_names_the_nodes_give_themselves():
     names = set()
     for module in ('mpc_node', 'a_star_node', 'sim_node'):
-        with open(os.path.join(PACKAGE_DIR, 'a_star_mpc_planner', module + '.py')) as f:
+        with open(os.path.join(PACKAGE_DIR, 'a_star_mpc_planner', 'ros', module + '.py')) as f:
             tree = ast.parse(f.read())
         for call in ast.walk(tree):
             if (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute)

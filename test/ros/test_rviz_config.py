@@ -5,7 +5,7 @@ import glob
 import os
 
 from a_star_mpc_planner.common.param_fields import load_node_params
-from a_star_mpc_planner.ros.messages import LATCHED_QOS
+from a_star_mpc_planner.ros.qos import LATCHED_QOS
 from rclpy.qos import DurabilityPolicy
 from ros_test_utils import DEFAULT_PARAMS, PACKAGE_DIR
 import yaml
