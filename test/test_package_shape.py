@@ -1,4 +1,9 @@
-"""The package's shape: no import cycle (function-level imports too), no module over 600 lines."""
+"""
+The package's shape: the ROS boundary, no import cycle, no module over 600 lines.
+
+Imports are read from the source (module and function level, ``try`` blocks too), so
+an import that only runs in one branch is seen as well.
+"""
 
 import ast
 import os
@@ -7,7 +12,14 @@ import a_star_mpc_planner
 import pytest
 
 PACKAGE_DIR = os.path.dirname(os.path.abspath(a_star_mpc_planner.__file__))
+TEST_DIR = os.path.dirname(os.path.abspath(__file__))
 MAX_LINES = 600
+ROS_LAYER = 'a_star_mpc_planner.ros'
+# Top-level packages only the ROS layer may import (plus every *_msgs / *_srvs / tf2*).
+ROS_PACKAGES = {'rclpy', 'ament_index_python', 'rcl_interfaces', 'builtin_interfaces',
+                'launch', 'launch_ros', 'rosidl_runtime_py', 'std_srvs', 'message_filters'}
+SUBPACKAGES = ('common', 'planning', 'control', 'control.mpc', 'control.mpc.backends',
+               'perception', 'simulation', 'ros')
 
 
 def module_name(path):
@@ -103,3 +115,90 @@ def test_modules_stay_small(name):
     with open(package_modules()[name]) as f:
         lines = sum(1 for _ in f)
     assert lines <= MAX_LINES, f'{name}: {lines} lines (max {MAX_LINES})'
+
+
+def top_level_imports(path):
+    """Top-level names of the modules ``path`` imports anywhere (absolute imports only)."""
+    found = set()
+    for node in ast.walk(ast.parse(open(path).read())):
+        if isinstance(node, ast.Import):
+            found.update(alias.name.split('.')[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            found.add(node.module.split('.')[0])
+    return found
+
+
+def is_ros_package(name):
+    """Whether ``name`` is a ROS package (rclpy, a message package, ament_index, tf2)."""
+    return (name in ROS_PACKAGES or name.startswith('tf2')
+            or name.endswith(('_msgs', '_srvs', '_interfaces')))
+
+
+def in_ros_layer(name):
+    return name == ROS_LAYER or name.startswith(ROS_LAYER + '.')
+
+
+def test_every_subpackage_says_what_lives_there():
+    for sub in SUBPACKAGES:
+        path = os.path.join(PACKAGE_DIR, *sub.split('.'), '__init__.py')
+        doc = ast.get_docstring(ast.parse(open(path).read()))
+        assert doc and len(doc.split()) >= 8, f'{sub}/__init__.py: say what lives here'
+
+
+@pytest.mark.parametrize('sub', [s for s in SUBPACKAGES if s != 'ros'] + ['(root)'])
+def test_only_the_ros_layer_imports_ros(sub):
+    graph, modules = import_graph(), package_modules()
+    prefix = 'a_star_mpc_planner' + ('' if sub == '(root)' else '.' + sub)
+    mine = [m for m in modules if (m.rsplit('.', 1)[0] == prefix if sub == '(root)'
+                                   else m == prefix or m.startswith(prefix + '.'))]
+    assert mine, sub
+    offences = []
+    for name in sorted(mine):
+        ros = sorted(p for p in top_level_imports(modules[name]) if is_ros_package(p))
+        layer = sorted(m for m in graph[name] if in_ros_layer(m))
+        if ros or layer:
+            offences.append(f'{name}: {", ".join(ros + layer)}')
+    assert not offences, 'outside a_star_mpc_planner.ros: ' + '; '.join(offences)
+
+
+def test_the_boundary_check_sees_a_function_level_import(tmp_path):
+    path = tmp_path / 'm.py'
+    path.write_text('def f():\n    try:\n        from ament_index_python.packages import x\n'
+                    '    except ImportError:\n        import tf2_ros\n'
+                    '    import std_msgs.msg, numpy\n')
+    ros = {p for p in top_level_imports(str(path)) if is_ros_package(p)}
+    assert ros == {'ament_index_python', 'tf2_ros', 'std_msgs'}
+
+
+def test_the_ros_layer_does_import_ros():
+    modules = package_modules()
+    assert 'rclpy' in top_level_imports(modules['a_star_mpc_planner.ros.mpc_node'])
+
+
+def _test_files():
+    for folder, _, files in os.walk(TEST_DIR):
+        for name in files:
+            if name.startswith('test_') and name.endswith('.py'):
+                yield os.path.join(folder, name)
+
+
+def _has_ros_marker(tree):
+    for node in tree.body:
+        if (isinstance(node, ast.Assign)
+                and any(getattr(t, 'id', '') == 'pytestmark' for t in node.targets)):
+            return 'mark.ros' in ast.unparse(node.value)
+    return False
+
+
+def test_every_test_module_using_rclpy_is_marked_ros():
+    unmarked = []
+    for path in _test_files():
+        tree = ast.parse(open(path).read())
+        names = top_level_imports(path)
+        uses = 'rclpy' in names or any(
+            isinstance(n, ast.ImportFrom) and n.module == 'ros_test_utils'
+            and {a.name for a in n.names} & {'ros_context', 'node_process', 'spin_until'}
+            for n in ast.walk(tree))
+        if uses and not _has_ros_marker(tree):
+            unmarked.append(os.path.relpath(path, TEST_DIR))
+    assert not unmarked, 'add pytestmark = pytest.mark.ros to: ' + ', '.join(sorted(unmarked))

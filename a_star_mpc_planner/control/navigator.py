@@ -29,12 +29,13 @@ from ..common.geometry import wrap_angle
 from . import diagnostic_values
 from .controller_bank import ControllerBank
 from .cycle_output import CycleOutput, ERROR, NavState, OK, WARN
+from .monitors import SolveTimes
 from .mpc import registry
 from .mpc_node_config import MPCNodeConfig
 from .navigator_inputs import NavigatorInputs, Odom
 from .odom_delay import DelayCompensator
 from .progress import goal_shift_text, reachable_goal, StallMonitor
-from .safety import AdaptiveVxLimit, clamp_command, SoftHold, SolveTimes
+from .safety import AdaptiveVxLimit, clamp_command, SoftHold
 from ..perception.yielding import PeopleMonitor
 
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.

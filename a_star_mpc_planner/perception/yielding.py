@@ -101,11 +101,6 @@ class PeopleMonitor:
         for tracker in self._trackers.values():
             tracker.static_mask = self._mask
 
-    @property
-    def tracking_config(self) -> MovingObstacleConfig:
-        """Return the moving-obstacle trackers' config."""
-        return self._tracking
-
     def set_tracking_config(self, config: MovingObstacleConfig) -> None:
         """Give every moving-obstacle tracker ``config`` (their tracks are kept)."""
         margin_changed = config.static_margin_m != self._tracking.static_margin_m

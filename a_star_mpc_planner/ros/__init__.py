@@ -1,1 +1,10 @@
-"""TODO."""
+"""
+The ROS layer: the only subpackage that imports rclpy, message packages, ament_index or tf2.
+
+- ``mpc_node``, ``a_star_node``, ``sim_node``: thin nodes around the cores; ``demo``: the
+  closed-loop demo's process supervisor.
+- ``messages``: messages <-> numpy; ``qos``: the QoS profiles; ``parameter_registry``: the
+  one place nodes declare parameters; ``diagnostics_publisher``: a node's status on its own
+  topic and on /diagnostics; ``markers``: mpc_node's RViz markers; ``transforms``: tf2.
+- ``share``: the installed files (config, worlds) through the ament index.
+"""

@@ -32,10 +32,10 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..common.log_throttle import KeyedThrottle
+from ..control.monitors import CycleWatchdog
 from ..control.mpc.registry import MODES
 from ..control.mpc_node_config import mpc_node_parameter_groups
 from ..control.navigator import Navigator, NavState, WARN
-from ..control.safety import CycleWatchdog
 from .diagnostics_publisher import NodeDiagnostics
 from .markers import prediction_markers
 from .messages import (array_to_path, laserscan_to_xy, occupancy_grid_cells, path_to_array,

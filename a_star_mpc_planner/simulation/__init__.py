@@ -1,1 +1,9 @@
-"""TODO."""
+"""
+Simulation and evaluation without ROS: the plant, the worlds and the closed loop.
+
+- ``simulator``: the holonomic robot with actuator lag, scans and moving discs.
+- ``worlds``: map_server maps and world files (start, goal, obstacles), built-in worlds.
+- ``sim_node_config``: sim_node's parameters.
+- ``time_optimal``: T*, the free-final-time OCP along a path (the time-optimality certificate).
+- ``closed_loop``: a controller in closed loop on its own plant model (tests, benchmarks).
+"""

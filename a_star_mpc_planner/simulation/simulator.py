@@ -251,11 +251,6 @@ class Simulator:
                                              worst[1], -worst[0]))
         self.in_contact = touching
 
-    def obstacle_discs(self) -> List[Tuple[float, float, float]]:
-        """Return the visible disc obstacles now, as ``(x, y, radius)``."""
-        return [(float(o.xy[0]), float(o.xy[1]), o.spec.radius)
-                for o in self.obstacles if o.visible]
-
     # -- sensors --------------------------------------------------------------------------
     def odometry(self) -> np.ndarray:
         """Return the measured ``[px, py, yaw, vx, vy, wz]``: delayed, plus noise."""

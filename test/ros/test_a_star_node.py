@@ -22,6 +22,8 @@ from ros_test_utils import DEFAULT_PARAMS, node_process, ros_context, spin_for, 
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 
+pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
+
 RES = 0.05
 START = (1.0, 2.5, math.pi / 2)      # x, y, yaw of the robot (yaw tests the body frame)
 GOAL = (9.0, 2.5)

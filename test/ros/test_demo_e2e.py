@@ -16,6 +16,8 @@ import rclpy
 from ros_test_utils import ros_context
 from std_msgs.msg import Header
 
+pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
+
 
 @pytest.fixture
 def decoy_robot():

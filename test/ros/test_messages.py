@@ -7,8 +7,11 @@ from a_star_mpc_planner.ros.messages import (array_to_path, occupancy_grid, path
                                              xy_to_pointcloud2, yaw_from_quaternion)
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
+import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Header
+
+pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
 
 
 def test_pointcloud_round_trip_drops_non_finite():

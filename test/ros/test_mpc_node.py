@@ -35,6 +35,8 @@ from a_star_mpc_planner.ros.messages import (array_to_path, occupancy_grid, quat
                                              xy_to_pointcloud2)
 from ros_test_utils import node_process, PACKAGE_DIR, ros_context, spin_for, spin_until
 
+pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
+
 RATE_HZ = 8.0                # not the default (10), to see the parameter work
 PATH_LENGTH_M = 6.0
 DISCOVERY_S = 30.0           # node start-up (both trackers built) plus DDS discovery

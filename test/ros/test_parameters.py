@@ -20,6 +20,8 @@ from ros_test_utils import (DEFAULT_PARAMS, node_process, PACKAGE_DIR, ros_conte
                             spin_until)
 import yaml
 
+pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
+
 START_UP_S = 60.0            # mpc_node builds both trackers, then DDS discovery
 
 

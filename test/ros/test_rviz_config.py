@@ -6,9 +6,12 @@ import os
 
 from a_star_mpc_planner.common.param_fields import load_node_params
 from a_star_mpc_planner.ros.qos import LATCHED_QOS
+import pytest
 from rclpy.qos import DurabilityPolicy
 from ros_test_utils import DEFAULT_PARAMS, PACKAGE_DIR
 import yaml
+
+pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
 
 RVIZ_FILE = os.path.join(PACKAGE_DIR, 'rviz', 'a_star_mpc_planner.rviz')
 # Which display shows which published topic: (RViz display class, node, topic parameter).

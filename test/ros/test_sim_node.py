@@ -20,6 +20,8 @@ from ros_test_utils import (DEFAULT_PARAMS, node_process, PACKAGE_DIR, ros_conte
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, String
 
+pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
+
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
