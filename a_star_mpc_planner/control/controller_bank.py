@@ -37,8 +37,8 @@ class ControllerBank:
         with self._lock:
             self._pending[mode] = config
 
-    def built_tracker(self, mode: str):
-        """Return ``mode``'s tracker if built (no config applied), else None."""
+    def built_controller(self, mode: str):
+        """Return ``mode``'s controller if built (no config applied), else None."""
         return self._trackers.get(mode)
 
     def pending_rebuilds(self) -> List[str]:

@@ -559,7 +559,7 @@ class Navigator:
         p50, p95 = self._solve_times.percentiles((50, 95))
         values = {
             'mode': self._mode,
-            'solver': str(getattr(self._bank.built_tracker(self._mode), 'solver_summary', '')),
+            'solver': str(getattr(self._bank.built_controller(self._mode), 'solver_summary', '')),
             'state': plan.state.value,
             'reason': plan.reason,
             'success': 'true' if plan.prediction is not None else 'false',
