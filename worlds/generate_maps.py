@@ -43,7 +43,7 @@ def main(out_dir=None):
     """Write every map in :data:`MAPS` into ``out_dir`` (default: this directory)."""
     here = os.path.dirname(os.path.abspath(__file__))
     sys.path.insert(0, os.path.dirname(here))
-    from a_star_mpc_planner.map_io import occupancy_from_rectangles, save_map
+    from a_star_mpc_planner.simulation.worlds import occupancy_from_rectangles, save_map
     out_dir = out_dir or here
     for name, (size, walls) in MAPS.items():
         grid = occupancy_from_rectangles(size, RESOLUTION, walls)
