@@ -1,4 +1,4 @@
-"""The reference-tracking MPC: the public names (see :mod:`.trackers.tracking`)."""
+"""The reference-tracking MPC: the public names (see :mod:`.control.mpc.tracking`)."""
 
 from .control.mpc.tracking import MPCConfig, MPCResult, MPCTracker
 

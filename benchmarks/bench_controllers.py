@@ -61,7 +61,7 @@ class BaselineResult:
 
 class OptiBaseline:
     """
-    Reference MPCC kept only here: a straightforward Opti (MX) + IPOPT, spec section 7.
+    Reference MPCC kept only here: a straightforward Opti (MX) + IPOPT, docs/MPCC.md section 1.
 
     Same formulation, path fit, obstacle selection and cold guess as the product (so the
     closed loops are comparable); warm start = previous primal solution shifted.

@@ -8,7 +8,7 @@
     # controller: which tracker runs, and how often
     mpc_mode: contouring
     mpc_rate_hz: 10.0
-    # motion among people (people.py): moving-obstacle prediction and YIELD
+    # motion among people (perception/yielding.py): moving-obstacle prediction and YIELD
     predict_moving_obstacles: true
     yield_to_moving_obstacles: true
     yield_horizon_s: 2.0
@@ -20,11 +20,11 @@
     yield_step_m: 0.5
     yield_gain: 1.5
     yield_reverse_mps: 0.15
-    # odometry delay compensation (odom_delay.py): the state predicted to when the command acts
+    # odometry delay compensation (control/odom_delay.py): the state predicted to when the command acts
     compensate_odom_delay: true
     delay_includes_solve_time: true
     max_compensated_delay_s: 0.3
-    # trackers, shared (mpc_*): horizon, actuator lag (spec section 2) and velocity limits
+    # trackers, shared (mpc_*): horizon, actuator lag (docs/MPCC.md section 1) and velocity limits
     mpc_N: 50
     mpc_dt: 0.1
     mpc_tau_v: 0.15
@@ -47,7 +47,7 @@
     # trackers, shared: moving-obstacle slots (predicted discs per stage, moving_barrier)
     mpc_max_moving_obstacles: 3
     # trackers, shared: backend (acados SQP-RTI; falls back to fatrop where acados or a C
-    # compiler is missing) and the fatrop/ipopt termination (control-grade, spec section 7)
+    # compiler is missing) and the fatrop/ipopt termination (control-grade, docs/MPCC.md section 1)
     mpc_backend: acados
     mpc_jit: auto  # fatrop/ipopt: 'off' | auto | 'on' (quote off/on: YAML reads them as booleans)
     mpc_max_iter: 100
@@ -56,7 +56,7 @@
     mpc_acceptable_iter: 3
     mpc_max_cpu_time: 0.3
     mpc_warm_start: true
-    # MPCC (mpc_mode: contouring): contouring/lag/progress weights (spec section 4, 8)
+    # MPCC (mpc_mode: contouring): contouring/lag/progress weights (docs/MPCC.md sections 1 and 7)
     mpcc_vtheta_max: 0.55
     mpcc_w_contour: 300.0
     mpcc_w_lag: 60.0
@@ -77,7 +77,7 @@
     mpc_Q_pos_terminal: 40.0
     mpc_Q_yaw: 2.0
     mpc_Q_goal_yaw: 40.0
-    # goal: tolerances and the goal-heading ramp (spec section 4)
+    # goal: tolerances and the goal-heading ramp (docs/MPCC.md section 2)
     require_goal_heading: false
     goal_align_start_dist: 1.0
     goal_xy_tolerance: 0.1
@@ -196,7 +196,7 @@
     # world: a built-in name (open_room, office, corridor_slalom, u_turn,
     # appearing_obstacle) or a path to a *.world.yaml
     world: open_room
-    # robot model (spec section 2): first-order lag, integrated at physics_dt [s]
+    # robot model (docs/MPCC.md section 1): first-order lag, integrated at physics_dt [s]
     tau_v: 0.15
     tau_w: 0.1
     physics_dt: 0.002

@@ -11,8 +11,8 @@ a lock guards them and the tracker solve runs outside it.
 States: IDLE (no goal) -> NAVIGATING -> ALIGNING (only with
 ``require_goal_heading``) -> GOAL_REACHED (holds zero until a goal, the same one
 too); STOPPED holds zero and carries the reason; NO_PROGRESS (the progress checker,
-:mod:`progress_checker`) holds zero until a goal, a new path or the way ahead clears;
-YIELDING (:mod:`.people`): a moving obstacle's predicted crossing could not be passed
+:mod:`.progress`) holds zero until a goal, a new path or the way ahead clears;
+YIELDING (:mod:`..perception.yielding`): a moving obstacle's predicted crossing could not be passed
 safely, so the robot waits out of its way or steps aside, then navigates again.
 The goal reached is the path's last pose when the path ends away from the goal.
 """
@@ -45,7 +45,7 @@ ALIGN_EXIT_FACTOR = 1.5
 def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
                         q_goal_yaw: float) -> float:
     """
-    Return the terminal goal-heading weight w_gpsi = beta * Q_goal_yaw (spec section 4).
+    Return the terminal goal-heading weight w_gpsi = beta * Q_goal_yaw (docs/MPCC.md section 2).
 
     beta ramps linearly from 0, ``align_start_dist`` metres from the goal, to 1 at the goal.
     """
@@ -75,7 +75,7 @@ class _Plan:
     started: float = 0.0                      # perf_counter() when the cycle started
     obstacle_problems: List[str] = field(default_factory=list)
     frame_errors: List[str] = field(default_factory=list)    # obstacle frames refused
-    moving: Optional[np.ndarray] = None       # predicted moving-obstacle discs (people.py)
+    moving: Optional[np.ndarray] = None       # predicted moving-obstacle discs (yielding.py)
     moving_ids: List[str] = field(default_factory=list)
 
 
@@ -541,7 +541,7 @@ class Navigator:
         plan.obstacle_problems = problems
         limits = self._bank.config(self._mode)
         reverse = 0.0
-        if plan.state is NavState.YIELDING:         # people.py: may step back out of the way
+        if plan.state is NavState.YIELDING:         # yielding: may step back out of the way
             reverse = self._config.yield_reverse_mps
         safe, clamped = clamp_command(command, self._adaptive.value, limits.vy_max,
                                       limits.omega_max, vx_min=-reverse,

@@ -3,7 +3,7 @@ Odometry delay compensation for mpc_node, in plain Python (no rclpy).
 
 Odometry arrives late (20-50 ms on a real robot) and the command takes effect only after
 the solve. :class:`DelayCompensator` keeps the commands sent recently and predicts the
-measured state forward, through the spec's lag model (:func:`~.trackers.lag_model.
+measured state forward, through the spec's lag model (:func:`~.mpc.lag_model.
 lag_rollout`), from the time it was measured to the time the next command takes effect:
 the odometry's age plus the expected solve time (the recent median).
 """

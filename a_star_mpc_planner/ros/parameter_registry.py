@@ -1,7 +1,7 @@
 """
 The one place where a node declares its ROS parameters.
 
-A node registers its config dataclasses (see :mod:`config_fields`); the
+A node registers its config dataclasses (see :mod:`..common.param_fields`); the
 registry declares each parameter once, with description and range, reads the
 values given by ``--params-file`` / ``-p``, refuses bad values with a reason
 (at start-up and on a live parameter set), and keeps the dataclasses current.

@@ -2,7 +2,7 @@
 A simulated holonomic robot with a 2D lidar, in a world of walls and disc obstacles.
 
 Plain Python (numpy/scipy). The robot follows exactly the first-order-lag model of the
-MPCC spec §2, integrated with a physics step ``physics_dt`` much finer than the
+docs/MPCC.md section 1, integrated with a physics step ``physics_dt`` much finer than the
 controller's ``dt``. Per physics step h (exact zero-order hold on the command)::
 
     lag_v = 1 - exp(-h / tau_v)          lag_w = 1 - exp(-h / tau_w)

@@ -7,7 +7,7 @@ time-optimality certificate for the closed-loop runs (``T_closed_loop / T*``)::
     min  T
     over T, x_0..x_N, u_0..u_{N-1}, s_0..s_N          h = T / N
     s.t. x_0 = start state [px, py, yaw, vx, vy, wz]
-         x_{k+1} = f(x_k, u_k; h)                     spec §2 lag model (trackers.lag_model)
+         x_{k+1} = f(x_k, u_k; h)                     the lag model, docs/MPCC.md section 1
          0 <= vx_cmd <= vx_max, |vy_cmd| <= vy_max, |wz_cmd| <= omega_max
          vx_cmd^2 + vy_cmd^2 <= max_speed^2           T*_face (max_speed = vx_max), optional
          (vx_cmd/vx_max)^2 + (vy_cmd/vy_max)^2 <= 1   velocity_limits = ellipse, optional

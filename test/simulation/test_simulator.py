@@ -1,4 +1,4 @@
-"""Simulator core: the spec §2 lag model, lidar ray casting, obstacles, collisions, odometry."""
+"""Simulator core: the lag model, lidar ray casting, obstacles, collisions, odometry."""
 
 import math
 

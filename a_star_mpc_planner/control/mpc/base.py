@@ -314,7 +314,7 @@ class TrackerBase:
         terminal.update({'goal_heading': P['w_goal'] * off_goal_yaw, 'barrier': barrier,
                          'moving_barrier': moving})
         lag_v, lag_w = lag_factor(dt, config.tau_v), lag_factor(dt, config.tau_w)
-        x_next = ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),  # spec section 2
+        x_next = ca.vertcat(*lag_step(x, u, lag_v, lag_w, dt),  # docs/MPCC.md section 1
                             *cls._extra_dynamics(x, u, dt),
                             u)                                   # previous control
         ellipse = None
@@ -375,7 +375,7 @@ class TrackerBase:
         return float(min(1.0, inputs.goal_yaw_weight / self.config.Q_goal_yaw))
 
     def _bounds(self, inputs: SolveInputs):
-        """Box constraints (spec section 5) per stage: lbx, ubx (N+1, nx), lbu, ubu (N, nu)."""
+        """Box constraints per stage (docs/MPCC.md section 1): lbx, ubx, lbu, ubu."""
         lim, n = self._limits, self.config.N
         nx_result, nu, nx = self.sizes()
         extra_x_lo, extra_x_hi, extra_u_lo, extra_u_hi = self._extra_bounds(inputs)

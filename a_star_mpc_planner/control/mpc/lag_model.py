@@ -1,4 +1,4 @@
-"""The first-order actuator lag model of MPCC_spec section 2, symbolic or numeric."""
+"""The first-order actuator lag model of docs/MPCC.md section 1, symbolic or numeric."""
 
 import math
 
@@ -6,13 +6,13 @@ import casadi as ca
 
 
 def lag_factor(step_s: float, tau_s: float) -> float:
-    """Exact-ZOH first-order lag factor ``1 - exp(-step / tau)`` (spec section 2)."""
+    """Exact-ZOH first-order lag factor ``1 - exp(-step / tau)`` (docs/MPCC.md section 1)."""
     return 1.0 - math.exp(-step_s / tau_s)
 
 
 def lag_step(x, u, lag_v: float, lag_w: float, dt: float):
     """
-    One step of the spec's model (section 2) for x=[px,py,yaw,vx,vy,wz], u=[vx,vy,wz]_cmd.
+    One step of the model (docs/MPCC.md section 1) for x=[px,py,yaw,vx,vy,wz], u=[vx,vy,wz]_cmd.
 
     Works on casadi symbols and on plain numbers (returns a list of 6 entries).
     Positions integrate the post-lag body velocity.

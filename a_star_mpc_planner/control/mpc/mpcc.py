@@ -2,7 +2,7 @@
 MPCC: model predictive contouring control, the time-optimal tracker (docs/MPCC.md).
 
 State x = [px, py, yaw, vx, vy, wz, theta] (7), control u = [vx_cmd, vy_cmd, wz_cmd,
-v_theta] (4); see MPCC_spec sections 2-7. The shared parts (lag model, bounds, yaw,
+v_theta] (4); see docs/MPCC.md section 1. The shared parts (lag model, bounds, yaw,
 effort, jerk, barrier, goal heading) are in :mod:`.base`; here are theta, the path
 polynomial's parameters and the contouring, lag and progress terms.
 """

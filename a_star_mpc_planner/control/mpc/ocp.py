@@ -4,7 +4,7 @@ A tracker's optimal control problem, described independently of the solver that 
 :class:`OcpDefinition` is the structure (sizes and casadi Functions, built once per
 structural config); :class:`OcpInstance` is one solve's numbers (initial state, per-stage
 parameters, bounds, initial guess). A backend takes the definition once and then solves
-instances; :mod:`.stagewise_nlp` is the casadi one (Fatrop or IPOPT)::
+instances; :mod:`.backends.casadi_nlp` is the casadi one (Fatrop or IPOPT)::
 
     min   sum_{k<N} stage_cost(x_k, u_k, p_k) + terminal_cost(x_N, p_N)
     s.t.  x_0 = x0,  x_{k+1} = dynamics(x_k, u_k),

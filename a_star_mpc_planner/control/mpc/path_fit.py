@@ -1,4 +1,4 @@
-"""The local path fit p(theta) of MPCC_spec section 3, and the errors from it (section 4)."""
+"""The local path fit p(theta) and the errors from it (docs/MPCC.md section 1)."""
 
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -194,7 +194,7 @@ def poly_expr(coef, theta, length):
 
 def path_errors(px, py, ref_x, ref_y, cos_phi, sin_phi):
     """
-    Contouring and lag errors (spec section 4) of (px, py) from a reference point.
+    Contouring and lag errors (docs/MPCC.md section 1) of (px, py) from a reference point.
 
     ``(cos_phi, sin_phi)`` is the path's unit tangent there. Works on casadi symbols and
     on numpy arrays. Returns ``(e_c, e_l)``: lateral (perpendicular to the path, positive
