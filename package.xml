@@ -23,10 +23,10 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pil</exec_depend>
-  <!-- casadi and numba have no rosdep keys; they come from PyPI (see requirements.txt). -->
+  <!-- casadi, numba and acados_template (comma-deps-acados) have no rosdep keys; they come from PyPI (see requirements.txt). -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
-  <!-- optional, opt-in (use_tf2): imported guarded by mpc_node; not on PyPI, so untested here -->
+  <!-- optional, opt-in (use_tf2): imported guarded by mpc_node (ros/transforms.py); not on PyPI, so untested here -->
   <exec_depend>tf2_ros_py</exec_depend>
   <!-- started by the launch files (rviz:=true), never imported -->
   <exec_depend>rviz2</exec_depend>

@@ -22,7 +22,7 @@ def _setup_py():
 # Python modules the package imports that come from a rosdep key, not a ROS package.
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
                'matplotlib': 'python3-matplotlib', 'PIL': 'python3-pil'}
-PIP_ONLY = ('casadi', 'numba')          # no rosdep key: named in a package.xml comment
+PIP_ONLY = ('casadi', 'numba', 'acados_template')   # no rosdep key: in a package.xml comment
 ROS_NOT_INSTALLED_HERE = ('launch', 'launch_ros')   # not on PyPI, imported by launch/
 # Optional ROS modules, not on PyPI: imported inside try/except ImportError only, and
 # listed as an exec_depend on the ROS package that provides them.
@@ -30,10 +30,13 @@ GUARDED_OPTIONAL = {'tf2_ros': 'tf2_ros_py'}
 
 
 def _python_files(*subdirs):
+    """Yield the Python files under each of ``subdirs``, subpackages included."""
     for subdir in subdirs:
-        for name in sorted(os.listdir(os.path.join(PACKAGE_DIR, subdir))):
-            if name.endswith('.py'):
-                yield os.path.join(PACKAGE_DIR, subdir, name)
+        for folder, dirs, files in os.walk(os.path.join(PACKAGE_DIR, subdir)):
+            dirs[:] = sorted(d for d in dirs if d != '__pycache__')
+            for name in sorted(files):
+                if name.endswith('.py'):
+                    yield os.path.join(folder, name)
 
 
 def _imported_top_level_modules(*subdirs):
@@ -121,7 +124,7 @@ def test_only_the_known_optional_modules_are_imported_guarded():
 
 
 def test_console_scripts_resolve_to_a_main_function():
-    scripts = re.findall(r"'(\w+) = (a_star_mpc_planner\.\w+):(\w+)'", _setup_py())
+    scripts = re.findall(r"'(\w+) = (a_star_mpc_planner[\w.]+):(\w+)'", _setup_py())
     assert {name for name, _, _ in scripts} >= {'mpc_node'}
     for name, module, func in scripts:
         if not os.path.exists(os.path.join(PACKAGE_DIR, *module.split('.')) + '.py'):

@@ -192,7 +192,7 @@ class Navigator:
     def set_moving_obstacle_config(self, config) -> None:
         """Take a new :class:`~.moving_obstacles.MovingObstacleConfig` for the people tracks."""
         with self._lock:
-            self._people.set_tracking_config(config)
+            self._people.set_track_config(config)
 
     def on_estop(self, active: bool) -> bool:
         """

@@ -1,7 +1,7 @@
 """
 Motion among people for mpc_node, in plain Python (no rclpy): prediction feed and YIELD.
 
-:class:`PeopleMonitor` sits between the obstacle inputs and the tracker solve:
+:class:`PeopleMonitor` sits between the obstacle inputs and the MPC solve:
 
 * every obstacle scan goes through a :class:`~.moving_obstacles.MovingObstacleTracker`
   (one per source); the points on moving tracks leave the static point barrier, and
@@ -78,9 +78,9 @@ class PeopleMonitor:
     """Feed the moving-obstacle trackers, predict for the solve, and decide YIELD."""
 
     def __init__(self, config: Optional[PeopleConfig] = None,
-                 tracking: Optional[MovingObstacleConfig] = None):
+                 track_config: Optional[MovingObstacleConfig] = None):
         self.config = config or PeopleConfig()
-        self._tracking = tracking or MovingObstacleConfig()
+        self._track_config = track_config or MovingObstacleConfig()
         self._trackers: Dict[str, MovingObstacleTracker] = {}
         self._mask: Optional[StaticMapMask] = None
         self._static_map = None                 # (occupied, origin_xy, resolution)
@@ -97,14 +97,14 @@ class PeopleMonitor:
         """Use a bool (H, W) occupancy grid (row 0 at the bottom) as the static structure."""
         self._static_map = (occupied, origin_xy, resolution)
         self._mask = StaticMapMask(occupied, origin_xy, resolution,
-                                   self._tracking.static_margin_m)
+                                   self._track_config.static_margin_m)
         for tracker in self._trackers.values():
             tracker.static_mask = self._mask
 
-    def set_tracking_config(self, config: MovingObstacleConfig) -> None:
+    def set_track_config(self, config: MovingObstacleConfig) -> None:
         """Give every moving-obstacle tracker ``config`` (their tracks are kept)."""
-        margin_changed = config.static_margin_m != self._tracking.static_margin_m
-        self._tracking = config
+        margin_changed = config.static_margin_m != self._track_config.static_margin_m
+        self._track_config = config
         for tracker in self._trackers.values():
             tracker.config = config
         if margin_changed and self._static_map is not None:
@@ -117,7 +117,7 @@ class PeopleMonitor:
             return points
         tracker = self._trackers.get(source)
         if tracker is None:
-            tracker = self._trackers[source] = MovingObstacleTracker(self._tracking,
+            tracker = self._trackers[source] = MovingObstacleTracker(self._track_config,
                                                                      self._mask)
         return tracker.update(points, now, sensor_xy=sensor_xy)
 

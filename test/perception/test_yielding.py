@@ -100,8 +100,8 @@ def test_live_tracker_config_reaches_the_existing_tracks():
     grid = np.zeros((40, 40), dtype=bool)
     grid[20, :] = True                                         # a wall at y = 1.0 (0.05 m)
     monitor.set_static_map(grid, (0.0, 0.0), 0.05)
-    monitor.set_tracking_config(MovingObstacleConfig(static_margin_m=0.0))
+    monitor.set_track_config(MovingObstacleConfig(static_margin_m=0.0))
     assert monitor.on_points('scan', 5.0, np.array([[1.0, 1.04]]), (0.0, 0.0)).shape == (1, 2)
     assert not monitor._mask(np.array([[1.0, 1.1]]))[0]
-    monitor.set_tracking_config(MovingObstacleConfig(static_margin_m=0.3))
+    monitor.set_track_config(MovingObstacleConfig(static_margin_m=0.3))
     assert monitor._mask(np.array([[1.0, 1.2]]))[0]
