@@ -21,7 +21,7 @@ or its Fatrop fallback; Fatrop's compiled solvers from the cache, or the non-jit
 when the cache lacks them).
 'jit' variants (mpc_jit 'on') compile C once (~30 s each at N=50) and then load from
 the cache (~/.cache/a_star_mpc_planner or $XDG_CACHE_HOME; filled by
-``python -m a_star_mpc_planner.trackers.precompile``).
+``python -m a_star_mpc_planner.control.mpc.precompile``).
 """
 
 import argparse
@@ -35,16 +35,16 @@ import casadi as ca
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path[:0] = [ROOT, os.path.join(ROOT, 'test')]     # the package, the tracker harness
+sys.path.insert(0, ROOT)     # the package, from source
 
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker  # noqa: E402
-from a_star_mpc_planner.trackers.base import cold_guess_states, SolveInputs  # noqa: E402
-from a_star_mpc_planner.trackers.lag_model import lag_factor  # noqa: E402
-from a_star_mpc_planner.trackers.obstacles import (select_obstacles,  # noqa: E402
-                                                   stop_short_distance)
-from a_star_mpc_planner.trackers.path_fit import fit_path  # noqa: E402
-from a_star_mpc_planner.trackers.stagewise_nlp import BACKENDS  # noqa: E402
-from tracker_harness import closed_loop  # noqa: E402
+from a_star_mpc_planner.control.mpc.base import cold_guess_states, SolveInputs  # noqa: E402
+from a_star_mpc_planner.control.mpc.lag_model import lag_factor  # noqa: E402
+from a_star_mpc_planner.control.mpc.obstacles import (select_obstacles,  # noqa: E402
+                                                      stop_short_distance)
+from a_star_mpc_planner.control.mpc.path_fit import fit_path  # noqa: E402
+from a_star_mpc_planner.control.mpc.backends.interface import CASADI_BACKENDS  # noqa: E402
+from a_star_mpc_planner.simulation.closed_loop import closed_loop  # noqa: E402
 
 
 @dataclass
@@ -61,7 +61,7 @@ class BaselineResult:
 
 class OptiBaseline:
     """
-    Reference MPCC kept only here: a straightforward Opti (MX) + IPOPT, spec section 7.
+    Reference MPCC kept only here: a straightforward Opti (MX) + IPOPT, docs/MPCC.md section 1.
 
     Same formulation, path fit, obstacle selection and cold guess as the product (so the
     closed loops are comparable); warm start = previous primal solution shifted.
@@ -290,7 +290,7 @@ def main():
                 ('default', lambda: MPCCTracker(cfg)),
                 ('fatrop (jit auto)', lambda: MPCCTracker(replace(cfg, backend='fatrop',
                                                                   jit='auto')))]
-    for backend in BACKENDS:
+    for backend in CASADI_BACKENDS:
         for jit in ('off', 'on'):
             if jit == 'on' and args.no_jit:
                 continue

@@ -1,0 +1,270 @@
+"""
+The acados backend: an :class:`~.ocp.OcpDefinition` solved by SQP-RTI, with a safety net.
+
+A warm solve (a previous solution given) is one real-time iteration: the preparation
+phase linearises at the shifted previous solution, the feedback phase embeds x0 and
+solves one QP (HPIPM). The step is checked (QP status, finite values, the nonlinear
+dynamics defect, the KKT residual); an unusable step falls back, in the same call, to
+SQP with a merit line search from the same guess. A cold solve (no previous solution)
+is that SQP from the given guess. A failed answer is a normal solve failure: the
+tracker then retries from its cold guess (:meth:`~.base.TrackerBase._solve`).
+
+All numbers go in and out in one C call each (``acados_shim.c``): through the stock
+Python wrapper every set/get costs 5-10 us, ~3 ms per solve at N=50.
+"""
+
+import contextlib
+import ctypes
+import io
+import math
+import os
+import time
+from typing import List, Optional
+
+import numpy as np
+
+from .acados_build import ACADOS_INF, AcadosOptions, ensure_built, model_name, SOLVER_TYPES
+from ..ocp import OcpDefinition, OcpInstance, OcpSolution
+
+
+STATUS_NAMES = {0: 'success', 1: 'nan_detected', 2: 'maxiter', 3: 'minstep',
+                4: 'qp_failure', 5: 'ready'}
+MAX_DEFECT = 5e-2             # max |x_{k+1} - f(x_k, u_k)| of an accepted answer
+MAX_RESIDUAL = 1e4            # max KKT stationarity residual (closed loop: p50 ~3, max ~100)
+# A cold start: full RTI steps from the cold guess. At N=50 on the S-curve, 5 steps put
+# u0 within 6e-3 of Fatrop's in ~3 ms; the globalised SQP needs 15 iterations (15-23 ms).
+COLD_RTI_STEPS = 5
+_INFO_SIZE = 14               # see shim_get
+_SHIM_MAX_DIM = 4096          # acados_shim.c: the largest nx the defect check takes
+_SHIM_MAX_WORK = 4096         # acados_shim.c: the casadi work the defect check provides
+_VP, _INT = ctypes.c_void_p, ctypes.c_int
+
+
+def _load_shim(path: str):
+    """Load the batch setter/getter library and declare its signatures."""
+    shim = ctypes.CDLL(path)
+    for fn, args, res in (
+            ('shim_load', [_VP] * 6 + [_INT] * 5 + [_VP] * 8 + [_INT] * 2, _INT),
+            ('shim_solve', [_VP] * 5 + [_INT, _INT], _INT),
+            ('shim_get', [_VP] * 5 + [_INT] * 3 + [_VP] * 3 + [_INT, _VP, _INT, _VP],
+             None)):
+        getattr(shim, fn).argtypes = args
+        getattr(shim, fn).restype = res
+    return shim
+
+
+class _Solver:
+    """One loaded generated solver, driven through the shim."""
+
+    def __init__(self, json_file: str, model: str, shim, rti: bool, nx: int,
+                 qp_warm_start: int = 0):
+        from acados_template import AcadosOcpSolver
+        with contextlib.redirect_stdout(io.StringIO()):      # "compiled without OpenMP"
+            self.acados = AcadosOcpSolver(None, json_file=json_file, build=False,
+                                          generate=False)
+        s = self.acados
+        self.qp_warm_start = qp_warm_start
+        if qp_warm_start:              # an RTI step's QP is its solve's first: warm it too
+            s.options_set('warm_start_first_qp', 1)
+        self.rti, self.shim = rti, shim
+        self.update_params = ctypes.cast(getattr(s.shared_lib,
+                                                 f'{model}_acados_update_params'), _VP)
+        # The template scales every stage cost k < N by its time step; the definition's
+        # stage cost is the plain term sum (as in the casadi NLP): scaling 1 on every stage.
+        one = ctypes.c_double(1.0)
+        set_cost = s.shared_lib.ocp_nlp_cost_model_set
+        set_cost.argtypes = [_VP, _VP, _VP, _INT, ctypes.c_char_p, _VP]
+        for k in range(s.N):
+            set_cost(s.nlp_config, s.nlp_dims, s.nlp_in, k, b'scaling', ctypes.byref(one))
+        # the handles of every shim call, looked up once
+        self._load_args = (s.nlp_config, s.nlp_dims, s.nlp_in, s.nlp_out, s.capsule,
+                           self.update_params)
+        self._solve_args = (s.nlp_config, s.nlp_opts, s.nlp_solver, s.nlp_in, s.nlp_out)
+        self._get_args = (s.nlp_config, s.nlp_dims, s.nlp_solver, s.nlp_in, s.nlp_out)
+        self.dynamics = self._compiled_dynamics(s.shared_lib, model, nx)
+
+    @staticmethod
+    def _compiled_dynamics(lib, model: str, nx: int) -> Optional[int]:
+        """
+        Address of the generated x_{k+1} = phi(x, u, p), for shim_get's defect check.
+
+        None (the caller then evaluates the defect with casadi) if the state or the work
+        memory it needs is larger than the shim provides.
+        """
+        if nx > _SHIM_MAX_DIM:
+            return None
+        work = getattr(lib, f'{model}_dyn_disc_phi_fun_work')
+        sizes = [ctypes.c_int(0) for _ in range(4)]
+        work(*(ctypes.byref(v) for v in sizes))
+        n_arg, n_res, n_iw, n_w = (v.value for v in sizes)
+        if n_arg != 3 or n_res != 1 or max(n_iw, n_w) > _SHIM_MAX_WORK:
+            return None
+        return ctypes.cast(getattr(lib, f'{model}_dyn_disc_phi_fun'), _VP).value
+
+    def load(self, sizes, pointers, duals: int) -> None:
+        """
+        Set x0, parameters, bounds and the guess; duals 0 keep, 1 shift, 2 zero.
+
+        ``pointers``: the addresses of the C-contiguous float64 arrays shim_load takes.
+        """
+        self.shim.shim_load(*self._load_args, *sizes, *pointers, 1, duals)
+
+    def run(self, steps: int = 1, hot_qp: bool = False) -> int:
+        """
+        Solve and return the acados status.
+
+        SQP: iterate. RTI: preparation then feedback phase, then ``steps - 1`` more full
+        RTI steps (undamped SQP iterations), stopping on an error. The first QP starts from
+        the last QP's solution only with ``hot_qp`` (the same problem a cycle on: the
+        answer must not depend on what the solver solved before a reset); later ones
+        always do (with ``qp_warm_start``).
+        """
+        args = self._solve_args
+        if not self.rti:
+            return self.shim.shim_solve(*args, -1, -1)
+        self.shim.shim_solve(*args, 1, self.qp_warm_start if hot_qp else 0)
+        status = self.shim.shim_solve(*args, 2, -1)
+        for _ in range(steps - 1):
+            if status != 0:
+                break
+            status = self.shim.shim_solve(*args, 0, self.qp_warm_start)
+        return status
+
+    def fetch(self, N: int, x: np.ndarray, u: np.ndarray, info: np.ndarray,
+              params: np.ndarray) -> None:
+        """Read the trajectory and the solve's figures (see shim_get) at ``params``."""
+        self.shim.shim_get(*self._get_args, N, x.shape[1], u.shape[1], x.ctypes.data,
+                           u.ctypes.data, info.ctypes.data, int(self.rti), self.dynamics,
+                           params.shape[1], params.ctypes.data)
+
+
+class AcadosStagewise:
+    """
+    The acados solvers of one :class:`~.ocp.OcpDefinition`: SQP-RTI and the SQP safety net.
+
+    Built from the on-disk cache (or compiled into it, ``allow_build``); raises
+    :class:`~.acados_build.AcadosUnavailable` when acados or a compiler is missing.
+    """
+
+    backend = 'acados'
+    variant = 'rti'
+    fallback_reason = ''
+
+    def __init__(self, ocp: OcpDefinition, name: str,
+                 options: AcadosOptions = AcadosOptions(), allow_build: bool = True):
+        self.ocp = ocp
+        started = time.perf_counter()
+        self.directory, origin = ensure_built(ocp, options, name, allow_build)
+        self.origin = {tag: origin for tag in SOLVER_TYPES}
+        shim = _load_shim(os.path.join(self.directory, 'libshim' + (
+            '.dylib' if os.uname().sysname == 'Darwin' else '.so')))
+        self._solvers = {tag: _Solver(os.path.join(self.directory, f'{tag}.json'),
+                                      model_name(name, self.directory, tag), shim,
+                                      tag == 'rti', ocp.nx,
+                                      options.rti_qp_warm_start if tag == 'rti' else 0)
+                         for tag in SOLVER_TYPES}
+        self.load_s = time.perf_counter() - started
+        self._idx = np.array(ocp.bounded_states, dtype=int)
+        free = np.ones(ocp.nx, dtype=bool)
+        free[self._idx] = False
+        self._free = np.flatnonzero(free)
+        self._info = np.zeros(_INFO_SIZE)
+        # shim_load's inputs, filled in place every solve (their addresses never change)
+        N, nx, nu = ocp.N, ocp.nx, ocp.nu
+        self._inputs = (np.empty(nx), np.empty((N + 1, ocp.n_p)), np.empty((N, nu)),
+                        np.empty((N, nu)), np.zeros((N, max(len(self._idx), 1))),
+                        np.zeros((N, max(len(self._idx), 1))), np.empty((N + 1, nx)),
+                        np.empty((N, nu)))
+        self._pointers = tuple(a.ctypes.data for a in self._inputs)
+
+    def solve(self, problem: OcpInstance, warm: Optional[OcpSolution] = None,
+              deadline: Optional[float] = None) -> OcpSolution:
+        """
+        Solve ``problem`` from its guess (clipped to the bounds); never raises on bad numbers.
+
+        ``warm`` (the previous solution): one SQP-RTI step, then SQP if the step is
+        unusable; without it: :data:`COLD_RTI_STEPS` RTI steps, then SQP. ``deadline`` (a
+        ``time.perf_counter()`` value): no further stage starts after it (the answer is
+        then a failure, its attempts ending in ':deadline').
+        """
+        ocp = self.ocp
+        x0 = self._numbers(problem)
+        if warm is not None:
+            shift = 1 if warm.info.get('stage', '').startswith('rti') else 2  # RTI's duals
+            plan = [('rti', 1, shift), ('sqp_warm', 1, 2)]
+        else:
+            plan = [('rti_cold', COLD_RTI_STEPS, 2), ('sqp_cold', 1, 2)]
+        attempts: List[str] = []
+        answer, iterations = None, 0
+        for stage, steps, duals in plan:
+            if deadline is not None and attempts and time.perf_counter() >= deadline:
+                attempts.append(f'{stage}:deadline')
+                break
+            solver = self._solvers['rti' if stage.startswith('rti') else 'sqp']
+            solver.load((ocp.N, ocp.nx, ocp.nu, ocp.n_p, len(self._idx)), self._pointers,
+                        duals)
+            # duals shifted: the last answer is this RTI solver's own, so is its QP memory
+            status = solver.run(steps, hot_qp=duals == 1)
+            answer = self._check(solver, status, x0, steps)
+            iterations += answer[4]
+            attempts.append(f'{stage}:{answer[3] or "ok"}')
+            if not answer[3]:
+                break
+        x, u, info, reason, _, defect = answer if answer is not None else (
+            self._inputs[6].copy(), self._inputs[7].copy(), np.full(_INFO_SIZE, math.nan),
+            'deadline', 0, math.inf)
+        ok = not reason and not attempts[-1].endswith(':deadline')
+        stage = attempts[-1].split(':')[0] if ok else 'failed'
+        qp_status = int(info[1]) if math.isfinite(info[1]) else -1
+        detail = {'stage': stage, 'qp_status': qp_status,
+                  'residual': float(info[3]), 'defect': float(defect),
+                  'attempts': ' '.join(attempts)}
+        status = (f'acados {stage}' if ok else f'acados failed ({" ".join(attempts)})')
+        return OcpSolution(x, u, float(info[12]) if ok else math.inf, ok, status, iterations,
+                           (), detail)
+
+    def _numbers(self, problem: OcpInstance) -> np.ndarray:
+        """Write ``problem`` into shim_load's inputs (guess clipped to the bounds); return x0."""
+        x0, params, lbu, ubu, blx, bux, x, u = self._inputs
+        lbx, ubx = (np.asarray(b, dtype=float) for b in (problem.lbx, problem.ubx))
+        if (np.abs(lbx[1:, self._free]) < ACADOS_INF).any() or (
+                np.abs(ubx[1:, self._free]) < ACADOS_INF).any():
+            raise ValueError('finite state bounds outside OcpDefinition.bounded_states '
+                             f'{self.ocp.bounded_states}')
+        x0[:] = problem.x0
+        params[:] = problem.params
+        lbu[:], ubu[:] = problem.lbu, problem.ubu
+        np.minimum(np.maximum(problem.x_guess, lbx), ubx, out=x)    # np.clip, cheaper
+        x[0] = x0
+        np.minimum(np.maximum(problem.u_guess, lbu), ubu, out=u)
+        if len(self._idx):
+            np.minimum(np.maximum(lbx[1:, self._idx], -ACADOS_INF), ACADOS_INF, out=blx)
+            np.minimum(np.maximum(ubx[1:, self._idx], -ACADOS_INF), ACADOS_INF, out=bux)
+        return x0
+
+    def _check(self, solver: _Solver, status: int, x0: np.ndarray, steps: int):
+        """Read an attempt: (x, u, info, why it is unusable or '', iterations, defect)."""
+        ocp = self.ocp
+        x, u = np.empty((ocp.N + 1, ocp.nx)), np.empty((ocp.N, ocp.nu))
+        info = self._info
+        solver.fetch(ocp.N, x, u, info, self._inputs[1])
+        info = info.copy()
+        iterations = steps if solver.rti else int(info[0])
+        defect = math.inf
+        if info[11] == 0:
+            defect = (float(info[13]) if solver.dynamics is not None
+                      else ocp.dynamics_defect(x, u))
+        reason = ''
+        if info[11]:
+            reason = 'non_finite'
+        elif status != 0 and not (status == 2 and not solver.rti):   # SQP: maxiter usable
+            reason = STATUS_NAMES.get(status, f'status_{status}')
+        elif not (np.isfinite(info[3:7]).all() and math.isfinite(info[12])):
+            reason = 'non_finite_residual'
+        elif not defect <= MAX_DEFECT:
+            reason = f'defect_{defect:.2g}'
+        elif not info[3] <= MAX_RESIDUAL:
+            reason = f'residual_{info[3]:.2g}'
+        elif np.abs(x[0] - x0).max() > 1e-6:
+            reason = 'x0_not_embedded'
+        return x, u, info, reason, iterations, defect

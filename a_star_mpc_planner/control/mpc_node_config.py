@@ -1,0 +1,161 @@
+"""
+The parameters of mpc_node: its own :class:`MPCNodeConfig` and the parameter groups.
+
+:func:`mpc_node_parameter_groups` is what the node hands to
+:class:`~a_star_mpc_planner.ros.parameter_registry.ParameterRegistry`.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Dict, List
+
+from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
+from .mpc import registry
+from .mpc.registry import MODES
+from .odom_delay import DelayConfig
+from ..perception.moving_obstacles import MovingObstacleConfig
+from ..perception.yielding import PeopleConfig
+
+MOVING_OBSTACLE_PREFIX = 'moving_'   # ROS names of the MovingObstacleConfig fields
+
+
+@dataclass
+class MPCNodeConfig(DelayConfig, PeopleConfig):
+    """Parameters of mpc_node itself (the field name is the ROS name; the bases' first)."""
+
+    mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '
+                          'tracking = reference-tracking MPC (fall-back)', choices=MODES)
+    mpc_rate_hz: float = param(10.0, 'control loop rate [Hz]', min=1.0, max=100.0,
+                               read_only=True)
+    # goal
+    require_goal_heading: bool = param(False, 'arrive with the goal pose yaw (ramps in the '
+                                       'terminal goal-heading weight, then ALIGNING)')
+    goal_align_start_dist: float = param(1.0, 'distance to the goal over which the goal-heading '
+                                         'weight ramps from 0 to mpcc_Q_goal_yaw [m]',
+                                         min=0.01, max=50.0)
+    goal_xy_tolerance: float = param(0.10, 'goal reached within this distance [m]',
+                                     min=0.005, max=5.0)
+    goal_yaw_tolerance: float = param(0.15, 'goal heading reached within this yaw error [rad] '
+                                      '(with require_goal_heading)', min=0.005, max=math.pi)
+    path_end_goal_max_shift: float = param(0.5, 'a path that ends beyond goal_xy_tolerance but '
+                                           'within this distance of the goal ends the run: '
+                                           'its last pose is the goal reached [m]',
+                                           min=0.0, max=50.0)
+    # progress checker (Nav2's SimpleProgressChecker; only time NAVIGATING counts)
+    required_movement_radius: float = param(0.5, 'NO_PROGRESS unless the robot moves this far '
+                                            'within movement_time_allowance [m]',
+                                            min=0.01, max=50.0)
+    movement_time_allowance: float = param(10.0, 'seconds of NAVIGATING allowed to move '
+                                           'required_movement_radius [s]', min=0.5, max=3600.0)
+    progress_path_change: float = param(0.25, 'NO_PROGRESS ends when the path moves this far '
+                                        '(Hausdorff) from the one the robot stalled on [m]',
+                                        min=0.01, max=50.0)
+    align_yaw_gain: float = param(1.5, 'ALIGNING: in-place turn rate per radian of heading '
+                                  'error [1/s], capped at mpc_omega_max', min=0.05, max=20.0)
+    # input timeouts (STOPPED when exceeded)
+    odom_timeout: float = param(0.5, 'odometry older than this stops the robot [s]',
+                                min=0.01, max=60.0)
+    path_timeout: float = param(2.0, 'a path older than this stops the robot [s]',
+                                min=0.05, max=600.0)
+    obstacle_timeout: float = param(1.0, 'obstacle points older than this are dropped (a WARN '
+                                    'diagnostic while navigating) [s]', min=0.01, max=600.0)
+    require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
+                                        'obstacle_timeout')
+    use_tf2: bool = param(False, 'transform path, goal and obstacles in another frame into the '
+                          'odometry frame with tf2_ros (ROS from apt; not on PyPI)',
+                          read_only=True)
+    # obstacle sensor: a fixed mounting (no tf2), and the z band of 3-D clouds
+    sensor_frame: str = param('', 'frame of an obstacle sensor mounted on the robot at '
+                              'sensor_x/y/yaw (e.g. base_scan; empty = none)')
+    sensor_x: float = param(0.0, 'sensor_frame origin, x in the robot frame [m]',
+                            min=-10.0, max=10.0)
+    sensor_y: float = param(0.0, 'sensor_frame origin, y in the robot frame [m]',
+                            min=-10.0, max=10.0)
+    sensor_yaw: float = param(0.0, 'sensor_frame heading in the robot frame [rad]',
+                              min=-math.pi, max=math.pi)
+    obstacle_z_min: float = param(-10.0, 'cloud points below this z (in the cloud\'s frame) '
+                                  'are ignored, e.g. floor returns [m]', min=-100.0, max=100.0)
+    obstacle_z_max: float = param(10.0, 'cloud points above this z (in the cloud\'s frame) '
+                                  'are ignored [m]', min=-100.0, max=100.0)
+    # safety
+    robot_radius: float = param(0.20, 'an obstacle point closer than this to the robot centre '
+                                'stops it with diagnostics ERROR [m]', min=0.0, max=5.0)
+    soft_hold_decay: float = param(0.6, 'failed solve: last good command times this per cycle',
+                                   min=0.0, max=1.0)
+    soft_hold_cycles: int = param(3, 'failed solves bridged by the decayed command before zero',
+                                  min=0, max=100)
+    adaptive_window: int = param(20, 'solves in the failure-rate window for adaptive vx_max',
+                                 min=1, max=1000)
+    adaptive_fail_rate_high: float = param(0.30, 'failure rate above which vx_max shrinks',
+                                           min=0.0, max=1.0)
+    adaptive_fail_rate_low: float = param(0.05, 'failure rate below which vx_max recovers',
+                                          min=0.0, max=1.0)
+    adaptive_vx_shrink: float = param(0.9, 'vx_max factor per cycle at a high failure rate',
+                                      min=0.1, max=1.0)
+    adaptive_vx_grow: float = param(1.05, 'vx_max factor per cycle at a low failure rate, up '
+                                    'to the configured mpc_vx_max', min=1.0, max=2.0)
+    adaptive_vx_floor_ratio: float = param(0.3, 'adaptive vx_max never drops below this fraction '
+                                           'of the configured mpc_vx_max', min=0.01, max=1.0)
+    # watchdog and solve budget
+    watchdog_periods: int = param(3, 'a control cycle unfinished after this many periods: zero '
+                                  'command and ERROR, published from the executor thread',
+                                  min=2, max=1000)
+    solve_budget_fraction: float = param(0.8, 'wall time a solve may take, as a fraction of the '
+                                         'period: a failed warm solve is retried cold only '
+                                         'within it', min=0.05, max=10.0)
+    diagnostics_window: int = param(100, 'solves in the sliding window of solve_ms_p50/p95',
+                                    min=1, max=100000)
+    # interface
+    use_twist_stamped: bool = param(False, 'publish cmd_vel as TwistStamped instead of Twist',
+                                    read_only=True)
+    odom_topic: str = param('odom', 'nav_msgs/Odometry input', read_only=True)
+    path_topic: str = param('a_star/path', 'nav_msgs/Path input (the A* path)', read_only=True)
+    obstacles_topic: str = param('obstacles', 'sensor_msgs/PointCloud2 obstacle points input',
+                                 read_only=True)
+    scan_topic: str = param('', 'optional sensor_msgs/LaserScan input in the fixed, robot or '
+                            'sensor_frame (empty = off)', read_only=True)
+    goal_topic: str = param('goal_pose', 'geometry_msgs/PoseStamped goal input', read_only=True)
+    estop_topic: str = param('mpc/estop', 'std_msgs/Bool e-stop input (true stops)',
+                             read_only=True)
+    cancel_topic: str = param('mpc/cancel', 'std_msgs/Empty input and std_srvs/Trigger service: '
+                              'forget the goal, back to IDLE', read_only=True)
+    cmd_vel_topic: str = param('mpc/cmd_vel', 'velocity command output', read_only=True)
+    predicted_path_topic: str = param('mpc/predicted_path', 'nav_msgs/Path prediction output',
+                                      read_only=True)
+    markers_topic: str = param('mpc/markers', 'visualization_msgs/MarkerArray output',
+                               read_only=True)
+    diagnostics_topic: str = param('mpc/diagnostics', 'diagnostic_msgs/DiagnosticArray output',
+                                   read_only=True)
+    state_topic: str = param('navigation/state', 'std_msgs/String state output', read_only=True)
+    map_topic: str = param('map', 'nav_msgs/OccupancyGrid input (transient-local): its '
+                           'occupied cells are static structure, never moving obstacles '
+                           '(empty = off)', read_only=True)
+    diagnostics_aggregator_period_s: float = diagnostics_aggregator_period_param()
+
+    def validate(self) -> List[str]:
+        """Cross-field problems (empty list when consistent)."""
+        problems = []
+        if self.obstacle_z_min >= self.obstacle_z_max:
+            problems.append('obstacle_z_min must be < obstacle_z_max')
+        if self.adaptive_fail_rate_low >= self.adaptive_fail_rate_high:
+            problems.append('adaptive_fail_rate_low must be < adaptive_fail_rate_high')
+        for f in ('odom_topic', 'path_topic', 'obstacles_topic', 'goal_topic', 'estop_topic',
+                  'cancel_topic', 'cmd_vel_topic', 'predicted_path_topic', 'markers_topic',
+                  'diagnostics_topic', 'state_topic'):
+            if not getattr(self, f):
+                problems.append(f'{f} must not be empty')
+        return problems
+
+
+def mpc_node_parameter_groups() -> Dict[str, tuple]:
+    """
+    Return the mpc_node parameter groups ``{key: (config, specs)}``.
+
+    ``'node'`` is :class:`MPCNodeConfig`; ``'moving'`` the moving-obstacle tracker's
+    :class:`~.moving_obstacles.MovingObstacleConfig` (``moving_*``); ``'contouring'`` and
+    ``'tracking'`` are the two trackers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
+    """
+    return {'node': (MPCNodeConfig(), param_specs(MPCNodeConfig)),
+            'moving': (MovingObstacleConfig(),
+                       param_specs(MovingObstacleConfig, MOVING_OBSTACLE_PREFIX)),
+            **registry.parameter_groups()}

@@ -1,0 +1,145 @@
+"""
+The inputs of mpc_node's :class:`~.navigator.Navigator`, and their own state.
+
+The node's callbacks hand odometry, path, goal, obstacles and the e-stop to the
+navigator, from any thread; it takes its lock and passes them to :class:`NavigatorInputs`,
+which validates each one and keeps it for the next control cycle (:mod:`.navigator`) to
+read. The e-stop's stop generation, the goal reached and the progress checker are the
+navigator's: the methods here report what changed, and the navigator acts on it.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Dict, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ..common.geometry import wrap_angle
+from . import diagnostic_values
+from .obstacle_sources import ObstacleInputs
+
+# A goal closer than this (position [m] and yaw [rad]) to the current one is "the same goal".
+SAME_GOAL_EPS = 1e-3
+
+
+@dataclass
+class Odom:
+    """One odometry message, as the cycle reads it."""
+
+    time: float
+    state: np.ndarray                         # [px, py, yaw, vx, vy, wz]
+    frame_id: str
+    child_frame_id: str
+    stamp_s: Optional[float] = None           # header stamp on the ROS clock
+    measured_at: float = math.nan             # when it was measured, on the cycle's clock
+
+
+class NavigatorInputs:
+    """
+    The latest odometry, path, goal, obstacle points and e-stop, validated.
+
+    Not thread-safe by itself: its owner calls every method under one lock (the
+    navigator's). ``counters`` is the owner's counter dict: a dropped input counts in
+    its ``'dropped_inputs'``.
+    """
+
+    def __init__(self, counters: Dict[str, int]):
+        self._counters = counters
+        self.odom: Optional[Odom] = None
+        self.odom_invalid = False
+        self.path: Optional[np.ndarray] = None
+        self.path_time = -math.inf
+        self.path_frame = ''
+        self.goal: Optional[np.ndarray] = None
+        self.goal_frame = ''
+        self.goal_time = -math.inf
+        self.obstacles = ObstacleInputs()
+        self.estop = False
+
+    def _dropped(self) -> None:
+        self._counters['dropped_inputs'] += 1
+
+    def on_odom(self, now: float, state6: Sequence[float], frame_id: str,
+                child_frame_id: str, stamp_s: Optional[float],
+                measured_at: Optional[float]) -> Optional[str]:
+        """Take odometry (see :meth:`.navigator.Navigator.on_odom`); a warning if dropped."""
+        state = np.asarray(state6, dtype=float).reshape(6)
+        if not np.isfinite(state).all():
+            self.odom_invalid = True
+            self._dropped()
+            return 'odometry contains NaN/inf: dropped, holding zero'
+        self.odom_invalid = False
+        self.odom = Odom(now, state, frame_id, child_frame_id, stamp_s,
+                         now if measured_at is None else float(measured_at))
+        return None
+
+    def on_path(self, now: float, path: np.ndarray, frame_id: str,
+                dropped: int) -> Optional[str]:
+        """Take the planner's path, (K, 2|3) rows in ``frame_id`` (``dropped`` non-finite)."""
+        path = np.asarray(path, dtype=float)
+        path = path.reshape(-1, path.shape[-1]) if path.size else np.zeros((0, 3))
+        path = path[np.isfinite(path).all(axis=1)] if path.size else path
+        self.path, self.path_time, self.path_frame = path, now, frame_id
+        if dropped:
+            self._dropped()
+            return f'path: dropped {dropped} pose(s) with NaN/inf'
+        return None
+
+    def on_goal(self, now: float, goal: Sequence[float], frame_id: str,
+                driving_to_it: bool) -> Tuple[Optional[str], bool]:
+        """
+        Take a goal; return (a warning if dropped, whether it is a new goal).
+
+        While ``driving_to_it`` (the owner's state), a goal equal to the current one is
+        ignored: no warning, not new.
+        """
+        goal = np.asarray(goal, dtype=float)
+        if not np.isfinite(goal).all():
+            self._dropped()
+            return 'goal contains NaN/inf: dropped', False
+        if (self.goal is not None and frame_id == self.goal_frame and driving_to_it
+                and math.hypot(*(goal[:2] - self.goal[:2])) < SAME_GOAL_EPS
+                and abs(wrap_angle(goal[2] - self.goal[2])) < SAME_GOAL_EPS):
+            return None, False
+        self.goal, self.goal_frame, self.goal_time = goal, frame_id, now
+        return None, True
+
+    def clear_goal(self) -> bool:
+        """Forget the goal; return whether one was set."""
+        had_goal, self.goal = self.goal is not None, None
+        return had_goal
+
+    def on_obstacles(self, now: float, points: np.ndarray, frame_id: str, source: str,
+                     dropped: int, stamp_s: Optional[float], config,
+                     keep) -> Optional[str]:
+        """
+        Take obstacle points from ``source`` (see :meth:`.navigator.Navigator.on_obstacles`).
+
+        ``config``: the node config (frames, z band); ``keep(points, odom)`` returns the
+        points that stay static obstacles (the moving ones leave for the people tracks).
+        """
+        odom = self.odom
+        if dropped:
+            self._dropped()
+        if odom is None:
+            return f'{source}: no odometry yet, cannot place obstacle points'
+        refused = self.obstacles.add(
+            now, source, points, frame_id, odom.frame_id, odom.child_frame_id,
+            odom.state[:3], config, stamp_s, keep=lambda pts: keep(pts, odom))
+        if refused is not None:
+            return refused
+        if dropped:
+            return f'{source}: dropped {dropped} point(s) with NaN/inf'
+        return None
+
+    def on_estop(self, active: bool) -> bool:
+        """E-stop: True stops the robot, False releases. Return whether it changed."""
+        changed, self.estop = self.estop != bool(active), bool(active)
+        return changed
+
+    def ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
+        """Return the inputs' ages as diagnostics (:func:`.diagnostic_values.input_ages`)."""
+        odom, obstacles = self.odom, self.obstacles.newest()
+        return diagnostic_values.input_ages(
+            now, wall_s, ros_s, (None, None) if odom is None else (odom.time, odom.stamp_s),
+            obstacles or (None, None))

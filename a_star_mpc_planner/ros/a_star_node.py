@@ -1,0 +1,248 @@
+"""
+a_star_node: plans the A* path that mpc_node follows.
+
+A thin rclpy shell around :class:`a_star_mpc_planner.planning.replanner.Replanner`, which owns the
+policy: the map becomes a :class:`Costmap`, odometry the start, ``goal_pose`` the goal and
+live obstacle points are handed over in the map frame. It replans at ``replan_rate_hz`` and at
+once on a new goal, a new map, or live obstacles that block the current path; a failed plan
+publishes an empty path (mpc_node stops on it). A goal moved out of the lethal zone is
+logged once and reported in the diagnostics (WARN, with the goal requested and used).
+"""
+
+import math
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header, String
+
+from ..common.frames import points_to_fixed_frame
+from ..common.log_throttle import KeyedThrottle
+from ..planning.a_star import plan_path
+from ..planning.costmap import Costmap
+from ..planning.replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
+from .diagnostics_publisher import NodeDiagnostics
+from .messages import (array_to_path, occupancy_grid, occupancy_grid_cells, pointcloud2_to_xy,
+                       yaw_from_quaternion)
+from .parameter_registry import ParameterError, ParameterRegistry
+from .qos import LATCHED_QOS
+
+THROTTLE_S = 5.0
+_LEVEL = {'PLANNED': DiagnosticStatus.OK, 'IDLE': DiagnosticStatus.OK,
+          'WAITING': DiagnosticStatus.WARN, 'FAILED': DiagnosticStatus.ERROR}
+
+
+class AStarNode(Node):
+    """Subscribes map/odom/goal_pose/obstacles; publishes path, costmap, state, diagnostics."""
+
+    def __init__(self, **kwargs):
+        super().__init__('a_star_node', **kwargs)
+        self._params = ParameterRegistry(self, a_star_node_parameter_groups())
+        self._params.on_change(self._on_params)
+        cfg = self._params.config('node')
+        self._replanner = Replanner(cfg, self._params.config('planner'))
+        self._map_msg = None          # last valid OccupancyGrid
+        self._odom = None             # (x, y, yaw), frame_id, child_frame_id
+        self._warn = KeyedThrottle(self.get_logger(), THROTTLE_S)
+        self._goal_move_text = ''     # the diagnostics' message while the goal is moved
+        self._frame_errors = {}       # input -> its frame mismatch (diagnostics ERROR)
+
+        self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
+        self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, LATCHED_QOS)
+        self._state_pub = self.create_publisher(String, cfg.state_topic, 10)
+        self._diagnostics = NodeDiagnostics(self, cfg.diagnostics_topic, 'planner',
+                                            cfg.diagnostics_aggregator_period_s)
+        self._inputs = [
+            self.create_subscription(OccupancyGrid, cfg.map_topic, self._on_map, LATCHED_QOS),
+            self.create_subscription(Odometry, cfg.odom_topic, self._on_odom,
+                                     qos_profile_sensor_data),
+            self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, 10),
+            self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
+                                     qos_profile_sensor_data),
+        ]
+        self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
+        started = time.perf_counter()
+        plan_path(Costmap.from_occupancy(np.zeros((4, 4), np.int8), 1.0, (0.0, 0.0)),
+                  (0.5, 0.5), (3.5, 2.5))        # compiles or loads the numba kernels
+        self.get_logger().info(
+            f'a_star_node ready in {time.perf_counter() - started:.1f} s, replanning at '
+            f'{cfg.replan_rate_hz:g} Hz; inputs: ' + ', '.join(s.topic_name for s in self._inputs)
+            + f'; path on {self._path_pub.topic_name}')
+
+    # ------------------------------------------------------------------ inputs
+    def _on_map(self, msg: OccupancyGrid):
+        try:
+            cells, origin_xy, resolution = occupancy_grid_cells(msg)
+            costmap = Costmap.from_occupancy(cells, resolution, origin_xy,
+                                             self._params.config('costmap'))
+        except ValueError as exc:
+            self._warn('map', f'map ignored: {exc}')
+            return
+        if abs(yaw_from_quaternion(msg.info.origin.orientation)) > 1e-6:
+            self.get_logger().warning('map origin is rotated: rotation ignored', once=True)
+        self._map_msg = msg
+        self._publish_costmap(costmap)
+        self._replanner.on_map(costmap)
+        self._update()
+
+    def _on_odom(self, msg: Odometry):
+        p = msg.pose.pose
+        pose = (p.position.x, p.position.y, yaw_from_quaternion(p.orientation))
+        if not all(math.isfinite(v) for v in pose):
+            self._warn('odom', 'odom with NaN/inf pose: ignored')
+            return
+        self._frame_error('odom', self._other_frame(msg.header.frame_id) and (
+            f'odometry in frame "{msg.header.frame_id}", the map is in "{self._map_frame()}": '
+            'used as if they were the same (no tf here)'))
+        self._odom = (pose, msg.header.frame_id, msg.child_frame_id)
+        self._replanner.on_pose(pose[:2])
+        self._update()
+
+    def _on_goal(self, msg: PoseStamped):
+        goal = np.array([msg.pose.position.x, msg.pose.position.y])
+        if not np.isfinite(goal).all():
+            self._warn('goal_nan', 'goal with NaN/inf position: ignored')
+            return
+        if self._frame_error('goal', self._other_frame(msg.header.frame_id) and (
+                f'goal in frame "{msg.header.frame_id}", not the map frame '
+                f'"{self._map_frame()}": ignored')):
+            return
+        self._replanner.on_goal(goal)
+        self._update()
+
+    def _on_obstacles(self, msg: PointCloud2):
+        try:
+            points, dropped = pointcloud2_to_xy(msg)
+        except (KeyError, TypeError, ValueError) as exc:     # malformed cloud
+            self._warn('obstacles_bad', f'obstacles: unreadable PointCloud2 ignored ({exc})')
+            return
+        if dropped:
+            self._warn('obstacles_nan', f'obstacles: dropped {dropped} point(s) with NaN/inf')
+        if self._odom is None:
+            self._warn('obstacles', 'obstacles: no odometry yet, cannot place obstacle points')
+            return
+        pose, odom_frame, robot_frame = self._odom
+        points, refused = points_to_fixed_frame(points, msg.header.frame_id, odom_frame,
+                                                robot_frame, pose)
+        if self._frame_error('obstacles', points is None and f'obstacles: {refused}: ignored'):
+            return
+        self._replanner.on_obstacles(time.monotonic(), points)
+        self._update()
+
+    def _other_frame(self, frame_id: str) -> bool:
+        return bool(frame_id) and frame_id != self._map_frame()
+
+    def _frame_error(self, name: str, text) -> bool:
+        """Record ``name``'s frame mismatch ``text`` (log, diagnostics ERROR), or clear it."""
+        if not text:
+            self._frame_errors.pop(name, None)
+        elif self._frame_errors.get(name) != text:
+            self._frame_errors[name] = text
+            self._warn(name + '_frame', text)
+            self._publish_diagnostics()
+        return bool(text)
+
+    def _on_params(self, changed: set):
+        self._replanner.config = self._params.config('node')
+        self._replanner.planner_config = self._params.config('planner')
+        if 'node' in changed:
+            self._timer.cancel()
+            self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
+        if 'costmap' in changed and self._map_msg is not None:
+            self._on_map(self._map_msg)          # re-inflate, then replan
+        else:
+            self._replanner.request('parameters changed')
+            self._update()
+
+    def _on_timer(self):
+        self._update()
+
+    # ------------------------------------------------------------------ outputs
+    def _update(self):
+        """Let the replanner replan if one is due, and publish what it gave."""
+        outcome = self._replanner.update(time.monotonic())
+        if outcome is None:
+            return
+        if outcome.planned:
+            self._publish_plan(outcome)
+        self._state_pub.publish(String(data=outcome.state))
+        self._publish_diagnostics()
+
+    def _publish_plan(self, outcome: PlanOutcome):
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
+        if outcome.state == 'FAILED':
+            self._path_pub.publish(Path(header=header))
+            self._warn('plan', f'planning failed ({outcome.trigger}): {outcome.reason}')
+        else:
+            self._path_pub.publish(array_to_path(_with_headings(outcome.path), header))
+        move = outcome.goal_move
+        self._goal_move_text = '' if move is None else (
+            f'goal ({move.requested[0]:.2f}, {move.requested[1]:.2f}) is in the lethal zone: '
+            f'moved {move.shift_m:.2f} m to ({move.used[0]:.2f}, {move.used[1]:.2f})')
+        if outcome.goal_move_is_new:
+            self.get_logger().warning(self._goal_move_text + '; the path ends there')
+        if outcome.costmap_changed:
+            self._publish_costmap(outcome.costmap)   # with live points, or back without them
+
+    def _publish_costmap(self, costmap: Costmap):
+        origin = self._map_msg.info.origin
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
+        self._costmap_pub.publish(occupancy_grid(
+            costmap.to_occupancy(), costmap.resolution,
+            (origin.position.x, origin.position.y, yaw_from_quaternion(origin.orientation)),
+            header))
+
+    def _publish_diagnostics(self):
+        status = self._replanner.status
+        state = status['state']
+        level, message = _LEVEL[state], status['reason'] or state
+        if state == 'PLANNED' and self._goal_move_text:
+            level, message = DiagnosticStatus.WARN, self._goal_move_text
+        if self._frame_errors:
+            level, message = DiagnosticStatus.ERROR, '; '.join(self._frame_errors.values())
+        self._diagnostics.publish(level, message,
+                                  {**status, 'frame_errors': message if self._frame_errors
+                                   else 'none'})
+
+    def _map_frame(self) -> str:
+        frame = self._map_msg.header.frame_id if self._map_msg is not None else ''
+        return frame or 'map'
+
+
+def _with_headings(path: np.ndarray) -> np.ndarray:
+    """(K, 3) x, y, yaw with yaw along the path (the last point keeps the last heading)."""
+    if path.shape[0] < 2:
+        return np.column_stack([path, np.zeros(path.shape[0])])
+    step = np.diff(path, axis=0)
+    yaw = np.arctan2(step[:, 1], step[:, 0])
+    return np.column_stack([path, np.append(yaw, yaw[-1])])
+
+
+def main(args=None):
+    """Run a_star_node until Ctrl-C."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = AStarNode()
+        rclpy.spin(node)
+    except ParameterError as exc:
+        print(f'a_star_node: {exc}', file=sys.stderr)
+        sys.exit(1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

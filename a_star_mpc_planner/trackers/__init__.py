@@ -1,1 +1,0 @@
-"""The two trackers (MPCC and tracking MPC) and their shared parts; numpy + casadi, no ROS."""

@@ -1,0 +1,95 @@
+"""End to end: the demo runs the three real nodes over DDS and reaches the goal."""
+
+import json
+import os
+import re
+import subprocess
+import sys
+import threading
+
+from a_star_mpc_planner.ros.demo import EXIT_NO_START
+from a_star_mpc_planner.ros.qos import LATCHED_QOS
+from nav_msgs.msg import OccupancyGrid, Odometry
+import numpy as np
+import pytest
+import rclpy
+from machine_speed import scaled
+from ros_test_utils import ros_context
+from std_msgs.msg import Header
+
+pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
+
+
+@pytest.fixture
+def decoy_robot():
+    """Publish a latched 4 m x 4 m box on /map and a robot's /odom in the inherited domain."""
+    with ros_context() as (context, executor):
+        node = rclpy.create_node('decoy_robot', context=context)
+        executor.add_node(node)
+        grid = OccupancyGrid(header=Header(frame_id='map'))
+        grid.info.resolution, grid.info.width, grid.info.height = 0.05, 80, 80
+        grid.info.origin.orientation.w = 1.0
+        grid.data = [100 if min(i % 80, i // 80) in (0, 79) or max(i % 80, i // 80) == 79
+                     else 0 for i in range(80 * 80)]
+        node.create_publisher(OccupancyGrid, 'map', LATCHED_QOS).publish(grid)
+        odom_pub = node.create_publisher(Odometry, 'odom', 10)
+        node.create_timer(0.05, lambda: odom_pub.publish(Odometry(
+            header=Header(frame_id='map'), child_frame_id='base_link')))
+        spinner = threading.Thread(target=executor.spin, daemon=True)
+        spinner.start()
+        yield int(os.environ['ROS_DOMAIN_ID'])
+        executor.shutdown()                  # ends spin(); then ros_context destroys it all
+        spinner.join(timeout=scaled(5.0))
+
+
+def test_demo_reaches_the_goal_in_the_open_room(tmp_path, decoy_robot):
+    out = tmp_path / 'demo_output'
+    # Held to a timeout: 60 s to start, 60 s to drive the 7.2 m diagonal (~17 s at 0.45 m/s),
+    # on the reference machine. The decoy publishes its map and odometry in this process's
+    # domain throughout; the demo must not see them.
+    proc = subprocess.run(
+        [sys.executable, '-m', 'a_star_mpc_planner.ros.demo', '--world', 'open_room',
+         '--output', str(out), '--timeout', f'{scaled(60):.0f}',
+         '--startup-timeout', f'{scaled(60):.0f}'],
+        capture_output=True, text=True, timeout=scaled(170), env=dict(os.environ))
+    domain = re.search(r'ROS_DOMAIN_ID (\d+)', proc.stdout)
+    assert domain and int(domain.group(1)) != decoy_robot, proc.stdout[-2000:]
+    logs = '\n'.join(f'--- {f}\n' + (out / 'logs' / f).read_text()[-2000:]
+                     for f in sorted(os.listdir(out / 'logs'))) if (out / 'logs').is_dir() else ''
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:] + logs
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['goal_reached'] and summary['collisions'] == 0
+    assert summary['final_state'] == 'GOAL_REACHED'
+    assert 7.0 < summary['driven_length_m'] < 8.0
+    assert summary['closest_approach_m'] > 0.3
+    assert summary['contour_error_max_m'] < 0.2
+    assert summary['solves'] > 20 and summary['solve_ms_p50'] > 0.0
+    assert (out / 'demo_run.png').stat().st_size > 10000
+    assert (out / 'solve_times.png').stat().st_size > 5000
+    assert 'time to goal' in proc.stdout and 'distance to goal' in proc.stdout
+
+
+def test_demo_refuses_an_unknown_world(tmp_path):
+    proc = subprocess.run([sys.executable, '-m', 'a_star_mpc_planner.ros.demo', '--world', 'nope',
+                           '--output', str(tmp_path)], capture_output=True, text=True,
+                          timeout=scaled(60))
+    assert proc.returncode == EXIT_NO_START and "unknown world 'nope'" in proc.stderr
+
+
+def test_the_main_command_shows_the_office_with_the_legend_off_the_map():
+    from a_star_mpc_planner.ros.demo import _parse_args, legend_below
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    assert _parse_args([]).world == 'office'         # doorways, not the empty room
+    fig, ax = plt.subplots(figsize=(10, 7))
+    ax.imshow(np.zeros((80, 120)), extent=(0, 12, 0, 8), origin='lower')
+    for k in range(6):
+        ax.plot([0, 12], [k, k], label=f'layer {k}')
+    ax.set_xlabel('x [m]')
+    legend = legend_below(ax)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    below_everything = ax.xaxis.get_tightbbox(renderer).y0     # tick labels and x label
+    assert legend.get_window_extent(renderer).y1 < below_everything
+    plt.close(fig)
