@@ -76,7 +76,7 @@ def test_first_command_matches_fatrop_on_fixed_inputs():
         assert np.max(np.abs(a.u_opt[0, :3] - f.u_opt[0, :3])) < 0.03, (a.u_opt[0], f.u_opt[0])
         assert set(a.cost_terms) == set(f.cost_terms)
     if not PROBLEM:
-        assert a.solver_info['stage'] == 'rti_cold'
+        assert a.solver_info['stage'].startswith('sqp_cold')   # SQP until converged
         warm = acados.solve(state, PATH, OBSTACLES)         # then one RTI step per cycle
         assert warm.success and warm.iterations == 1 and warm.solver_info['stage'] == 'rti'
         assert math.isfinite(warm.solver_info['residual'])
@@ -167,7 +167,7 @@ def test_a_solve_after_reset_does_not_depend_on_earlier_solves():
         assert a.success and b.success, (a.status, b.status)
         assert np.array_equal(a.u_opt, b.u_opt) and np.array_equal(a.x_pred, b.x_pred)
     if not PROBLEM:
-        assert [r.solver_info['stage'] for r in again] == ['rti_cold'] + ['rti'] * 3
+        assert [r.solver_info['stage'][:8] for r in again] == ['sqp_cold'] + ['rti'] * 3
 
 
 def run_python(code, env):

@@ -3,11 +3,19 @@ The acados backend: an :class:`~.ocp.OcpDefinition` solved by SQP-RTI, with a sa
 
 A warm solve (a previous solution given) is one real-time iteration: the preparation
 phase linearises at the shifted previous solution, the feedback phase embeds x0 and
-solves one QP (HPIPM). The step is checked (QP status, finite values, the nonlinear
-dynamics defect, the KKT residual); an unusable step falls back, in the same call, to
-SQP with a merit line search from the same guess. A cold solve (no previous solution)
-is that SQP from the given guess. A failed answer is a normal solve failure: the
-tracker then retries from its cold guess (:meth:`~.base.TrackerBase._solve`).
+solves one QP (HPIPM). The step is checked (the NLP and QP status, finite values, the
+nonlinear dynamics defect, the KKT residual evaluated at the answer, and a cost no higher
+than the guess's); an unusable step falls back, in the same call, to SQP with a merit
+line search from the same guess. A cold solve (no previous solution) is that SQP from
+the given guess, run until it converges (rounds of ``sqp_max_iter`` iterations, while
+the deadline allows); where it does not, full RTI steps from the guess, checked alike. A failed answer is a normal solve failure: the tracker then
+retries from its cold guess (:meth:`~.base.TrackerBase._solve`).
+
+"The cost of the guess" is the cost of the guess's controls rolled out from x0 through
+the dynamics: a feasible plan the answer must not be worse than. A full RTI step from
+a cold guess can land on a stationary point of higher cost (a straight line through an
+obstacle on the path, where the barrier's lateral gradient is zero), which is why a cold
+start is globalised.
 
 All numbers go in and out in one C call each (``acados_shim.c``): through the stock
 Python wrapper every set/get costs 5-10 us, ~3 ms per solve at N=50.
@@ -34,10 +42,18 @@ TRACKER_BACKENDS = BACKENDS + ('acados',)
 STATUS_NAMES = {0: 'success', 1: 'nan_detected', 2: 'maxiter', 3: 'minstep',
                 4: 'qp_failure', 5: 'ready'}
 MAX_DEFECT = 5e-2             # max |x_{k+1} - f(x_k, u_k)| of an accepted answer
-MAX_RESIDUAL = 1e4            # max KKT stationarity residual (closed loop: p50 ~3, max ~100)
-# A cold start: full RTI steps from the cold guess. At N=50 on the S-curve, 5 steps put
-# u0 within 6e-3 of Fatrop's in ~3 ms; the globalised SQP needs 15 iterations (15-23 ms).
+MAX_RESIDUAL = 1e4            # max KKT stationarity residual at the answer
+# A cold start: SQP with the merit line search from the cold guess until it converges,
+# at most this many rounds of sqp_max_iter iterations (the deadline permitting).
+COLD_SQP_ROUNDS = 4
+# Where the SQP does not converge (a degenerate problem, e.g. the path behind the robot):
+# this many full RTI steps from the cold guess, their answer held to every check.
 COLD_RTI_STEPS = 5
+# An answer may cost this much more than its guess's rollout (relative, absolute).
+COST_SLACK = (1e-6, 1e-6)
+# HPIPM status 1 (its iteration limit) is usable only at an answer this converged
+# (every KKT residual at the answer): its step was inexact, the answer must not be.
+QP_MAXITER_RESIDUAL = 1e-3
 _INFO_SIZE = 14               # see shim_get
 _SHIM_MAX_DIM = 4096          # acados_shim.c: the largest nx the defect check takes
 _SHIM_MAX_WORK = 4096         # acados_shim.c: the casadi work the defect check provides
@@ -134,6 +150,10 @@ class _Solver:
             status = self.shim.shim_solve(*args, 0, self.qp_warm_start)
         return status
 
+    def prepare(self) -> None:
+        """RTI preparation phase alone: linearise at the current iterate."""
+        self.shim.shim_solve(*self._solve_args, 1, -1)
+
     def fetch(self, N: int, x: np.ndarray, u: np.ndarray, info: np.ndarray,
               params: np.ndarray) -> None:
         """Read the trajectory and the solve's figures (see shim_get) at ``params``."""
@@ -186,7 +206,8 @@ class AcadosStagewise:
         Solve ``problem`` from its guess (clipped to the bounds); never raises on bad numbers.
 
         ``warm`` (the previous solution): one SQP-RTI step, then SQP if the step is
-        unusable; without it: :data:`COLD_RTI_STEPS` RTI steps, then SQP. ``deadline`` (a
+        unusable; without it: SQP until converged (:data:`COLD_SQP_ROUNDS`), then
+        :data:`COLD_RTI_STEPS` RTI steps. ``deadline`` (a
         ``time.perf_counter()`` value): no further stage starts after it (the answer is
         then a failure, its attempts ending in ':deadline').
         """
@@ -194,21 +215,32 @@ class AcadosStagewise:
         x0 = self._numbers(problem)
         if warm is not None:
             shift = 1 if warm.info.get('stage', '').startswith('rti') else 2  # RTI's duals
-            plan = [('rti', 1, shift), ('sqp_warm', 1, 2)]
+            plan = [('rti', shift), ('sqp_warm', 2)]
         else:
-            plan = [('rti_cold', COLD_RTI_STEPS, 2), ('sqp_cold', 1, 2)]
+            plan = ([('sqp_cold', 2)] + [('sqp_cold+', 0)] * (COLD_SQP_ROUNDS - 1)
+                    + [('rti_cold', 2)])
+        guess = self._inputs[6].copy(), self._inputs[7].copy()
+        guess_cost = ocp.total_cost(ocp.rollout(x0, guess[1]), guess[1], problem.params)
         attempts: List[str] = []
         answer, iterations = None, 0
-        for stage, steps, duals in plan:
+        for stage, duals in plan:
+            if stage == 'sqp_cold+' and answer[3] != 'maxiter':
+                continue                          # only an unconverged round goes on
             if deadline is not None and attempts and time.perf_counter() >= deadline:
                 attempts.append(f'{stage}:deadline')
                 break
+            if stage == 'sqp_cold+':              # go on from the last round's iterate
+                self._inputs[6][:], self._inputs[7][:] = answer[0], answer[1]
+            elif stage == 'rti_cold':
+                self._inputs[6][:], self._inputs[7][:] = guess
             solver = self._solvers['rti' if stage.startswith('rti') else 'sqp']
             solver.load((ocp.N, ocp.nx, ocp.nu, ocp.n_p, len(self._idx)), self._pointers,
                         duals)
             # duals shifted: the last answer is this RTI solver's own, so is its QP memory
-            status = solver.run(steps, hot_qp=duals == 1)
-            answer = self._check(solver, status, x0, steps)
+            status = solver.run(COLD_RTI_STEPS if stage == 'rti_cold' else 1,
+                                hot_qp=duals == 1)
+            answer = self._check(solver, status, x0, stage == 'sqp_warm', guess_cost,
+                                 problem.params, COLD_RTI_STEPS if stage == 'rti_cold' else 1)
             iterations += answer[4]
             attempts.append(f'{stage}:{answer[3] or "ok"}')
             if not answer[3]:
@@ -221,7 +253,7 @@ class AcadosStagewise:
         qp_status = int(info[1]) if math.isfinite(info[1]) else -1
         detail = {'stage': stage, 'qp_status': qp_status,
                   'residual': float(info[3]), 'defect': float(defect),
-                  'attempts': ' '.join(attempts)}
+                  'guess_cost': guess_cost, 'attempts': ' '.join(attempts)}
         status = (f'acados {stage}' if ok else f'acados failed ({" ".join(attempts)})')
         return OcpSolution(x, u, float(info[12]) if ok else math.inf, ok, status, iterations,
                            (), detail)
@@ -245,23 +277,39 @@ class AcadosStagewise:
             np.minimum(np.maximum(ubx[1:, self._idx], -ACADOS_INF), ACADOS_INF, out=bux)
         return x0
 
-    def _check(self, solver: _Solver, status: int, x0: np.ndarray, steps: int):
-        """Read an attempt: (x, u, info, why it is unusable or '', iterations, defect)."""
+    def _check(self, solver: _Solver, status: int, x0: np.ndarray, maxiter_ok: bool,
+               guess_cost: float, params: np.ndarray, steps: int = 1):
+        """
+        Read an attempt: (x, u, info, why it is unusable or '', iterations, defect).
+
+        ``info[12]`` becomes the cost at the answer (the definition's, as the guess's).
+        An RTI answer's residuals are evaluated at the answer: a preparation phase
+        linearises there first (an SQP's last residuals already are).
+        """
         ocp = self.ocp
         x, u = np.empty((ocp.N + 1, ocp.nx)), np.empty((ocp.N, ocp.nu))
         info = self._info
         solver.fetch(ocp.N, x, u, info, self._inputs[1])
         info = info.copy()
         iterations = steps if solver.rti else int(info[0])
+        if solver.rti and info[11] == 0 and status == 0:
+            solver.prepare()
+            scratch = np.empty(_INFO_SIZE)
+            solver.fetch(ocp.N, np.empty_like(x), np.empty_like(u), scratch, self._inputs[1])
+            info[3:7] = scratch[3:7]
         defect = math.inf
         if info[11] == 0:
             defect = (float(info[13]) if solver.dynamics is not None
                       else ocp.dynamics_defect(x, u))
+            info[12] = ocp.total_cost(x, u, params)
         reason = ''
         if info[11]:
             reason = 'non_finite'
-        elif status != 0 and not (status == 2 and not solver.rti):   # SQP: maxiter usable
+        elif status != 0 and not (status == 2 and maxiter_ok):
             reason = STATUS_NAMES.get(status, f'status_{status}')
+        elif info[1] != 0 and not (info[1] == 1 and np.all(
+                np.abs(info[3:7]) <= QP_MAXITER_RESIDUAL)):
+            reason = f'qp_status_{info[1]:.0f}'
         elif not (np.isfinite(info[3:7]).all() and math.isfinite(info[12])):
             reason = 'non_finite_residual'
         elif not defect <= MAX_DEFECT:
@@ -270,6 +318,8 @@ class AcadosStagewise:
             reason = f'residual_{info[3]:.2g}'
         elif np.abs(x[0] - x0).max() > 1e-6:
             reason = 'x0_not_embedded'
+        elif info[12] > guess_cost + COST_SLACK[0] * abs(guess_cost) + COST_SLACK[1]:
+            reason = f'cost_{info[12]:.4g}_over_guess_{guess_cost:.4g}'
         return x, u, info, reason, iterations, defect
 
 

@@ -23,9 +23,9 @@ import numpy as np
 from ..geometry import wrap_angle
 from .config import (SHARED_STRUCTURAL_FIELDS, structural_key,  # noqa: F401 (re-exported)
                      TrackerConfig)
-from .lag_model import lag_factor, lag_step
-from .obstacles import (moving_obstacle_cost, obstacle_cost, pack_obstacle_slots,
-                        select_obstacles)
+from .lag_model import hold_command_positions, lag_factor, lag_step
+from .obstacles import (CLEARANCE_TOLERANCE_M, clearance_shortfall, moving_obstacle_cost,
+                        obstacle_cost, pack_obstacle_slots, select_obstacles)
 from .ocp import OcpDefinition, OcpInstance, OcpSolution, ParamLayout, shift_trajectory
 from .path_fit import fit_path, path_errors, PathFit
 from .acados_backend import build_ocp_solver
@@ -336,7 +336,7 @@ class TrackerBase:
         x[0] = x0
         problem = OcpInstance(x0, params, *self._bounds(inputs), x, u)
         deadline = None if budget_s is None else start + budget_s
-        sol = self._nlp.solve(problem, warm, deadline=deadline)
+        sol = self._checked(self._nlp.solve(problem, warm, deadline=deadline), inputs)
         spent = time.perf_counter() - start
         if not sol.success and warm is not None and budget_s is not None \
                 and budget_s - spent < spent:        # no room for a second solve
@@ -344,13 +344,36 @@ class TrackerBase:
         elif not sol.success and warm is not None:   # retry once from the cold guess
             x, u = self._cold_guess(inputs)
             x[0] = x0
-            sol = self._nlp.solve(replace(problem, x_guess=x, u_guess=u), deadline=deadline)
+            sol = self._checked(self._nlp.solve(replace(problem, x_guess=x, u_guess=u),
+                                                deadline=deadline), inputs)
         if not sol.success:
             self._warm = None
             return self._failure(inputs.state, f'solver_failed: {sol.status}', start,
                                  sol.iterations, inputs)
         self._warm = sol
         return self._result(inputs, sol, params, (time.perf_counter() - start) * 1e3)
+
+    def _checked(self, sol: OcpSolution, inputs: SolveInputs) -> OcpSolution:
+        """
+        ``sol``, or a failure if its plan passes an obstacle of the solve too closely.
+
+        Whatever the backend says: the predicted positions must keep ``obs_r`` (less
+        :data:`~.obstacles.CLEARANCE_TOLERANCE_M`) from the obstacle points and the
+        moving discs (their radius added) the solve was given, or, for one already
+        inside that, no less than braking would (:func:`~.obstacles.clearance_shortfall`).
+        """
+        if not sol.success:
+            return sol
+        cfg = self.config
+        brake = hold_command_positions(inputs.state, np.zeros((1, 3)), cfg.N, cfg.dt,
+                                       cfg.tau_v, cfg.tau_w)[0]
+        short, where = clearance_shortfall(sol.x[:, :2], brake,
+                                           inputs.obstacles[:inputs.n_obstacles],
+                                           inputs.moving, cfg.obs_r)
+        if short <= CLEARANCE_TOLERANCE_M:
+            return sol
+        return replace(sol, success=False,
+                       status=f'{sol.status}: plan {short:.3f} m inside obs_r at {where}')
 
     def _param_values(self, inputs: SolveInputs) -> dict:
         cfg = self.config

@@ -3,6 +3,7 @@
 import math
 
 import casadi as ca
+import numpy as np
 
 
 def lag_factor(step_s: float, tau_s: float) -> float:
@@ -81,3 +82,29 @@ def lag_rollout(state, command_times, commands, t_from: float, t_to: float, tau_
         for _ in range(n):
             x = [float(v) for v in lag_step(x, u, lag_v, lag_w, h)]
     return x
+
+
+def hold_command_positions(state, commands, n_steps: int, dt: float, tau_v: float,
+                           tau_w: float):
+    """
+    Positions (S, n_steps + 1, 2) of ``state`` under each constant command of ``commands``.
+
+    The numpy form of ``n_steps`` :func:`lag_step` calls for S commands (S, 3) at once
+    (a zero command is braking). Row 0 is the state's position.
+    """
+    x = np.asarray(state, dtype=float).reshape(-1)
+    u = np.asarray(commands, dtype=float).reshape(-1, 3)
+    a_v, a_w = 1.0 - lag_factor(dt, tau_v), 1.0 - lag_factor(dt, tau_w)
+    k = np.arange(1, n_steps + 1)
+    decay_v, decay_w = a_v ** k, a_w ** k                      # (n,)
+    vx = u[:, 0:1] + (x[3] - u[:, 0:1]) * decay_v              # post-lag, steps 1..n
+    vy = u[:, 1:2] + (x[4] - u[:, 1:2]) * decay_v
+    wz = u[:, 2:3] + (x[5] - u[:, 2:3]) * decay_w
+    yaw = x[2] + dt * np.cumsum(wz, axis=1)                    # yaw after steps 1..n
+    yaw_before = np.concatenate([np.full((len(u), 1), x[2]), yaw[:, :-1]], axis=1)
+    c, s = np.cos(yaw_before), np.sin(yaw_before)
+    out = np.empty((len(u), n_steps + 1, 2))
+    out[:, 0] = x[:2]
+    out[:, 1:, 0] = x[0] + dt * np.cumsum(vx * c - vy * s, axis=1)
+    out[:, 1:, 1] = x[1] + dt * np.cumsum(vx * s + vy * c, axis=1)
+    return out

@@ -160,6 +160,23 @@ class OcpDefinition:
         values = horizon_terms(np.concatenate([x.ravel(), u.ravel(), params.ravel()]))
         return dict(zip(names, values.tolist()))
 
+    @cached_property
+    def _horizon_rollout(self):
+        """x_1..x_N from x_0 and the controls, through the dynamics (one call)."""
+        z = ca.SX.sym('z', self.nx + self.N * self.nu)
+        u = ca.reshape(z[self.nx:], self.nu, self.N)
+        xs = self.dynamics.mapaccum(self.N)(z[:self.nx], u)
+        return _numpy_call(ca.Function('horizon_rollout', [z], [ca.vec(xs)]))
+
+    def rollout(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The states (N+1, nx) that the controls ``u`` (N, nu) drive ``x0`` through."""
+        xs = self._horizon_rollout(np.concatenate([np.ravel(x0), np.ravel(u)]))
+        return np.vstack([np.ravel(x0), xs.reshape(self.N, self.nx)])
+
+    def total_cost(self, x: np.ndarray, u: np.ndarray, params: np.ndarray) -> float:
+        """The objective (the sum of every named term) at (x, u)."""
+        return float(sum(self.cost_terms(x, u, params).values()))
+
     def dynamics_defect(self, x: np.ndarray, u: np.ndarray) -> float:
         """Return max |x_{k+1} - f(x_k, u_k)| over the horizon (how dynamic-feasible (x, u) is)."""
         gaps = self._horizon_defects(np.concatenate([x.ravel(), u.ravel()]))
