@@ -1,0 +1,133 @@
+"""
+Random obstacle scenes on both backends: no accepted plan through an obstacle, no collision.
+
+Seeded scenes (their own generator, below): a straight or arc local path, 1-3 obstacle
+points 0.5-2 m ahead of the robot or beside the path, a start speed of 0 to vx_max, and
+1-8 people walking across at constant velocity (their predictions are exact). Each
+scene gets a fresh tracker's cold solve and two warm ones; every accepted plan is
+measured here, independently of the trackers' own check. Then short closed loops on the
+lag plant with the node's command rule (``x_pred[1, 3:6]``, zero on a failure) count
+collisions: the robot centre within ``robot_radius`` of a point or a person's disc.
+"""
+
+from dataclasses import replace
+import math
+
+import numpy as np
+import pytest
+
+from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
+from a_star_mpc_planner.trackers.obstacles import CLEARANCE_TOLERANCE_M, pack_obstacle_slots
+from tracker_harness import node_command, simulate_step
+
+CONFIG = MPCCConfig(N=40, dt=0.1, vx_max=0.45, vy_max=0.45, vtheta_max=0.55, max_iter=120)
+ROBOT_RADIUS = 0.20           # mpc_node's robot_radius
+SCENES, LOOPS, LOOP_STEPS = 16, 6, 40
+
+
+def make_scene(rng):
+    """Return (state, path (K, 2), points (M, 2), walkers (P, 4) [x, y, vx, vy], radii)."""
+    length = 5.0
+    if rng.random() < 0.5:
+        s = np.linspace(0.0, length, 51)
+        path = np.column_stack([s, np.zeros_like(s)])
+    else:
+        radius = rng.choice([-1.0, 1.0]) * rng.uniform(2.5, 6.0)
+        angle = np.linspace(0.0, length / abs(radius), 51)
+        path = np.column_stack([abs(radius) * np.sin(angle),
+                                np.sign(radius) * abs(radius) * (1.0 - np.cos(angle))])
+    tangent = np.gradient(path, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    arclength = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    points = []
+    for _ in range(rng.integers(1, 4)):
+        i = int(np.searchsorted(arclength, rng.uniform(0.5, 2.0)))
+        side = rng.uniform(-0.25, 0.25) if rng.random() < 0.7 else rng.choice([-1, 1]) * \
+            rng.uniform(0.35, 0.8)                 # on the path, or beside it
+        points.append(path[i] + side * normal[i])
+    walkers, radii = [], []
+    for _ in range(rng.integers(1, 9)):
+        i = int(np.searchsorted(arclength, rng.uniform(1.5, 4.5)))
+        side = rng.choice([-1.0, 1.0])
+        start = path[i] + side * rng.uniform(1.5, 3.0) * normal[i]
+        velocity = -side * rng.uniform(0.1, 0.4) * normal[i]       # across the path
+        walkers.append([*start, *velocity])
+        radii.append(rng.uniform(0.15, 0.3))
+    yaw = math.atan2(tangent[0, 1], tangent[0, 0])
+    state = np.array([0.0, 0.0, yaw, rng.uniform(0.0, CONFIG.vx_max), 0.0, 0.0])
+    return state, path, np.array(points), np.array(walkers), np.array(radii)
+
+
+def predictions(walkers, radii, t0, stages, dt):
+    """The walkers' discs (P, stages, 3) from time ``t0``, stage k at t0 + k dt."""
+    t = t0 + dt * np.arange(stages)
+    xy = walkers[:, None, :2] + walkers[:, None, 2:] * t[None, :, None]
+    return np.concatenate([xy, np.broadcast_to(radii[:, None, None], (len(radii), stages, 1))],
+                          axis=2)
+
+
+def braking(state, steps):
+    """Positions (steps + 1, 2) of a zero command from ``state`` on the plant."""
+    out, x = [np.asarray(state)[:2]], np.asarray(state, dtype=float)
+    for _ in range(steps):
+        x = simulate_step(x, np.zeros(3), CONFIG)
+        out.append(x[:2])
+    return np.array(out)
+
+
+def plan_shortfall(result, state, points, discs):
+    """How far the plan comes inside obs_r of the points, or the discs the solve used [m]."""
+    xy = result.x_pred[:, :2]
+    worst = float(np.max(CONFIG.obs_r - np.linalg.norm(xy[:, None] - points[None], axis=2)))
+    used, _ = pack_obstacle_slots(discs, CONFIG.max_moving_obstacles, state[:2])
+    brake = braking(state, CONFIG.N)
+    gap = np.linalg.norm(xy[None] - used[:, :, :2], axis=2) - used[:, :, 2]
+    need = np.minimum(CONFIG.obs_r,
+                      np.linalg.norm(brake[None] - used[:, :, :2], axis=2) - used[:, :, 2])
+    return max(worst, float(np.max(need - gap)))
+
+
+@pytest.fixture(scope='module', params=['acados', 'fatrop'])
+def tracker(request):
+    return MPCCTracker(replace(CONFIG, backend=request.param))
+
+
+def test_no_accepted_plan_passes_an_obstacle_cold_or_warm(tracker):
+    rng = np.random.default_rng(20)
+    accepted, worst = 0, -math.inf
+    for scene in range(SCENES):
+        state, path, points, walkers, radii = make_scene(rng)
+        tracker.reset()
+        x = state
+        for k in range(3):                       # cold, then warm
+            discs = predictions(walkers, radii, k * CONFIG.dt, CONFIG.N + 1, CONFIG.dt)
+            result = tracker.solve(x, path, points, moving_obstacles=discs)
+            if result.success:
+                accepted += 1
+                short = plan_shortfall(result, x, points, discs)
+                worst = max(worst, short)
+                assert short <= CLEARANCE_TOLERANCE_M + 1e-9, (scene, k, short, result.status)
+                x = simulate_step(x, node_command(result), CONFIG)
+    assert accepted >= 2 * SCENES, accepted      # the check must not refuse everything
+
+
+def test_closed_loops_among_points_and_people_never_collide(tracker):
+    rng = np.random.default_rng(2020)
+    least, moved = math.inf, 0.0
+    for scene in range(LOOPS):
+        state, path, points, walkers, radii = make_scene(rng)
+        tracker.reset()
+        x = state
+        for k in range(LOOP_STEPS):
+            t = k * CONFIG.dt
+            discs = predictions(walkers, radii, t, CONFIG.N + 1, CONFIG.dt)
+            result = tracker.solve(x, path, points, moving_obstacles=discs)
+            x = simulate_step(x, node_command(result), CONFIG)
+            now = predictions(walkers, radii, t + CONFIG.dt, 1, CONFIG.dt)[:, 0]
+            gaps = np.concatenate([np.linalg.norm(points - x[:2], axis=1),
+                                   np.linalg.norm(now[:, :2] - x[:2], axis=1) - now[:, 2]])
+            least = min(least, float(gaps.min()))
+            assert gaps.min() >= ROBOT_RADIUS, (scene, k, gaps.min(), tracker.config.backend)
+        moved += float(np.hypot(*(x[:2] - state[:2])))
+    assert moved > 0.5 * LOOPS, moved            # the loops drove, they did not only stop
