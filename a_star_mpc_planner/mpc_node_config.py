@@ -80,6 +80,29 @@ class MPCNodeConfig(DelayConfig, PeopleConfig):
     # safety
     robot_radius: float = param(0.20, 'an obstacle point closer than this to the robot centre '
                                 'stops it with diagnostics ERROR [m]', min=0.0, max=5.0)
+    collision_monitor: bool = param(True, 'check every command against the obstacle points '
+                                    'and people\'s predictions, independently of the solver '
+                                    '(collision_monitor.py)')
+    collision_monitor_time_s: float = param(1.5, 'collision monitor: the command is rolled '
+                                            'forward this long with the lag model [s]',
+                                            min=0.1, max=10.0)
+    collision_monitor_margin_m: float = param(0.05, 'collision monitor: the rollout keeps '
+                                              'robot_radius + this from every obstacle [m]',
+                                              min=0.0, max=2.0)
+    collision_monitor_stop_m: float = param(0.02, 'collision monitor stop zone: an obstacle '
+                                            'within robot_radius + this stops the translation '
+                                            '[m]', min=0.0, max=2.0)
+    collision_monitor_slowdown_m: float = param(0.06, 'collision monitor slow-down zone: an '
+                                                'obstacle within robot_radius + this limits '
+                                                'the translation [m]', min=0.0, max=5.0)
+    collision_monitor_slowdown_ratio: float = param(0.5, 'collision monitor: the translation '
+                                                    'factor in the slow-down zone', min=0.0,
+                                                    max=1.0)
+    collision_monitor_source_timeout_s: float = param(1.0, 'collision monitor: obstacle data '
+                                                      'older than this stops a moving command '
+                                                      '(once any arrived, or always with '
+                                                      'require_obstacle_data) [s]', min=0.01,
+                                                      max=60.0)
     soft_hold_decay: float = param(0.6, 'failed solve: last good command times this per cycle',
                                    min=0.0, max=1.0)
     soft_hold_cycles: int = param(3, 'failed solves bridged by the decayed command before zero',

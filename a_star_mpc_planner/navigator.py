@@ -27,6 +27,7 @@ from typing import Callable, Dict, List, Optional
 import numpy as np
 
 from . import nav_diagnostics
+from .collision_monitor import CollisionMonitor, monitor_values
 from .geometry import wrap_angle
 from .mpc_node_config import MPCNodeConfig
 from .nav_inputs import _Odom, NavigatorInputs
@@ -106,6 +107,8 @@ class _Plan:
     frame_errors: List[str] = field(default_factory=list)    # obstacle frames refused
     moving: Optional[np.ndarray] = None       # predicted moving-obstacle discs (people.py)
     moving_ids: List[str] = field(default_factory=list)
+    obstacle_age: float = 0.0                 # newest obstacle data's age (inf: none yet)
+    monitor: object = None                    # the collision monitor's verdict
 
 
 class Navigator(NavigatorInputs):
@@ -129,6 +132,7 @@ class Navigator(NavigatorInputs):
         self._mode = config.mpc_mode
         self._people = PeopleMonitor(config)    # moving-obstacle prediction and YIELD
         self._delay = DelayCompensator(config)  # odometry delay compensation
+        self._monitor = CollisionMonitor(config)  # the last check of every command
         # inputs (guarded by _lock)
         self._odom: Optional[_Odom] = None
         self._odom_invalid = False
@@ -150,7 +154,8 @@ class Navigator(NavigatorInputs):
         self._rebuilding = False                # read by stall_output (another thread)
         self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
                          'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0,
-                         'stale_commands': 0, 'watchdog_stops': 0, 'rebuilds': 0}
+                         'stale_commands': 0, 'watchdog_stops': 0, 'rebuilds': 0,
+                         'monitor_interventions': 0}
         self._rebuild_s = math.nan              # how long the last NLP rebuild took
 
     @staticmethod
@@ -187,7 +192,7 @@ class Navigator(NavigatorInputs):
     def _apply_config(self) -> None:
         cfg = self._config
         self._stall.configure(cfg)
-        self._people.config = self._delay.config = cfg
+        self._people.config = self._delay.config = self._monitor.config = cfg
         self._soft_hold.decay, self._soft_hold.max_cycles = (cfg.soft_hold_decay,
                                                              cfg.soft_hold_cycles)
         if cfg.diagnostics_window != self._solve_times.window:
@@ -401,6 +406,8 @@ class Navigator(NavigatorInputs):
             return stop(f'path frame "{self._path_frame}" is not the odometry frame '
                         f'"{odom.frame_id}"', ERROR)
         fresh = self._obstacles.fresh_time()
+        plan.obstacle_age = (now - fresh if fresh is not None
+                             else math.inf if cfg.require_obstacle_data else 0.0)
         plan.obstacles, plan.obstacle_problems = self._obstacles.usable(now, cfg.obstacle_timeout)
         if cfg.require_obstacle_data and (fresh is None or now - fresh > cfg.obstacle_timeout):
             return stop(f'no obstacle data for over {cfg.obstacle_timeout:.2f} s ('
@@ -504,11 +511,26 @@ class Navigator(NavigatorInputs):
                                       shape=getattr(limits, 'velocity_limits', 'box'))
         if clamped:
             self.counters['clamped_commands'] += 1
+        safe = self._monitored(plan, safe, limits)
         out = CycleOutput(safe, plan.state, plan.reason, plan.level, plan.result,
                           plan.prediction, generation=plan.generation,
                           moving_predictions=plan.moving)
         out.diagnostics = self._diagnostics(plan, plan.result, safe)
         return out
+
+    def _monitored(self, plan: _Plan, command: np.ndarray, limits) -> np.ndarray:
+        """The collision monitor's command (collision_monitor.py) while the robot may move."""
+        if plan.odom is None or plan.state not in (NavState.NAVIGATING, NavState.ALIGNING,
+                                                   NavState.YIELDING):
+            return command
+        verdict = self._monitor.check(command, plan.odom.state, plan.obstacles, plan.moving,
+                                      limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w)
+        plan.monitor = verdict
+        if verdict.action not in ('ok', 'off'):
+            self.counters['monitor_interventions'] += 1
+            plan.reason = f'{plan.reason}; {verdict.reason}' if plan.reason else verdict.reason
+            plan.level = max(plan.level, WARN)
+        return verdict.command
 
     def _diagnostics(self, plan: _Plan, result, command: np.ndarray) -> Dict[str, str]:
         num = nav_diagnostics.number
@@ -535,5 +557,6 @@ class Navigator(NavigatorInputs):
         if hasattr(tracker_cfg, 'v_ref'):       # tracking: cruise at min(v_ref, vx_max)
             values['v_ref_eff'] = num(cruise_speed(tracker_cfg))
         values.update({k: str(v) for k, v in self.counters.items()})
+        values.update(monitor_values(plan.monitor))
         values.update(self._people.diagnostics(plan.moving_ids))
         return values

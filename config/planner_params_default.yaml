@@ -105,6 +105,13 @@
     obstacle_z_max: 10.0
     # safety: obstacle inside the robot, soft-hold after failed solves
     robot_radius: 0.2
+    collision_monitor: true
+    collision_monitor_time_s: 1.5
+    collision_monitor_margin_m: 0.05
+    collision_monitor_stop_m: 0.02
+    collision_monitor_slowdown_m: 0.06
+    collision_monitor_slowdown_ratio: 0.5
+    collision_monitor_source_timeout_s: 1.0
     soft_hold_decay: 0.6
     soft_hold_cycles: 3
     # adaptive vx_max from the failure rate of the last adaptive_window solves

@@ -621,7 +621,12 @@ def test_stale_obstacle_points_are_dropped_and_reported():
     assert out.state is NavState.NAVIGATING and out.level == WARN
     assert 'dropped' in out.reason and 'obstacle_timeout' in out.diagnostics['obstacle_data']
     assert built['contouring'].calls[-1].obstacles is None       # never the old points
-    assert out.command[0] > 0.0                                   # not required: drives on
+    # the collision monitor's source timeout: a sensor that went silent stops the robot
+    assert not out.command[:2].any() and out.diagnostics['monitor_action'] == 'stale'
+    assert 'obstacle data 1.50 s old' in out.reason
+    nav.set_node_config(replace(nav.config, collision_monitor=False))
+    feed(nav, 1.6)
+    assert nav.cycle(1.6).command[0] > 0.0                       # monitor off: drives on
 
 
 def test_refused_obstacle_frame_is_an_error_every_cycle_and_stops_when_required():

@@ -1,0 +1,165 @@
+"""
+An independent collision monitor: the last check between the final command and the base.
+
+After the controller's command has been clamped, :class:`CollisionMonitor` looks at it
+against every obstacle the node has, whatever the solver said. Modelled on Nav2's
+``nav2_collision_monitor`` (its approach, stop and slow-down behaviours and its source
+timeout), written here for a disc robot and the spec's lag model:
+
+- **approach**: the command, held for ``collision_monitor_time_s``, is rolled forward
+  with the lag model (:func:`~.trackers.lag_model.hold_command_positions`); its
+  translation is scaled down (the largest of a few scales, all rolled out at once) until
+  the robot's disc never comes within ``robot_radius + collision_monitor_margin_m`` of an
+  obstacle point or of a person's predicted disc at that time. An obstacle already that
+  close may only be moved away from: the bar is then what braking (a zero command) would
+  keep.
+- **stop zone**: an obstacle within ``robot_radius + collision_monitor_stop_m`` now that
+  the command comes closer to: no translation (a turn on the spot is kept).
+- **slow-down zone**: such an obstacle within ``robot_radius +
+  collision_monitor_slowdown_m``: the translation is at most
+  ``collision_monitor_slowdown_ratio`` of the command.
+- **source timeout**: obstacle data older than ``collision_monitor_source_timeout_s``
+  while the command moves the robot: stop, and say so.
+
+Plain numpy; no rclpy and nothing of the solver.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Optional
+
+import numpy as np
+
+from .trackers.lag_model import hold_command_positions
+
+# The scales of the command's translation tried by the approach check, largest first.
+SCALES = np.linspace(1.0, 0.0, 11)
+STEP_S = 0.05                 # the rollout's time step [s]
+MOVING_EPS = 1e-6             # a translation below this [m/s] is no motion
+
+
+@dataclass
+class MonitorVerdict:
+    """What the monitor did to one command."""
+
+    command: np.ndarray       # (vx, vy, wz), the command to publish
+    action: str               # off, ok, approach, slowdown, stop, stale
+    scale: float = 1.0        # the factor applied to the translation
+    time_to_collision_s: float = math.inf   # of the command as given (inf: none within)
+    closest_m: float = math.inf             # robot disc edge to the nearest obstacle now
+    reason: str = ''          # why it acted ('' for ok and off)
+
+
+class CollisionMonitor:
+    """
+    Approach, stop and slow-down checks of a command (see the module docstring).
+
+    ``config`` carries ``robot_radius`` and the ``collision_monitor_*`` fields of
+    :class:`~.mpc_node_config.MPCNodeConfig`.
+    """
+
+    def __init__(self, config):
+        self.config = config
+
+    def check(self, command, state, points=None, discs=None, disc_dt: float = 0.1,
+              data_age_s: float = 0.0, tau_v: float = 0.15,
+              tau_w: float = 0.10) -> MonitorVerdict:
+        """
+        Return the verdict on ``command`` (vx, vy, wz) from ``state`` [px, py, yaw, vx, vy, wz].
+
+        ``points`` (M, 2): obstacle points; ``discs`` (P, S, 3): people's predicted discs
+        [x, y, radius], stage k at ``k * disc_dt`` from now (stage 0: where they are);
+        ``data_age_s``: the age of the newest obstacle data (inf: expected, never came;
+        0: none expected). ``tau_v``, ``tau_w``: the lag model's time constants.
+        """
+        cfg = self.config
+        cmd = np.asarray(command, dtype=float).reshape(3).copy()
+        if not cfg.collision_monitor:
+            return MonitorVerdict(cmd, 'off')
+        x = np.asarray(state, dtype=float).reshape(-1)[:6]
+        if not (np.isfinite(cmd).all() and np.isfinite(x).all()):
+            return MonitorVerdict(np.zeros(3), 'stop', 0.0, reason='non-finite command or state')
+        moving = math.hypot(cmd[0], cmd[1]) > MOVING_EPS
+        if moving and data_age_s > cfg.collision_monitor_source_timeout_s:
+            return MonitorVerdict(np.array([0.0, 0.0, 0.0]), 'stale', 0.0, reason=(
+                f'collision monitor: obstacle data {data_age_s:.2f} s old (> '
+                f'collision_monitor_source_timeout_s {cfg.collision_monitor_source_timeout_s:.2f}'
+                ' s): stopped'))
+        n = max(1, int(math.ceil(cfg.collision_monitor_time_s / STEP_S)))
+        reach = (cfg.robot_radius + cfg.collision_monitor_margin_m
+                 + (math.hypot(x[3], x[4]) + math.hypot(cmd[0], cmd[1])) * n * STEP_S)
+        centres, radii = self._obstacles(x, points, discs, disc_dt, n, reach)
+        if centres.shape[1] == 0:
+            return MonitorVerdict(cmd, 'ok')
+        bar = cfg.robot_radius + cfg.collision_monitor_margin_m
+        trials = np.repeat(cmd[None], len(SCALES) + 1, axis=0)
+        trials[:-1, :2] *= SCALES[:, None]
+        trials[-1] = 0.0                                    # braking: the reference
+        xy = hold_command_positions(x, trials, n, STEP_S, tau_v, tau_w)      # (S+1, n+1, 2)
+        gap = np.linalg.norm(xy[:, :, None, :] - centres[None], axis=3) - radii[None]
+        now = gap[0, 0]                                     # (K,) disc-edge gaps now
+        closest = float(now.min())
+        need = np.minimum(bar, gap[-1])                     # braking's gap, when inside
+        ok = (gap[:-1] >= need[None] - 1e-9).all(axis=(1, 2))
+        hit = np.flatnonzero((gap[0] < need - 1e-9).any(axis=1))
+        ttc = float(hit[0] * STEP_S) if len(hit) else math.inf
+        scale = float(SCALES[np.argmax(ok)]) if ok.any() else 0.0
+        action, reason = ('approach', f'collision monitor: command scaled by {scale:.1f}, '
+                          f'collision in {ttc:.2f} s') if scale < 1.0 else ('ok', '')
+        # the zones count the obstacles the command comes closer to (one may be left)
+        approached = gap[0].min(axis=0) < now - 1e-9
+        near = float(now[approached].min()) if approached.any() else math.inf
+        if near < cfg.robot_radius + cfg.collision_monitor_stop_m and moving:
+            scale, action = 0.0, 'stop'
+            reason = (f'collision monitor: obstacle {near - cfg.robot_radius:.2f} m from the '
+                      f'robot edge, inside the stop zone ({cfg.collision_monitor_stop_m:.2f} m)')
+        elif (near < cfg.robot_radius + cfg.collision_monitor_slowdown_m and moving
+              and scale > cfg.collision_monitor_slowdown_ratio):
+            scale, action = cfg.collision_monitor_slowdown_ratio, 'slowdown'
+            reason = (f'collision monitor: obstacle {near - cfg.robot_radius:.2f} m from the '
+                      f'robot edge, in the slow-down zone '
+                      f'({cfg.collision_monitor_slowdown_m:.2f} m)')
+        cmd[:2] *= scale
+        return MonitorVerdict(cmd, action, scale, ttc, closest - cfg.robot_radius, reason)
+
+    @staticmethod
+    def _obstacles(x, points, discs, disc_dt, n, reach):
+        """Centres (n+1, K, 2) and radii (n+1, K) within ``reach`` of the robot, per step."""
+        t = STEP_S * np.arange(n + 1)
+        parts, radii = [], []
+        if points is not None:
+            pts = np.asarray(points, dtype=float).reshape(-1, 2)
+            pts = pts[np.isfinite(pts).all(axis=1)]
+            pts = pts[np.linalg.norm(pts - x[:2], axis=1) <= reach]
+            parts.append(np.broadcast_to(pts[None], (n + 1, len(pts), 2)))
+            radii.append(np.zeros((n + 1, len(pts))))
+        if discs is not None:
+            d = np.asarray(discs, dtype=float)
+            if d.ndim == 3 and d.shape[2] == 3 and d.shape[1] and len(d):
+                d = d[np.isfinite(d).all(axis=(1, 2))]
+                at = np.minimum(t / disc_dt, d.shape[1] - 1)     # stages, interpolated
+                lo = np.floor(at).astype(int)
+                hi = np.minimum(lo + 1, d.shape[1] - 1)
+                w = (at - lo)[None, :, None]
+                d = (1.0 - w) * d[:, lo] + w * d[:, hi]                    # (P, n+1, 3)
+                near = (np.linalg.norm(d[:, :, :2] - x[:2], axis=2) - d[:, :, 2]
+                        <= reach).any(axis=1)
+                d = d[near].transpose(1, 0, 2)
+                parts.append(d[:, :, :2])
+                radii.append(d[:, :, 2])
+        if not parts:
+            return np.zeros((n + 1, 0, 2)), np.zeros((n + 1, 0))
+        return np.concatenate(parts, axis=1), np.concatenate(radii, axis=1)
+
+
+def monitor_values(verdict: Optional[MonitorVerdict]) -> dict:
+    """The diagnostics of a verdict: monitor_action, _scale, _time_to_collision_s, _closest_m."""
+    if verdict is None:
+        return {'monitor_action': 'none', 'monitor_scale': 'nan',
+                'monitor_time_to_collision_s': 'nan', 'monitor_closest_m': 'nan'}
+
+    def number(v, fmt):
+        return format(v, fmt) if math.isfinite(v) else ('inf' if v > 0 else 'nan')
+    return {'monitor_action': verdict.action, 'monitor_scale': number(verdict.scale, '.2f'),
+            'monitor_time_to_collision_s': number(verdict.time_to_collision_s, '.2f'),
+            'monitor_closest_m': number(verdict.closest_m, '.3f')}

@@ -1,0 +1,198 @@
+"""
+The collision monitor (collision_monitor.py): every command checked, whatever the solver says.
+
+A tracker that claims success for a plan straight through an obstacle is stopped before
+the base; a person stepping into the way, a silent sensor and more people than the
+solver's slots are each caught; the zones and the diagnostics say what happened.
+"""
+
+from dataclasses import dataclass, replace
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from a_star_mpc_planner.collision_monitor import CollisionMonitor, monitor_values
+from a_star_mpc_planner.mpc_node_config import MPCNodeConfig
+from a_star_mpc_planner.navigator import Navigator, NavState
+from a_star_mpc_planner.trackers.lag_model import hold_command_positions
+from tracker_harness import simulate_step
+
+CFG = MPCNodeConfig()
+BAR = CFG.robot_radius + CFG.collision_monitor_margin_m
+PATH = np.column_stack([np.linspace(0.0, 4.0, 41), np.zeros(41), np.zeros(41)])
+CRUISE = np.array([0.0, 0.0, 0.0, 0.45, 0.0, 0.0])        # at x = 0, at speed, along +x
+
+
+def person(start, velocity, radius=0.25, stages=41, dt=0.1):
+    """A walker's predicted discs (stages, 3) at constant velocity."""
+    t = dt * np.arange(stages)[:, None]
+    return np.column_stack([np.asarray(start) + t * np.asarray(velocity),
+                            np.full(stages, radius)])
+
+
+def least_gap(state, command, centres_at, seconds=CFG.collision_monitor_time_s):
+    """Least disc-edge gap along the lag rollout of ``command`` ([(t, xy, r)] obstacles)."""
+    n = int(round(seconds / 0.01))
+    xy = hold_command_positions(state, [command], n, 0.01, 0.15, 0.10)[0]
+    return min(float(np.linalg.norm(xy[k] - c) - r) for k in range(n + 1)
+               for c, r in centres_at(0.01 * k))
+
+
+@pytest.fixture
+def monitor():
+    return CollisionMonitor(CFG)
+
+
+def test_a_clear_way_passes_the_command_unchanged(monitor):
+    verdict = monitor.check([0.45, 0.0, 0.2], CRUISE, np.array([[1.0, 1.0], [3.0, -1.0]]))
+    assert verdict.action == 'ok' and verdict.scale == 1.0
+    np.testing.assert_array_equal(verdict.command, [0.45, 0.0, 0.2])
+    assert verdict.time_to_collision_s == math.inf and verdict.closest_m > 0.5
+
+
+def test_a_point_ahead_scales_the_command_down_so_the_disc_keeps_the_margin(monitor):
+    point = np.array([[0.8, 0.0]])
+    verdict = monitor.check([0.45, 0.0, 0.0], CRUISE, point)
+    assert verdict.action == 'approach' and 0.0 <= verdict.scale < 1.0
+    assert verdict.time_to_collision_s < CFG.collision_monitor_time_s
+    kept = least_gap(CRUISE, verdict.command, lambda t: [(point[0], 0.0)])
+    unchecked = least_gap(CRUISE, [0.45, 0.0, 0.0], lambda t: [(point[0], 0.0)])
+    assert unchecked < BAR - 0.05 and kept >= BAR - 0.01, (unchecked, kept)
+
+
+def test_a_person_stepping_into_the_way_stops_the_robot(monitor):
+    walker = person([1.0, -0.8], [0.0, 0.6])            # crosses x = 1 in ~1.3 s
+    free = monitor.check([0.45, 0.0, 0.0], CRUISE, None, walker[None], 0.1)
+    assert free.action == 'approach' and free.scale < 1.0
+    kept = least_gap(CRUISE, free.command, lambda t: [(walker[min(40, round(t / 0.1)), :2],
+                                                       0.25)])
+    assert kept >= BAR - 0.01, kept
+    # the same person already in front of the robot: a stop zone, translation zero
+    close = person([0.45, 0.0], [0.0, 0.0])
+    stopped = monitor.check([0.45, 0.0, 0.3], CRUISE, None, close[None], 0.1)
+    assert stopped.action == 'stop' and stopped.scale == 0.0
+    np.testing.assert_array_equal(stopped.command, [0.0, 0.0, 0.3])   # a turn is kept
+
+
+def test_more_people_than_slots_are_all_checked(monitor):
+    far_first = [person([x, 2.5], [0.0, 0.0]) for x in (0.2, 0.5, 0.8, 1.1)]
+    crossing = person([0.6, -2.8], [0.0, 2.3])            # the farthest now, then in the way
+    discs = np.array(far_first + [crossing])
+    assert np.argmax(np.linalg.norm(discs[:, 0, :2], axis=1)) == 4
+    verdict = monitor.check([0.45, 0.0, 0.0], CRUISE, None, discs, 0.1)
+    assert verdict.action == 'approach' and verdict.scale < 1.0
+    only_slots = monitor.check([0.45, 0.0, 0.0], CRUISE, None, discs[:4], 0.1)
+    assert only_slots.action == 'ok'                       # without it nothing is in the way
+
+
+def test_a_silent_sensor_stops_a_moving_command_and_says_so(monitor):
+    verdict = monitor.check([0.3, 0.0, 0.0], CRUISE, None, None, data_age_s=1.4)
+    assert verdict.action == 'stale' and not verdict.command.any()
+    assert '1.40 s old' in verdict.reason
+    turning = monitor.check([0.0, 0.0, 0.5], CRUISE, None, None, data_age_s=1.4)
+    assert turning.action == 'ok'                          # not moving: nothing to stop
+    assert monitor.check([0.3, 0.0, 0.0], CRUISE, None, None, data_age_s=0.2).action == 'ok'
+
+
+def test_the_slowdown_zone_limits_the_translation_towards_an_obstacle():
+    wide = CollisionMonitor(replace(CFG, collision_monitor_slowdown_m=0.3,
+                                    collision_monitor_slowdown_ratio=0.4))
+    ahead_aside = np.array([[0.3, 0.35]])      # 0.46 m away, passed 0.35 m aside
+    verdict = wide.check([0.4, 0.0, 0.0], CRUISE, ahead_aside)
+    assert verdict.action == 'slowdown' and verdict.scale == pytest.approx(0.4)
+    np.testing.assert_allclose(verdict.command, [0.16, 0.0, 0.0])
+    behind_aside = np.array([[-0.3, 0.35]])    # the same distance, being left
+    assert wide.check([0.4, 0.0, 0.0], CRUISE, behind_aside).action == 'ok'
+
+
+def test_an_obstacle_inside_the_bar_may_only_be_left(monitor):
+    at_rest = np.zeros(6)
+    behind = np.array([[-0.23, 0.0]])                      # inside the bar, behind the robot
+    away = monitor.check([0.3, 0.0, 0.0], at_rest, behind)
+    assert away.scale == 1.0 and away.action == 'ok'
+    towards = monitor.check([-0.2, 0.0, 0.0], at_rest, behind)
+    assert towards.scale == 0.0
+
+
+def test_diagnostics_values_name_the_action():
+    verdict = CollisionMonitor(CFG).check([0.45, 0.0, 0.0], CRUISE, np.array([[0.9, 0.0]]))
+    values = monitor_values(verdict)
+    assert values['monitor_action'] == 'approach'
+    assert float(values['monitor_scale']) < 1.0
+    assert float(values['monitor_time_to_collision_s']) < 1.5
+    assert float(values['monitor_closest_m']) == pytest.approx(0.9 - CFG.robot_radius, abs=1e-3)
+
+
+@dataclass
+class Limits:
+    """The tracker-config fields the navigator reads."""
+
+    vx_max: float = 0.45
+    vy_max: float = 0.2
+    omega_max: float = 1.0
+    Q_goal_yaw: float = 40.0
+    N: int = 20
+    obs_r: float = 0.3
+    dt: float = 0.1
+    tau_v: float = 0.15
+    tau_w: float = 0.1
+
+
+class ThroughEverything:
+    """A tracker that reports success for full speed straight ahead, obstacles or not."""
+
+    STRUCTURAL_FIELDS = ('N',)
+
+    def __init__(self, config):
+        self.config = config
+
+    def solve(self, state, path, obstacle_points_2d=None, goal_yaw=None, goal_yaw_weight=0.0,
+              moving_obstacles=None, budget_s=None):
+        x = np.zeros((self.config.N + 1, 6))
+        x[:, 0] = state[0] + 0.45 * self.config.dt * np.arange(self.config.N + 1)
+        x[1:, 3] = 0.45
+        return SimpleNamespace(success=True, x_pred=x, solve_time_ms=1.0, iterations=1,
+                               cost=-1e9, status='claimed optimal', progress_m=1.0,
+                               contour_error_m=0.0, lag_error_m=0.0)
+
+    def update_velocity_limits(self, vx_max=None, vy_max=None, omega_max=None):
+        pass
+
+    def reset(self):
+        pass
+
+    def update_config(self, config):
+        self.config = config
+        return False
+
+
+def drive(config, steps=60, points=((1.5, 0.0),)):
+    """Run the navigator with :class:`ThroughEverything` on the lag plant; return the runs."""
+    nav = Navigator(config, {'contouring': Limits(), 'tracking': Limits()},
+                    {'contouring': ThroughEverything, 'tracking': ThroughEverything})
+    x, least, outs = np.zeros(6), math.inf, []
+    for k in range(steps):
+        now = 0.1 * k
+        nav.on_odom(now, x, 'map', 'base_link')
+        nav.on_path(now, PATH, 'map')
+        if k == 0:
+            nav.on_goal(now, 4.0, 0.0, 0.0, 'map')
+        nav.on_obstacles(now, np.array(points, dtype=float), 'map')
+        out = nav.cycle(now)
+        outs.append(out)
+        x = simulate_step(x, out.command, Limits())
+        least = min(least, float(np.min(np.linalg.norm(np.array(points) - x[:2], axis=1))))
+    return outs, least
+
+
+def test_a_tracker_claiming_success_through_an_obstacle_is_stopped_before_it():
+    outs, least = drive(CFG)
+    assert least >= BAR - 0.01, least                    # the disc kept the margin
+    assert all(o.state is NavState.NAVIGATING for o in outs[:5])
+    assert any(o.diagnostics['monitor_action'] in ('approach', 'stop') for o in outs)
+    assert int(outs[-1].diagnostics['monitor_interventions']) > 0
+    assert 'collision monitor' in outs[-1].reason
+    _, unmonitored = drive(replace(CFG, collision_monitor=False))
+    assert unmonitored < CFG.robot_radius                # without it: a collision
