@@ -303,7 +303,8 @@ class MPCNode(Node):
                 self._tick.set()    # planned before an e-stop or a watchdog stop: void
                 return
             if out.prediction is not None:
-                self._publish_prediction(out.prediction, out.result, out.moving_predictions)
+                self._publish_prediction(out.prediction, out.result, out.moving_predictions,
+                                         out.diagnostics.get('monitor_action', ''))
             self._publish_status(out)
         if out.state in (NavState.IDLE, NavState.STOPPED, NavState.NO_PROGRESS):
             missing = self._nav.waiting_for(time.monotonic())
@@ -347,13 +348,13 @@ class MPCNode(Node):
         self._tick.set()                         # wakes the control thread, which then exits
         self._cmd_pub.wait_for_all_acked(Duration(seconds=timeout_s))
 
-    def _publish_prediction(self, x_pred, result, moving=None):
+    def _publish_prediction(self, x_pred, result, moving=None, monitor_action=''):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._frames[0])
         x_pred = x_pred[:, :3]
         self._pred_pub.publish(array_to_path(x_pred, header))
-        self._marker_pub.publish(self._markers(header, x_pred, result, moving))
+        self._marker_pub.publish(self._markers(header, x_pred, result, moving, monitor_action))
 
-    def _markers(self, header, x_pred, result, moving=None) -> MarkerArray:
+    def _markers(self, header, x_pred, result, moving=None, monitor_action='') -> MarkerArray:
         def marker(ns, kind, scale, rgba, points):
             m = Marker(header=header, ns=ns, id=0, type=kind, action=Marker.ADD)
             m.pose.orientation.w = 1.0
@@ -367,6 +368,10 @@ class MPCNode(Node):
         near = np.hypot(*(obstacles - x_pred[0, :2]).T) < MARKER_RANGE_M
         obs_r = self._params.config(self._nav.mode).obs_r
         ref = np.asarray(getattr(result, 'ref_point', x_pred[0, :2])).reshape(-1)[:2]
+        cfg = self._nav.config                  # the monitor's bar around the robot
+        angle = np.linspace(0.0, 2.0 * np.pi, 33)
+        zone = x_pred[0, :2] + (cfg.robot_radius + cfg.collision_monitor_margin_m) * \
+            np.column_stack([np.cos(angle), np.sin(angle)])
         return MarkerArray(markers=[
             marker('predicted_path', Marker.LINE_STRIP, 0.03, (0.1, 0.8, 0.2, 1.0),
                    x_pred[:, :2]),
@@ -375,7 +380,14 @@ class MPCNode(Node):
             marker('reference_point', Marker.SPHERE_LIST, 0.12, (0.2, 0.4, 1.0, 1.0), [ref]),
             marker('moving_obstacles_predicted', Marker.SPHERE_LIST, 0.08, (1.0, 0.6, 0.0, 0.8),
                    np.zeros((0, 2)) if moving is None else np.reshape(moving, (-1, 3))[:, :2]),
+            marker('collision_monitor_zone', Marker.LINE_STRIP, 0.02,
+                   MONITOR_COLOURS.get(monitor_action, (0.2, 0.8, 0.2, 0.6)), zone),
         ])
+
+
+# the collision monitor's zone marker: green ok, orange scaling down, red stopped
+MONITOR_COLOURS = {'approach': (1.0, 0.6, 0.0, 0.9), 'slowdown': (1.0, 0.8, 0.0, 0.9),
+                   'stop': (1.0, 0.1, 0.1, 0.9), 'stale': (1.0, 0.1, 0.1, 0.9)}
 
 
 def main(args=None):

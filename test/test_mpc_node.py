@@ -265,7 +265,13 @@ def test_straight_path_forward_command_and_diagnostics_at_rate(ros):
     assert len(robot.predicted[-1].poses) == 51                 # mpc_N + 1
     assert robot.predicted[-1].header.frame_id == 'map'
     assert {m.ns for m in robot.markers[-1].markers} == {
-        'predicted_path', 'obstacles_barrier', 'reference_point', 'moving_obstacles_predicted'}
+        'predicted_path', 'obstacles_barrier', 'reference_point', 'moving_obstacles_predicted',
+        'collision_monitor_zone'}
+    zone = {m.ns: m for m in robot.markers[-1].markers}['collision_monitor_zone']
+    centre = np.mean([(p.x, p.y) for p in zone.points[:-1]], axis=0)
+    radius = np.hypot(zone.points[0].x - centre[0], zone.points[0].y - centre[1])
+    assert radius == pytest.approx(0.25, abs=1e-3)      # robot_radius + margin
+    assert values['monitor_action'] in ('ok', 'approach', 'slowdown', 'stop', 'stale')
 
 
 def test_estop_stops_within_one_cycle_and_release_resumes(ros):
