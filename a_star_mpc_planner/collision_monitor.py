@@ -34,7 +34,8 @@ from .trackers.lag_model import hold_command_positions
 
 # The scales of the command's translation tried by the approach check, largest first.
 SCALES = np.linspace(1.0, 0.0, 11)
-STEP_S = 0.05                 # the rollout's time step [s]
+STEP_S = 0.1                  # the rollout's time step [s]: at 0.45 m/s, 1 mm lost
+                              # between samples at a 0.25 m bar
 MOVING_EPS = 1e-6             # a translation below this [m/s] is no motion
 
 
@@ -88,24 +89,33 @@ class CollisionMonitor:
         n = max(1, int(math.ceil(cfg.collision_monitor_time_s / STEP_S)))
         reach = (cfg.robot_radius + cfg.collision_monitor_margin_m
                  + (math.hypot(x[3], x[4]) + math.hypot(cmd[0], cmd[1])) * n * STEP_S)
-        centres, radii = self._obstacles(x, points, discs, disc_dt, n, reach)
-        if centres.shape[1] == 0:
+        pts, centres, radii = self._obstacles(x, points, discs, disc_dt, n, reach)
+        if len(pts) + centres.shape[1] == 0:
             return MonitorVerdict(cmd, 'ok')
         bar = cfg.robot_radius + cfg.collision_monitor_margin_m
-        trials = np.repeat(cmd[None], len(SCALES) + 1, axis=0)
-        trials[:-1, :2] *= SCALES[:, None]
-        trials[-1] = 0.0                                    # braking: the reference
-        xy = hold_command_positions(x, trials, n, STEP_S, tau_v, tau_w)      # (S+1, n+1, 2)
-        gap = np.linalg.norm(xy[:, :, None, :] - centres[None], axis=3) - radii[None]
-        now = gap[0, 0]                                     # (K,) disc-edge gaps now
+
+        def gaps(trials):                                   # (S, n+1, K) disc-edge gaps
+            xy = hold_command_positions(x, trials, n, STEP_S, tau_v, tau_w)
+            rel = xy[:, :, None, :] - pts[None, None]
+            return np.concatenate([
+                np.sqrt(np.einsum('stkd,stkd->stk', rel, rel)),
+                np.linalg.norm(xy[:, :, None, :] - centres[None], axis=3) - radii[None]],
+                axis=2)
+        gap = gaps(np.array([cmd, [0.0, 0.0, 0.0]]))        # the command, and braking
+        now = gap[0, 0]
         closest = float(now.min())
         need = np.minimum(bar, gap[-1])                     # braking's gap, when inside
-        ok = (gap[:-1] >= need[None] - 1e-9).all(axis=(1, 2))
         hit = np.flatnonzero((gap[0] < need - 1e-9).any(axis=1))
         ttc = float(hit[0] * STEP_S) if len(hit) else math.inf
-        scale = float(SCALES[np.argmax(ok)]) if ok.any() else 0.0
-        action, reason = ('approach', f'collision monitor: command scaled by {scale:.1f}, '
-                          f'collision in {ttc:.2f} s') if scale < 1.0 else ('ok', '')
+        scale, action, reason = 1.0, 'ok', ''
+        if len(hit):                                        # scaled down: try them all
+            trials = np.repeat(cmd[None], len(SCALES) - 1, axis=0)
+            trials[:, :2] *= SCALES[1:, None]
+            ok = (gaps(trials) >= need[None] - 1e-9).all(axis=(1, 2))
+            scale = float(SCALES[1:][np.argmax(ok)]) if ok.any() else 0.0
+            action = 'approach'
+            reason = (f'collision monitor: command scaled by {scale:.1f}, collision in '
+                      f'{ttc:.2f} s')
         # the zones count the obstacles the command comes closer to (one may be left)
         approached = gap[0].min(axis=0) < now - 1e-9
         near = float(now[approached].min()) if approached.any() else math.inf
@@ -124,15 +134,13 @@ class CollisionMonitor:
 
     @staticmethod
     def _obstacles(x, points, discs, disc_dt, n, reach):
-        """Centres (n+1, K, 2) and radii (n+1, K) within ``reach`` of the robot, per step."""
+        """Points (M, 2), then disc centres (n+1, K, 2) and radii (n+1, K), within ``reach``."""
         t = STEP_S * np.arange(n + 1)
-        parts, radii = [], []
+        pts = np.zeros((0, 2))
         if points is not None:
             pts = np.asarray(points, dtype=float).reshape(-1, 2)
-            pts = pts[np.isfinite(pts).all(axis=1)]
-            pts = pts[np.linalg.norm(pts - x[:2], axis=1) <= reach]
-            parts.append(np.broadcast_to(pts[None], (n + 1, len(pts), 2)))
-            radii.append(np.zeros((n + 1, len(pts))))
+            rel = pts - x[:2]
+            pts = pts[np.einsum('ij,ij->i', rel, rel) <= reach * reach]    # NaN drops out
         if discs is not None:
             d = np.asarray(discs, dtype=float)
             if d.ndim == 3 and d.shape[2] == 3 and d.shape[1] and len(d):
@@ -145,11 +153,8 @@ class CollisionMonitor:
                 near = (np.linalg.norm(d[:, :, :2] - x[:2], axis=2) - d[:, :, 2]
                         <= reach).any(axis=1)
                 d = d[near].transpose(1, 0, 2)
-                parts.append(d[:, :, :2])
-                radii.append(d[:, :, 2])
-        if not parts:
-            return np.zeros((n + 1, 0, 2)), np.zeros((n + 1, 0))
-        return np.concatenate(parts, axis=1), np.concatenate(radii, axis=1)
+                return pts, d[:, :, :2], d[:, :, 2]
+        return pts, np.zeros((n + 1, 0, 2)), np.zeros((n + 1, 0))
 
 
 def monitor_values(verdict: Optional[MonitorVerdict]) -> dict:

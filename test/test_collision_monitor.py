@@ -117,12 +117,12 @@ def test_an_obstacle_inside_the_bar_may_only_be_left(monitor):
 
 
 def test_diagnostics_values_name_the_action():
-    verdict = CollisionMonitor(CFG).check([0.45, 0.0, 0.0], CRUISE, np.array([[0.9, 0.0]]))
+    verdict = CollisionMonitor(CFG).check([0.45, 0.0, 0.0], CRUISE, np.array([[0.8, 0.0]]))
     values = monitor_values(verdict)
     assert values['monitor_action'] == 'approach'
     assert float(values['monitor_scale']) < 1.0
     assert float(values['monitor_time_to_collision_s']) < 1.5
-    assert float(values['monitor_closest_m']) == pytest.approx(0.9 - CFG.robot_radius, abs=1e-3)
+    assert float(values['monitor_closest_m']) == pytest.approx(0.8 - CFG.robot_radius, abs=1e-3)
 
 
 @dataclass
