@@ -34,8 +34,8 @@ from .trackers.lag_model import hold_command_positions
 
 # The scales of the command's translation tried by the approach check, largest first.
 SCALES = np.linspace(1.0, 0.0, 11)
-STEP_S = 0.1                  # the rollout's time step [s]: at 0.45 m/s, 1 mm lost
-                              # between samples at a 0.25 m bar
+# The rollout's time step [s]: at 0.45 m/s, 1 mm of clearance lost between samples.
+STEP_S = 0.1
 MOVING_EPS = 1e-6             # a translation below this [m/s] is no motion
 
 
