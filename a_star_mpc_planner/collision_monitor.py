@@ -158,7 +158,7 @@ class CollisionMonitor:
 
 
 def monitor_values(verdict: Optional[MonitorVerdict]) -> dict:
-    """The diagnostics of a verdict: monitor_action, _scale, _time_to_collision_s, _closest_m."""
+    """Return the diagnostics of a verdict: monitor_action, _scale, _time_to_collision_s, ..."""
     if verdict is None:
         return {'monitor_action': 'none', 'monitor_scale': 'nan',
                 'monitor_time_to_collision_s': 'nan', 'monitor_closest_m': 'nan'}

@@ -519,7 +519,7 @@ class Navigator(NavigatorInputs):
         return out
 
     def _monitored(self, plan: _Plan, command: np.ndarray, limits) -> np.ndarray:
-        """The collision monitor's command (collision_monitor.py) while the robot may move."""
+        """Return the collision monitor's command (collision_monitor.py) while driving."""
         if plan.odom is None or plan.state not in (NavState.NAVIGATING, NavState.ALIGNING,
                                                    NavState.YIELDING):
             return command

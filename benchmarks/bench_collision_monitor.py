@@ -25,7 +25,7 @@ from a_star_mpc_planner.mpcc_tracker import MPCCTracker  # noqa: E402
 
 
 def ring(n, rng):
-    """A lidar-like ring: n points 0.6-4 m around the origin."""
+    """Return a lidar-like ring: n points 0.6-4 m around the origin."""
     angle = np.linspace(-np.pi, np.pi, n, endpoint=False)
     r = rng.uniform(0.6, 4.0, n)
     return np.column_stack([r * np.cos(angle), r * np.sin(angle)])

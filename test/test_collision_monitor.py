@@ -26,7 +26,7 @@ CRUISE = np.array([0.0, 0.0, 0.0, 0.45, 0.0, 0.0])        # at x = 0, at speed, 
 
 
 def person(start, velocity, radius=0.25, stages=41, dt=0.1):
-    """A walker's predicted discs (stages, 3) at constant velocity."""
+    """Return a walker's predicted discs (stages, 3) at constant velocity."""
     t = dt * np.arange(stages)[:, None]
     return np.column_stack([np.asarray(start) + t * np.asarray(velocity),
                             np.full(stages, radius)])

@@ -60,7 +60,7 @@ def make_scene(rng):
 
 
 def predictions(walkers, radii, t0, stages, dt):
-    """The walkers' discs (P, stages, 3) from time ``t0``, stage k at t0 + k dt."""
+    """Return the walkers' discs (P, stages, 3) from ``t0``, stage k at t0 + k dt."""
     t = t0 + dt * np.arange(stages)
     xy = walkers[:, None, :2] + walkers[:, None, 2:] * t[None, :, None]
     return np.concatenate([xy, np.broadcast_to(radii[:, None, None], (len(radii), stages, 1))],

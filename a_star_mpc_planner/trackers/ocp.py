@@ -169,12 +169,12 @@ class OcpDefinition:
         return _numpy_call(ca.Function('horizon_rollout', [z], [ca.vec(xs)]))
 
     def rollout(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """The states (N+1, nx) that the controls ``u`` (N, nu) drive ``x0`` through."""
+        """Return the states (N+1, nx) that the controls ``u`` (N, nu) drive ``x0`` through."""
         xs = self._horizon_rollout(np.concatenate([np.ravel(x0), np.ravel(u)]))
         return np.vstack([np.ravel(x0), xs.reshape(self.N, self.nx)])
 
     def total_cost(self, x: np.ndarray, u: np.ndarray, params: np.ndarray) -> float:
-        """The objective (the sum of every named term) at (x, u)."""
+        """Return the objective (the sum of every named term) at (x, u)."""
         return float(sum(self.cost_terms(x, u, params).values()))
 
     def dynamics_defect(self, x: np.ndarray, u: np.ndarray) -> float:
