@@ -7,7 +7,9 @@ config changes to them on the control thread. Each controller gets its config
 ``in_force()`` (the tracking MPC's cruise speed capped at vx_max).
 """
 
+import math
 import threading
+import time
 from typing import Callable, Dict, List
 
 
@@ -26,6 +28,8 @@ class ControllerBank:
         self._trackers: Dict[str, object] = {}
         self._pending: Dict[str, object] = {}
         self._lock = threading.Lock()
+        self.rebuilds = 0
+        self.rebuild_s = math.nan               # how long the last rebuild took
 
     def config(self, mode: str):
         """Return the latest config of ``mode`` (including a queued change)."""
@@ -58,10 +62,21 @@ class ControllerBank:
                     changed.add(name)
         return sorted(changed)
 
-    def apply_pending(self) -> None:
-        """Hand every queued config to its built tracker (cycle thread only)."""
+    def apply_pending(self) -> List[str]:
+        """
+        Hand every queued config to its built tracker (cycle thread only).
+
+        Returns the structural fields that made it rebuild (see :meth:`pending_rebuilds`);
+        ``rebuilds`` counts those rebuilds and ``rebuild_s`` is how long the last one took.
+        """
+        structural = self.pending_rebuilds()
+        started = time.perf_counter()
         for mode in list(self._trackers):
             self.get(mode)
+        if structural:
+            self.rebuilds += 1
+            self.rebuild_s = time.perf_counter() - started
+        return structural
 
     def get(self, mode: str):
         """Return the tracker of ``mode``, built or updated as needed (cycle thread only)."""

@@ -17,7 +17,6 @@ safely, so the robot waits out of its way or steps aside, then navigates again.
 The goal reached is the path's last pose when the path ends away from the goal.
 """
 
-from dataclasses import dataclass, field
 import math
 import threading
 import time
@@ -27,12 +26,13 @@ import numpy as np
 
 from ..common.geometry import wrap_angle
 from . import diagnostic_values
+from .collision_monitor import CollisionMonitor, monitor_values
 from .controller_bank import ControllerBank
-from .cycle_output import CycleOutput, ERROR, NavState, OK, WARN
+from .cycle_output import CycleOutput, CyclePlan, ERROR, NavState, WARN
 from .monitors import SolveTimes
 from .mpc import registry
 from .mpc_node_config import MPCNodeConfig
-from .navigator_inputs import NavigatorInputs, Odom
+from .navigator_inputs import NavigatorInputs
 from .odom_delay import DelayCompensator
 from .progress import goal_shift_text, reachable_goal, StallMonitor
 from .safety import AdaptiveVxLimit, clamp_command, SoftHold
@@ -51,32 +51,6 @@ def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
     """
     beta = min(1.0, max(0.0, 1.0 - distance_to_goal / align_start_dist))
     return beta * q_goal_yaw
-
-
-@dataclass
-class _Plan:
-    """One cycle's decision before the solve."""
-
-    state: NavState
-    reason: str = ''
-    level: int = OK
-    odom: Optional[Odom] = None
-    path: Optional[np.ndarray] = None
-    goal: Optional[np.ndarray] = None
-    obstacles: Optional[np.ndarray] = None
-    distance_to_goal: float = float('nan')   # to the goal used (the path end if moved)
-    goal_shift: float = 0.0                   # goal to the path end
-    blocking: Optional[np.ndarray] = None     # obstacle points on the path ahead
-    notice: str = ''                          # added to the reason (the goal shift, ...)
-    result: object = None
-    prediction: Optional[np.ndarray] = None
-    generation: int = 0
-    time: float = 0.0                         # the cycle's time
-    started: float = 0.0                      # perf_counter() when the cycle started
-    obstacle_problems: List[str] = field(default_factory=list)
-    frame_errors: List[str] = field(default_factory=list)    # obstacle frames refused
-    moving: Optional[np.ndarray] = None       # predicted moving-obstacle discs (yielding.py)
-    moving_ids: List[str] = field(default_factory=list)
 
 
 class Navigator:
@@ -102,7 +76,9 @@ class Navigator:
         self._delay = DelayCompensator(config)  # odometry delay compensation
         self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
                          'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0,
-                         'stale_commands': 0, 'watchdog_stops': 0, 'rebuilds': 0}
+                         'stale_commands': 0, 'watchdog_stops': 0, 'rebuilds': 0,
+                         'monitor_interventions': 0}
+        self._monitor = CollisionMonitor(config)  # the last check of every command
         # guarded by _lock: the inputs, and what they change
         self._inputs = NavigatorInputs(self.counters)
         self._goal_reached = False
@@ -113,7 +89,6 @@ class Navigator:
         self._aligning = False
         self._rebuild_announced = False
         self._rebuilding = False                # read by stall_output (another thread)
-        self._rebuild_s = math.nan              # how long the last NLP rebuild took
 
     @staticmethod
     def _new_adaptive(cfg: MPCNodeConfig, tracker_cfg) -> AdaptiveVxLimit:
@@ -240,7 +215,7 @@ class Navigator:
     def _apply_config(self) -> None:
         cfg = self._config
         self._stall.configure(cfg)
-        self._people.config = self._delay.config = cfg
+        self._people.config = self._delay.config = self._monitor.config = cfg
         self._soft_hold.decay, self._soft_hold.max_cycles = (cfg.soft_hold_decay,
                                                              cfg.soft_hold_cycles)
         if cfg.diagnostics_window != self._solve_times.window:
@@ -345,7 +320,7 @@ class Navigator:
             return self._hold(plan, self._stall.reason, ERROR, NavState.NO_PROGRESS)
         return self._finish(plan, command)
 
-    def _drive(self, now: float, plan: _Plan, cfg: MPCNodeConfig, period_s) -> np.ndarray:
+    def _drive(self, now: float, plan: CyclePlan, cfg: MPCNodeConfig, period_s) -> np.ndarray:
         """NAVIGATING: solve with the moving obstacles' predictions, or YIELD to them."""
         limits = self._bank.config(self._mode)
         plan.moving_ids, plan.moving = self._people.predictions(now, limits.N, limits.dt)
@@ -362,7 +337,7 @@ class Navigator:
         plan.state, plan.reason = NavState.YIELDING, step.reason
         return step.command
 
-    def _update_trackers(self, plan: _Plan) -> Optional[CycleOutput]:
+    def _update_trackers(self, plan: CyclePlan) -> Optional[CycleOutput]:
         """
         Apply queued tracker configs; a rebuild is announced by one zero cycle first.
 
@@ -379,35 +354,33 @@ class Navigator:
             return self._hold(plan, 'rebuilding the tracker NLP ('
                               + ', '.join(structural) + ' changed)', WARN)
         self._rebuild_announced = False
-        started = time.perf_counter()
         try:
             self._rebuilding = bool(structural)
-            self._bank.apply_pending()
+            structural = self._bank.apply_pending()
         except Exception as exc:    # a config the tracker refuses: hold zero, say why
             return self._hold(plan, f'tracker config refused: {exc}', ERROR)
         finally:
             self._rebuilding = False
         if structural:
             self._was_driving = False           # the rebuilt NLP starts cold
-            self._rebuild_s = time.perf_counter() - started
-            self.counters['rebuilds'] += 1
-            rebuilt = (f'tracker rebuilt in {self._rebuild_s:.1f} s ('
+            self.counters['rebuilds'] = self._bank.rebuilds
+            rebuilt = (f'tracker rebuilt in {self._bank.rebuild_s:.1f} s ('
                        + ', '.join(structural) + ' changed)')
             plan.notice = '; '.join(filter(None, (rebuilt, plan.notice)))
         return None
 
-    def _hold(self, plan: _Plan, reason: str, level: int,
+    def _hold(self, plan: CyclePlan, reason: str, level: int,
               state: NavState = NavState.STOPPED) -> CycleOutput:
         plan.state, plan.reason, plan.level = state, reason, level
         self._was_driving = False
         self._soft_hold.clear()
         return self._finish(plan, np.zeros(3))
 
-    def _plan(self, now: float, cfg: MPCNodeConfig) -> _Plan:
+    def _plan(self, now: float, cfg: MPCNodeConfig) -> CyclePlan:
         """Pick this cycle's state from the inputs (called under the lock)."""
         inputs = self._inputs
         odom, goal, path = inputs.odom, inputs.goal, inputs.path
-        plan = _Plan(NavState.IDLE, odom=odom, goal=goal, path=path, time=now)
+        plan = CyclePlan(NavState.IDLE, odom=odom, goal=goal, path=path, time=now)
         plan.frame_errors = inputs.obstacles.refusals()
         if odom is not None and goal is not None:   # a path planned for this goal: its end
             target, plan.goal_shift = reachable_goal(
@@ -456,6 +429,8 @@ class Navigator:
             return stop(f'path frame "{inputs.path_frame}" is not the odometry frame '
                         f'"{odom.frame_id}"', ERROR)
         fresh = inputs.obstacles.fresh_time()
+        plan.obstacle_age = (now - fresh if fresh is not None
+                             else math.inf if cfg.require_obstacle_data else 0.0)
         plan.obstacles, plan.obstacle_problems = inputs.obstacles.usable(now, cfg.obstacle_timeout)
         if cfg.require_obstacle_data and (fresh is None or now - fresh > cfg.obstacle_timeout):
             return stop(f'no obstacle data for over {cfg.obstacle_timeout:.2f} s ('
@@ -475,7 +450,7 @@ class Navigator:
         plan.state = NavState.ALIGNING if aligning else NavState.NAVIGATING
         return plan
 
-    def _solve(self, plan: _Plan, cfg: MPCNodeConfig, period_s: Optional[float],
+    def _solve(self, plan: CyclePlan, cfg: MPCNodeConfig, period_s: Optional[float],
                now: float) -> np.ndarray:
         """Call the active tracker; return the raw command (soft-hold on failure)."""
         goal_yaw, goal_yaw_weight = None, 0.0
@@ -540,7 +515,7 @@ class Navigator:
         self._adaptive.record(ok)
         return command
 
-    def _finish(self, plan: _Plan, command: np.ndarray) -> CycleOutput:
+    def _finish(self, plan: CyclePlan, command: np.ndarray) -> CycleOutput:
         if plan.notice:
             plan.reason = f'{plan.reason}; {plan.notice}' if plan.reason else plan.notice
         driving = plan.state in (NavState.NAVIGATING, NavState.ALIGNING)
@@ -559,13 +534,28 @@ class Navigator:
                                       shape=getattr(limits, 'velocity_limits', 'box'))
         if clamped:
             self.counters['clamped_commands'] += 1
+        safe = self._monitored(plan, safe, limits)
         out = CycleOutput(safe, plan.state, plan.reason, plan.level, plan.result,
                           plan.prediction, generation=plan.generation,
                           moving_predictions=plan.moving)
         out.diagnostics = self._diagnostics(plan, plan.result, safe)
         return out
 
-    def _diagnostics(self, plan: _Plan, result, command: np.ndarray) -> Dict[str, str]:
+    def _monitored(self, plan: CyclePlan, command: np.ndarray, limits) -> np.ndarray:
+        """Return the collision monitor's command (collision_monitor.py) while driving."""
+        if plan.odom is None or plan.state not in (NavState.NAVIGATING, NavState.ALIGNING,
+                                                   NavState.YIELDING):
+            return command
+        verdict = self._monitor.check(command, plan.odom.state, plan.obstacles, plan.moving,
+                                      limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w)
+        plan.monitor = verdict
+        if verdict.action not in ('ok', 'off'):
+            self.counters['monitor_interventions'] += 1
+            plan.reason = f'{plan.reason}; {verdict.reason}' if plan.reason else verdict.reason
+            plan.level = max(plan.level, WARN)
+        return verdict.command
+
+    def _diagnostics(self, plan: CyclePlan, result, command: np.ndarray) -> Dict[str, str]:
         num = diagnostic_values.number
         p50, p95 = self._solve_times.percentiles((50, 95))
         values = {
@@ -583,12 +573,13 @@ class Navigator:
             'distance_to_goal_m': num(plan.distance_to_goal),
             'goal_shift_m': num(plan.goal_shift),
             'no_progress_s': num(self._stall.checker.elapsed_s, '.1f'),
-            'rebuild_s': num(self._rebuild_s, '.1f'),
+            'rebuild_s': num(self._bank.rebuild_s, '.1f'),
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
         }
         tracker_cfg = self._bank.config(self._mode)
         if tracker_cfg.cruise_speed() is not None:      # tracking: min(v_ref, vx_max)
             values['v_ref_eff'] = num(tracker_cfg.cruise_speed())
         values.update({k: str(v) for k, v in self.counters.items()})
+        values.update(monitor_values(plan.monitor))
         values.update(self._people.diagnostics(plan.moving_ids))
         return values

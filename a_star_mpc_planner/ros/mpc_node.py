@@ -260,7 +260,8 @@ class MPCNode(Node):
                 self._tick.set()    # planned before an e-stop or a watchdog stop: void
                 return
             if out.prediction is not None:
-                self._publish_prediction(out.prediction, out.result, out.moving_predictions)
+                self._publish_prediction(out.prediction, out.result, out.moving_predictions,
+                                         out.diagnostics.get('monitor_action', ''))
             self._publish_status(out)
         if out.state in (NavState.IDLE, NavState.STOPPED, NavState.NO_PROGRESS):
             missing = self._nav.waiting_for(time.monotonic())
@@ -304,12 +305,15 @@ class MPCNode(Node):
         self._tick.set()                         # wakes the control thread, which then exits
         self._cmd_pub.wait_for_all_acked(Duration(seconds=timeout_s))
 
-    def _publish_prediction(self, x_pred, result, moving=None):
+    def _publish_prediction(self, x_pred, result, moving=None, monitor_action=''):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._frames[0])
         x_pred = x_pred[:, :3]
         self._pred_pub.publish(array_to_path(x_pred, header))
         obs_r = self._params.config(self._nav.mode).obs_r
-        self._marker_pub.publish(prediction_markers(header, x_pred, result, obs_r, moving))
+        cfg = self._nav.config                  # the monitor's bar around the robot
+        self._marker_pub.publish(prediction_markers(
+            header, x_pred, result, obs_r, moving, monitor_action,
+            cfg.robot_radius + cfg.collision_monitor_margin_m))
 
 
 def main(args=None):

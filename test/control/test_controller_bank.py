@@ -1,6 +1,7 @@
 """The MPC controllers by mode: built once, configs queued and applied on the cycle thread."""
 
 from dataclasses import replace
+import math
 
 from a_star_mpc_planner.control.controller_bank import ControllerBank
 from a_star_mpc_planner.control.mpc.mpcc import MPCCConfig
@@ -42,8 +43,17 @@ def test_queued_configs_apply_on_the_next_get_and_name_structural_changes():
     b.set_config('contouring', replace(MPCCConfig(), N=30, w_contour=5.0))
     assert b.config('contouring').N == 30 and controller.config.N == 50   # queued only
     assert b.pending_rebuilds() == ['N']
-    b.apply_pending()
+    assert b.apply_pending() == ['N']
     assert controller.config.N == 30 and controller.updates and b.pending_rebuilds() == []
+
+
+def test_only_a_structural_change_counts_as_a_rebuild_and_is_timed():
+    b, _ = bank()
+    b.get('contouring')
+    b.set_config('contouring', replace(MPCCConfig(), w_contour=5.0))    # a weight: no rebuild
+    assert b.apply_pending() == [] and b.rebuilds == 0 and math.isnan(b.rebuild_s)
+    b.set_config('contouring', replace(MPCCConfig(), dt=0.05))
+    assert b.apply_pending() == ['dt'] and b.rebuilds == 1 and b.rebuild_s >= 0.0
 
 
 def test_the_tracking_cruise_speed_is_capped_at_vx_max_in_force():
