@@ -350,10 +350,12 @@ def test_vx_max_parameter_change_caps_the_next_commands(ros):
 
 
 # A Fatrop NLP without jit is built in memory every time (seconds at N=80 or more), so a
-# rebuild to it stalls the control thread whatever the on-disk solver cache holds (a cached
-# acados horizon loads in 0.2 s).
-UNCACHED = {'mpc_backend': 'fatrop', 'mpc_jit': 'off'}
-DEFAULT_SOLVER = {'mpc_backend': 'acados', 'mpc_jit': 'auto'}
+# rebuild to it stalls the control thread whatever the solver cache holds (a cached acados
+# horizon loads in 0.2 s). With mpc_jit 'auto' (read-only at run time) Fatrop runs without
+# jit unless a jit build of that structure is cached, and only a precompile with
+# mpc_backend fatrop and those horizons would make one.
+UNCACHED = {'mpc_backend': 'fatrop'}
+DEFAULT_SOLVER = {'mpc_backend': 'acados'}
 
 
 def change_horizon(executor, robot, n, **structural):
