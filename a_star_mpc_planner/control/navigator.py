@@ -573,7 +573,7 @@ class Navigator:
             'distance_to_goal_m': num(plan.distance_to_goal),
             'goal_shift_m': num(plan.goal_shift),
             'no_progress_s': num(self._stall.checker.elapsed_s, '.1f'),
-            'rebuild_s': num(self._bank.rebuild_s, '.1f'),
+            'rebuild_s': num(self._bank.rebuild_s, '.2f'),
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
         }
         tracker_cfg = self._bank.config(self._mode)

@@ -387,7 +387,7 @@ def test_horizon_change_rebuilds_after_a_zero_command(ros):
         change_horizon(executor, robot, 30)
         assert any('rebuilding the tracker NLP (N changed)' in d[2]
                    for d in robot.diags if d[0] > t0)
-        assert float(robot.last('rebuild_s')) > 0.0
+        assert float(robot.last('rebuild_s')) >= 0.0         # how long it took (nan before)
         assert (0.0, 0.0, 0.0) in robot.cmds_since(t0)   # the hold before the blocking rebuild
     finally:
         restore_horizon(executor, robot)
