@@ -34,6 +34,11 @@ CLUSTER = np.array([[5.0 + dx, 2.5 + dy] for dx in (-0.15, 0.0, 0.15)
                     for dy in (-0.15, 0.0, 0.15)])
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The costmap as a latched subscriber that keeps every message until this test node takes it:
+# with depth 1, two costmaps published close together (the re-inflated map, then a replan's
+# with live points) reach a busy test node as the second one only.
+LATCHED_KEEP = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _map_data():
@@ -74,7 +79,8 @@ class _Client:
         self.aggregated = []
         n.create_subscription(DiagnosticArray, '/diagnostics',
                               lambda m: self.aggregated.append((time.monotonic(), m)), 10)
-        n.create_subscription(OccupancyGrid, 'a_star/costmap', self.costmaps.append, LATCHED)
+        n.create_subscription(OccupancyGrid, 'a_star/costmap', self.costmaps.append,
+                              LATCHED_KEEP)
         self.logs = []
         n.create_subscription(Log, '/rosout', self.logs.append, 100)
         n.create_timer(0.05, self._publish_inputs)
