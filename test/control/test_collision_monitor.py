@@ -6,7 +6,7 @@ the base; a person stepping into the way, a silent sensor and more people than t
 solver's slots are each caught; the zones and the diagnostics say what happened.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 import math
 from types import SimpleNamespace
 
@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 from a_star_mpc_planner.control.collision_monitor import CollisionMonitor, monitor_values
-from a_star_mpc_planner.control.mpc.config import TrackerConfig
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import NavState
 from a_star_mpc_planner.control.navigator import Navigator
 from a_star_mpc_planner.control.mpc.lag_model import hold_command_positions
 from a_star_mpc_planner.simulation.closed_loop import simulate_step
+from limits_doubles import LimitsConfig
 
 CFG = MPCNodeConfig()
 BAR = CFG.robot_radius + CFG.collision_monitor_margin_m
@@ -127,21 +127,8 @@ def test_diagnostics_values_name_the_action():
     assert float(values['monitor_closest_m']) == pytest.approx(0.8 - CFG.robot_radius, abs=1e-3)
 
 
-@dataclass
-class Limits:
-    """The tracker-config fields the navigator reads."""
-
-    vx_max: float = 0.45
-    vy_max: float = 0.2
-    omega_max: float = 1.0
-    Q_goal_yaw: float = 40.0
-    N: int = 20
-    obs_r: float = 0.3
-    dt: float = 0.1
-    tau_v: float = 0.15
-    tau_w: float = 0.1
-    cruise_speed = TrackerConfig.cruise_speed     # the real configs' interface
-    in_force = TrackerConfig.in_force
+# The navigator's limits in these scenes (the solver's own are not used: the fakes plan).
+LIMITS = LimitsConfig(vx_max=0.45, N=20)
 
 
 class ThroughEverything:
@@ -174,7 +161,7 @@ class ThroughEverything:
 
 def drive(config, steps=60, points=((1.5, 0.0),)):
     """Run the navigator with :class:`ThroughEverything` on the lag plant; return the runs."""
-    nav = Navigator(config, {'contouring': Limits(), 'tracking': Limits()},
+    nav = Navigator(config, {'contouring': LIMITS, 'tracking': LIMITS},
                     {'contouring': ThroughEverything, 'tracking': ThroughEverything})
     x, least, outs = np.zeros(6), math.inf, []
     for k in range(steps):
@@ -186,7 +173,7 @@ def drive(config, steps=60, points=((1.5, 0.0),)):
         nav.on_obstacles(now, np.array(points, dtype=float), 'map')
         out = nav.cycle(now)
         outs.append(out)
-        x = simulate_step(x, out.command, Limits())
+        x = simulate_step(x, out.command, LIMITS)
         least = min(least, float(np.min(np.linalg.norm(np.array(points) - x[:2], axis=1))))
     return outs, least
 

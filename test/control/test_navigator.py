@@ -1,6 +1,6 @@
 """Plain unit tests of mpc_node's state machine (no ROS)."""
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 import math
 import subprocess
 import sys
@@ -9,40 +9,13 @@ from types import SimpleNamespace
 
 from a_star_mpc_planner.common.param_fields import load_node_params, yaml_mismatches
 from a_star_mpc_planner.common.geometry import wrap_angle
-from a_star_mpc_planner.control.mpc.config import TrackerConfig
-from a_star_mpc_planner.control.mpc.tracking import MPCConfig
 from a_star_mpc_planner.control.mpc_node_config import mpc_node_parameter_groups, MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import ERROR, NavState, OK, WARN
 from a_star_mpc_planner.control.navigator import goal_heading_weight, Navigator
 import numpy as np
 import pytest
+from limits_doubles import LimitsConfig, TrackingLimitsConfig
 from repo_paths import DEFAULT_PARAMS
-
-
-@dataclass
-class LimitsConfig:
-    """The tracker-config fields the navigator reads."""
-
-    vx_max: float = 0.5
-    vy_max: float = 0.2
-    omega_max: float = 1.0
-    Q_goal_yaw: float = 40.0
-    N: int = 10
-    obs_r: float = 0.3
-    dt: float = 0.1
-    tau_v: float = 0.15
-    tau_w: float = 0.1
-    cruise_speed = TrackerConfig.cruise_speed     # the real configs' interface
-    in_force = TrackerConfig.in_force
-
-
-@dataclass
-class TrackingLimitsConfig(LimitsConfig):
-    """The tracking config adds the cruise speed."""
-
-    v_ref: float = 0.3
-    cruise_speed = MPCConfig.cruise_speed
-    in_force = MPCConfig.in_force
 
 
 class ScriptedTracker:
