@@ -30,7 +30,8 @@ import time
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path[:0] = [ROOT, os.path.join(ROOT, 'benchmarks'), os.path.join(ROOT, 'test')]
+PARAMS = os.path.join(ROOT, 'config', 'planner_params_default.yaml')
+sys.path[:0] = [ROOT, os.path.join(ROOT, 'benchmarks')]
 # a domain of its own: other processes' DDS traffic on this machine stays out
 os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
 
@@ -44,10 +45,10 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 
+from a_star_mpc_planner.ros.node_process import node_process  # noqa: E402
 from a_star_mpc_planner.ros.messages import (array_to_path, quaternion_from_yaw,  # noqa: E402
                                              xy_to_pointcloud2)
 from bench_controllers import s_curve  # noqa: E402
-from ros_test_utils import node_process  # noqa: E402
 
 TAG_M = 1e-5                  # odometry k is offset by (k % TAG_CYCLE) * TAG_M in x
 TAG_CYCLE = 50
@@ -147,7 +148,7 @@ def measure(backend: str, rate_hz: float, seconds: float, odom_hz: float) -> dic
     namespace = f'/latency_{os.getpid()}'
     with node_process('mpc_node', '-p', f'mpc_backend:={backend}', '-p',
                       f'mpc_rate_hz:={rate_hz}', '--log-level', 'warn',
-                      namespace=namespace) as proc:
+                      params_file=PARAMS, namespace=namespace) as proc:
         rclpy.init()
         robot = Robot(namespace, odom_hz)
         executor = SingleThreadedExecutor()

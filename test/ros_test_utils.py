@@ -8,12 +8,10 @@ bound on a wait is stretched by the machine's speed factor (:mod:`machine_speed`
 """
 
 import os
-import signal
-import subprocess
-import sys
 import time
 from contextlib import contextmanager
 
+from a_star_mpc_planner.ros.node_process import node_process as package_node_process
 from machine_speed import scaled
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -69,35 +67,17 @@ def spin_for(executor, duration_s, step_s=0.02):
         executor.spin_once(timeout_sec=step_s)
 
 
-@contextmanager
 def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None):
     """
     Run ``python -m a_star_mpc_planner.ros.<module>`` with ``--ros-args``; stop it on exit.
 
-    ``ros_args`` are extra ``--ros-args`` items, e.g. ``'-p', 'mpc_rate_hz:=20.0'``.
-    Yields the Popen; its combined output is readable after exit via ``.output``.
+    The package's :func:`~a_star_mpc_planner.ros.node_process.node_process`, with the
+    repository's params file, the stop wait stretched for this machine, and the output kept
+    in the test log folder.
     """
-    cmd = [sys.executable, '-m', f'a_star_mpc_planner.ros.{module}', '--ros-args']
-    if params_file:
-        cmd += ['--params-file', params_file]
-    if namespace:
-        cmd += ['-r', f'__ns:={namespace}']
-    cmd += list(ros_args)
-    log = open(os.path.join(_log_dir(), f'{module}_{os.getpid()}_{time.time_ns()}.log'), 'w+')
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
-    try:
-        yield proc
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=scaled(10))
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        log.seek(0)
-        proc.output = log.read()
-        log.close()
+    return package_node_process(module, *ros_args, params_file=params_file,
+                                namespace=namespace, stop_timeout_s=scaled(10),
+                                log_dir=_log_dir())
 
 
 def _log_dir():
