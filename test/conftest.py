@@ -8,10 +8,10 @@ its nodes and processes start; they inherit it), and at the end of the module ev
 child process it started must be gone.
 """
 
-import fcntl
 import os
 import random
 
+from a_star_mpc_planner.ros.domains import claim_domain, LOCK_DIR
 from machine_speed import measure_speed_factor, SPEED_FACTOR_ENV
 import pytest
 
@@ -22,24 +22,15 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # recommends, never 0 (the default domain of robots and of `ros2` on this machine).
 _DOMAINS = list(range(1, 102))
 random.Random(os.getpid()).shuffle(_DOMAINS)
-# A domain in use is held by an advisory lock on its file here, so that two test sessions
-# on one machine (a developer's and a clone's CI run, say) never share a domain.
-_LOCK_DIR = os.path.join(os.environ.get('TMPDIR', '/tmp'), 'a_star_mpc_planner_ros_domains')
 
 
 def _claim_domain():
-    """Return (domain, lock file) for a domain no other live test session holds."""
-    os.makedirs(_LOCK_DIR, exist_ok=True)
-    while _DOMAINS:
-        domain = _DOMAINS.pop()
-        lock = open(os.path.join(_LOCK_DIR, f'{domain}.lock'), 'w')
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            lock.close()
-            continue
-        return domain, lock
-    raise RuntimeError(f'every ROS domain in 1-101 is held by another test session ({_LOCK_DIR})')
+    """Return (domain, lock file) for a domain no other live run holds (ros/domains.py)."""
+    claimed = claim_domain(_DOMAINS)
+    if claimed is None:
+        raise RuntimeError(f'every ROS domain in 1-101 is held by another run ({LOCK_DIR})')
+    _DOMAINS.remove(claimed[0])
+    return claimed
 
 
 def pytest_configure(config):

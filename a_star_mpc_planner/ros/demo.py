@@ -36,6 +36,7 @@ from std_msgs.msg import Float64, String
 
 from ..common.geometry import distance_to_polyline
 from ..control.mpc.registry import MODES
+from .domains import claim_domain
 from .messages import path_to_array, pointcloud2_to_xy, quaternion_from_yaw
 from .qos import LATCHED_QOS
 from .share import package_path, worlds_dir
@@ -339,19 +340,30 @@ def _parse_args(argv):
     parser.add_argument('--no-plot', action='store_true')
     parser.add_argument('--domain', type=int, default=None, choices=range(0, 233),
                         metavar='ID', help='ROS_DOMAIN_ID of the demo (default: a random '
-                        'one in 1-101 other than the inherited ROS_DOMAIN_ID, so that a '
-                        'robot or map on the default domain is never reached)')
+                        'one in 1-101 other than the inherited ROS_DOMAIN_ID and than those '
+                        'other demos and test runs on this machine hold, so that a robot '
+                        'or map on the default domain is never reached)')
     args = parser.parse_args(argv)
     if args.goal is not None and len(args.goal) not in (2, 3):
         parser.error('--goal takes X Y or X Y YAW')
     return args
 
 
-def choose_domain(requested, inherited) -> int:
-    """Return ``requested``, else a random demo domain other than ``inherited``."""
+def choose_domain(requested, inherited):
+    """
+    Return (domain, lock): ``requested``, else a random demo domain other than ``inherited``.
+
+    A chosen domain is one no other run on this machine holds (another demo, a test
+    module: :mod:`.domains`); it stays held while ``lock`` is open (None for ``requested``).
+    """
     if requested is not None:
-        return requested
-    return random.SystemRandom().choice([d for d in DEMO_DOMAINS if str(d) != inherited])
+        return requested, None
+    candidates = [d for d in DEMO_DOMAINS if str(d) != inherited]
+    random.SystemRandom().shuffle(candidates)
+    claimed = claim_domain(candidates)
+    if claimed is None:           # all held: share one rather than refuse to run
+        return candidates[0], None
+    return claimed
 
 
 def _spin_until(executor, predicate, timeout_s, on_tick=None):
@@ -379,7 +391,7 @@ def run(args) -> int:
     os.makedirs(args.output, exist_ok=True)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     # Set before rclpy.init and the node processes: all of them run in this domain.
-    domain = choose_domain(args.domain, os.environ.get('ROS_DOMAIN_ID'))
+    domain, domain_lock = choose_domain(args.domain, os.environ.get('ROS_DOMAIN_ID'))
     os.environ['ROS_DOMAIN_ID'] = str(domain)
     print(f'demo: world {world.name!r}, mode {args.mode}, goal ({goal[0]:.2f}, '
           f'{goal[1]:.2f}, {goal[2]:.2f}), params {params}, ROS_DOMAIN_ID {domain} '
@@ -411,6 +423,8 @@ def run(args) -> int:
         executor.shutdown()
         rec.destroy_node()
         rclpy.try_shutdown(context=context)
+        if domain_lock is not None:
+            domain_lock.close()
     return status
 
 
