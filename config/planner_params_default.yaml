@@ -105,6 +105,7 @@
     obstacle_z_max: 10.0
     # safety: obstacle inside the robot, soft-hold after failed solves
     robot_radius: 0.2
+    command_rule: post_lag
     collision_monitor: true
     collision_monitor_time_s: 1.5
     collision_monitor_margin_m: 0.05
@@ -164,6 +165,7 @@
     moving_speed_confidence_sigma: 1.0
     moving_prediction_k_sigma: 2.0
     moving_max_inflation_m: 0.25
+    moving_track_point_margin_m: 0.1
 
 /**/a_star_node:
   ros__parameters:

@@ -6,6 +6,8 @@ against every obstacle the node has, whatever the solver said. Modelled on Nav2'
 ``nav2_collision_monitor`` (its approach, stop and slow-down behaviours and its source
 timeout), written here for a disc robot and the spec's lag model:
 
+- **inputs**: the static obstacle points, and people: each moving track's predicted discs
+  and its points (moving with its velocity, :func:`people_discs`);
 - **approach**: the command, held for ``collision_monitor_time_s``, is rolled forward
   with the lag model (:func:`~.mpc.lag_model.hold_command_positions`); its
   translation is scaled down (the largest of a few scales, all rolled out at once) until
@@ -155,6 +157,26 @@ class CollisionMonitor:
                 d = d[near].transpose(1, 0, 2)
                 return pts, d[:, :, :2], d[:, :, 2]
         return pts, np.zeros((n + 1, 0, 2)), np.zeros((n + 1, 0))
+
+
+def people_discs(points, discs, n_steps: int, dt: float) -> np.ndarray:
+    """
+    People's points (K, 4) [x, y, vx, vy] as discs of radius 0 moving at their track's velocity.
+
+    Returns them (K, n_steps + 1, 3), stage k at ``k * dt``, after the predicted ``discs``
+    (P, S, 3) (resampled to as many stages), for :meth:`CollisionMonitor.check`: the monitor
+    sees a person's points, not only the predicted disc, so a track the prediction drops
+    (or mispredicts) still stops the robot.
+    """
+    t = dt * np.arange(n_steps + 1)
+    pts = np.asarray(points, dtype=float).reshape(-1, 4)
+    out = np.zeros((len(pts), n_steps + 1, 3))
+    out[:, :, :2] = pts[:, None, :2] + t[None, :, None] * pts[:, None, 2:]
+    if discs is not None and np.size(discs):
+        d = np.asarray(discs, dtype=float)
+        d = d[:, np.minimum(np.arange(n_steps + 1), d.shape[1] - 1)]
+        out = np.concatenate([d, out])
+    return out
 
 
 def monitor_values(verdict: Optional[MonitorVerdict]) -> dict:

@@ -68,5 +68,6 @@ class CyclePlan:
     frame_errors: List[str] = field(default_factory=list)    # obstacle frames refused
     moving: Optional[np.ndarray] = None       # predicted moving-obstacle discs (yielding.py)
     moving_ids: List[str] = field(default_factory=list)
+    people_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # x, y, v
     obstacle_age: float = 0.0                 # newest obstacle data's age (inf: none yet)
     monitor: object = None                    # the collision monitor's verdict

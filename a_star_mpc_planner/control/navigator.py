@@ -26,7 +26,7 @@ import numpy as np
 
 from ..common.geometry import wrap_angle
 from . import diagnostic_values
-from .collision_monitor import CollisionMonitor, monitor_values
+from .collision_monitor import CollisionMonitor, monitor_values, people_discs
 from .controller_bank import ControllerBank
 from .cycle_output import CycleOutput, CyclePlan, ERROR, NavState, WARN
 from .monitors import SolveTimes
@@ -35,7 +35,7 @@ from .mpc_node_config import MPCNodeConfig
 from .navigator_inputs import NavigatorInputs
 from .odom_delay import DelayCompensator
 from .progress import goal_shift_text, reachable_goal, StallMonitor
-from .safety import AdaptiveVxLimit, clamp_command, SoftHold
+from .safety import AdaptiveVxLimit, clamp_command, command_of, SoftHold
 from ..perception.yielding import PeopleMonitor
 
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
@@ -153,7 +153,7 @@ class Navigator:
         accepted; 3-D points outside the z band are dropped. Another frame is refused:
         the warning text is returned the first time, the diagnostics say it each cycle.
         """
-        def keep(pts, odom):                    # moving points leave for the people tracks
+        def keep(pts, odom):                    # (static points, people's points)
             return self._people.on_points(source, now, pts, odom.state[:2])
         with self._lock:
             return self._inputs.on_obstacles(now, points, frame_id, source, dropped, stamp_s,
@@ -432,11 +432,14 @@ class Navigator:
         plan.obstacle_age = (now - fresh if fresh is not None
                              else math.inf if cfg.require_obstacle_data else 0.0)
         plan.obstacles, plan.obstacle_problems = inputs.obstacles.usable(now, cfg.obstacle_timeout)
+        plan.people_points = inputs.obstacles.people(now, cfg.obstacle_timeout)
         if cfg.require_obstacle_data and (fresh is None or now - fresh > cfg.obstacle_timeout):
             return stop(f'no obstacle data for over {cfg.obstacle_timeout:.2f} s ('
                         + '; '.join(plan.obstacle_problems) + ')')
-        if plan.obstacles is not None:
-            nearest = float(np.min(np.hypot(*(plan.obstacles - odom.state[:2]).T)))
+        every = np.vstack([np.zeros((0, 2)) if plan.obstacles is None else plan.obstacles,
+                           plan.people_points[:, :2]])    # people's points count here too
+        if len(every):
+            nearest = float(np.min(np.hypot(*(every - odom.state[:2]).T)))
             if nearest < cfg.robot_radius:
                 return stop(f'obstacle {nearest:.2f} m from the robot centre, inside '
                             f'robot_radius {cfg.robot_radius:.2f} m', ERROR)
@@ -482,6 +485,9 @@ class Navigator:
             x_pred = np.asarray(result.x_pred, dtype=float)
             ok = bool(result.success) and x_pred.ndim == 2 and x_pred.shape[0] >= 2 \
                 and x_pred.shape[1] >= 6 and bool(np.isfinite(x_pred).all())
+            if ok:                              # the plan's command (its rule checked too)
+                raw = command_of(result, cfg.command_rule)
+                ok = raw.shape == (3,) and bool(np.isfinite(raw).all())
             self._solve_times.add(float(result.solve_time_ms))
         except Exception as exc:
             plan.reason = f'tracker raised {type(exc).__name__}: {exc}'
@@ -504,7 +510,7 @@ class Navigator:
         if ok:
             self.counters['consecutive_failures'] = 0
             plan.prediction = x_pred
-            command = self._soft_hold.good(x_pred[1, 3:6])
+            command = self._soft_hold.good(raw)
         else:
             self.counters['solve_failures'] += 1
             self.counters['consecutive_failures'] += 1
@@ -546,7 +552,8 @@ class Navigator:
         if plan.odom is None or plan.state not in (NavState.NAVIGATING, NavState.ALIGNING,
                                                    NavState.YIELDING):
             return command
-        verdict = self._monitor.check(command, plan.odom.state, plan.obstacles, plan.moving,
+        discs = people_discs(plan.people_points, plan.moving, limits.N, limits.dt)
+        verdict = self._monitor.check(command, plan.odom.state, plan.obstacles, discs,
                                       limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w)
         plan.monitor = verdict
         if verdict.action not in ('ok', 'off'):

@@ -4,7 +4,9 @@ The obstacle points mpc_node keeps, per source, in plain Python (no rclpy).
 Each source (the cloud, the scan) keeps its latest points in the fixed frame with
 their arrival time and header stamp. Points older than ``obstacle_timeout`` are never
 used; a source whose last message was refused (an unknown frame) or whose points went stale is
-reported, so that the navigator can say so in its diagnostics.
+reported, so that the navigator can say so in its diagnostics. The points of people (moving
+tracks) are kept apart, with their velocity: the solver sees people as predicted discs, the
+hard checks (the proximity stop, the collision monitor) see their points too.
 """
 
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -19,6 +21,7 @@ class ObstacleInputs:
 
     def __init__(self):
         self._points: Dict[str, Tuple[float, np.ndarray, Optional[float]]] = {}
+        self._people: Dict[str, np.ndarray] = {}  # source -> (K, 4) [x, y, vx, vy]
         self._refused: Dict[str, str] = {}       # source -> why its last message was refused
         self._warned = set()                     # (source, frame) refusals already logged
 
@@ -32,7 +35,8 @@ class ObstacleInputs:
         3-D points outside ``[cfg.obstacle_z_min, cfg.obstacle_z_max]`` are dropped
         first. The frame rule is :func:`frames.points_to_fixed_frame` with the sensor
         mounting of ``cfg``. A refusal is returned once per source and frame.
-        ``keep`` (optional) maps the placed (M, 2) points to the ones to store.
+        ``keep`` (optional) maps the placed (M, 2) points to the static ones to store, or to
+        ``(static, people)`` with people's points (K, 4) [x, y, vx, vy] kept apart.
         """
         pts = np.asarray(points, dtype=float)
         pts = pts.reshape(-1, pts.shape[-1] if pts.ndim == 2 else 2)
@@ -50,7 +54,12 @@ class ObstacleInputs:
             self._warned.add((source, frame_id))
             return self._refused[source] + ' (warned once)'
         self._refused.pop(source, None)
-        self._points[source] = (now, fixed if keep is None else keep(fixed), stamp_s)
+        kept = fixed if keep is None else keep(fixed)
+        people = np.zeros((0, 4))
+        if isinstance(kept, tuple):
+            kept, people = kept
+        self._points[source] = (now, kept, stamp_s)
+        self._people[source] = np.asarray(people, dtype=float).reshape(-1, 4)
         return None
 
     def refusals(self) -> List[str]:
@@ -84,3 +93,9 @@ class ObstacleInputs:
         if not self._points and not self._refused:
             problems.append('no obstacle data received')
         return (np.vstack(clouds) if clouds else None), problems
+
+    def people(self, now: float, timeout: float) -> np.ndarray:
+        """Return the points on moving tracks (K, 4) [x, y, vx, vy] of the fresh sources."""
+        fresh = [self._people[source] for source, (received, _, _) in self._points.items()
+                 if now - received <= timeout and source in self._people]
+        return np.vstack(fresh) if fresh else np.zeros((0, 4))

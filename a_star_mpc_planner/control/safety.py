@@ -1,7 +1,7 @@
 """
 The command safety filters of mpc_node.
 
-:func:`clamp_command` is the final clamp every command passes; :class:`SoftHold`
+:func:`command_of` turns a plan into its command; :func:`clamp_command` is the final clamp every command passes; :class:`SoftHold`
 bridges a few failed solves; :class:`AdaptiveVxLimit` lowers vx_max while solves
 fail often. The timing monitors (solve times, the cycle watchdog) are in :mod:`.monitors`.
 """
@@ -12,6 +12,21 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from .mpc.lag_model import clamp_planar_velocity
+
+# How a plan becomes the published command (MPCNodeConfig.command_rule; docs/MPCC.md).
+COMMAND_RULES = ('post_lag', 'u0')
+
+
+def command_of(result, rule: str = 'post_lag') -> np.ndarray:
+    """
+    Return the command of a successful solve's plan under ``rule`` (:data:`COMMAND_RULES`).
+
+    ``post_lag``: ``x_pred[1, 3:6]``, the predicted velocity after one lag step;
+    ``u0``: ``u_opt[0, :3]``, the command the model gives the lagged base at stage 0.
+    """
+    if rule == 'u0':
+        return np.asarray(result.u_opt, dtype=float)[0, :3].copy()
+    return np.asarray(result.x_pred, dtype=float)[1, 3:6].copy()
 
 
 def clamp_command(command: Sequence[float], vx_max: float, vy_max: float, omega_max: float,

@@ -24,7 +24,12 @@ Each scan (obstacle points in the fixed map/odom frame, plus a timestamp) goes t
    ``speed_confidence_sigma`` standard deviations, exceeds ``speed_threshold_mps``.
 
 :meth:`MovingObstacleTracker.update` returns the points that are not on a moving track
-(static structure and static clusters), for the existing point barrier.
+(static structure and static clusters), for the existing point barrier; the points on a
+moving track, with its velocity, stay in :attr:`MovingObstacleTracker.moving_points` for
+the hard checks (the collision monitor, the proximity stop). A cluster that merges a walker
+with an unmapped object next to it (within ``cluster_distance_m``) is split: only its
+points within the track's extent plus ``track_point_margin_m`` of the predicted centre
+are the walker's.
 :meth:`MovingObstacleTracker.predict` gives each moving track's positions over a horizon
 with a radius inflated by its position uncertainty, and :func:`pack_obstacle_slots` packs
 them into a fixed number of NLP parameter slots.
@@ -116,6 +121,11 @@ class MovingObstacleConfig:
         0.25, 'Cap on the uncertainty added to a predicted radius [m] (the controller '
         'replans at its rate, so the far stages need not bar a whole corridor; 0.5 blocks '
         'a person walking head-on down a 3 m corridor)', min=0.0, max=10.0)
+    track_point_margin_m: float = param(
+        0.1, 'A point of a moving track\'s cluster farther than the track\'s extent plus '
+        'this from its predicted centre is not the walker (an unmapped object it passes '
+        'next to): it stays a static point and does not move the track [m]',
+        min=0.0, max=2.0)
 
 
 class StaticMapMask:
@@ -312,6 +322,7 @@ class MovingObstacleTracker:
         self.static_mask = static_mask
         self.tracks: List[Track] = []
         self.stamp_s: Optional[float] = None
+        self.moving_points = np.zeros((0, 4))   # last scan's points on moving tracks [x, y, v]
         self._ids = itertools.count()
 
     def set_static_map(self, occupied: np.ndarray, origin_xy: Sequence[float],
@@ -324,6 +335,7 @@ class MovingObstacleTracker:
         """Forget all tracks and the last timestamp (ids keep counting up)."""
         self.tracks = []
         self.stamp_s = None
+        self.moving_points = np.zeros((0, 4))
 
     def moving_tracks(self) -> List[Track]:
         """Return the confirmed tracks classified as moving."""
@@ -355,6 +367,9 @@ class MovingObstacleTracker:
         clusters = self._clusters(points, sensor_xy)
         matched = self._associate(clusters)
         for track_index, cluster_index in matched:
+            if self.tracks[track_index].moving:     # the walker's points only
+                clusters[cluster_index] = self._walker_part(
+                    self.tracks[track_index], clusters[cluster_index], points, sensor_xy)
             self._correct(self.tracks[track_index], clusters[cluster_index], stamp)
         unmatched = set(range(len(clusters))) - {c for _, c in matched}
         for cluster_index in sorted(unmatched):
@@ -362,10 +377,25 @@ class MovingObstacleTracker:
         for track in self.tracks:
             self._classify(track)
         on_moving = np.zeros(len(points), dtype=bool)
+        velocity = np.zeros((len(points), 2))
         for track_index, cluster_index in matched:
-            if self.tracks[track_index].moving:
+            track = self.tracks[track_index]
+            if track.moving:
                 on_moving[clusters[cluster_index].indices] = True
+                velocity[clusters[cluster_index].indices] = track.velocity
+        self.moving_points = np.column_stack([points[on_moving], velocity[on_moving]])
         return points[~on_moving]
+
+    def _walker_part(self, track: Track, cluster: Cluster, points: np.ndarray,
+                     sensor_xy) -> Cluster:
+        """Return the part of a moving track's cluster near its predicted centre (the walker's)."""
+        own = points[cluster.indices]
+        near = (np.hypot(*(own - track.state[:2]).T)
+                <= track.radius + self.config.track_point_margin_m)
+        if near.all() or not near.any():
+            return cluster
+        centre, radius = _disc_of(own[near], sensor_xy, self.config.near_side_offset)
+        return Cluster(centre, radius, cluster.indices[near], cluster.occluded)
 
     def predict(self, n_steps: int, dt: float, stamp_s: Optional[float] = None) -> np.ndarray:
         """
@@ -482,15 +512,19 @@ class MovingObstacleTracker:
         track.moving = track.confirmed and confident_speed > cfg.speed_threshold_mps
 
     def _points_off_moving_tracks(self, points: np.ndarray) -> np.ndarray:
-        """Return the points not in a cluster near a moving track (for an ignored scan)."""
+        """Return the points not near a moving track (an ignored scan); keep the others."""
         moving = self.moving_tracks()
         if not moving or len(points) == 0:
+            self.moving_points = np.zeros((0, 4))
             return points
         on_moving = np.zeros(len(points), dtype=bool)
-        for cluster in self._clusters(points, None):
-            if any(math.hypot(*(cluster.centre - t.state[:2])) <= self.config.gate_distance_m
-                   for t in moving):
-                on_moving[cluster.indices] = True
+        velocity = np.zeros((len(points), 2))
+        for track in moving:
+            near = (np.hypot(*(points - track.state[:2]).T)
+                    <= track.radius + self.config.track_point_margin_m) & ~on_moving
+            on_moving |= near
+            velocity[near] = track.velocity
+        self.moving_points = np.column_stack([points[on_moving], velocity[on_moving]])
         return points[~on_moving]
 
 

@@ -7,9 +7,9 @@ Motion among people for mpc_node, in plain Python (no rclpy): prediction feed an
   (one per source); the points on moving tracks leave the static point barrier, and
   :meth:`PeopleMonitor.predictions` gives the trackers each moving track's predicted
   disc per stage (the ``moving_barrier`` term);
-* YIELD: after each solve, :meth:`PeopleMonitor.check` looks for a moving track whose
-  predicted disc comes onto the path ahead within the horizon (a *crossing*); when one
-  does and the solve cannot pass it safely (the solve failed, its plan overlaps the
+* YIELD: after each solve, :meth:`PeopleMonitor.check` looks at every moving track whose
+  predicted disc comes onto the path ahead within the horizon (a *crossing*), nearest
+  first; when one does and the solve cannot pass it safely (the solve failed, its plan overlaps the
   predicted (inflated) disc, or its progress collapsed), the robot
   yields. While yielding (:meth:`PeopleMonitor.keep_yielding`, no solve) it holds its
   place when that place stays out of every predicted disc, else steps to the best of a
@@ -111,15 +111,21 @@ class PeopleMonitor:
             self.set_static_map(*self._static_map)
 
     def on_points(self, source: str, now: float, points: np.ndarray,
-                  sensor_xy: Sequence[float]) -> np.ndarray:
-        """Track one scan of fixed-frame points; return those not on moving tracks."""
+                  sensor_xy: Sequence[float]):
+        """
+        Track one scan of fixed-frame points; return ``(static, people)``.
+
+        ``static``: the points not on moving tracks (M, 2); ``people``: those on them, with
+        their track's velocity (K, 4) [x, y, vx, vy], for the hard checks.
+        """
         if not self.config.predict_moving_obstacles:
-            return points
+            return points, np.zeros((0, 4))
         tracker = self._trackers.get(source)
         if tracker is None:
             tracker = self._trackers[source] = MovingObstacleTracker(self._track_config,
                                                                      self._mask)
-        return tracker.update(points, now, sensor_xy=sensor_xy)
+        static = tracker.update(points, now, sensor_xy=sensor_xy)
+        return static, tracker.moving_points
 
     def predictions(self, now: float, n_steps: int, dt: float):
         """Return ``(ids, discs)``: moving track ids and their (n, N+1, 3) predictions."""
@@ -143,10 +149,11 @@ class PeopleMonitor:
             return None
         self._set_static(static_points)
         discs, self._dt = self._near_term(discs, limits)
-        crossing = self._crossing(state, path, discs, robot_radius)
-        if crossing is None:
-            return None
-        why = self._unsafe(state, result, discs[crossing], robot_radius)
+        why = ''
+        for crossing in self._crossings(state, path, discs, robot_radius):   # every track
+            why = self._unsafe(state, result, discs[crossing], robot_radius)
+            if why:
+                break
         if not why:
             return None
         self.yielding, self._since, self._last_crossing = True, now, now
@@ -162,8 +169,8 @@ class PeopleMonitor:
             return None
         self._set_static(static_points)
         discs, self._dt = self._near_term(discs, limits)
-        crossing = (self._crossing(state, path, discs, robot_radius) if len(discs)
-                    else None)
+        crossings = self._crossings(state, path, discs, robot_radius) if len(discs) else []
+        crossing = crossings[0] if crossings else None
         if crossing is not None:
             self._last_crossing, self._track_id = now, crossing
             self.reason = f'yielding to moving obstacle {ids[crossing]}: predicted crossing'
@@ -194,16 +201,16 @@ class PeopleMonitor:
         self._static = (np.zeros((0, 2)) if points is None
                         else np.asarray(points, dtype=float).reshape(-1, 2))
 
-    def _crossing(self, state, path, discs, robot_radius: float) -> Optional[int]:
-        """Index of the track whose predicted disc comes nearest the path ahead, if any."""
+    def _crossings(self, state, path, discs, robot_radius: float) -> List[int]:
+        """Return every track whose predicted disc comes onto the path ahead, nearest first."""
         ahead = path_ahead(path, state[:2], self.config.yield_lookahead_m)
-        if len(ahead) == 0:
-            return None
+        if len(ahead) == 0 or len(discs) == 0:
+            return []
         band = discs[..., 2] + robot_radius + self.config.yield_clearance_m
         gap = (distance_to_polyline(discs[..., :2].reshape(-1, 2), ahead).reshape(band.shape)
                - band).min(axis=1)
-        best = int(np.argmin(gap))
-        return best if gap[best] < 0.0 else None
+        order = np.argsort(gap, kind='stable')
+        return [int(i) for i in order if gap[i] < 0.0]
 
     def _unsafe(self, state, result, disc, robot_radius: float) -> str:
         """Why the solve cannot pass the crossing (empty when it can)."""

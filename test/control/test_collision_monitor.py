@@ -200,3 +200,50 @@ def test_a_tracker_claiming_success_through_an_obstacle_is_stopped_before_it():
     assert 'collision monitor' in outs[-1].reason
     _, unmonitored = drive(replace(CFG, collision_monitor=False))
     assert unmonitored < CFG.robot_radius                # without it: a collision
+
+
+class Recording(ThroughEverything):
+    """:class:`ThroughEverything` that keeps the obstacle points each solve was given."""
+
+    given = []
+
+    def solve(self, state, path, obstacle_points_2d=None, **kwargs):
+        Recording.given.append(None if obstacle_points_2d is None
+                               else np.array(obstacle_points_2d))
+        return super().solve(state, path, obstacle_points_2d, **kwargs)
+
+
+def test_a_walkers_points_stay_in_the_proximity_stop_and_the_monitor():
+    Recording.given = []
+    nav = Navigator(CFG, {'contouring': Limits(), 'tracking': Limits()},
+                    {'contouring': Recording, 'tracking': Recording})
+    cluster = np.array([[0.0, 0.0], [0.05, 0.03], [0.1, 0.0]])
+    outs = []
+    for k in range(22):                         # walks +y at 0.8 m/s across x = 0.05
+        now = 0.1 * k
+        nav.on_odom(now, np.zeros(6), 'map', 'base_link')
+        nav.on_path(now, PATH, 'map')
+        if k == 0:
+            nav.on_goal(now, 4.0, 0.0, 0.0, 'map')
+        nav.on_obstacles(now, cluster + [0.0, -1.6 + 0.08 * k], 'map')
+        outs.append(nav.cycle(now))
+    moving = [k for k, o in enumerate(outs) if o.diagnostics.get('moving_obstacles') == '1']
+    assert moving and moving[0] < 12, 'the walker was never a moving track'
+    # the solver sees it as a disc only: its points are not among the solve's points
+    assert all(p is None or np.min(np.abs(p[:, 1] - (-1.6 + 0.08 * k))) > 0.05
+               for k, p in zip(range(moving[0] + 1, 22), Recording.given[moving[0] + 1:]))
+    # ... but the proximity stop sees its points when it walks into the robot's disc
+    stopped = [o for o in outs if o.state is NavState.STOPPED]
+    assert stopped and 'inside robot_radius' in stopped[0].reason, [o.reason for o in outs]
+
+
+def test_people_points_reach_the_monitor_when_their_prediction_misses(monitor):
+    from a_star_mpc_planner.control.collision_monitor import people_discs
+    points = np.array([[1.2, 0.0, -0.5, 0.0], [1.25, 0.05, -0.5, 0.0]])   # coming at it
+    wrong = person([1.2, 3.0], [0.0, 0.0])[None]            # a prediction elsewhere
+    discs = people_discs(points, wrong, 40, 0.1)
+    assert discs.shape == (3, 41, 3) and np.all(discs[1:, :, 2] == 0.0)
+    np.testing.assert_allclose(discs[1, 10, :2], [0.7, 0.0])
+    assert monitor.check([0.45, 0.0, 0.0], CRUISE, None, wrong, 0.1).action == 'ok'
+    verdict = monitor.check([0.45, 0.0, 0.0], CRUISE, None, discs, 0.1)
+    assert verdict.action in ('approach', 'stop') and verdict.scale < 1.0

@@ -257,3 +257,56 @@ def test_arbitrary_scans_never_raise_and_predict_finite(scans):
         assert kept.ndim == 2 and kept.shape[1] == 2 and np.all(np.isfinite(kept))
     predicted = tracker.predict(10, 0.1)
     assert predicted.shape[1:] == (11, 3) and np.all(np.isfinite(predicted))
+
+
+def test_moving_track_points_are_kept_apart_with_the_track_velocity():
+    person = ObstacleSpec(0.25, np.array([[4.0, 2.5], [4.0, 7.0]]), speed=0.8)
+    sim = simulated_world([person])
+    tracker = MovingObstacleTracker(static_mask=mask_of(sim))
+    run_scans(sim, tracker, 1.0)
+    people = tracker.moving_points
+    assert len(people) >= 3
+    assert np.all(np.hypot(*(people[:, :2] - sim.obstacles[0].xy).T) < 0.3)
+    np.testing.assert_allclose(people[:, 2:] - tracker.moving_tracks()[0].velocity, 0.0)
+    assert abs(people[0, 3] - 0.8) < 0.2 and abs(people[0, 2]) < 0.2
+
+
+def test_a_walker_passing_an_unmapped_object_never_hides_it():
+    # An unmapped box 0.25 m beside the walker's line: each scan near it merges the walker
+    # and the box into one cluster (gap < cluster_distance_m); the box must stay a point.
+    sensor = np.array([2.0, 4.0])
+    box = np.column_stack([np.full(4, 3.5), np.linspace(4.6, 4.75, 4)])
+    arc = np.radians(np.linspace(120.0, 240.0, 7))            # the walker's near side
+    tracker = MovingObstacleTracker()
+    merged = 0
+    for k in range(45):
+        walker = np.array([4.0, 2.5 + 0.08 * k])             # +y at 0.8 m/s
+        person = walker + 0.25 * np.column_stack([np.cos(arc), np.sin(arc)])
+        static = tracker.update(np.vstack([person, box]), 0.1 * k, sensor_xy=sensor)
+        near = np.min(np.hypot(*(person[:, None] - box[None]).T)) < 0.3
+        if near and tracker.moving_tracks():
+            merged += 1
+            assert all(np.min(np.hypot(*(static - b).T)) < 1e-9 for b in box), k
+            assert not any(np.min(np.hypot(*(static - p).T)) < 1e-9 for p in person), k
+    assert merged >= 3
+    walker_track = nearest_track(tracker, walker)
+    assert walker_track.moving and abs(walker_track.velocity[1] - 0.8) < 0.15
+
+
+def test_pack_slots_per_stage_keeps_the_person_the_robot_reaches_first():
+    stages = 21
+    t = 0.1 * np.arange(stages)[:, None]
+    robot = np.column_stack([0.4 * t[:, 0], np.zeros(stages)])      # guessed: +x, 0.4 m/s
+
+    def walker(start, velocity):
+        return np.column_stack([np.asarray(start) + t * velocity, np.full(stages, 0.25)])
+    beside = [walker([0.0, y], [0.0, 0.0]) for y in (0.9, -0.9, 1.2)]   # near now, aside
+    coming = walker([2.6, 0.0], [-0.6, 0.0])                 # meets the robot at t ~ 2 s
+    discs = np.array(beside + [coming])
+    packed, used = pack_obstacle_slots(discs, 3, robot)
+    assert used == 3
+    np.testing.assert_array_equal(packed[:, 0], discs[:3, 0])            # now: the three aside
+    assert any(np.array_equal(packed[i, -1], coming[-1]) for i in range(3))   # then: it
+    # ranked by distance from where the robot is now, it never gets a slot
+    by_now, _ = pack_obstacle_slots(discs, 3, robot[0])
+    assert not any(np.array_equal(by_now[i], coming) for i in range(3))

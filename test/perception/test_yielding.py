@@ -73,8 +73,9 @@ def test_monitor_off_passes_every_point_through():
     monitor = PeopleMonitor(MPCNodeConfig(predict_moving_obstacles=False))
     points = np.array([[1.0, 1.0], [1.1, 1.0], [1.2, 1.0]])
     for k in range(10):
-        assert monitor.on_points('scan', 0.1 * k, points + [0.08 * k, 0.0],
-                                 (0.0, 0.0)).shape == (3, 2)
+        static, people = monitor.on_points('scan', 0.1 * k, points + [0.08 * k, 0.0],
+                                           (0.0, 0.0))
+        assert static.shape == (3, 2) and people.shape == (0, 4)
     ids, discs = monitor.predictions(1.0, 5, 0.1)
     assert ids == [] and discs.shape == (0, 6, 3)
 
@@ -101,7 +102,29 @@ def test_live_tracker_config_reaches_the_existing_tracks():
     grid[20, :] = True                                         # a wall at y = 1.0 (0.05 m)
     monitor.set_static_map(grid, (0.0, 0.0), 0.05)
     monitor.set_track_config(MovingObstacleConfig(static_margin_m=0.0))
-    assert monitor.on_points('scan', 5.0, np.array([[1.0, 1.04]]), (0.0, 0.0)).shape == (1, 2)
+    assert monitor.on_points('scan', 5.0, np.array([[1.0, 1.04]]), (0.0, 0.0))[0].shape == (1, 2)
     assert not monitor._mask(np.array([[1.0, 1.1]]))[0]
     monitor.set_track_config(MovingObstacleConfig(static_margin_m=0.3))
     assert monitor._mask(np.array([[1.0, 1.2]]))[0]
+
+
+def test_yield_checks_every_crossing_track_not_only_the_nearest():
+    from types import SimpleNamespace
+    monitor = PeopleMonitor(MPCNodeConfig())
+    stages, dt = 41, 0.1
+    t = dt * np.arange(stages)[:, None]
+    path = np.column_stack([np.linspace(0.0, 5.0, 51), np.zeros(51)])
+    standing = np.column_stack([np.tile([1.5, 0.0], (stages, 1)), np.full(stages, 0.3)])
+    crossing = np.column_stack([[0.6, -0.75] + t * [0.0, 0.5], np.full(stages, 0.2)])
+    discs = np.array([standing, crossing])      # the standing one is the nearest the path
+    x_pred = np.zeros((stages, 6))
+    x_pred[:, 0] = np.minimum(0.4 * t[:, 0], 0.8)               # stops 0.7 m before it
+    plan = SimpleNamespace(success=True, x_pred=x_pred, progress_m=0.8)
+    state = np.zeros(6)
+    step = monitor.check(0.0, state, path, plan, discs, ['scan/0', 'scan/1'], 0.2,
+                         (0.45, 0.45, dt), None)
+    assert step is not None and 'scan/1' in step.reason, 'the crossing walker was missed'
+    assert 'overlaps' in step.reason
+    alone = PeopleMonitor(MPCNodeConfig()).check(0.0, state, path, plan, discs[:1], ['scan/0'],
+                                                 0.2, (0.45, 0.45, dt), None)
+    assert alone is None                        # the plan passes the standing one safely

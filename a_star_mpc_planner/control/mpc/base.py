@@ -174,8 +174,10 @@ class TrackerBase:
         One receding-horizon solve; never raises (see the result's ``status``).
 
         ``moving_obstacles``: predicted discs (n, S, 3) [x, y, radius], stage k at time
-        k dt (``MovingObstacleTracker.predict``); the ones nearest the robot fill the
-        ``max_moving_obstacles`` slots, stages past S repeat the last.
+        k dt (``MovingObstacleTracker.predict``); at each stage, the ones nearest the
+        robot's guessed position then (the last plan shifted, or coasting) fill the
+        ``max_moving_obstacles`` slots (:func:`~.obstacles.pack_obstacle_slots`), stages
+        past S repeat the last.
         ``budget_s`` (wall time [s], None = unbounded): a failed warm solve is retried
         cold only while the time spent so far leaves room for a second solve.
         """
@@ -267,9 +269,20 @@ class TrackerBase:
             pick = np.minimum(np.arange(n_stages), pred.shape[1] - 1)
             pred = pred[:, pick]
         packed, _ = pack_obstacle_slots(pred.reshape(-1, n_stages, 3), slots,
-                                        inputs.state[:2])
+                                        self._stage_guess(inputs.state))
         inputs.moving = packed.transpose(1, 0, 2)
         return None
+
+    def _stage_guess(self, state: np.ndarray) -> np.ndarray:
+        """Return the robot's guessed positions (N+1, 2): the last plan shifted, or coasting."""
+        cfg = self.config
+        if self._warm is not None and cfg.warm_start:
+            xy = np.asarray(self._warm.x, dtype=float)[1:, :2]
+            xy = np.vstack([xy, xy[-1:]])[:cfg.N + 1] + (state[:2] - xy[0])
+            if np.isfinite(xy).all():
+                return xy
+        coast = np.array([state[3:6]])              # hold the current velocity
+        return hold_command_positions(state, coast, cfg.N, cfg.dt, cfg.tau_v, cfg.tau_w)[0]
 
     # -- the OCP, built once per structure ---------------------------------------------
     def _build_solver(self) -> None:

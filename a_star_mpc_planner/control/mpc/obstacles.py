@@ -76,22 +76,34 @@ def pack_obstacle_slots(predictions: np.ndarray, slots: int,
     """
     Pack predictions (n, N+1, 3) into ``slots`` fixed slots: (slots, N+1, 3) and the count used.
 
-    When there are more tracks than slots, those coming closest to ``robot_xy`` (least
-    distance minus radius over the horizon) are kept. Unused slots hold a far sentinel,
+    ``robot_xy``: the robot's position (2,), or its guessed position at each stage
+    (N+1, 2). When there are more tracks than slots, each stage keeps the discs nearest the
+    robot *at that stage* (least distance minus radius): with a per-stage guess these are
+    the people the robot would reach first, so a fourth person coming at it is never
+    left out for one farther on that stage. With one position, the discs coming closest to
+    it over the horizon fill every stage. Unused slots hold a far sentinel,
     ``SENTINEL_DISTANCE_M`` from the robot in x and y with radius 0.
     """
     predictions = np.asarray(predictions, dtype=float)
     stages = predictions.shape[1] if predictions.ndim == 3 else 1
-    robot = np.asarray(robot_xy, dtype=float).reshape(-1)[:2]
+    robot = np.asarray(robot_xy, dtype=float).reshape(-1, 2)
     out = np.zeros((slots, stages, 3))
-    out[:, :, :2] = robot + SENTINEL_DISTANCE_M
+    out[:, :, :2] = robot[0] + SENTINEL_DISTANCE_M
     if predictions.ndim != 3 or len(predictions) == 0 or slots == 0:
         return out, 0
-    gap = (np.hypot(predictions[..., 0] - robot[0], predictions[..., 1] - robot[1])
-           - predictions[..., 2]).min(axis=1)
-    chosen = np.argsort(gap, kind='stable')[:slots]
-    out[:len(chosen)] = predictions[chosen]
-    return out, len(chosen)
+    if len(robot) == 1:
+        gap = (np.hypot(predictions[..., 0] - robot[0, 0], predictions[..., 1] - robot[0, 1])
+               - predictions[..., 2]).min(axis=1)
+        chosen = np.argsort(gap, kind='stable')[:slots]
+        out[:len(chosen)] = predictions[chosen]
+        return out, len(chosen)
+    at = robot[np.minimum(np.arange(stages), len(robot) - 1)]              # (N+1, 2)
+    gap = (np.hypot(predictions[..., 0] - at[None, :, 0], predictions[..., 1] - at[None, :, 1])
+           - predictions[..., 2])                                           # (n, N+1)
+    chosen = np.argsort(gap, axis=0, kind='stable')[:slots]                 # (used, N+1)
+    used = len(chosen)
+    out[:used] = predictions[chosen, np.arange(stages)[None, :]]
+    return out, used
 
 
 def moving_obstacle_cost(px, py, discs, weight, alpha, margin):
