@@ -47,6 +47,9 @@ from a_star_mpc_planner.planning.replanner import Replanner  # noqa: E402
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator  # noqa: E402
 from a_star_mpc_planner.simulation.time_optimal import solve_time_optimal, TimeOptimalConfig  # noqa
 from a_star_mpc_planner.control.mpc.backends.interface import SOLVER_BACKENDS  # noqa: E402
+from a_star_mpc_planner.control.mpc.lag_model import hold_command_positions  # noqa: E402
+from a_star_mpc_planner.control.mpc.obstacles import (  # noqa: E402
+    CLEARANCE_TOLERANCE_M, clearance_shortfall)
 
 
 def static_obstacle_points(world, resolution):
@@ -116,6 +119,7 @@ class ClosedLoop:
             self.navigator.set_moving_obstacle_config(moving_cfg)
         self.navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
                                      world.map.resolution)
+        self.navigator.wait_static_map(60.0)     # as a map latched before the start
         self.sim = Simulator(sim_cfg, world=world)
         self.odom_latency_s = sim_cfg.odom_latency_s
         self.replanner = Replanner()
@@ -125,6 +129,7 @@ class ClosedLoop:
         self.period = 1.0 / node_cfg.mpc_rate_hz
         self.navigator.on_goal(0.0, *world.goal, frame_id='map')
         self.last_scan = -math.inf
+        self.last_hits = np.zeros((0, 2))
         self.replans = self.blocked_replans = 0
 
     def send_odometry(self, now, odometry):
@@ -135,6 +140,7 @@ class ClosedLoop:
 
     def send_scan(self, now, hits):
         """Give the lidar hits to both nodes."""
+        self.last_hits = np.asarray(hits, dtype=float).reshape(-1, 2)
         self.navigator.on_obstacles(now, hits, 'map')
         self.replanner.on_obstacles(now, hits)
 
@@ -168,7 +174,7 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
     loop = ClosedLoop(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, moving_cfg)
     sim, navigator = loop.sim, loop.navigator
     people = {f'obstacle {i}' for i, spec in enumerate(world.obstacles) if is_person(spec)}
-    people_clearance, yielding_s = math.inf, 0.0
+    people_clearance, yielding_s, penetrations = math.inf, 0.0, 0
     errors, clearances, solve_ms, states, speeds, crab = [], [], [], [], [], []
     reached_at = None
     while sim.time_s < timeout_s:
@@ -177,6 +183,9 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
         out = navigator.cycle(now)
         if out.result is not None:
             solve_ms.append(out.result.solve_time_ms)
+        if out.prediction is not None:      # an accepted plan: through what the lidar saw?
+            penetrations += accepted_penetration(out, sim.state, loop.last_hits,
+                                                 navigator.tracker().config)
         if out.state == NavState.GOAL_REACHED:
             reached_at = now
             break
@@ -214,7 +223,26 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
         'people_clearance_m': people_clearance,
         'people_collisions': sum(1 for c in sim.collisions if c.what in people),
         'yielding_s': yielding_s,
+        'accepted_penetrations': penetrations,
+        'monitor_interventions': navigator.counters['monitor_interventions'],
     }
+
+
+def accepted_penetration(out, state, hits, cfg) -> int:
+    """
+    1 when an accepted plan comes inside ``obs_r`` - 2 cm of the lidar's last hits or the discs.
+
+    Measured here, as :func:`~.obstacles.clearance_shortfall` does (an obstacle already
+    inside may only be moved away from), against the plan's points from the true state.
+    """
+    brake = hold_command_positions(state, np.zeros((1, 3)), len(out.prediction) - 1, cfg.dt,
+                                   cfg.tau_v, cfg.tau_w)[0]
+    discs = out.moving_predictions
+    discs = (np.zeros((len(out.prediction), 0, 3)) if discs is None or not len(discs)
+             else np.asarray(discs)[:, :len(out.prediction)].transpose(1, 0, 2))
+    hits = hits[np.hypot(*(hits - state[:2]).T) < 6.0] if len(hits) else hits
+    short, _ = clearance_shortfall(out.prediction[:, :2], brake, hits, discs, cfg.obs_r)
+    return int(short > CLEARANCE_TOLERANCE_M)
 
 
 def main(argv=None):

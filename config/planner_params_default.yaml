@@ -105,7 +105,7 @@
     obstacle_z_max: 10.0
     # safety: obstacle inside the robot, soft-hold after failed solves
     robot_radius: 0.2
-    command_rule: post_lag
+    command_rule: u0
     collision_monitor: true
     collision_monitor_time_s: 1.5
     collision_monitor_margin_m: 0.05

@@ -81,10 +81,11 @@ class MPCNodeConfig(DelayConfig, PeopleConfig):
     # safety
     robot_radius: float = param(0.20, 'an obstacle point closer than this to the robot centre '
                                 'stops it with diagnostics ERROR [m]', min=0.0, max=5.0)
-    command_rule: str = param('post_lag', 'the command published from a plan: post_lag = '
-                              'x_pred[1, 3:6], the predicted velocity after one lag step (the '
-                              'spec); u0 = u_opt[0], the command the plan gives the lagged base '
-                              '(docs/MPCC.md, "Braking as planned")', choices=COMMAND_RULES)
+    command_rule: str = param('u0', 'the command published from a plan: u0 = u_opt[0], the '
+                              'command the plan gives the lagged base; post_lag = x_pred[1, '
+                              '3:6], the predicted velocity after one lag step (the spec\'s '
+                              'rule, which stops later than planned: docs/MPCC.md, "Braking as '
+                              'planned")', choices=COMMAND_RULES)
     collision_monitor: bool = param(True, 'check every command against the obstacle points '
                                     'and people\'s predictions, independently of the solver '
                                     '(collision_monitor.py)')

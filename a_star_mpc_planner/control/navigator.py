@@ -34,23 +34,14 @@ from .mpc import registry
 from .mpc_node_config import MPCNodeConfig
 from .navigator_inputs import NavigatorInputs
 from .odom_delay import DelayCompensator
-from .progress import goal_shift_text, reachable_goal, StallMonitor
+from .progress import (goal_heading_weight, goal_shift_text, reachable_goal,
+                       StallMonitor)
 from .safety import AdaptiveVxLimit, clamp_command, command_of, SoftHold
+from .static_map_worker import StaticMapWorker
 from ..perception.yielding import PeopleMonitor
 
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
 ALIGN_EXIT_FACTOR = 1.5
-
-
-def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
-                        q_goal_yaw: float) -> float:
-    """
-    Return the terminal goal-heading weight w_gpsi = beta * Q_goal_yaw (docs/MPCC.md section 2).
-
-    beta ramps linearly from 0, ``align_start_dist`` metres from the goal, to 1 at the goal.
-    """
-    beta = min(1.0, max(0.0, 1.0 - distance_to_goal / align_start_dist))
-    return beta * q_goal_yaw
 
 
 class Navigator:
@@ -79,6 +70,7 @@ class Navigator:
                          'stale_commands': 0, 'watchdog_stops': 0, 'rebuilds': 0,
                          'monitor_interventions': 0}
         self._monitor = CollisionMonitor(config)  # the last check of every command
+        self._maps = StaticMapWorker(self._install_map)   # /map processing, off this thread
         # guarded by _lock: the inputs, and what they change
         self._inputs = NavigatorInputs(self.counters)
         self._goal_reached = False
@@ -161,14 +153,28 @@ class Navigator:
 
     def on_static_map(self, occupied: np.ndarray, origin_xy: Sequence[float],
                       resolution: float) -> None:
-        """Take the static map (bool (H, W), row 0 at the bottom): never a moving obstacle."""
+        """Take the static map (bool (H, W), row 0 up): built off-thread (static_map_worker)."""
         with self._lock:
-            self._people.set_static_map(occupied, origin_xy, resolution)
+            margin = self._people.static_margin_m
+        self._maps.submit(occupied, origin_xy, resolution, margin)
+
+    def _install_map(self, mask, request) -> float:
+        with self._lock:                      # a mask of an older margin: the worker redoes it
+            if request[3] == self._people.static_margin_m:
+                self._people.install_static_mask(mask, request[:3])
+            return self._people.static_margin_m
+
+    def wait_static_map(self, timeout_s: Optional[float] = None) -> bool:
+        """Block until the static maps given so far are in use; return whether they are."""
+        return self._maps.wait(timeout_s)
 
     def set_moving_obstacle_config(self, config) -> None:
         """Take a new :class:`~.moving_obstacles.MovingObstacleConfig` for the people tracks."""
         with self._lock:
-            self._people.set_track_config(config)
+            rebuild = self._people.set_track_config(config, rebuild=False)
+            static_map = self._people.static_map
+        if rebuild:                           # a new static margin: off the caller's thread
+            self._maps.submit(*static_map, config.static_margin_m)
 
     def on_estop(self, active: bool) -> bool:
         """
@@ -587,6 +593,6 @@ class Navigator:
         if tracker_cfg.cruise_speed() is not None:      # tracking: min(v_ref, vx_max)
             values['v_ref_eff'] = num(tracker_cfg.cruise_speed())
         values.update({k: str(v) for k, v in self.counters.items()})
-        values.update(monitor_values(plan.monitor))
+        values.update(monitor_values(plan.monitor), static_map=self._maps.status)
         values.update(self._people.diagnostics(plan.moving_ids))
         return values

@@ -7,6 +7,7 @@ move ``required_movement_radius`` from a baseline pose within
 the wall clock) only the time the caller counts elapses, so that a stop that is
 meant (e-stop, soft-hold, ALIGNING, the goal-reached hold) is not "no progress".
 
+:func:`goal_heading_weight` ramps the goal-heading weight in near the goal.
 :func:`reachable_goal` is the goal the path can reach: Nav2's goal checker checks
 the path's last pose; so does mpc_node when the path ends away from the goal.
 :func:`blocking_points` and :func:`path_change` say whether progress may be
@@ -18,6 +19,17 @@ from typing import Optional, Tuple
 
 import numpy as np
 from scipy.spatial.distance import directed_hausdorff
+
+
+def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
+                        q_goal_yaw: float) -> float:
+    """
+    Return the terminal goal-heading weight w_gpsi = beta * Q_goal_yaw (docs/MPCC.md section 2).
+
+    beta ramps linearly from 0, ``align_start_dist`` metres from the goal, to 1 at the goal.
+    """
+    beta = min(1.0, max(0.0, 1.0 - distance_to_goal / align_start_dist))
+    return beta * q_goal_yaw
 
 
 class ProgressChecker:

@@ -1,7 +1,8 @@
 """
 The command safety filters of mpc_node.
 
-:func:`command_of` turns a plan into its command; :func:`clamp_command` is the final clamp every command passes; :class:`SoftHold`
+:func:`command_of` turns a plan into its command; :func:`clamp_command` is the final
+clamp every command passes; :class:`SoftHold`
 bridges a few failed solves; :class:`AdaptiveVxLimit` lowers vx_max while solves
 fail often. The timing monitors (solve times, the cycle watchdog) are in :mod:`.monitors`.
 """
@@ -17,7 +18,7 @@ from .mpc.lag_model import clamp_planar_velocity
 COMMAND_RULES = ('post_lag', 'u0')
 
 
-def command_of(result, rule: str = 'post_lag') -> np.ndarray:
+def command_of(result, rule: str = 'u0') -> np.ndarray:
     """
     Return the command of a successful solve's plan under ``rule`` (:data:`COMMAND_RULES`).
 

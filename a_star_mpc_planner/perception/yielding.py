@@ -95,20 +95,41 @@ class PeopleMonitor:
     # -- inputs ----------------------------------------------------------------------
     def set_static_map(self, occupied, origin_xy: Sequence[float], resolution: float) -> None:
         """Use a bool (H, W) occupancy grid (row 0 at the bottom) as the static structure."""
-        self._static_map = (occupied, origin_xy, resolution)
-        self._mask = StaticMapMask(occupied, origin_xy, resolution,
-                                   self._track_config.static_margin_m)
-        for tracker in self._trackers.values():
-            tracker.static_mask = self._mask
+        self.install_static_mask(StaticMapMask(occupied, origin_xy, resolution,
+                                               self._track_config.static_margin_m),
+                                 (occupied, origin_xy, resolution))
 
-    def set_track_config(self, config: MovingObstacleConfig) -> None:
-        """Give every moving-obstacle tracker ``config`` (their tracks are kept)."""
+    def install_static_mask(self, mask: StaticMapMask, static_map) -> None:
+        """Use a mask built elsewhere (a worker thread) of ``static_map`` (grid, origin, res)."""
+        self._static_map, self._mask = static_map, mask
+        for tracker in self._trackers.values():
+            tracker.static_mask = mask
+
+    @property
+    def static_map(self):
+        """Return the static map in use, ``(occupied, origin_xy, resolution)``, or None."""
+        return self._static_map
+
+    @property
+    def static_margin_m(self) -> float:
+        """Return the margin [m] round occupied cells that the static mask must have."""
+        return self._track_config.static_margin_m
+
+    def set_track_config(self, config: MovingObstacleConfig, rebuild: bool = True) -> bool:
+        """
+        Give every moving-obstacle tracker ``config`` (their tracks are kept).
+
+        Return whether the static mask must be rebuilt (its margin changed); with
+        ``rebuild`` it is, here.
+        """
         margin_changed = config.static_margin_m != self._track_config.static_margin_m
         self._track_config = config
         for tracker in self._trackers.values():
             tracker.config = config
-        if margin_changed and self._static_map is not None:
+        stale = margin_changed and self._static_map is not None
+        if stale and rebuild:
             self.set_static_map(*self._static_map)
+        return stale
 
     def on_points(self, source: str, now: float, points: np.ndarray,
                   sensor_xy: Sequence[float]):

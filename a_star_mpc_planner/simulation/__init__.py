@@ -6,4 +6,5 @@ Simulation and evaluation without ROS: the plant, the worlds and the closed loop
 - ``sim_node_config``: sim_node's parameters.
 - ``time_optimal``: T*, the free-final-time OCP along a path (the time-optimality certificate).
 - ``closed_loop``: a controller in closed loop on its own plant model (tests, benchmarks).
+- ``random_scenes``: seeded random obstacle and people scenes (tests, benchmarks).
 """

@@ -1,9 +1,10 @@
 """
 Closed-loop harness for the trackers (tests and benchmarks): the plant is their own model.
 
-The command rule is the node's (``navigator.Navigator._solve``): it publishes the
-predicted post-lag velocity ``x_pred[1, 3:6]``, not ``u_opt[0]``; the plant's lag then
-acts on that command.
+The command rule is the node's (``navigator.Navigator._solve``, its ``command_rule``): by
+default it publishes ``u_opt[0]``, the command the plan gives the lagged plant (``post_lag``,
+the spec's ``x_pred[1, 3:6]``, stops later than planned: docs/MPCC.md); the plant's lag
+then acts on that command.
 """
 
 from dataclasses import dataclass
@@ -12,6 +13,7 @@ import math
 import numpy as np
 
 from ..control.mpc.lag_model import lag_factor, lag_step
+from ..control.safety import command_of
 
 
 def simulate_step(state: np.ndarray, command: np.ndarray, config) -> np.ndarray:
@@ -20,9 +22,9 @@ def simulate_step(state: np.ndarray, command: np.ndarray, config) -> np.ndarray:
     return np.array([float(v) for v in lag_step(state, command, lag_v, lag_w, config.dt)])
 
 
-def node_command(result) -> np.ndarray:
-    """Return the command the node publishes for a solve: x_pred[1, 3:6] (zero on failure)."""
-    return np.asarray(result.x_pred[1, 3:6], dtype=float) if result.success else np.zeros(3)
+def node_command(result, rule: str = 'u0') -> np.ndarray:
+    """Return the command the node publishes for a solve under ``rule`` (zero on failure)."""
+    return command_of(result, rule) if result.success else np.zeros(3)
 
 
 @dataclass

@@ -157,7 +157,8 @@ class ThroughEverything:
         x = np.zeros((self.config.N + 1, 6))
         x[:, 0] = state[0] + 0.45 * self.config.dt * np.arange(self.config.N + 1)
         x[1:, 3] = 0.45
-        return SimpleNamespace(success=True, x_pred=x, solve_time_ms=1.0, iterations=1,
+        u = np.tile([0.45, 0.0, 0.0], (self.config.N, 1))
+        return SimpleNamespace(success=True, x_pred=x, u_opt=u, solve_time_ms=1.0, iterations=1,
                                cost=-1e9, status='claimed optimal', progress_m=1.0,
                                contour_error_m=0.0, lag_error_m=0.0)
 

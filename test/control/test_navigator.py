@@ -74,7 +74,11 @@ class ScriptedTracker:
         x_pred[:, :6] = state
         if step is not None:
             x_pred[1:, 3:6] = step
-        return SimpleNamespace(success=step is not None, x_pred=x_pred, solve_time_ms=2.0,
+        u_opt = np.zeros((5, 4))
+        if step is not None:
+            u_opt[:, :3] = step             # the plan's command: the same as its velocity
+        return SimpleNamespace(success=step is not None, x_pred=x_pred, u_opt=u_opt,
+                               solve_time_ms=2.0,
                                iterations=5, cost=1.0, status='ok' if step else 'failed',
                                progress_m=0.1, contour_error_m=0.0, lag_error_m=0.0)
 

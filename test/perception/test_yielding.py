@@ -28,6 +28,7 @@ def drive(world, node_config, seconds):
     navigator.tracker()             # built before the loop, as mpc_node does at start-up
     navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
                             world.map.resolution)
+    assert navigator.wait_static_map(60.0)      # built on its worker thread
     sim = Simulator(SimConfig(), world=world)
     path = np.column_stack([np.linspace(world.start[0], world.goal[0], 60),
                             np.full(60, world.start[1])])

@@ -19,6 +19,7 @@ import pytest
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
 from a_star_mpc_planner.control.mpc.obstacles import CLEARANCE_TOLERANCE_M, pack_obstacle_slots
 from a_star_mpc_planner.simulation.closed_loop import node_command, simulate_step
+from a_star_mpc_planner.simulation.random_scenes import make_scene as new_scene, predictions
 
 CONFIG = MPCCConfig(N=40, dt=0.1, vx_max=0.45, vy_max=0.45, vtheta_max=0.55, max_iter=120)
 ROBOT_RADIUS = 0.20           # mpc_node's robot_radius
@@ -26,45 +27,8 @@ SCENES, LOOPS, LOOP_STEPS = 16, 6, 40
 
 
 def make_scene(rng):
-    """Return (state, path (K, 2), points (M, 2), walkers (P, 4) [x, y, vx, vy], radii)."""
-    length = 5.0
-    if rng.random() < 0.5:
-        s = np.linspace(0.0, length, 51)
-        path = np.column_stack([s, np.zeros_like(s)])
-    else:
-        radius = rng.choice([-1.0, 1.0]) * rng.uniform(2.5, 6.0)
-        angle = np.linspace(0.0, length / abs(radius), 51)
-        path = np.column_stack([abs(radius) * np.sin(angle),
-                                np.sign(radius) * abs(radius) * (1.0 - np.cos(angle))])
-    tangent = np.gradient(path, axis=0)
-    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
-    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
-    arclength = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    points = []
-    for _ in range(rng.integers(1, 4)):
-        i = int(np.searchsorted(arclength, rng.uniform(0.5, 2.0)))
-        side = rng.uniform(-0.25, 0.25) if rng.random() < 0.7 else rng.choice([-1, 1]) * \
-            rng.uniform(0.35, 0.8)                 # on the path, or beside it
-        points.append(path[i] + side * normal[i])
-    walkers, radii = [], []
-    for _ in range(rng.integers(1, 9)):
-        i = int(np.searchsorted(arclength, rng.uniform(1.5, 4.5)))
-        side = rng.choice([-1.0, 1.0])
-        start = path[i] + side * rng.uniform(1.5, 3.0) * normal[i]
-        velocity = -side * rng.uniform(0.1, 0.4) * normal[i]       # across the path
-        walkers.append([*start, *velocity])
-        radii.append(rng.uniform(0.15, 0.3))
-    yaw = math.atan2(tangent[0, 1], tangent[0, 0])
-    state = np.array([0.0, 0.0, yaw, rng.uniform(0.0, CONFIG.vx_max), 0.0, 0.0])
-    return state, path, np.array(points), np.array(walkers), np.array(radii)
-
-
-def predictions(walkers, radii, t0, stages, dt):
-    """Return the walkers' discs (P, stages, 3) from ``t0``, stage k at t0 + k dt."""
-    t = t0 + dt * np.arange(stages)
-    xy = walkers[:, None, :2] + walkers[:, None, 2:] * t[None, :, None]
-    return np.concatenate([xy, np.broadcast_to(radii[:, None, None], (len(radii), stages, 1))],
-                          axis=2)
+    """Return a scene of :func:`~.random_scenes.make_scene` at this config's vx_max."""
+    return new_scene(rng, CONFIG.vx_max)
 
 
 def braking(state, steps):
