@@ -174,7 +174,7 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
     loop = ClosedLoop(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, moving_cfg)
     sim, navigator = loop.sim, loop.navigator
     people = {f'obstacle {i}' for i, spec in enumerate(world.obstacles) if is_person(spec)}
-    people_clearance, yielding_s, penetrations = math.inf, 0.0, 0
+    people_clearance, yielding_s, penetrations = math.inf, 0.0, np.zeros(2, dtype=int)
     errors, clearances, solve_ms, states, speeds, crab = [], [], [], [], [], []
     reached_at = None
     while sim.time_s < timeout_s:
@@ -184,8 +184,8 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
         if out.result is not None:
             solve_ms.append(out.result.solve_time_ms)
         if out.prediction is not None:      # an accepted plan: through what the lidar saw?
-            penetrations += accepted_penetration(out, sim.state, loop.last_hits,
-                                                 navigator.tracker().config)
+            penetrations += np.array(accepted_penetration(out, sim.state, loop.last_hits,
+                                                          navigator.tracker().config))
         if out.state == NavState.GOAL_REACHED:
             reached_at = now
             break
@@ -223,26 +223,33 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
         'people_clearance_m': people_clearance,
         'people_collisions': sum(1 for c in sim.collisions if c.what in people),
         'yielding_s': yielding_s,
-        'accepted_penetrations': penetrations,
+        'accepted_penetrations_1_5s': int(penetrations[0]),   # plans within 1.5 s, all
+        'accepted_penetrations': int(penetrations[1]),
         'monitor_interventions': navigator.counters['monitor_interventions'],
     }
 
 
-def accepted_penetration(out, state, hits, cfg) -> int:
+def accepted_penetration(out, state, hits, cfg, near_s=1.5):
     """
-    1 when an accepted plan comes inside ``obs_r`` - 2 cm of the lidar's last hits or the discs.
+    Whether an accepted plan comes inside ``obs_r`` - 2 cm of the lidar's last hits or discs.
 
+    Returns (within its first ``near_s`` seconds, anywhere on its horizon), 0 or 1 each.
     Measured here, as :func:`~.obstacles.clearance_shortfall` does (an obstacle already
-    inside may only be moved away from), against the plan's points from the true state.
+    inside may only be moved away from), from the true state, against every hit within
+    6 m: the solver itself gets only ``mpc_max_obs_constraints`` of them (the nearest per
+    sector), so a plan may pass a far hit it never had at the end of its horizon.
     """
-    brake = hold_command_positions(state, np.zeros((1, 3)), len(out.prediction) - 1, cfg.dt,
+    stages = len(out.prediction)
+    brake = hold_command_positions(state, np.zeros((1, 3)), stages - 1, cfg.dt,
                                    cfg.tau_v, cfg.tau_w)[0]
     discs = out.moving_predictions
-    discs = (np.zeros((len(out.prediction), 0, 3)) if discs is None or not len(discs)
-             else np.asarray(discs)[:, :len(out.prediction)].transpose(1, 0, 2))
+    discs = (np.zeros((stages, 0, 3)) if discs is None or not len(discs)
+             else np.asarray(discs)[:, :stages].transpose(1, 0, 2))
     hits = hits[np.hypot(*(hits - state[:2]).T) < 6.0] if len(hits) else hits
-    short, _ = clearance_shortfall(out.prediction[:, :2], brake, hits, discs, cfg.obs_r)
-    return int(short > CLEARANCE_TOLERANCE_M)
+    near = int(round(near_s / cfg.dt)) + 1
+    return tuple(int(clearance_shortfall(out.prediction[:k, :2], brake[:k], hits, discs[:k],
+                                         cfg.obs_r)[0] > CLEARANCE_TOLERANCE_M)
+                 for k in (near, stages))
 
 
 def main(argv=None):

@@ -16,10 +16,14 @@ tracking) and the collision monitor on, then off:
 
 Per row: accepted penetrations (accepted plans inside ``mpc_obs_r`` − 2 cm of an obstacle
 point or a person's disc, beyond what braking would: measured here, independently of the
-trackers' own check), monitor interventions (cycles it scaled or stopped the command),
+trackers' own check, within the plan's first 1.5 s and over its whole horizon; in the
+worlds against every lidar hit within 6 m, of which the solver gets only the nearest per
+sector), monitor interventions (cycles it scaled or stopped the command),
 collisions (robot disc touching an obstacle or a person), least clearance (robot disc edge
 to the nearest obstacle or person [m]), and the time to goal with the monitor on against
-it off (random scenes: the summed time to the path end, scenes that reach it both ways).
+it off. Most random scenes put a point on the path, which the robot stops short of; their
+row gives the summed progress along the paths in ``--scene-seconds`` instead, and the
+ratio off / on (above 1: the monitor held the robot back).
 
     python benchmarks/safety.py [--scenes 8] [--backends acados fatrop]
                                 [--modes contouring tracking] [--worlds ...]
@@ -58,17 +62,19 @@ def scene_run(tracker, node_cfg, scene, seconds):
     monitor = CollisionMonitor(node_cfg)
     tracker.reset()
     x = state.copy()
-    penetrations = interventions = 0
-    least, reached_at = math.inf, math.nan
+    penetrations, interventions = [0, 0], 0
+    near = int(round(node_cfg.collision_monitor_time_s / cfg.dt)) + 1
+    least = math.inf
     for k in range(int(round(seconds / cfg.dt))):
         discs = predictions(walkers, radii, k * cfg.dt, cfg.N + 1, cfg.dt)
         result = tracker.solve(x, path, points, moving_obstacles=discs)
         if result.success:
             brake = hold_command_positions(x, np.zeros((1, 3)), cfg.N, cfg.dt, cfg.tau_v,
                                            cfg.tau_w)[0]
-            short, _ = clearance_shortfall(result.x_pred[:, :2], brake, points,
-                                           discs.transpose(1, 0, 2), cfg.obs_r)
-            penetrations += int(short > CLEARANCE_TOLERANCE_M)
+            for i, k in enumerate((near, cfg.N + 1)):
+                short, _ = clearance_shortfall(result.x_pred[:k, :2], brake[:k], points,
+                                               discs.transpose(1, 0, 2)[:k], cfg.obs_r)
+                penetrations[i] += int(short > CLEARANCE_TOLERANCE_M)
         command = node_command(result, node_cfg.command_rule)
         verdict = monitor.check(command, x, points, discs, cfg.dt, 0.0, cfg.tau_v, cfg.tau_w)
         interventions += int(verdict.action not in ('ok', 'off'))
@@ -77,11 +83,10 @@ def scene_run(tracker, node_cfg, scene, seconds):
         gaps = np.concatenate([np.linalg.norm(points - x[:2], axis=1),
                                np.linalg.norm(now[:, :2] - x[:2], axis=1) - now[:, 2]])
         least = min(least, float(gaps.min()) - node_cfg.robot_radius)
-        if np.hypot(*(x[:2] - path[-1])) < 0.15:
-            reached_at = (k + 1) * cfg.dt
-            break
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    progress = float(along[np.argmin(np.hypot(*(path - x[:2]).T))])
     return {'penetrations': penetrations, 'interventions': interventions,
-            'collisions': int(least < 0.0), 'least': least, 'time': reached_at}
+            'collisions': int(least < 0.0), 'least': least, 'progress': progress}
 
 
 def random_rows(backend, mode, scenes, seconds):
@@ -98,17 +103,15 @@ def random_rows(backend, mode, scenes, seconds):
 
 
 def summary(on, off):
-    """Sum the scene figures; the time ratio over the scenes reached both ways."""
-    both = [(a['time'], b['time']) for a, b in zip(on, off)
-            if math.isfinite(a['time']) and math.isfinite(b['time'])]
-    t_on, t_off = sum(a for a, _ in both), sum(b for _, b in both)
-    return {'penetrations': sum(r['penetrations'] for r in on),
+    """Sum the scene figures; progress along the paths on against off (points block them)."""
+    p_on, p_off = sum(r['progress'] for r in on), sum(r['progress'] for r in off)
+    return {'penetrations': '{} / {}'.format(*np.sum([r['penetrations'] for r in on], axis=0)),
             'interventions': sum(r['interventions'] for r in on),
             'collisions': sum(r['collisions'] for r in on),
             'collisions_off': sum(r['collisions'] for r in off),
             'least': min(r['least'] for r in on), 'least_off': min(r['least'] for r in off),
-            'time': f'{t_on:.1f} / {t_off:.1f} s ({len(both)} reached)',
-            'ratio': t_on / t_off if t_off > 0 else math.nan}
+            'time': f'progress {p_on:.1f} / {p_off:.1f} m',
+            'ratio': p_off / p_on if p_on > 0 else math.nan}
 
 
 def world_row(name, backend, mode, timeout):
@@ -122,7 +125,7 @@ def world_row(name, backend, mode, timeout):
 
     def least(run):
         return min(run['min_clearance_m'], run['people_clearance_m'])
-    return {'penetrations': on['accepted_penetrations'],
+    return {'penetrations': f"{on['accepted_penetrations_1_5s']} / {on['accepted_penetrations']}",
             'interventions': on['monitor_interventions'],
             'collisions': on['collisions'], 'collisions_off': off['collisions'],
             'least': least(on), 'least_off': least(off),
@@ -142,7 +145,8 @@ def main(argv=None):
     args = parser.parse_args(argv)
     print(f'command_rule {MPCNodeConfig().command_rule}; {args.scenes} random scenes '
           f'(seed 2026) of up to {args.scene_seconds} s; worlds: {", ".join(args.worlds)}')
-    print('| scenes | backend | mode | accepted penetrations | monitor interventions | '
+    print('| scenes | backend | mode | accepted penetrations (1.5 s / horizon) | '
+          'monitor interventions | '
           'collisions (monitor off) | least clearance [m] (off) | time to goal on / off | '
           'on / off |')
     print('|---|---|---|---|---|---|---|---|---|')

@@ -12,11 +12,13 @@ timeout), written here for a disc robot and the spec's lag model:
   with the lag model (:func:`~.mpc.lag_model.hold_command_positions`); its
   translation is scaled down (the largest of a few scales, all rolled out at once) until
   the robot's disc never comes within ``robot_radius + collision_monitor_margin_m`` of an
-  obstacle point or of a person's predicted disc at that time. An obstacle already that
-  close may only be moved away from: the bar is then what braking (a zero command) would
-  keep.
+  obstacle point or of a person's predicted disc at that time. An obstacle that braking
+  (a zero command) would not keep that far from (one already inside, a person walking
+  at the robot) may come no closer over the rollout than braking would let it: a step
+  aside out of a person's way is kept, a step towards them is not.
 - **stop zone**: an obstacle within ``robot_radius + collision_monitor_stop_m`` now that
-  the command comes closer to: no translation (a turn on the spot is kept).
+  the command comes closer to than braking would: no translation (a turn on the spot is
+  kept).
 - **slow-down zone**: such an obstacle within ``robot_radius +
   collision_monitor_slowdown_m``: the translation is at most
   ``collision_monitor_slowdown_ratio`` of the command.
@@ -106,20 +108,21 @@ class CollisionMonitor:
         gap = gaps(np.array([cmd, [0.0, 0.0, 0.0]]))        # the command, and braking
         now = gap[0, 0]
         closest = float(now.min())
-        need = np.minimum(bar, gap[-1])                     # braking's gap, when inside
-        hit = np.flatnonzero((gap[0] < need - 1e-9).any(axis=1))
+        need = np.minimum(bar, gap[-1].min(axis=0))         # braking's closest, when inside
+        hit = np.flatnonzero((gap[0] < np.minimum(bar, gap[-1]) - 1e-9).any(axis=1))
         ttc = float(hit[0] * STEP_S) if len(hit) else math.inf
         scale, action, reason = 1.0, 'ok', ''
-        if len(hit):                                        # scaled down: try them all
+        if (gap[0].min(axis=0) < need - 1e-9).any():        # scaled down: try them all
             trials = np.repeat(cmd[None], len(SCALES) - 1, axis=0)
             trials[:, :2] *= SCALES[1:, None]
-            ok = (gaps(trials) >= need[None] - 1e-9).all(axis=(1, 2))
+            ok = (gaps(trials).min(axis=1) >= need[None] - 1e-9).all(axis=1)
             scale = float(SCALES[1:][np.argmax(ok)]) if ok.any() else 0.0
             action = 'approach'
             reason = (f'collision monitor: command scaled by {scale:.1f}, collision in '
                       f'{ttc:.2f} s')
-        # the zones count the obstacles the command comes closer to (one may be left)
-        approached = gap[0].min(axis=0) < now - 1e-9
+        # the zones count the obstacles the command comes closer to than braking would
+        # (one may be left; a person walking at a braking robot is not the command's doing)
+        approached = gap[0].min(axis=0) < np.minimum(now, gap[-1].min(axis=0)) - 1e-9
         near = float(now[approached].min()) if approached.any() else math.inf
         if near < cfg.robot_radius + cfg.collision_monitor_stop_m and moving:
             scale, action = 0.0, 'stop'

@@ -248,3 +248,16 @@ def test_people_points_reach_the_monitor_when_their_prediction_misses(monitor):
     assert monitor.check([0.45, 0.0, 0.0], CRUISE, None, wrong, 0.1).action == 'ok'
     verdict = monitor.check([0.45, 0.0, 0.0], CRUISE, None, discs, 0.1)
     assert verdict.action in ('approach', 'stop') and verdict.scale < 1.0
+
+
+def test_a_step_out_of_the_way_of_a_person_walking_at_the_robot_is_kept(monitor):
+    # braking cannot keep the bar (the person walks into the robot), so a command may do
+    # no worse than braking over the rollout: a step aside is kept, a step towards not
+    at_rest = np.zeros(6)
+    walker = person([0.9, 0.0], [-0.5, 0.0])[None]           # head-on, 0.45 m off in 0.9 s
+    aside = monitor.check([0.0, 0.3, 0.0], at_rest, None, walker, 0.1)
+    assert aside.scale == 1.0 and aside.action == 'ok', aside
+    ahead_aside = monitor.check([0.1, 0.3, 0.0], at_rest, None, walker, 0.1)
+    assert ahead_aside.scale > 0.0 and ahead_aside.action != 'stop', ahead_aside
+    towards = monitor.check([0.3, 0.0, 0.0], at_rest, None, walker, 0.1)
+    assert towards.scale == 0.0, towards
