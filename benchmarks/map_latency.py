@@ -35,7 +35,7 @@ from a_star_mpc_planner.control.navigator import Navigator  # noqa: E402
 
 
 def grid(size):
-    """A size x size grid of 0.05 m cells with a wall every ~5 m both ways."""
+    """Return a size x size grid of 0.05 m cells with a wall every ~5 m both ways."""
     occupied = np.zeros((size, size), dtype=bool)
     occupied[::97, :] = True
     occupied[:, ::113] = True

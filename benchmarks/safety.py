@@ -115,7 +115,7 @@ def summary(on, off):
 
 
 def world_row(name, backend, mode, timeout):
-    """The world with the monitor on, then off, in benchmarks/closed_loop.py's loop."""
+    """Run the world with the monitor on, then off, in benchmarks/closed_loop.py's loop."""
     world = load_world(resolve_world(name))
     trackers = {m: dataclasses.replace(c, backend=backend)
                 for m, (c, _) in registry.parameter_groups().items()}
