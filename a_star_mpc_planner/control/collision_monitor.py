@@ -6,15 +6,19 @@ against every obstacle the node has, whatever the solver said. Modelled on Nav2'
 ``nav2_collision_monitor`` (its approach, stop and slow-down behaviours and its source
 timeout), written here for a disc robot and the spec's lag model:
 
+- **inputs**: the static obstacle points, and people: each moving track's predicted discs
+  and its points (moving with its velocity, :func:`people_discs`);
 - **approach**: the command, held for ``collision_monitor_time_s``, is rolled forward
   with the lag model (:func:`~.mpc.lag_model.hold_command_positions`); its
   translation is scaled down (the largest of a few scales, all rolled out at once) until
   the robot's disc never comes within ``robot_radius + collision_monitor_margin_m`` of an
-  obstacle point or of a person's predicted disc at that time. An obstacle already that
-  close may only be moved away from: the bar is then what braking (a zero command) would
-  keep.
+  obstacle point or of a person's predicted disc at that time. An obstacle that braking
+  (a zero command) would not keep that far from (one already inside, a person walking
+  at the robot) may come no closer over the rollout than braking would let it: a step
+  aside out of a person's way is kept, a step towards them is not.
 - **stop zone**: an obstacle within ``robot_radius + collision_monitor_stop_m`` now that
-  the command comes closer to: no translation (a turn on the spot is kept).
+  the command comes closer to than braking would: no translation (a turn on the spot is
+  kept).
 - **slow-down zone**: such an obstacle within ``robot_radius +
   collision_monitor_slowdown_m``: the translation is at most
   ``collision_monitor_slowdown_ratio`` of the command.
@@ -104,20 +108,21 @@ class CollisionMonitor:
         gap = gaps(np.array([cmd, [0.0, 0.0, 0.0]]))        # the command, and braking
         now = gap[0, 0]
         closest = float(now.min())
-        need = np.minimum(bar, gap[-1])                     # braking's gap, when inside
-        hit = np.flatnonzero((gap[0] < need - 1e-9).any(axis=1))
+        need = np.minimum(bar, gap[-1].min(axis=0))         # braking's closest, when inside
+        hit = np.flatnonzero((gap[0] < np.minimum(bar, gap[-1]) - 1e-9).any(axis=1))
         ttc = float(hit[0] * STEP_S) if len(hit) else math.inf
         scale, action, reason = 1.0, 'ok', ''
-        if len(hit):                                        # scaled down: try them all
+        if (gap[0].min(axis=0) < need - 1e-9).any():        # scaled down: try them all
             trials = np.repeat(cmd[None], len(SCALES) - 1, axis=0)
             trials[:, :2] *= SCALES[1:, None]
-            ok = (gaps(trials) >= need[None] - 1e-9).all(axis=(1, 2))
+            ok = (gaps(trials).min(axis=1) >= need[None] - 1e-9).all(axis=1)
             scale = float(SCALES[1:][np.argmax(ok)]) if ok.any() else 0.0
             action = 'approach'
             reason = (f'collision monitor: command scaled by {scale:.1f}, collision in '
                       f'{ttc:.2f} s')
-        # the zones count the obstacles the command comes closer to (one may be left)
-        approached = gap[0].min(axis=0) < now - 1e-9
+        # the zones count the obstacles the command comes closer to than braking would
+        # (one may be left; a person walking at a braking robot is not the command's doing)
+        approached = gap[0].min(axis=0) < np.minimum(now, gap[-1].min(axis=0)) - 1e-9
         near = float(now[approached].min()) if approached.any() else math.inf
         if near < cfg.robot_radius + cfg.collision_monitor_stop_m and moving:
             scale, action = 0.0, 'stop'
@@ -155,6 +160,26 @@ class CollisionMonitor:
                 d = d[near].transpose(1, 0, 2)
                 return pts, d[:, :, :2], d[:, :, 2]
         return pts, np.zeros((n + 1, 0, 2)), np.zeros((n + 1, 0))
+
+
+def people_discs(points, discs, n_steps: int, dt: float) -> np.ndarray:
+    """
+    People's points (K, 4) [x, y, vx, vy] as discs of radius 0 moving at their track's velocity.
+
+    Returns them (K, n_steps + 1, 3), stage k at ``k * dt``, after the predicted ``discs``
+    (P, S, 3) (resampled to as many stages), for :meth:`CollisionMonitor.check`: the monitor
+    sees a person's points, not only the predicted disc, so a track the prediction drops
+    (or mispredicts) still stops the robot.
+    """
+    t = dt * np.arange(n_steps + 1)
+    pts = np.asarray(points, dtype=float).reshape(-1, 4)
+    out = np.zeros((len(pts), n_steps + 1, 3))
+    out[:, :, :2] = pts[:, None, :2] + t[None, :, None] * pts[:, None, 2:]
+    if discs is not None and np.size(discs):
+        d = np.asarray(discs, dtype=float)
+        d = d[:, np.minimum(np.arange(n_steps + 1), d.shape[1] - 1)]
+        out = np.concatenate([d, out])
+    return out
 
 
 def monitor_values(verdict: Optional[MonitorVerdict]) -> dict:

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..common.geometry import wrap_angle
 from . import diagnostic_values
-from .collision_monitor import CollisionMonitor, monitor_values
+from .collision_monitor import CollisionMonitor, monitor_values, people_discs
 from .controller_bank import ControllerBank
 from .cycle_output import CycleOutput, CyclePlan, ERROR, NavState, WARN
 from .monitors import SolveTimes
@@ -34,23 +34,14 @@ from .mpc import registry
 from .mpc_node_config import MPCNodeConfig
 from .navigator_inputs import NavigatorInputs
 from .odom_delay import DelayCompensator
-from .progress import goal_shift_text, reachable_goal, StallMonitor
-from .safety import AdaptiveVxLimit, clamp_command, SoftHold
+from .progress import (goal_heading_weight, goal_shift_text, reachable_goal,
+                       StallMonitor)
+from .safety import AdaptiveVxLimit, clamp_command, command_of, SoftHold
+from .static_map_worker import StaticMapWorker
 from ..perception.yielding import PeopleMonitor
 
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
 ALIGN_EXIT_FACTOR = 1.5
-
-
-def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
-                        q_goal_yaw: float) -> float:
-    """
-    Return the terminal goal-heading weight w_gpsi = beta * Q_goal_yaw (docs/MPCC.md section 2).
-
-    beta ramps linearly from 0, ``align_start_dist`` metres from the goal, to 1 at the goal.
-    """
-    beta = min(1.0, max(0.0, 1.0 - distance_to_goal / align_start_dist))
-    return beta * q_goal_yaw
 
 
 class Navigator:
@@ -79,6 +70,7 @@ class Navigator:
                          'stale_commands': 0, 'watchdog_stops': 0, 'rebuilds': 0,
                          'monitor_interventions': 0}
         self._monitor = CollisionMonitor(config)  # the last check of every command
+        self._maps = StaticMapWorker(self._install_map)   # /map processing, off this thread
         # guarded by _lock: the inputs, and what they change
         self._inputs = NavigatorInputs(self.counters)
         self._goal_reached = False
@@ -153,7 +145,7 @@ class Navigator:
         accepted; 3-D points outside the z band are dropped. Another frame is refused:
         the warning text is returned the first time, the diagnostics say it each cycle.
         """
-        def keep(pts, odom):                    # moving points leave for the people tracks
+        def keep(pts, odom):                    # (static points, people's points)
             return self._people.on_points(source, now, pts, odom.state[:2])
         with self._lock:
             return self._inputs.on_obstacles(now, points, frame_id, source, dropped, stamp_s,
@@ -161,14 +153,28 @@ class Navigator:
 
     def on_static_map(self, occupied: np.ndarray, origin_xy: Sequence[float],
                       resolution: float) -> None:
-        """Take the static map (bool (H, W), row 0 at the bottom): never a moving obstacle."""
+        """Take the static map (bool (H, W), row 0 up): built off-thread (static_map_worker)."""
         with self._lock:
-            self._people.set_static_map(occupied, origin_xy, resolution)
+            margin = self._people.static_margin_m
+        self._maps.submit(occupied, origin_xy, resolution, margin)
+
+    def _install_map(self, mask, request) -> float:
+        with self._lock:                      # a mask of an older margin: the worker redoes it
+            if request[3] == self._people.static_margin_m:
+                self._people.install_static_mask(mask, request[:3])
+            return self._people.static_margin_m
+
+    def wait_static_map(self, timeout_s: Optional[float] = None) -> bool:
+        """Block until the static maps given so far are in use; return whether they are."""
+        return self._maps.wait(timeout_s)
 
     def set_moving_obstacle_config(self, config) -> None:
         """Take a new :class:`~.moving_obstacles.MovingObstacleConfig` for the people tracks."""
         with self._lock:
-            self._people.set_track_config(config)
+            rebuild = self._people.set_track_config(config, rebuild=False)
+            static_map = self._people.static_map
+        if rebuild:                           # a new static margin: off the caller's thread
+            self._maps.submit(*static_map, config.static_margin_m)
 
     def on_estop(self, active: bool) -> bool:
         """
@@ -432,11 +438,14 @@ class Navigator:
         plan.obstacle_age = (now - fresh if fresh is not None
                              else math.inf if cfg.require_obstacle_data else 0.0)
         plan.obstacles, plan.obstacle_problems = inputs.obstacles.usable(now, cfg.obstacle_timeout)
+        plan.people_points = inputs.obstacles.people(now, cfg.obstacle_timeout)
         if cfg.require_obstacle_data and (fresh is None or now - fresh > cfg.obstacle_timeout):
             return stop(f'no obstacle data for over {cfg.obstacle_timeout:.2f} s ('
                         + '; '.join(plan.obstacle_problems) + ')')
-        if plan.obstacles is not None:
-            nearest = float(np.min(np.hypot(*(plan.obstacles - odom.state[:2]).T)))
+        every = np.vstack([np.zeros((0, 2)) if plan.obstacles is None else plan.obstacles,
+                           plan.people_points[:, :2]])    # people's points count here too
+        if len(every):
+            nearest = float(np.min(np.hypot(*(every - odom.state[:2]).T)))
             if nearest < cfg.robot_radius:
                 return stop(f'obstacle {nearest:.2f} m from the robot centre, inside '
                             f'robot_radius {cfg.robot_radius:.2f} m', ERROR)
@@ -482,6 +491,9 @@ class Navigator:
             x_pred = np.asarray(result.x_pred, dtype=float)
             ok = bool(result.success) and x_pred.ndim == 2 and x_pred.shape[0] >= 2 \
                 and x_pred.shape[1] >= 6 and bool(np.isfinite(x_pred).all())
+            if ok:                              # the plan's command (its rule checked too)
+                raw = command_of(result, cfg.command_rule)
+                ok = raw.shape == (3,) and bool(np.isfinite(raw).all())
             self._solve_times.add(float(result.solve_time_ms))
         except Exception as exc:
             plan.reason = f'tracker raised {type(exc).__name__}: {exc}'
@@ -504,7 +516,7 @@ class Navigator:
         if ok:
             self.counters['consecutive_failures'] = 0
             plan.prediction = x_pred
-            command = self._soft_hold.good(x_pred[1, 3:6])
+            command = self._soft_hold.good(raw)
         else:
             self.counters['solve_failures'] += 1
             self.counters['consecutive_failures'] += 1
@@ -546,7 +558,8 @@ class Navigator:
         if plan.odom is None or plan.state not in (NavState.NAVIGATING, NavState.ALIGNING,
                                                    NavState.YIELDING):
             return command
-        verdict = self._monitor.check(command, plan.odom.state, plan.obstacles, plan.moving,
+        discs = people_discs(plan.people_points, plan.moving, limits.N, limits.dt)
+        verdict = self._monitor.check(command, plan.odom.state, plan.obstacles, discs,
                                       limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w)
         plan.monitor = verdict
         if verdict.action not in ('ok', 'off'):
@@ -580,6 +593,6 @@ class Navigator:
         if tracker_cfg.cruise_speed() is not None:      # tracking: min(v_ref, vx_max)
             values['v_ref_eff'] = num(tracker_cfg.cruise_speed())
         values.update({k: str(v) for k, v in self.counters.items()})
-        values.update(monitor_values(plan.monitor))
+        values.update(monitor_values(plan.monitor), static_map=self._maps.status)
         values.update(self._people.diagnostics(plan.moving_ids))
         return values
