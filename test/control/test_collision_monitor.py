@@ -203,7 +203,7 @@ class Recording(ThroughEverything):
 
 def test_a_walkers_points_stay_in_the_proximity_stop_and_the_monitor():
     Recording.given = []
-    nav = Navigator(CFG, {'contouring': Limits(), 'tracking': Limits()},
+    nav = Navigator(CFG, {'contouring': LIMITS, 'tracking': LIMITS},
                     {'contouring': Recording, 'tracking': Recording})
     cluster = np.array([[0.0, 0.0], [0.05, 0.03], [0.1, 0.0]])
     outs = []
