@@ -38,6 +38,8 @@ setup(
             'mpc_node = a_star_mpc_planner.ros.mpc_node:main',
             'a_star_node = a_star_mpc_planner.ros.a_star_node:main',
             'sim_node = a_star_mpc_planner.ros.sim_node:main',
+            'mpc_lifecycle_node = a_star_mpc_planner.ros.mpc_lifecycle_node:main',
+            'a_star_lifecycle_node = a_star_mpc_planner.ros.a_star_lifecycle_node:main',
             'demo = a_star_mpc_planner.ros.demo:main',
         ],
     },

@@ -92,6 +92,7 @@
     # input timeouts [s]: past these the node is STOPPED and holds zero
     odom_timeout: 0.5
     path_timeout: 2.0
+    path_wait_timeout: 5.0
     obstacle_timeout: 1.0
     require_obstacle_data: false
     # obstacle sensor mounted at (sensor_x, sensor_y, sensor_yaw) in the robot frame (no tf2);
@@ -133,7 +134,8 @@
     path_topic: a_star/path
     obstacles_topic: obstacles
     scan_topic: ''
-    goal_topic: goal_pose
+    goal_topic: a_star/goal          # the accepted goal, from a_star_node (latched)
+    followed_goal_topic: navigation/goal
     estop_topic: mpc/estop
     cancel_topic: mpc/cancel
     cmd_vel_topic: mpc/cmd_vel
@@ -189,7 +191,9 @@
     # interface: topics (relative, so a namespace works; read-only at run time)
     map_topic: map
     odom_topic: odom
-    goal_topic: goal_pose
+    goal_topic: goal_pose            # the goal requests (RViz, ros2 topic pub)
+    accepted_goal_topic: a_star/goal
+    followed_goal_topic: navigation/goal
     obstacles_topic: obstacles
     path_topic: a_star/path
     costmap_topic: a_star/costmap

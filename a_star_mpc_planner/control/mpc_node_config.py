@@ -57,6 +57,10 @@ class MPCNodeConfig(DelayConfig, PeopleConfig):
                                 min=0.01, max=60.0)
     path_timeout: float = param(2.0, 'a path older than this stops the robot [s]',
                                 min=0.05, max=600.0)
+    path_wait_timeout: float = param(5.0, 'a goal with no fresh path for this long is a '
+                                     'diagnostics ERROR naming the likely cause (a_star_node '
+                                     'not running, or without the goal) [s]',
+                                     min=0.1, max=3600.0)
     obstacle_timeout: float = param(1.0, 'obstacle points older than this are dropped (a WARN '
                                     'diagnostic while navigating) [s]', min=0.01, max=600.0)
     require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
@@ -137,7 +141,12 @@ class MPCNodeConfig(DelayConfig, PeopleConfig):
                                  read_only=True)
     scan_topic: str = param('', 'optional sensor_msgs/LaserScan input in the fixed, robot or '
                             'sensor_frame (empty = off)', read_only=True)
-    goal_topic: str = param('goal_pose', 'geometry_msgs/PoseStamped goal input', read_only=True)
+    goal_topic: str = param('a_star/goal', 'geometry_msgs/PoseStamped accepted goal input '
+                            '(a_star_node\'s, latched); a_star_node takes goal_pose',
+                            read_only=True)
+    followed_goal_topic: str = param('navigation/goal', 'geometry_msgs/PoseStamped output '
+                                     '(latched): the goal followed, for a restarted '
+                                     'a_star_node; no frame_id once cancelled', read_only=True)
     estop_topic: str = param('mpc/estop', 'std_msgs/Bool e-stop input (true stops)',
                              read_only=True)
     cancel_topic: str = param('mpc/cancel', 'std_msgs/Empty input and std_srvs/Trigger service: '
@@ -162,7 +171,8 @@ class MPCNodeConfig(DelayConfig, PeopleConfig):
             problems.append('obstacle_z_min must be < obstacle_z_max')
         if self.adaptive_fail_rate_low >= self.adaptive_fail_rate_high:
             problems.append('adaptive_fail_rate_low must be < adaptive_fail_rate_high')
-        for f in ('odom_topic', 'path_topic', 'obstacles_topic', 'goal_topic', 'estop_topic',
+        for f in ('odom_topic', 'path_topic', 'obstacles_topic', 'goal_topic',
+                  'followed_goal_topic', 'estop_topic',
                   'cancel_topic', 'cmd_vel_topic', 'predicted_path_topic', 'markers_topic',
                   'diagnostics_topic', 'state_topic'):
             if not getattr(self, f):

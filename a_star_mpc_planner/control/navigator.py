@@ -419,10 +419,9 @@ class Navigator:
             return plan
         aligning = near and cfg.require_goal_heading
         # inputs needed to drive
-        if path is None:
-            return stop('no path received')
-        if now - inputs.path_time > cfg.path_timeout:
-            return stop(f'path stale ({now - inputs.path_time:.2f} s > {cfg.path_timeout:.2f} s)')
+        no_path = inputs.missing_path(now, cfg.path_timeout, cfg.path_wait_timeout)
+        if no_path is not None:
+            return stop(no_path[0], ERROR if no_path[1] else WARN)
         if len(path) == 0:
             return stop('path is empty')
         if inputs.path_frame and odom.frame_id and inputs.path_frame != odom.frame_id:

@@ -104,6 +104,27 @@ class NavigatorInputs:
         self.goal, self.goal_frame, self.goal_time = goal, frame_id, now
         return None, True
 
+    def missing_path(self, now: float, path_timeout: float,
+                     path_wait_timeout: float) -> Optional[Tuple[str, bool]]:
+        """
+        Return (reason, overdue) when there is no fresh path for the goal, else None.
+
+        Overdue (an ERROR) once no path came for ``path_wait_timeout`` since the goal (or
+        since the last path): the reason then names the likely cause.
+        """
+        if self.path is not None and now - self.path_time <= path_timeout:
+            return None
+        if self.path is None:
+            reason, waited = 'no path received', now - self.goal_time
+        else:
+            waited = now - self.path_time
+            reason = f'path stale ({waited:.2f} s > {path_timeout:.2f} s)'
+        if waited <= path_wait_timeout:
+            return reason, False
+        return (f'{reason}: no path for {waited:.1f} s (> path_wait_timeout '
+                f'{path_wait_timeout:g} s) for the goal: is a_star_node running, and has it '
+                'received the goal (its a_star/goal, a_star/state)?', True)
+
     def clear_goal(self) -> bool:
         """Forget the goal; return whether one was set."""
         had_goal, self.goal = self.goal is not None, None

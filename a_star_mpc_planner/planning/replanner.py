@@ -33,7 +33,14 @@ class AStarNodeConfig:
 
     map_topic: str = param('map', 'OccupancyGrid input (transient-local)', read_only=True)
     odom_topic: str = param('odom', 'Odometry input: the start of each plan', read_only=True)
-    goal_topic: str = param('goal_pose', 'PoseStamped goal input', read_only=True)
+    goal_topic: str = param('goal_pose', 'PoseStamped goal requests input (the goal owner)',
+                            read_only=True)
+    accepted_goal_topic: str = param('a_star/goal', 'PoseStamped output (latched): the goal '
+                                     'accepted, pose used, stamp of the request; no frame_id '
+                                     'once cancelled. mpc_node follows it', read_only=True)
+    followed_goal_topic: str = param('navigation/goal', 'PoseStamped input (latched): the goal '
+                                     'mpc_node follows; taken back after a restart, and its '
+                                     'cancel', read_only=True)
     obstacles_topic: str = param(
         'obstacles', 'PointCloud2 live obstacles (odometry frame or its child frame)',
         read_only=True)
@@ -140,6 +147,13 @@ class Replanner:
         self._goal, self._goal_move_reported = goal, False
         self.request('new goal')
         return True
+
+    def clear_goal(self) -> bool:
+        """Forget the goal (cancelled): IDLE at the next update. Return whether one was set."""
+        had_goal, self._goal = self._goal is not None, None
+        self._path = np.zeros((0, 2))
+        self.request('goal cancelled')
+        return had_goal
 
     def on_obstacles(self, now: float, points) -> bool:
         """Keep live obstacle points (map frame); replan at once if they block the path."""

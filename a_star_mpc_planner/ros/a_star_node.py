@@ -10,15 +10,12 @@ logged once and reported in the diagnostics (WARN, with the goal requested and u
 """
 
 import math
-import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
@@ -32,7 +29,8 @@ from ..planning.replanner import a_star_node_parameter_groups, PlanOutcome, Repl
 from .diagnostics_publisher import NodeDiagnostics
 from .messages import (array_to_path, occupancy_grid, occupancy_grid_cells, pointcloud2_to_xy,
                        yaw_from_quaternion)
-from .parameter_registry import ParameterError, ParameterRegistry
+from .node_main import run_node
+from .parameter_registry import ParameterRegistry
 from .qos import LATCHED_QOS
 
 THROTTLE_S = 5.0
@@ -40,11 +38,18 @@ _LEVEL = {'PLANNED': DiagnosticStatus.OK, 'IDLE': DiagnosticStatus.OK,
           'WAITING': DiagnosticStatus.WARN, 'FAILED': DiagnosticStatus.ERROR}
 
 
-class AStarNode(Node):
-    """Subscribes map/odom/goal_pose/obstacles; publishes path, costmap, state, diagnostics."""
+class AStarNodeCore:
+    """
+    a_star_node's logic, shared by :class:`AStarNode` and the managed ``AStarLifecycleNode``.
 
-    def __init__(self, **kwargs):
-        super().__init__('a_star_node', **kwargs)
+    Mixed into an rclpy ``Node`` (or ``LifecycleNode``). :meth:`_declare` (the constructor)
+    declares the parameters and creates the subscriptions before any slow work, so a goal
+    sent while the node starts waits in its queue; :meth:`configure_node` compiles (or
+    loads) the A* kernels; :meth:`activate_node` starts the replanning and the publishing
+    ("ready"); :meth:`deactivate_node` stops both (inputs are still kept).
+    """
+
+    def _declare(self):
         self._params = ParameterRegistry(self, a_star_node_parameter_groups())
         self._params.on_change(self._on_params)
         cfg = self._params.config('node')
@@ -54,28 +59,67 @@ class AStarNode(Node):
         self._warn = KeyedThrottle(self.get_logger(), THROTTLE_S)
         self._goal_move_text = ''     # the diagnostics' message while the goal is moved
         self._frame_errors = {}       # input -> its frame mismatch (diagnostics ERROR)
+        self._goal = None             # the accepted goal (PoseStamped), as published
+        self._active = False
+        self._timer = None
 
         self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
         self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, LATCHED_QOS)
+        self._goal_pub = self.create_publisher(PoseStamped, cfg.accepted_goal_topic,
+                                               LATCHED_QOS)
         self._state_pub = self.create_publisher(String, cfg.state_topic, 10)
         self._diagnostics = NodeDiagnostics(self, cfg.diagnostics_topic, 'planner',
                                             cfg.diagnostics_aggregator_period_s)
         self._inputs = [
+            self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, 10),
+            self.create_subscription(PoseStamped, cfg.followed_goal_topic,
+                                     self._on_followed_goal, LATCHED_QOS),
             self.create_subscription(OccupancyGrid, cfg.map_topic, self._on_map, LATCHED_QOS),
             self.create_subscription(Odometry, cfg.odom_topic, self._on_odom,
                                      qos_profile_sensor_data),
-            self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, 10),
             self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
                                      qos_profile_sensor_data),
         ]
-        self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
+
+    def configure_node(self):
+        """Compile (or load from numba's cache) the A* kernels: seconds on a cold cache."""
         started = time.perf_counter()
         plan_path(Costmap.from_occupancy(np.zeros((4, 4), np.int8), 1.0, (0.0, 0.0)),
-                  (0.5, 0.5), (3.5, 2.5))        # compiles or loads the numba kernels
+                  (0.5, 0.5), (3.5, 2.5))
+        self.get_logger().info(f'A* kernels loaded in {time.perf_counter() - started:.1f} s')
+
+    def activate_node(self):
+        """Start replanning and publishing: the node acts from now on ("ready")."""
+        cfg = self._params.config('node')
+        self._active = True
+        self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
+        if self._goal is not None:
+            self._goal_pub.publish(self._goal)
+        self._replanner.request('activated')
         self.get_logger().info(
-            f'a_star_node ready in {time.perf_counter() - started:.1f} s, replanning at '
-            f'{cfg.replan_rate_hz:g} Hz; inputs: ' + ', '.join(s.topic_name for s in self._inputs)
-            + f'; path on {self._path_pub.topic_name}')
+            f'a_star_node ready: replanning at {cfg.replan_rate_hz:g} Hz; inputs: '
+            + ', '.join(s.topic_name for s in self._inputs)
+            + f'; path on {self._path_pub.topic_name}, accepted goal on '
+            + self._goal_pub.topic_name)
+        self._update()
+
+    def deactivate_node(self):
+        """Stop replanning and publishing (the inputs, the goal included, are still kept)."""
+        self._active = False
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+            self.get_logger().info('deactivated: no replanning until activated')
+
+
+class AStarNode(AStarNodeCore, Node):
+    """Subscribes map/odom/goal_pose/obstacles; publishes path, goal, costmap, diagnostics."""
+
+    def __init__(self, **kwargs):
+        super().__init__('a_star_node', **kwargs)
+        self._declare()
+        self.configure_node()
+        self.activate_node()
 
     # ------------------------------------------------------------------ inputs
     def _on_map(self, msg: OccupancyGrid):
@@ -107,6 +151,7 @@ class AStarNode(Node):
         self._update()
 
     def _on_goal(self, msg: PoseStamped):
+        """A goal request: accepted (and published, latched) unless unusable."""
         goal = np.array([msg.pose.position.x, msg.pose.position.y])
         if not np.isfinite(goal).all():
             self._warn('goal_nan', 'goal with NaN/inf position: ignored')
@@ -115,8 +160,38 @@ class AStarNode(Node):
                 f'goal in frame "{msg.header.frame_id}", not the map frame '
                 f'"{self._map_frame()}": ignored')):
             return
-        self._replanner.on_goal(goal)
+        accepted = PoseStamped(header=Header(stamp=msg.header.stamp,
+                                             frame_id=self._map_frame()), pose=msg.pose)
+        if not (msg.header.stamp.sec or msg.header.stamp.nanosec):    # unstamped: now
+            accepted.header.stamp = self.get_clock().now().to_msg()
+        self._accept(accepted, f'goal accepted: ({goal[0]:.2f}, {goal[1]:.2f})')
+
+    def _on_followed_goal(self, msg: PoseStamped):
+        """mpc_node's followed goal: taken back after a restart; no frame_id: cancelled."""
+        if not msg.header.frame_id:
+            if self._goal is not None and self._goal.header.stamp == msg.header.stamp:
+                self._goal = None
+                self._replanner.clear_goal()
+                self._goal_move_text = ''
+                self._publish_goal(PoseStamped(header=Header(stamp=msg.header.stamp)))
+                self.get_logger().info('goal cancelled (by mpc_node): IDLE')
+                self._update()
+        elif self._goal is None:
+            p = msg.pose.position
+            self._accept(msg, f'goal restored from {self._inputs[1].topic_name}: '
+                              f'({p.x:.2f}, {p.y:.2f})')
+
+    def _accept(self, goal: PoseStamped, text: str):
+        self._goal, self._goal_move_text = goal, ''
+        self._replanner.on_goal(np.array([goal.pose.position.x, goal.pose.position.y]))
+        self.get_logger().info(f'{text} (request {_stamp_text(goal.header.stamp)}) on '
+                               + self._goal_pub.topic_name)
+        self._publish_goal(goal)
         self._update()
+
+    def _publish_goal(self, goal: PoseStamped):
+        if self._active:
+            self._goal_pub.publish(goal)
 
     def _on_obstacles(self, msg: PointCloud2):
         try:
@@ -153,8 +228,8 @@ class AStarNode(Node):
     def _on_params(self, changed: set):
         self._replanner.config = self._params.config('node')
         self._replanner.planner_config = self._params.config('planner')
-        if 'node' in changed:
-            self._timer.cancel()
+        if 'node' in changed and self._timer is not None:
+            self.destroy_timer(self._timer)
             self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
         if 'costmap' in changed and self._map_msg is not None:
             self._on_map(self._map_msg)          # re-inflate, then replan
@@ -168,6 +243,8 @@ class AStarNode(Node):
     # ------------------------------------------------------------------ outputs
     def _update(self):
         """Let the replanner replan if one is due, and publish what it gave."""
+        if not self._active:
+            return
         outcome = self._replanner.update(time.monotonic())
         if outcome is None:
             return
@@ -189,6 +266,10 @@ class AStarNode(Node):
             f'moved {move.shift_m:.2f} m to ({move.used[0]:.2f}, {move.used[1]:.2f})')
         if outcome.goal_move_is_new:
             self.get_logger().warning(self._goal_move_text + '; the path ends there')
+            if self._goal is not None:                  # the accepted goal: the pose used
+                self._goal.pose.position.x, self._goal.pose.position.y = (
+                    float(v) for v in move.used)
+                self._publish_goal(self._goal)
         if outcome.costmap_changed:
             self._publish_costmap(outcome.costmap)   # with live points, or back without them
 
@@ -208,8 +289,10 @@ class AStarNode(Node):
             level, message = DiagnosticStatus.WARN, self._goal_move_text
         if self._frame_errors:
             level, message = DiagnosticStatus.ERROR, '; '.join(self._frame_errors.values())
+        request = 'none' if self._goal is None else _stamp_text(self._goal.header.stamp)
         self._diagnostics.publish(level, message,
-                                  {**status, 'frame_errors': message if self._frame_errors
+                                  {**status, 'goal_request': request,
+                                   'frame_errors': message if self._frame_errors
                                    else 'none'})
 
     def _map_frame(self) -> str:
@@ -226,22 +309,13 @@ def _with_headings(path: np.ndarray) -> np.ndarray:
     return np.column_stack([path, np.append(yaw, yaw[-1])])
 
 
+def _stamp_text(stamp) -> str:
+    return f'{stamp.sec}.{stamp.nanosec:09d}'
+
+
 def main(args=None):
-    """Run a_star_node until Ctrl-C."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = AStarNode()
-        rclpy.spin(node)
-    except ParameterError as exc:
-        print(f'a_star_node: {exc}', file=sys.stderr)
-        sys.exit(1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run a_star_node until Ctrl-C or SIGTERM."""
+    run_node('a_star_node', AStarNode, args)
 
 
 if __name__ == '__main__':

@@ -23,9 +23,11 @@ class NodeDiagnostics:
         self._latest = None
         self._pub = node.create_publisher(DiagnosticArray, topic, 10)
         self._aggregator_pub = None
+        self.entities = [self._pub]             # what it made on the node (for a cleanup)
         if aggregator_period_s > 0.0:
             self._aggregator_pub = node.create_publisher(DiagnosticArray, AGGREGATOR_TOPIC, 10)
-            node.create_timer(aggregator_period_s, self._publish_to_aggregator)
+            self.entities += [self._aggregator_pub,
+                              node.create_timer(aggregator_period_s, self._publish_to_aggregator)]
 
     def publish(self, level, message: str, values: dict) -> None:
         """Publish a status (level 0/1/2 or DiagnosticStatus bytes) with key/values."""

@@ -11,21 +11,16 @@ callback group is occupied: it burned a core and starved the solve of the GIL.)
 """
 
 import functools
-import signal
-import sys
 import threading
 import time
 
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Bool, Empty, Header, String
 from std_srvs.srv import Trigger
@@ -40,7 +35,8 @@ from .diagnostics_publisher import NodeDiagnostics
 from .markers import prediction_markers
 from .messages import (array_to_path, laserscan_to_xy, occupancy_grid_cells, path_to_array,
                        pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
-from .parameter_registry import ParameterError, ParameterRegistry
+from .node_main import destroy_entities, run_node
+from .parameter_registry import ParameterRegistry
 from .qos import CANCEL_QOS, ESTOP_VOLATILE_QOS, LATCHED_QOS
 from .transforms import OdomFrameTransforms
 from ..simulation.worlds import OCCUPIED
@@ -59,26 +55,40 @@ def _guarded(callback):
     return run
 
 
-class MPCNode(Node):
-    """Subscribes odom/path/goal/obstacles/e-stop; publishes cmd_vel, prediction, status."""
+class MPCNodeCore:
+    """
+    mpc_node's logic, shared by :class:`MPCNode` and the managed ``MPCLifecycleNode``.
 
-    def __init__(self, **kwargs):
-        super().__init__('mpc_node', **kwargs)
+    Mixed into an rclpy ``Node`` (or ``LifecycleNode``): :meth:`_declare` (in the
+    constructor) declares the parameters; :meth:`configure_node` builds both trackers'
+    solvers, the publishers and the subscriptions; :meth:`activate_node` starts the control
+    timer and thread; :meth:`deactivate_node` sends one zero command and stops them;
+    :meth:`cleanup_node` destroys what configure made. Nothing is published while inactive.
+    """
+
+    def _declare(self):
         self._params = ParameterRegistry(self, mpc_node_parameter_groups())
+        self._warn = KeyedThrottle(self.get_logger(), WARN_PERIOD_S)
+        self._publish_lock = threading.Lock()  # no cycle output after a stop's zero
+        self._halted = True                      # no output until activated
+        self._frames = ('', '')                  # odometry frame_id, child_frame_id
+        self._nav = None
+        self._entities = []                      # what configure_node made, for cleanup
+        self._timer = self._control_thread = None
+        self._goal_request = None                # (stamp, x, y, yaw) of the followed goal
+        self._params.on_change(self._on_params)
+
+    def configure_node(self):
+        """Build the trackers (solvers), publishers, subscriptions and the cancel service."""
         cfg = self._params.config('node')
         self._nav = Navigator(cfg, {m: self._params.config(m) for m in MODES})
         self._nav.set_moving_obstacle_config(self._params.config('moving'))
         for mode in (cfg.mpc_mode,) + tuple(m for m in MODES if m != cfg.mpc_mode):
             started = time.perf_counter()
             tracker = self._nav.tracker(mode)    # both cached: a mode switch is immediate
-            self.get_logger().info(f'{mode} tracker ready in '
+            self.get_logger().info(f'{mode} tracker built in '
                                    f'{time.perf_counter() - started:.1f} s, solver '
                                    f'{getattr(tracker, "solver_summary", "?")}')
-        self._params.on_change(self._on_params)
-        self._warn = KeyedThrottle(self.get_logger(), WARN_PERIOD_S)
-        self._publish_lock = threading.Lock()  # no cycle output after a stop's zero
-        self._halted = False
-        self._frames = ('', '')                  # odometry frame_id, child_frame_id
         self._tf = OdomFrameTransforms(self, cfg.use_tf2)
 
         twist_type = TwistStamped if cfg.use_twist_stamped else Twist
@@ -88,12 +98,14 @@ class MPCNode(Node):
         self._diagnostics = NodeDiagnostics(self, cfg.diagnostics_topic, 'controller',
                                             cfg.diagnostics_aggregator_period_s)
         self._state_pub = self.create_publisher(String, cfg.state_topic, 10)
+        self._followed_goal_pub = self.create_publisher(PoseStamped, cfg.followed_goal_topic,
+                                                        LATCHED_QOS)
 
         self._inputs = [
             self.create_subscription(Odometry, cfg.odom_topic, self._on_odom,
                                      qos_profile_sensor_data),
             self.create_subscription(Path, cfg.path_topic, self._on_path, 10),
-            self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, 10),
+            self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, LATCHED_QOS),
             self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
                                      qos_profile_sensor_data),
             self.create_subscription(Bool, cfg.estop_topic, self._on_estop,
@@ -110,17 +122,57 @@ class MPCNode(Node):
         if cfg.map_topic:       # latched by map_server / sim_node
             self._inputs.append(self.create_subscription(
                 OccupancyGrid, cfg.map_topic, self._on_map, LATCHED_QOS))
+        self._entities = [self._cmd_pub, self._pred_pub, self._marker_pub, self._state_pub,
+                          self._followed_goal_pub, self._cancel_srv, *self._inputs,
+                          *self._diagnostics.entities]
         self._period = 1.0 / cfg.mpc_rate_hz
         self._tick = threading.Event()           # set by the timer, taken by the control thread
+
+    def activate_node(self):
+        """Start the control timer and thread: the node acts from now on ("ready")."""
+        cfg = self._params.config('node')
+        self._halted = False
         self._watchdog = CycleWatchdog(self._period, cfg.watchdog_periods, time.monotonic())
         self._timer = self.create_timer(self._period, self._on_timer)
         self._control_thread = threading.Thread(target=self._control_loop, daemon=True,
                                                 name='mpc_control')
         self._control_thread.start()
         self.get_logger().info(
-            f'mpc_node running {cfg.mpc_mode} at {cfg.mpc_rate_hz:g} Hz; inputs: '
+            f'mpc_node ready: running {cfg.mpc_mode} at {cfg.mpc_rate_hz:g} Hz; inputs: '
             + ', '.join(sorted({s.topic_name for s in self._inputs}))
             + f'; commands on {self._cmd_pub.topic_name}')
+
+    def deactivate_node(self):
+        """Send one zero command and stop the control loop (no output until activated)."""
+        if self._timer is None:
+            return
+        self.stop_robot()
+        self.destroy_timer(self._timer)
+        self._control_thread.join(timeout=5.0)
+        self._timer = self._control_thread = None
+        self.get_logger().info('deactivated: zero command sent, control loop stopped')
+
+    def cleanup_node(self):
+        """Destroy what :meth:`configure_node` made (the parameters stay)."""
+        self.deactivate_node()
+        destroy_entities(self, self._entities)
+        self._entities, self._nav = [], None
+
+    def stop(self):
+        """At exit: one zero command, delivered (bounded), when active."""
+        if self._timer is not None:
+            self.stop_robot()
+            self.get_logger().info('shut down: zero command sent')
+
+
+class MPCNode(MPCNodeCore, Node):
+    """Subscribes odom/path/goal/obstacles/e-stop; publishes cmd_vel, prediction, status."""
+
+    def __init__(self, **kwargs):
+        super().__init__('mpc_node', **kwargs)
+        self._declare()
+        self.configure_node()
+        self.activate_node()
 
     # ------------------------------------------------------------------ inputs
     @_guarded
@@ -143,11 +195,24 @@ class MPCNode(Node):
 
     @_guarded
     def _on_goal(self, msg: PoseStamped):
+        """The accepted goal (a_star_node's, latched): follow it; no frame_id: cancelled."""
+        if not msg.header.frame_id:
+            if self._goal_request is not None and tuple(self._goal_request[:2]) == (
+                    msg.header.stamp.sec, msg.header.stamp.nanosec):
+                self._on_cancel()
+            return
         p = msg.pose
-        goal, frame = self._into_odom_frame(np.array([[p.position.x, p.position.y,
-                                                       yaw_from_quaternion(p.orientation)]]),
-                                            msg.header.frame_id, with_yaw=True)
-        self._warn('goal', self._nav.on_goal(time.monotonic(), *goal[0], frame))
+        request = (msg.header.stamp.sec, msg.header.stamp.nanosec, p.position.x, p.position.y,
+                   yaw_from_quaternion(p.orientation))
+        if request == self._goal_request:       # the same again (a restarted planner)
+            return
+        goal, frame = self._into_odom_frame(np.array([request[2:]]), msg.header.frame_id,
+                                            with_yaw=True)
+        warning = self._nav.on_goal(time.monotonic(), *goal[0], frame)
+        self._warn('goal', warning)
+        if warning is None:
+            self._goal_request = request
+            self._followed_goal_pub.publish(msg)    # a restarted a_star_node takes it back
 
     @_guarded
     def _on_obstacles(self, msg: PointCloud2):
@@ -197,6 +262,11 @@ class MPCNode(Node):
             had_goal = self._nav.cancel_goal()
             if not self._halted:
                 self.publish_command(np.zeros(3))
+        cancelled = PoseStamped()       # no frame_id: no goal; the stamp names the request
+        if self._goal_request is not None:
+            cancelled.header.stamp.sec, cancelled.header.stamp.nanosec = self._goal_request[:2]
+        self._goal_request = None
+        self._followed_goal_pub.publish(cancelled)     # a_star_node forgets it too
         self.get_logger().info('goal cancelled: IDLE' if had_goal else 'cancel: no goal')
         return had_goal
 
@@ -208,6 +278,8 @@ class MPCNode(Node):
 
     @_guarded
     def _on_params(self, changed: set):
+        if self._nav is None:                   # not configured: read at configure
+            return
         if 'moving' in changed:
             self._nav.set_moving_obstacle_config(self._params.config('moving'))
         if 'node' in changed:
@@ -318,39 +390,7 @@ class MPCNode(Node):
 
 def main(args=None):
     """Run mpc_node until Ctrl-C or SIGTERM, then publish one zero command and exit."""
-    # rclpy's own handlers would shut the context down before we can send the final zero.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    # Both signals only set a flag: an exception raised inside rclpy (a KeyboardInterrupt
-    # in take_message) would end the process with an error. Installed here, they work
-    # even when started from a shell that ignores SIGINT (a non-interactive background job).
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    try:
-        node = MPCNode()
-    except Exception as exc:                         # bad parameters, a tracker build error
-        reason = str(exc) if isinstance(exc, ParameterError) else repr(exc)
-        print(f'mpc_node: failed to start: {reason}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(1)
-    if stop.is_set():                                # stopped while the trackers were built
-        node.destroy_node()
-        rclpy.try_shutdown()
-        return
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
-    except ExternalShutdownException:
-        pass
-    finally:
-        if rclpy.ok():
-            node.stop_robot()
-            node.get_logger().info('shut down: zero command sent')
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node('mpc_node', MPCNode, args)
 
 
 if __name__ == '__main__':

@@ -8,19 +8,17 @@ frame), ``sim/clearance`` and, for every new ground-truth contact, ``sim/collisi
 """
 
 import math
-import sys
 import time
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, Header, String
 
 from .messages import occupancy_grid, quaternion_from_yaw, xy_to_pointcloud2
-from .parameter_registry import ParameterError, ParameterRegistry
+from .node_main import run_node
+from .parameter_registry import ParameterRegistry
 from .qos import LATCHED_QOS
 from .share import worlds_dir
 from ..simulation.sim_node_config import sim_node_param_groups
@@ -121,21 +119,8 @@ class SimNode(Node):
 
 
 def main(args=None):
-    """Run sim_node until Ctrl-C."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (ParameterError, MapFormatError) as exc:
-        print(f'sim_node: {exc}', file=sys.stderr)
-        sys.exit(1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run sim_node until Ctrl-C or SIGTERM."""
+    run_node('sim_node', SimNode, args, (MapFormatError,))
 
 
 if __name__ == '__main__':

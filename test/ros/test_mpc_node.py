@@ -62,7 +62,8 @@ class FakeRobot(Node):
         self.cmds, self.diags, self.states = [], [], []
         self._odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self._path_pub = self.create_publisher(Path, 'a_star/path', 10)
-        self._goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
+        # the accepted goal, as a_star_node (the goal owner) publishes it: latched
+        self._goal_pub = self.create_publisher(PoseStamped, 'a_star/goal', LATCHED)
         self._estop_pub = self.create_publisher(Bool, 'mpc/estop', LATCHED)
         self._volatile_estop_pub = self.create_publisher(Bool, 'mpc/estop', 10)   # `topic pub`
         self._cloud_pub = self.create_publisher(PointCloud2, 'obstacles', 10)
@@ -159,8 +160,8 @@ class FakeRobot(Node):
         self._path_pub.publish(self.path_msg)
 
     def send_goal(self, goal_x):
-        """Publish the goal (goal_x, 0) once."""
-        header = Header(frame_id='map')
+        """Publish the goal (goal_x, 0) once, as a new request (its own stamp)."""
+        header = Header(frame_id='map', stamp=self.get_clock().now().to_msg())
         self.goal_msg = PoseStamped(header=header)
         self.goal_msg.pose.position.x = goal_x
         self.goal_msg.pose.orientation.w = 1.0

@@ -1,0 +1,74 @@
+"""
+The ``main()`` of every node: start, spin until SIGINT or SIGTERM, stop cleanly, exit 0.
+
+rclpy's own signal handlers shut the context down from inside the signal (a second SIGINT
+then raises ``KeyboardInterrupt`` wherever the main thread is, ``destroy_node`` included:
+the traceback and exit code -2 that ``ros2 launch`` reported as "process has died"). Here
+both signals only set a flag, installed before the node is built, so one SIGINT, two
+SIGINTs 50 ms apart (a terminal's Ctrl-C under ``ros2 launch`` reaches each node twice:
+once from the terminal, once from launch) and SIGTERM all end the same way: the spin loop
+returns, the node's ``stop()`` runs (mpc_node's zero command), the node is destroyed and
+the context shut down with ``try_shutdown``.
+"""
+
+import signal
+import sys
+import threading
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.publisher import Publisher
+from rclpy.service import Service
+from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
+from rclpy.timer import Timer
+
+from .parameter_registry import ParameterError
+
+SPIN_STEP_S = 0.05      # how often the spin loop looks at the stop flag [s]
+
+
+def run_node(name: str, make_node, args=None, expected_errors=()) -> None:
+    """
+    Build ``make_node()`` and spin it until a signal, then stop it and exit 0.
+
+    ``expected_errors``: exception types that mean a bad configuration (a parameter out of
+    range, an unreadable map): printed in one line, exit 1. Any other start-up error is
+    printed as its repr, exit 1. The node's optional ``stop()`` runs before it is destroyed.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    try:
+        node = make_node()
+    except Exception as exc:                         # bad parameters, a solver build error
+        known = isinstance(exc, (ParameterError,) + tuple(expected_errors))
+        print(f'{name}: failed to start: {exc if known else repr(exc)}', file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(1)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_STEP_S)
+    except ExternalShutdownException:
+        pass
+    finally:
+        stop_node = getattr(node, 'stop', None)
+        if stop_node is not None and rclpy.ok():
+            stop_node()
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def destroy_entities(node, entities) -> None:
+    """Destroy ``node``'s publishers, subscriptions, services and timers in ``entities``."""
+    destroy = {Publisher: node.destroy_publisher, Subscription: node.destroy_subscription,
+               Service: node.destroy_service, Timer: node.destroy_timer}
+    for entity in entities:
+        for kind, method in destroy.items():
+            if isinstance(entity, kind):
+                method(entity)
+                break
