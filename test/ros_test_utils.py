@@ -70,12 +70,13 @@ def spin_for(executor, duration_s, step_s=0.02):
 
 
 @contextmanager
-def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None):
+def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None, env=None):
     """
     Run ``python -m a_star_mpc_planner.ros.<module>`` with ``--ros-args``; stop it on exit.
 
-    ``ros_args`` are extra ``--ros-args`` items, e.g. ``'-p', 'mpc_rate_hz:=20.0'``.
-    Yields the Popen; its combined output is readable after exit via ``.output``.
+    ``ros_args`` are extra ``--ros-args`` items, e.g. ``'-p', 'mpc_rate_hz:=20.0'``;
+    ``env``: extra environment variables. Yields the Popen; its combined output is
+    readable while it runs with ``.read_output()``, and after exit via ``.output``.
     """
     cmd = [sys.executable, '-m', f'a_star_mpc_planner.ros.{module}', '--ros-args']
     if params_file:
@@ -84,7 +85,9 @@ def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None):
         cmd += ['-r', f'__ns:={namespace}']
     cmd += list(ros_args)
     log = open(os.path.join(_log_dir(), f'{module}_{os.getpid()}_{time.time_ns()}.log'), 'w+')
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                            env={**os.environ, 'PYTHONUNBUFFERED': '1', **(env or {})})
+    proc.read_output = lambda: open(log.name).read()
     try:
         yield proc
     finally:

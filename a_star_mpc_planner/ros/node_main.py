@@ -46,6 +46,7 @@ def run_node(name: str, make_node, args=None, expected_errors=()) -> None:
         known = isinstance(exc, (ParameterError,) + tuple(expected_errors))
         print(f'{name}: failed to start: {exc if known else repr(exc)}', file=sys.stderr)
         rclpy.try_shutdown()
+        _ignore_signals()
         sys.exit(1)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -61,6 +62,18 @@ def run_node(name: str, make_node, args=None, expected_errors=()) -> None:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
+        _ignore_signals()
+
+
+def _ignore_signals() -> None:
+    """Ignore SIGINT and SIGTERM from here on, while the interpreter exits.
+
+    Python's finalization puts the default handlers back for signals with a Python
+    handler: a second Ctrl-C arriving then would kill the process (exit code -2). An
+    ignored signal is left ignored.
+    """
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
 
 
 def destroy_entities(node, entities) -> None:

@@ -1,0 +1,165 @@
+"""
+A user's session, from start-up to Ctrl-C (issue 24), with the nodes as processes over DDS.
+
+- Clean exits: every node exits 0 with no traceback on one SIGINT, two SIGINTs 50 ms apart
+  (a terminal's Ctrl-C under ``ros2 launch``) and SIGTERM; mpc_node's zero command goes out.
+- One goal owner: a goal sent while a_star_node is still starting (a cold numba cache) is
+  acted on; a_star_node killed and restarted mid-run, the stack goes on to the goal.
+"""
+
+import signal
+import time
+
+from geometry_msgs.msg import PoseStamped, Twist
+from nav_msgs.msg import Odometry, Path
+import pytest
+import rclpy
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from ros_test_utils import node_process, ros_context, spin_until
+from std_msgs.msg import Header, String
+
+from a_star_mpc_planner.ros.messages import quaternion_from_yaw
+
+pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+START_S = 60.0            # a node's start-up (mpc_node builds both trackers) and discovery
+WORLD = 'open_room'       # start (1, 1), goal (7, 5): a short run
+GOAL = (7.0, 5.0)
+
+SIGNALS = {
+    'sigint': [signal.SIGINT],
+    'two_sigints_50ms_apart': [signal.SIGINT, signal.SIGINT],
+    'sigterm': [signal.SIGTERM],
+}
+
+
+class _Observer:
+    """The test's side: sends goals, records commands, states and the accepted goal."""
+
+    def __init__(self, context, executor):
+        self.node = rclpy.create_node('session_observer', context=context)
+        executor.add_node(self.node)
+        self.executor = executor
+        self.cmds, self.nav_states, self.planner_states = [], [], []
+        self.accepted, self.paths, self.odom = [], [], []
+        n = self.node
+        self.goal_pub = n.create_publisher(PoseStamped, 'goal_pose', 10)   # as `topic pub`
+        n.create_subscription(Twist, 'mpc/cmd_vel',
+                              lambda m: self.cmds.append((time.monotonic(), m)), 10)
+        n.create_subscription(String, 'navigation/state',
+                              lambda m: self.nav_states.append(m.data), 10)
+        n.create_subscription(String, 'a_star/state',
+                              lambda m: self.planner_states.append(m.data), 10)
+        n.create_subscription(PoseStamped, 'a_star/goal', self.accepted.append, LATCHED)
+        n.create_subscription(Path, 'a_star/path', self.paths.append, 10)
+        n.create_subscription(Odometry, 'odom', self.odom.append, qos_profile_sensor_data)
+
+    def until(self, predicate, timeout_s):
+        return spin_until(self.executor, predicate, timeout_s)
+
+    def send_goal(self, x, y):
+        goal = PoseStamped(header=Header(frame_id='map',
+                                         stamp=self.node.get_clock().now().to_msg()))
+        goal.pose.position.x, goal.pose.position.y = float(x), float(y)
+        goal.pose.orientation = quaternion_from_yaw(0.0)
+        self.goal_pub.publish(goal)
+
+    def cmds_since(self, t):
+        return [m for s, m in self.cmds if s > t]
+
+
+@pytest.fixture
+def observer():
+    with ros_context() as (context, executor):
+        yield _Observer(context, executor)
+
+
+def _ready(observer, module):
+    """Wait until ``module``'s node acts: its output topic is flowing."""
+    seen = {'mpc_node': lambda: observer.cmds, 'a_star_node': lambda: observer.planner_states,
+            'sim_node': lambda: observer.odom}[module]
+    return observer.until(seen, START_S)
+
+
+def _stop(proc, observer, signals):
+    for i, signum in enumerate(signals):
+        if i:
+            time.sleep(0.05)       # the second Ctrl-C of ros2 launch, 50 ms after the first
+        proc.send_signal(signum)
+    return observer.until(lambda: proc.poll() is not None, 20.0)
+
+
+@pytest.mark.parametrize('module', ['mpc_node', 'a_star_node', 'sim_node'])
+@pytest.mark.parametrize('case', sorted(SIGNALS))
+def test_every_node_exits_zero_without_a_traceback(observer, module, case):
+    args = ('-p', f'world:={WORLD}') if module == 'sim_node' else ()
+    with node_process(module, *args) as proc:
+        assert _ready(observer, module), f'{module} never started: {proc.read_output()}'
+        t0 = time.monotonic()
+        assert _stop(proc, observer, SIGNALS[case]), f'{module} did not exit on {case}'
+    assert proc.returncode == 0, proc.output
+    assert 'Traceback' not in proc.output, proc.output
+    if module == 'mpc_node':          # the final zero, received after the signal
+        assert observer.until(lambda: observer.cmds_since(t0), 5.0), proc.output
+        last = observer.cmds_since(t0)[-1]
+        assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
+        assert 'shut down: zero command sent' in proc.output
+
+
+def test_a_goal_sent_while_a_star_node_starts_is_acted_on(observer, tmp_path):
+    cold_cache = {'NUMBA_CACHE_DIR': str(tmp_path / 'numba')}    # it compiles its kernels
+    with node_process('sim_node', '-p', f'world:={WORLD}') as sim, \
+            node_process('a_star_node', env=cold_cache) as planner:
+        assert observer.until(lambda: observer.odom, START_S), sim.read_output()
+        assert observer.until(lambda: observer.goal_pub.get_subscription_count() > 0,
+                              START_S), planner.read_output()
+        starting = 'a_star_node ready' not in planner.read_output()
+        observer.send_goal(*GOAL)             # once, reliable and volatile: `topic pub --once`
+        assert starting, 'a_star_node was ready before the goal: nothing tested'
+        assert observer.until(lambda: observer.accepted and observer.paths
+                              and len(observer.paths[-1].poses) > 1, START_S), \
+            planner.read_output()
+        end = observer.paths[-1].poses[-1].pose.position
+        assert abs(end.x - GOAL[0]) < 0.35 and abs(end.y - GOAL[1]) < 0.35
+        accepted = observer.accepted[-1]
+        assert accepted.header.frame_id == 'map'
+        assert (accepted.pose.position.x, accepted.pose.position.y) == GOAL
+
+
+def test_a_star_node_killed_and_restarted_mid_run_the_stack_goes_on(observer):
+    with node_process('sim_node', '-p', f'world:={WORLD}'), node_process('mpc_node') as mpc:
+        with node_process('a_star_node') as planner:
+            assert _ready(observer, 'a_star_node'), planner.read_output()
+            assert _ready(observer, 'mpc_node'), mpc.read_output()
+            observer.send_goal(*GOAL)
+            assert observer.until(lambda: 'NAVIGATING' in observer.nav_states, START_S), \
+                (observer.nav_states[-3:], mpc.read_output())
+            planner.kill()                    # SIGKILL: no clean-up of any kind
+            planner.wait()
+        observer.nav_states.clear()
+        with node_process('a_star_node') as planner:
+            assert observer.until(lambda: 'GOAL_REACHED' in observer.nav_states, START_S), \
+                (observer.nav_states[-3:], planner.read_output(), mpc.read_output())
+            assert 'goal restored from' in planner.read_output()
+            assert planner.poll() is None
+    assert 'Traceback' not in mpc.output
+
+
+def test_mpc_node_restarted_mid_run_takes_the_latched_goal(observer):
+    with node_process('sim_node', '-p', f'world:={WORLD}'), \
+            node_process('a_star_node') as planner:
+        with node_process('mpc_node') as mpc:
+            assert _ready(observer, 'a_star_node'), planner.read_output()
+            assert _ready(observer, 'mpc_node'), mpc.read_output()
+            observer.send_goal(*GOAL)
+            assert observer.until(lambda: 'NAVIGATING' in observer.nav_states, START_S), \
+                (observer.nav_states[-3:], mpc.read_output())
+            mpc.send_signal(signal.SIGTERM)
+            assert observer.until(lambda: mpc.poll() is not None, 20.0)
+        observer.nav_states.clear()
+        with node_process('mpc_node') as mpc:
+            assert observer.until(lambda: 'GOAL_REACHED' in observer.nav_states, START_S), \
+                (observer.nav_states[-3:], mpc.read_output(), planner.read_output())
+    assert 'Traceback' not in mpc.output
