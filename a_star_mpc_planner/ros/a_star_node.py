@@ -111,16 +111,6 @@ class AStarNodeCore:
             self._timer = None
             self.get_logger().info('deactivated: no replanning until activated')
 
-
-class AStarNode(AStarNodeCore, Node):
-    """Subscribes map/odom/goal_pose/obstacles; publishes path, goal, costmap, diagnostics."""
-
-    def __init__(self, **kwargs):
-        super().__init__('a_star_node', **kwargs)
-        self._declare()
-        self.configure_node()
-        self.activate_node()
-
     # ------------------------------------------------------------------ inputs
     def _on_map(self, msg: OccupancyGrid):
         try:
@@ -151,7 +141,7 @@ class AStarNode(AStarNodeCore, Node):
         self._update()
 
     def _on_goal(self, msg: PoseStamped):
-        """A goal request: accepted (and published, latched) unless unusable."""
+        """Accept a goal request (and publish it, latched) unless it is unusable."""
         goal = np.array([msg.pose.position.x, msg.pose.position.y])
         if not np.isfinite(goal).all():
             self._warn('goal_nan', 'goal with NaN/inf position: ignored')
@@ -298,6 +288,16 @@ class AStarNode(AStarNodeCore, Node):
     def _map_frame(self) -> str:
         frame = self._map_msg.header.frame_id if self._map_msg is not None else ''
         return frame or 'map'
+
+
+class AStarNode(AStarNodeCore, Node):
+    """Subscribes map/odom/goal_pose/obstacles; publishes path, goal, costmap, diagnostics."""
+
+    def __init__(self, **kwargs):
+        super().__init__('a_star_node', **kwargs)
+        self._declare()
+        self.configure_node()
+        self.activate_node()
 
 
 def _with_headings(path: np.ndarray) -> np.ndarray:

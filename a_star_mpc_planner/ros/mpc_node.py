@@ -164,16 +164,6 @@ class MPCNodeCore:
             self.stop_robot()
             self.get_logger().info('shut down: zero command sent')
 
-
-class MPCNode(MPCNodeCore, Node):
-    """Subscribes odom/path/goal/obstacles/e-stop; publishes cmd_vel, prediction, status."""
-
-    def __init__(self, **kwargs):
-        super().__init__('mpc_node', **kwargs)
-        self._declare()
-        self.configure_node()
-        self.activate_node()
-
     # ------------------------------------------------------------------ inputs
     @_guarded
     def _on_odom(self, msg: Odometry):
@@ -195,7 +185,7 @@ class MPCNode(MPCNodeCore, Node):
 
     @_guarded
     def _on_goal(self, msg: PoseStamped):
-        """The accepted goal (a_star_node's, latched): follow it; no frame_id: cancelled."""
+        """Follow the accepted goal (a_star_node's, latched); no frame_id: cancelled."""
         if not msg.header.frame_id:
             if self._goal_request is not None and tuple(self._goal_request[:2]) == (
                     msg.header.stamp.sec, msg.header.stamp.nanosec):
@@ -386,6 +376,16 @@ class MPCNode(MPCNodeCore, Node):
         self._marker_pub.publish(prediction_markers(
             header, x_pred, result, obs_r, moving, monitor_action,
             cfg.robot_radius + cfg.collision_monitor_margin_m))
+
+
+class MPCNode(MPCNodeCore, Node):
+    """Subscribes odom/path/goal/obstacles/e-stop; publishes cmd_vel, prediction, status."""
+
+    def __init__(self, **kwargs):
+        super().__init__('mpc_node', **kwargs)
+        self._declare()
+        self.configure_node()
+        self.activate_node()
 
 
 def main(args=None):

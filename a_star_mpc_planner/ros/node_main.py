@@ -66,7 +66,8 @@ def run_node(name: str, make_node, args=None, expected_errors=()) -> None:
 
 
 def _ignore_signals() -> None:
-    """Ignore SIGINT and SIGTERM from here on, while the interpreter exits.
+    """
+    Ignore SIGINT and SIGTERM from here on, while the interpreter exits.
 
     Python's finalization puts the default handlers back for signals with a Python
     handler: a second Ctrl-C arriving then would kill the process (exit code -2). An
