@@ -417,8 +417,9 @@ def run(args) -> int:
 def _drive(args, rec, executor, supervisor, goal) -> int:
     """Wait for the stack, send the goal, follow the run to its end."""
     def ready():
-        return (rec.goal_pub.get_subscription_count() >= 2 and rec.odom
-                and rec.grid is not None)
+        # a_star_node takes the goal (the goal owner); mpc_node runs once it says its state
+        return (rec.goal_pub.get_subscription_count() >= 1 and rec.state != 'UNKNOWN'
+                and rec.odom and rec.grid is not None)
     print(f'demo: starting {", ".join(NODES)} ...', flush=True)
     if not _spin_until(executor, lambda: ready() or supervisor.dead(), args.startup_timeout) \
             or supervisor.dead():
@@ -434,7 +435,7 @@ def _drive(args, rec, executor, supervisor, goal) -> int:
     def progress():
         now = time.monotonic()
         if rec.state in ('IDLE', 'UNKNOWN') and now - last_goal[0] > 1.0:
-            rec.send_goal(goal)           # not taken yet: say it again (repeats are ignored)
+            rec.send_goal(goal)           # not taken yet: say it again (a new request)
             last_goal[0] = now
         if now - last_print[0] >= interval and rec.odom:
             last_print[0] = now

@@ -86,9 +86,11 @@ class MPCNodeCore:
         for mode in (cfg.mpc_mode,) + tuple(m for m in MODES if m != cfg.mpc_mode):
             started = time.perf_counter()
             tracker = self._nav.tracker(mode)    # both cached: a mode switch is immediate
-            self.get_logger().info(f'{mode} tracker built in '
-                                   f'{time.perf_counter() - started:.1f} s, solver '
-                                   f'{getattr(tracker, "solver_summary", "?")}')
+            summary = str(getattr(tracker, 'solver_summary', '?'))
+            log = self.get_logger().warning if 'unavailable' in summary else \
+                self.get_logger().info             # the Fatrop fallback for acados
+            log(f'{mode} tracker built in {time.perf_counter() - started:.1f} s, solver '
+                + summary)
         self._tf = OdomFrameTransforms(self, cfg.use_tf2)
 
         twist_type = TwistStamped if cfg.use_twist_stamped else Twist

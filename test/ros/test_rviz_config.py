@@ -68,7 +68,8 @@ def test_each_display_shows_a_topic_the_package_publishes_in_the_map_frame():
 def test_goal_tool_publishes_where_the_planner_listens():
     tools = {t['Class']: t for t in _rviz()['Tools']}
     goal = tools['rviz_default_plugins/SetGoal']['Topic']['Value']
-    assert goal == _default('a_star_node', 'goal_topic') == _default('mpc_node', 'goal_topic')
+    assert goal == _default('a_star_node', 'goal_topic')        # the goal owner
+    assert _default('mpc_node', 'goal_topic') == _default('a_star_node', 'accepted_goal_topic')
 
 
 def _launch_tree(name):
@@ -97,8 +98,9 @@ def test_launch_files_declare_rviz_and_start_it_with_the_installed_config():
 def test_full_stack_passes_use_sim_time_to_every_node():
     tree = _launch_tree('full_stack.launch.py')
     nodes = [call for call in ast.walk(tree)
-             if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'Node']
-    assert len(nodes) == 2            # the package's three via node(), and rviz2
+             if isinstance(call, ast.Call)
+             and getattr(call.func, 'id', '') in ('Node', 'LifecycleNode')]
+    assert len(nodes) == 3            # the package's three via node() (plain, managed), rviz2
     for call in nodes:
         parameters = next(k.value for k in call.keywords if k.arg == 'parameters')
         assert 'sim_time' in {n.id for n in ast.walk(parameters) if isinstance(n, ast.Name)}
