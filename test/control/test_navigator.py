@@ -196,6 +196,27 @@ def test_missing_stale_empty_and_wrong_frame_path_stop():
     assert out.state is NavState.STOPPED and 'path stale' in out.reason
 
 
+def test_a_goal_without_a_path_for_path_wait_timeout_is_an_error_naming_the_cause():
+    nav, _ = make_navigator(path_timeout=2.0, path_wait_timeout=5.0)
+    feed(nav, 0.0, path=None)
+    out = nav.cycle(0.0)
+    assert out.state is NavState.STOPPED and out.level == WARN
+    assert out.reason == 'no path received'
+    nav.on_odom(5.5, [0.0] * 6, 'map', 'base_link')
+    out = nav.cycle(5.5)
+    assert out.state is NavState.STOPPED and out.level == ERROR
+    assert 'no path for 5.5 s (> path_wait_timeout 5 s)' in out.reason
+    assert 'is a_star_node running, and has it received the goal' in out.reason
+    nav.on_path(5.5, STRAIGHT_PATH, 'map')                  # the planner is back
+    assert nav.cycle(5.5).state is NavState.NAVIGATING
+    nav.on_odom(9.0, [0.0] * 6, 'map', 'base_link')          # and gone again: stale, WARN
+    out = nav.cycle(9.0)
+    assert out.level == WARN and out.reason.startswith('path stale (3.50 s > 2.00 s)')
+    nav.on_odom(11.0, [0.0] * 6, 'map', 'base_link')         # stale for path_wait_timeout
+    out = nav.cycle(11.0)
+    assert out.level == ERROR and 'is a_star_node running' in out.reason
+
+
 def test_one_point_path_goes_to_the_tracker():
     nav, built = make_navigator()
     feed(nav, 0.0, path=np.array([[3.0, 0.0]]))
