@@ -7,8 +7,8 @@ Launch the whole stack: a_star_node + mpc_node, plus sim_node unless on a real r
     ros2 launch a_star_mpc_planner full_stack.launch.py managed:=true     # lifecycle nodes
 
 Then send a goal to a_star_node, the goal owner: RViz's "2D Goal Pose" on /goal_pose, or
-``ros2 topic pub --once -w 1 /goal_pose geometry_msgs/msg/PoseStamped ...``. It publishes
-the accepted goal, latched, on ``a_star/goal``, which mpc_node follows.
+``ros2 topic pub --once -w 1 --keep-alive 3 /goal_pose geometry_msgs/msg/PoseStamped ...``.
+It publishes the accepted goal, latched, on ``a_star/goal``, which mpc_node follows.
 
 ``managed:=true`` starts mpc_node and a_star_node as lifecycle nodes (the executables
 ``mpc_lifecycle_node`` and ``a_star_lifecycle_node``, same node names and parameters);
