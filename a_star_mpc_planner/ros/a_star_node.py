@@ -7,6 +7,11 @@ live obstacle points are handed over in the map frame. It replans at ``replan_ra
 once on a new goal, a new map, or live obstacles that block the current path; a failed plan
 publishes an empty path (mpc_node stops on it). A goal moved out of the lethal zone is
 logged once and reported in the diagnostics (WARN, with the goal requested and used).
+
+It is the one goal owner: each goal request accepted is published, latched, on
+``a_star/goal`` (its stamp identifies the request; the pose used once it moved), and
+mpc_node follows that; a restarted a_star_node takes the goal back from mpc_node's latched
+``navigation/goal`` (docs/A_STAR_MPC_PLANNER.md section 2a).
 """
 
 import math

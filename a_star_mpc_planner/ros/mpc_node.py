@@ -8,6 +8,8 @@ The ROS timer only wakes a dedicated control thread, which runs the solve and
 publishes; the executor thread is left to the subscriptions, so they keep
 flowing during a solve. (rclpy's MultiThreadedExecutor busy-waits while a
 callback group is occupied: it burned a core and starved the solve of the GIL.)
+The goal it follows is a_star_node's accepted goal (``a_star/goal``, latched), echoed on
+``navigation/goal`` for a restarted a_star_node.
 """
 
 import functools
