@@ -67,7 +67,7 @@ def spin_for(executor, duration_s, step_s=0.02):
         executor.spin_once(timeout_sec=step_s)
 
 
-def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None):
+def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None, env=None):
     """
     Run ``python -m a_star_mpc_planner.ros.<module>`` with ``--ros-args``; stop it on exit.
 
@@ -76,7 +76,7 @@ def node_process(module, *ros_args, params_file=DEFAULT_PARAMS, namespace=None):
     in the test log folder.
     """
     return package_node_process(module, *ros_args, params_file=params_file,
-                                namespace=namespace, stop_timeout_s=scaled(10),
+                                namespace=namespace, env=env, stop_timeout_s=scaled(10),
                                 log_dir=_log_dir())
 
 

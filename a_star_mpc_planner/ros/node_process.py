@@ -10,14 +10,16 @@ import time
 
 
 @contextmanager
-def node_process(module, *ros_args, params_file=None, namespace=None, stop_timeout_s=10.0,
-                 log_dir=None):
+def node_process(module, *ros_args, params_file=None, namespace=None, env=None,
+                 stop_timeout_s=10.0, log_dir=None):
     """
     Run ``python -m a_star_mpc_planner.ros.<module> --ros-args ...``; stop it on exit.
 
-    ``ros_args`` are extra ``--ros-args`` items, e.g. ``'-p', 'mpc_rate_hz:=20.0'``. On exit
-    a live process gets SIGINT, and SIGKILL after ``stop_timeout_s``. Yields the Popen; its
-    combined output (kept in a file in ``log_dir``) is readable after exit as ``.output``.
+    ``ros_args`` are extra ``--ros-args`` items, e.g. ``'-p', 'mpc_rate_hz:=20.0'``;
+    ``env``: extra environment variables. On exit a live process gets SIGINT, and SIGKILL
+    after ``stop_timeout_s``. Yields the Popen; its combined output (kept in a file in
+    ``log_dir``) is readable while it runs with ``.read_output()``, and after exit as
+    ``.output``.
     """
     cmd = [sys.executable, '-m', f'a_star_mpc_planner.ros.{module}', '--ros-args']
     if params_file:
@@ -28,7 +30,13 @@ def node_process(module, *ros_args, params_file=None, namespace=None, stop_timeo
     log_dir = log_dir or tempfile.gettempdir()
     os.makedirs(log_dir, exist_ok=True)
     log = open(os.path.join(log_dir, f'{module}_{os.getpid()}_{time.time_ns()}.log'), 'w+')
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                            env={**os.environ, 'PYTHONUNBUFFERED': '1', **(env or {})})
+
+    def read_output():
+        with open(log.name) as f:
+            return f.read()
+    proc.read_output = read_output
     try:
         yield proc
     finally:
