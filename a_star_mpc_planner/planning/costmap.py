@@ -5,7 +5,8 @@ Layers, all (H, W) with row 0 at the bottom (the OccupancyGrid convention), so c
 ``(row, col)`` has its centre at ``origin + ((col + 0.5) * res, (row + 0.5) * res)``:
 
 - ``obstacle``: occupied cells (``data >= occupied_threshold``), unknown cells when
-  ``unknown_is_obstacle``, and live obstacle points (:meth:`Costmap.with_points`).
+  ``unknown_is_obstacle``, and live obstacle points (:meth:`Costmap.with_points`, a full
+  rebuild, or :meth:`LiveCostmap.set_points`, in place and only near the points changed).
 - ``distance``: metres from each cell centre to the nearest obstacle cell centre
   (``scipy.ndimage.distance_transform_edt``).
 - ``lethal``: every point of the cell is closer than ``robot_radius`` to an obstacle, or may
@@ -31,6 +32,8 @@ from ..common.param_fields import param
 
 LETHAL_OCCUPANCY = 100
 UNKNOWN_OCCUPANCY = -1
+# Changed cells are grouped into windows on a grid of tiles this many cells wide.
+_TILE_CELLS = 16
 
 
 @dataclass(frozen=True)
@@ -62,7 +65,8 @@ class Costmap:
     Obstacle, distance, lethal and soft-cost layers of one occupancy grid.
 
     Build with :meth:`from_occupancy`; a Costmap is not changed after construction
-    (:meth:`with_points` returns a new one).
+    (:meth:`with_points` returns a new one, a full rebuild). :class:`LiveCostmap` is the
+    one that changes: in place, only around the live points that changed.
     """
 
     def __init__(self, map_obstacle: np.ndarray, unknown: np.ndarray, resolution: float,
@@ -79,6 +83,11 @@ class Costmap:
         self.lethal = self.distance <= self.lethal_distance
         self.cost = self._soft_cost()
         self._kdtree = None
+
+    @property
+    def map_obstacle(self) -> np.ndarray:
+        """The map's own obstacle cells, without live points (read only)."""
+        return self._map_obstacle
 
     @classmethod
     def from_occupancy(cls, data, resolution: float, origin_xy: Sequence[float],
@@ -184,26 +193,138 @@ class Costmap:
         out[self.lethal] = LETHAL_OCCUPANCY
         return out
 
-    def _band_cost(self) -> np.ndarray:
+    def _band_cost(self, distance: Optional[np.ndarray] = None) -> np.ndarray:
         cfg = self.config
+        distance = self.distance if distance is None else distance
         if cfg.inflation_radius <= 0.0:
-            return np.zeros(self.shape)
+            return np.zeros(distance.shape)
         band_edge = cfg.robot_radius + cfg.inflation_radius
-        fraction = np.clip((band_edge - self.distance) / cfg.inflation_radius, 0.0, 1.0)
+        fraction = np.clip((band_edge - distance) / cfg.inflation_radius, 0.0, 1.0)
         return cfg.obstacle_cost_weight * fraction
 
-    def _soft_cost(self) -> np.ndarray:
-        cost = self._band_cost()
+    def _soft_cost(self, distance: Optional[np.ndarray] = None,
+                   unknown: Optional[np.ndarray] = None) -> np.ndarray:
+        cost = self._band_cost(distance)
         if not self.config.unknown_is_obstacle:
-            cost = cost + np.where(self.unknown, self.config.unknown_cost, 0.0)
+            unknown = self.unknown if unknown is None else unknown
+            cost = cost + np.where(unknown, self.config.unknown_cost, 0.0)
         return cost
 
 
+class LiveCostmap(Costmap):
+    """
+    A map's costmap plus live obstacle points, updated in place window by window.
+
+    As Nav2's inflation layer does with the bounds its layers report, :meth:`set_points`
+    finds the cells whose obstacle state changed (points added or removed since the last
+    call), grows them by the reach of the inflation and re-runs the distance transform only
+    in those windows. The lethal and soft-cost layers are then the same, bit for bit, as
+    those of ``base.with_points(points)``, a full rebuild. The distance layer equals it
+    wherever either is at most :attr:`exact_distance_m` (at least the band edge and the
+    lethal distance), and is more than that elsewhere, so every threshold up to it
+    (lethal, soft band, a goal clearance) reads the same.
+
+    :attr:`version` counts the updates that changed a cell; :attr:`freed_version` is the
+    version of the last one that freed an obstacle cell (a path may have become cheaper).
+    """
+
+    def __init__(self, base: Costmap, exact_distance_m: float = 0.0):
+        if base.obstacle is not base.map_obstacle:      # start from the map alone
+            base = Costmap(base.map_obstacle, base.unknown, base.resolution, base.origin_xy,
+                           base.config)
+        self.resolution, self.origin_xy, self.config = (base.resolution, base.origin_xy,
+                                                        base.config)
+        self.unknown = base.unknown
+        self._map_obstacle = base.map_obstacle
+        self.obstacle = base.obstacle.copy()
+        self.distance = base.distance.copy()
+        self.lethal_distance = base.lethal_distance
+        self.lethal = base.lethal.copy()
+        self.cost = base.cost.copy()
+        self._kdtree = None
+        cfg = base.config
+        self.exact_distance_m = max(cfg.robot_radius + cfg.inflation_radius,
+                                    self.lethal_distance, float(exact_distance_m))
+        self._reach = int(math.ceil(self.exact_distance_m / self.resolution))
+        self._live = np.zeros(0, dtype=np.int64)      # sorted flat indices of live cells
+        self.version = 0
+        self.freed_version = 0
+        self.windows = 0                              # windows recomputed by the last update
+
+    @property
+    def live_cells(self) -> int:
+        """Return the number of cells holding live points."""
+        return int(self._live.size)
+
+    def set_points(self, points_xy) -> int:
+        """
+        Make ``points_xy`` (M, 2) the live points, replacing the earlier ones, in place.
+
+        Points off the map or non-finite are ignored. Return how many cells changed
+        between obstacle and free (0: nothing was recomputed).
+        """
+        self.windows = 0
+        if self.is_empty:
+            return 0
+        rows, cols, on_map = self.world_to_cell(np.asarray(points_xy, float).reshape(-1, 2))
+        cells = np.unique(rows[on_map] * self.shape[1] + cols[on_map])
+        added = np.setdiff1d(cells, self._live, assume_unique=True)
+        removed = np.setdiff1d(self._live, cells, assume_unique=True)
+        self._live = cells
+        on_map_obstacle = self._map_obstacle.reshape(-1)
+        added = added[~on_map_obstacle[added]]
+        removed = removed[~on_map_obstacle[removed]]
+        if added.size == 0 and removed.size == 0:
+            return 0
+        flat = self.obstacle.reshape(-1)
+        flat[added] = True
+        flat[removed] = False
+        changed = np.concatenate([added, removed])
+        for window in self._windows(changed):
+            self._recompute(*window)
+        self._kdtree = None
+        self.version += 1
+        if removed.size:
+            self.freed_version = self.version
+        return int(changed.size)
+
+    def _windows(self, changed: np.ndarray):
+        """(row0, row1, col0, col1) windows holding every cell within reach of ``changed``."""
+        h, w = self.shape
+        tile = _TILE_CELLS
+        dirty = np.zeros((-(-h // tile), -(-w // tile)), dtype=bool)
+        dirty[changed // w // tile, changed % w // tile] = True
+        grow = -(-self._reach // tile)
+        dirty = ndimage.binary_dilation(dirty, np.ones((2 * grow + 1,) * 2, dtype=bool))
+        labels, _ = ndimage.label(dirty, np.ones((3, 3), dtype=bool))
+        for rows, cols in ndimage.find_objects(labels):
+            yield (rows.start * tile, min(rows.stop * tile, h),
+                   cols.start * tile, min(cols.stop * tile, w))
+
+    def _recompute(self, r0: int, r1: int, c0: int, c1: int) -> None:
+        """Distance, lethal and cost in the window, from the obstacles within reach of it."""
+        h, w = self.shape
+        m = self._reach
+        e0, e1, f0, f1 = max(r0 - m, 0), min(r1 + m, h), max(c0 - m, 0), min(c1 + m, w)
+        obstacle = self.obstacle[e0:e1, f0:f1]
+        inner = (slice(r0 - e0, r1 - e0), slice(c0 - f0, c1 - f0))
+        distance = _distance_to_obstacles(obstacle, self.resolution)[inner]
+        self.distance[r0:r1, c0:c1] = distance
+        self.lethal[r0:r1, c0:c1] = distance <= self.lethal_distance
+        self.cost[r0:r1, c0:c1] = self._soft_cost(distance, self.unknown[r0:r1, c0:c1])
+        self.windows += 1
+
+
 def _distance_to_obstacles(obstacle: np.ndarray, resolution: float) -> np.ndarray:
-    """Metres from each cell centre to the nearest obstacle cell centre (inf without any)."""
+    """
+    Metres from each cell centre to the nearest obstacle cell centre (inf without any).
+
+    The transform runs in cells and is scaled after, so a distance depends only on the
+    integer offset to the nearest obstacle: a window of the map gives the same floats.
+    """
     if obstacle.size == 0 or not obstacle.any():
         return np.full(obstacle.shape, np.inf)
-    return ndimage.distance_transform_edt(~obstacle, sampling=resolution)
+    return ndimage.distance_transform_edt(~obstacle) * resolution
 
 
 def main():
