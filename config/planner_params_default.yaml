@@ -186,6 +186,12 @@
     # are forgotten
     replan_rate_hz: 1.0
     obstacle_timeout: 1.0
+    # a periodic replan is skipped while the path is free on the live costmap, the goal the
+    # same, the robot within max_path_deviation [m] of it and no obstacle cell freed
+    skip_valid_replans: true
+    max_path_deviation: 0.5
+    # points of confirmed moving tracks (people) stay out of the planner's live costmap
+    ignore_moving_obstacles: true
     # interface: topics (relative, so a namespace works; read-only at run time)
     map_topic: map
     odom_topic: odom

@@ -146,10 +146,9 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
         if isinstance(found, str):
             return PlanResult(False, reason='start is inside an obstacle: ' + found)
         s_row, s_col, start, start_moved = found
-    clear = costmap.distance >= config.goal_clearance
-    if costmap.lethal[g_row, g_col] or not clear[g_row, g_col]:
+    if costmap.lethal[g_row, g_col] or costmap.distance[g_row, g_col] < config.goal_clearance:
         found = _nearest_free_cell(costmap, goal, g_row, g_col, config.goal_tolerance,
-                                   ~costmap.lethal & clear)
+                                   config.goal_clearance)
         if isinstance(found, str) and costmap.lethal[g_row, g_col]:
             found = _nearest_free_cell(costmap, goal, g_row, g_col, config.goal_tolerance)
         if isinstance(found, str) and costmap.lethal[g_row, g_col]:
@@ -181,23 +180,43 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
                       goal_moved_m=goal_moved, expanded_cells=expanded)
 
 
-def _nearest_free_cell(costmap: Costmap, point, row, col, radius, allowed=None):
+def _nearest_free_cell(costmap: Costmap, point, row, col, radius, clearance=None):
     """
     (row, col, centre_xy, distance) of the allowed cell nearest ``point``, or a reason.
 
-    ``allowed`` (a bool grid) defaults to the free (non-lethal) cells.
+    Allowed cells are free (not lethal) and, with ``clearance``, at least that far from an
+    obstacle. The nearest one to the cell's centre is searched in a window just wider than
+    ``radius``, which holds it whenever it is close enough; the whole map is searched only
+    to say how far it is when it is not.
     """
-    allowed = ~costmap.lethal if allowed is None else allowed
+    reach = int(math.ceil(radius / costmap.resolution)) + 1
+    h, w = costmap.shape
+    r0, c0 = max(row - reach, 0), max(col - reach, 0)
+    window = (slice(r0, min(row + reach + 1, h)), slice(c0, min(col + reach + 1, w)))
+    allowed = _allowed(costmap, clearance, window)
+    rows, cols = np.nonzero(allowed)
+    if rows.size:
+        k = int(np.argmin((rows + r0 - row) ** 2 + (cols + c0 - col) ** 2))
+        f_row, f_col = int(rows[k] + r0), int(cols[k] + c0)
+        centre = costmap.cell_to_world(f_row, f_col)[0]
+        distance = float(np.hypot(*(centre - point)))
+        if distance <= radius:
+            return f_row, f_col, centre, distance
+    allowed = _allowed(costmap, clearance, (slice(None), slice(None)))
     if not allowed.any():
         return 'every cell of the map is lethal'
     indices = ndimage.distance_transform_edt(~allowed, return_distances=False,
                                              return_indices=True)
     f_row, f_col = int(indices[0, row, col]), int(indices[1, row, col])
-    centre = costmap.cell_to_world(f_row, f_col)[0]
-    distance = float(np.hypot(*(centre - point)))
-    if distance > radius:
-        return f'nearest free cell is {distance:.2f} m away (limit {radius:.2f} m)'
-    return f_row, f_col, centre, distance
+    distance = float(np.hypot(*(costmap.cell_to_world(f_row, f_col)[0] - point)))
+    return f'nearest free cell is {distance:.2f} m away (limit {radius:.2f} m)'
+
+
+def _allowed(costmap: Costmap, clearance, window) -> np.ndarray:
+    allowed = ~costmap.lethal[window]
+    if clearance is not None:
+        allowed &= costmap.distance[window] >= clearance
+    return allowed
 
 
 @numba.njit(cache=True)

@@ -86,7 +86,7 @@ class Costmap:
 
     @property
     def map_obstacle(self) -> np.ndarray:
-        """The map's own obstacle cells, without live points (read only)."""
+        """Return the map's own obstacle cells, without live points (read only)."""
         return self._map_obstacle
 
     @classmethod

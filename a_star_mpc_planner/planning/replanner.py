@@ -4,7 +4,21 @@ a_star_node's policy in plain Python (no rclpy), as :mod:`navigator` is mpc_node
 :class:`Replanner` decides when to replan (a new goal, a new map, the first pose, a live
 obstacle that blocks the current path, a requested replan, and the periodic
 ``replan_rate_hz``), which live obstacle points to keep (those younger than
-``obstacle_timeout``), marks them on the costmap and plans with :func:`a_star.plan_path`.
+``obstacle_timeout``, and not on a moving track), marks them on the costmap and plans with
+:func:`a_star.plan_path`.
+
+- **The live costmap** is one :class:`costmap.LiveCostmap` per map, updated in place by
+  each scan, only around the cells that changed.
+- **Skipped replans.** A periodic replan is skipped while the path is still collision-free
+  on the live costmap, the goal is the same, the robot is within ``max_path_deviation`` of
+  the path and no obstacle cell has been freed since the plan (nothing got cheaper), as
+  Nav2 replans only when the path becomes invalid.
+- **People are not walls.** With ``ignore_moving_obstacles``, every scan goes through a
+  :class:`~a_star_mpc_planner.perception.moving_obstacles.MovingObstacleTracker` (the one
+  mpc_node's people monitor uses) and the points of confirmed moving tracks are left out:
+  the controller avoids people by their predicted motion, so the path does not route
+  round where a person was.
+
 Each plan gives a :class:`PlanOutcome`: the state, the reason, the trigger, the path and
 where the goal went when it had to move out of the lethal zone. Time is the caller's
 ``now`` [s], so the benchmarks drive it with simulated time.
@@ -17,9 +31,9 @@ from typing import Optional
 import numpy as np
 
 from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
-from .a_star import path_is_collision_free, plan_path, PlannerConfig, PlanResult, \
-    points_near_path
-from .costmap import Costmap, CostmapConfig
+from ..perception.moving_obstacles import MovingObstacleTracker
+from .a_star import path_is_collision_free, plan_path, PlannerConfig, PlanResult
+from .costmap import Costmap, CostmapConfig, LiveCostmap
 
 # The periodic replan is due once a period has passed, to within this much [s].
 _DUE_SLACK_S = 1e-9
@@ -51,6 +65,16 @@ class AStarNodeConfig:
         'replan at once', min=0.05, max=50.0)
     obstacle_timeout: float = param(
         1.0, 'Live obstacle points older than this are forgotten [s]', min=0.0, max=60.0)
+    skip_valid_replans: bool = param(
+        True, 'Skip a periodic replan while the path is collision-free on the live costmap, '
+        'the goal is the same, the robot is within max_path_deviation of the path and no '
+        'obstacle cell has been freed since the plan')
+    max_path_deviation: float = param(
+        0.5, 'A periodic replan is not skipped once the robot is farther than this from the '
+        'path [m]', min=0.0, max=10.0)
+    ignore_moving_obstacles: bool = param(
+        True, 'Leave the points of confirmed moving tracks (people) out of the live costmap; '
+        'mpc_node avoids them by their predicted motion')
 
 
 def a_star_node_parameter_groups() -> dict:
@@ -99,7 +123,10 @@ class Replanner:
         self.config = config
         self.planner_config = planner_config
         self._costmap: Optional[Costmap] = None     # the map's costmap, without live points
-        self._shown_costmap: Optional[Costmap] = None
+        self._live: Optional[LiveCostmap] = None    # the same, with the live points, in place
+        self._shown = None                          # (costmap, version) of the last outcome
+        self._planned_on = None                     # (live costmap, freed_version) of the path
+        self._tracker = MovingObstacleTracker()
         self._pose: Optional[np.ndarray] = None     # (2,) start of the next plan
         self._goal: Optional[np.ndarray] = None
         self._obstacles = (-math.inf, np.zeros((0, 2)))    # (receipt time, points)
@@ -107,7 +134,8 @@ class Replanner:
         self._pending: Optional[str] = None         # the trigger of an event-driven replan
         self._last_replan = -math.inf
         self._goal_move_reported = False            # for the current goal
-        self.status = {'state': 'IDLE', 'reason': 'no goal yet', 'plans': 0, 'failures': 0}
+        self.status = {'state': 'IDLE', 'reason': 'no goal yet', 'plans': 0, 'failures': 0,
+                       'skipped_replans': 0}
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -122,7 +150,13 @@ class Replanner:
 
     def on_map(self, costmap: Costmap) -> None:
         """Take a new map's costmap (the caller shows it as is); replan at once."""
-        self._costmap = self._shown_costmap = costmap
+        self._costmap = costmap
+        self._live = LiveCostmap(costmap, self.planner_config.goal_clearance)
+        self._shown, self._planned_on = (self._live, 0), None
+        self._tracker.reset()
+        self._tracker.set_static_map(costmap.map_obstacle, costmap.origin_xy,
+                                     costmap.resolution)
+        self._obstacles = (-math.inf, np.zeros((0, 2)))
         self.request('new map')
 
     def on_pose(self, xy) -> None:
@@ -142,16 +176,24 @@ class Replanner:
         return True
 
     def on_obstacles(self, now: float, points) -> bool:
-        """Keep live obstacle points (map frame); replan at once if they block the path."""
+        """Take live obstacle points (map frame); replan at once if they block the path."""
         points = np.asarray(points, dtype=float).reshape(-1, 2)
+        points = points[np.isfinite(points).all(axis=1)]
+        if self.config.ignore_moving_obstacles:
+            points = self._tracker.update(points, now)
         self._obstacles = (now, points)
-        blocked = (self._costmap is not None
-                   and points_near_path(self._costmap, self._path, points)
-                   and not path_is_collision_free(self._costmap.with_points(points),
-                                                  self._path))
+        if self._live is None:
+            return False
+        self._live.set_points(points)
+        blocked = not path_is_collision_free(self._live, self._path)
         if blocked:
             self.request('obstacle on the path')
         return blocked
+
+    @property
+    def moving_tracks(self) -> int:
+        """Return how many confirmed moving tracks the last scan had (their points left out)."""
+        return len(self._tracker.moving_tracks()) if self.config.ignore_moving_obstacles else 0
 
     def request(self, trigger: str) -> None:
         """Ask for a replan at the next :meth:`update` (the first pending trigger is kept)."""
@@ -167,17 +209,33 @@ class Replanner:
         return None
 
     def update(self, now: float) -> Optional[PlanOutcome]:
-        """Replan if one is due (:meth:`due`); return its outcome, or None."""
+        """Replan if one is due (:meth:`due`) and not skipped; return its outcome, or None."""
         trigger = self.due(now)
+        if trigger == 'periodic' and self.path_still_valid(now):
+            self._last_replan = now
+            self.status['skipped_replans'] += 1
+            return None
         return self.replan(now, trigger) if trigger is not None else None
 
+    def path_still_valid(self, now: float) -> bool:
+        """Tell whether a periodic replan may be skipped (``skip_valid_replans``)."""
+        live = self.live_costmap(now)
+        if (not self.config.skip_valid_replans or self._path.shape[0] == 0
+                or self._planned_on is None or self._planned_on[0] is not live
+                or live.freed_version != self._planned_on[1] or self._pose is None):
+            return False
+        deviation = np.hypot(*(self._path - self._pose).T).min()
+        return (deviation <= self.config.max_path_deviation
+                and path_is_collision_free(live, self._path))
+
     def live_costmap(self, now: float) -> Optional[Costmap]:
-        """Return the map's costmap with the obstacle points younger than obstacle_timeout."""
+        """Return the live costmap: the map's, with the points younger than obstacle_timeout."""
         received, points = self._obstacles
-        if (self._costmap is None or points.shape[0] == 0
-                or now - received > self.config.obstacle_timeout):
-            return self._costmap
-        return self._costmap.with_points(points)
+        if (self._live is not None and points.shape[0] > 0
+                and now - received > self.config.obstacle_timeout):
+            self._obstacles = (received, np.zeros((0, 2)))
+            self._live.set_points(self._obstacles[1])
+        return self._live
 
     def replan(self, now: float, trigger: str) -> PlanOutcome:
         """Plan from the pose to the goal now (or say what is missing)."""
@@ -196,11 +254,16 @@ class Replanner:
     def _plan(self, now: float, trigger: str) -> PlanOutcome:
         costmap = self.live_costmap(now)
         try:
+            if self.planner_config.goal_clearance > costmap.exact_distance_m:
+                costmap = self._live = LiveCostmap(self._costmap,
+                                                   self.planner_config.goal_clearance)
+                costmap.set_points(self._obstacles[1])
             result = plan_path(costmap, self._pose, self._goal, self.planner_config)
         except Exception as exc:     # a planner bug must not stop the replanning
             result = PlanResult(False, reason=f'planner error: {type(exc).__name__}: {exc}')
-        changed = costmap is not self._shown_costmap
-        self._shown_costmap = costmap
+        changed = self._shown != (costmap, costmap.version)
+        self._shown = (costmap, costmap.version)
+        self._planned_on = (costmap, costmap.freed_version)
         if not result.success:
             self._path = np.zeros((0, 2))
             return PlanOutcome('FAILED', result.reason, trigger, result, costmap=costmap,

@@ -3,7 +3,10 @@ a_star_node: plans the A* path that mpc_node follows.
 
 A thin rclpy shell around :class:`a_star_mpc_planner.planning.replanner.Replanner`, which owns the
 policy: the map becomes a :class:`Costmap`, odometry the start, ``goal_pose`` the goal and
-live obstacle points are handed over in the map frame. It replans at ``replan_rate_hz`` and at
+live obstacle points are handed over in the map frame. The replanner runs on a planning
+thread of its own (:class:`~a_star_mpc_planner.planning.plan_loop.PlanLoop`): callbacks only
+post the newest input, so scans and odometry keep flowing during a long plan, and the
+thread publishes the path before the costmap. It replans at ``replan_rate_hz`` and at
 once on a new goal, a new map, or live obstacles that block the current path; a failed plan
 publishes an empty path (mpc_node stops on it). A goal moved out of the lethal zone is
 logged once and reported in the diagnostics (WARN, with the goal requested and used).
@@ -28,6 +31,7 @@ from ..common.frames import points_to_fixed_frame
 from ..common.log_throttle import KeyedThrottle
 from ..planning.a_star import plan_path
 from ..planning.costmap import Costmap
+from ..planning.plan_loop import PlanLoop
 from ..planning.replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
 from .diagnostics_publisher import NodeDiagnostics
 from .messages import (array_to_path, occupancy_grid, occupancy_grid_cells, pointcloud2_to_xy,
@@ -49,6 +53,9 @@ class AStarNode(Node):
         self._params.on_change(self._on_params)
         cfg = self._params.config('node')
         self._replanner = Replanner(cfg, self._params.config('planner'))
+        self._loop = PlanLoop(self._replanner, self._on_outcome, self._publish_costmap,
+                              on_error=lambda exc: self._warn(
+                                  'loop', f'planning thread: {type(exc).__name__}: {exc}'))
         self._map_msg = None          # last valid OccupancyGrid
         self._odom = None             # (x, y, yaw), frame_id, child_frame_id
         self._warn = KeyedThrottle(self.get_logger(), THROTTLE_S)
@@ -68,7 +75,6 @@ class AStarNode(Node):
             self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
                                      qos_profile_sensor_data),
         ]
-        self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
         started = time.perf_counter()
         plan_path(Costmap.from_occupancy(np.zeros((4, 4), np.int8), 1.0, (0.0, 0.0)),
                   (0.5, 0.5), (3.5, 2.5))        # compiles or loads the numba kernels
@@ -76,22 +82,28 @@ class AStarNode(Node):
             f'a_star_node ready in {time.perf_counter() - started:.1f} s, replanning at '
             f'{cfg.replan_rate_hz:g} Hz; inputs: ' + ', '.join(s.topic_name for s in self._inputs)
             + f'; path on {self._path_pub.topic_name}')
+        self._loop.start()
 
     # ------------------------------------------------------------------ inputs
     def _on_map(self, msg: OccupancyGrid):
         try:
             cells, origin_xy, resolution = occupancy_grid_cells(msg)
-            costmap = Costmap.from_occupancy(cells, resolution, origin_xy,
-                                             self._params.config('costmap'))
         except ValueError as exc:
             self._warn('map', f'map ignored: {exc}')
             return
         if abs(yaw_from_quaternion(msg.info.origin.orientation)) > 1e-6:
             self.get_logger().warning('map origin is rotated: rotation ignored', once=True)
-        self._map_msg = msg
-        self._publish_costmap(costmap)
-        self._replanner.on_map(costmap)
-        self._update()
+        config = self._params.config('costmap')
+
+        def build():        # on the planning thread: the inflation takes a while
+            try:
+                costmap = Costmap.from_occupancy(cells, resolution, origin_xy, config)
+            except ValueError as exc:
+                self._warn('map', f'map ignored: {exc}')
+                return None
+            self._map_msg = msg
+            return costmap
+        self._loop.post('map', build)
 
     def _on_odom(self, msg: Odometry):
         p = msg.pose.pose
@@ -103,8 +115,7 @@ class AStarNode(Node):
             f'odometry in frame "{msg.header.frame_id}", the map is in "{self._map_frame()}": '
             'used as if they were the same (no tf here)'))
         self._odom = (pose, msg.header.frame_id, msg.child_frame_id)
-        self._replanner.on_pose(pose[:2])
-        self._update()
+        self._loop.post('pose', pose[:2])
 
     def _on_goal(self, msg: PoseStamped):
         goal = np.array([msg.pose.position.x, msg.pose.position.y])
@@ -115,8 +126,7 @@ class AStarNode(Node):
                 f'goal in frame "{msg.header.frame_id}", not the map frame '
                 f'"{self._map_frame()}": ignored')):
             return
-        self._replanner.on_goal(goal)
-        self._update()
+        self._loop.post('goal', goal)
 
     def _on_obstacles(self, msg: PointCloud2):
         try:
@@ -134,8 +144,7 @@ class AStarNode(Node):
                                                 robot_frame, pose)
         if self._frame_error('obstacles', points is None and f'obstacles: {refused}: ignored'):
             return
-        self._replanner.on_obstacles(time.monotonic(), points)
-        self._update()
+        self._loop.post('obstacles', (time.monotonic(), points))
 
     def _other_frame(self, frame_id: str) -> bool:
         return bool(frame_id) and frame_id != self._map_frame()
@@ -151,30 +160,26 @@ class AStarNode(Node):
         return bool(text)
 
     def _on_params(self, changed: set):
-        self._replanner.config = self._params.config('node')
-        self._replanner.planner_config = self._params.config('planner')
-        if 'node' in changed:
-            self._timer.cancel()
-            self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
+        self._loop.post('configs', (self._params.config('node'), self._params.config('planner')))
         if 'costmap' in changed and self._map_msg is not None:
             self._on_map(self._map_msg)          # re-inflate, then replan
         else:
-            self._replanner.request('parameters changed')
-            self._update()
+            self._loop.request('parameters changed')
 
-    def _on_timer(self):
-        self._update()
+    def destroy_node(self):
+        """Stop the planning thread, then the node."""
+        self._loop.stop()
+        super().destroy_node()
 
     # ------------------------------------------------------------------ outputs
-    def _update(self):
-        """Let the replanner replan if one is due, and publish what it gave."""
-        outcome = self._replanner.update(time.monotonic())
-        if outcome is None:
-            return
+    def _on_outcome(self, outcome: PlanOutcome):
+        """Publish what the replanner gave (on the planning thread): path, state, costmap."""
         if outcome.planned:
             self._publish_plan(outcome)
         self._state_pub.publish(String(data=outcome.state))
         self._publish_diagnostics()
+        if outcome.planned and outcome.costmap_changed:
+            self._publish_costmap(outcome.costmap)   # with live points, or back without them
 
     def _publish_plan(self, outcome: PlanOutcome):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
@@ -189,8 +194,6 @@ class AStarNode(Node):
             f'moved {move.shift_m:.2f} m to ({move.used[0]:.2f}, {move.used[1]:.2f})')
         if outcome.goal_move_is_new:
             self.get_logger().warning(self._goal_move_text + '; the path ends there')
-        if outcome.costmap_changed:
-            self._publish_costmap(outcome.costmap)   # with live points, or back without them
 
     def _publish_costmap(self, costmap: Costmap):
         origin = self._map_msg.info.origin
@@ -201,7 +204,7 @@ class AStarNode(Node):
             header))
 
     def _publish_diagnostics(self):
-        status = self._replanner.status
+        status = self._loop.status
         state = status['state']
         level, message = _LEVEL[state], status['reason'] or state
         if state == 'PLANNED' and self._goal_move_text:

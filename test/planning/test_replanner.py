@@ -54,7 +54,7 @@ def test_reports_what_is_missing_before_it_can_plan():
 
 
 def test_replans_at_once_on_a_new_goal_or_map_and_periodically_otherwise():
-    replanner, outcome = _ready(replan_rate_hz=2.0)
+    replanner, outcome = _ready(replan_rate_hz=2.0, skip_valid_replans=False)
     assert (outcome.state, outcome.trigger) == ('PLANNED', 'new map')    # the first event
     assert replanner.update(0.1) is None
     assert not replanner.on_goal(GOAL)                   # the same goal again: no replan
@@ -70,8 +70,8 @@ def test_replans_at_once_on_a_new_goal_or_map_and_periodically_otherwise():
 
 
 def test_the_periodic_rate_follows_a_config_change_and_the_poll_keeps_up():
-    replanner, _ = _ready(replan_rate_hz=1.0)
-    replanner.config = AStarNodeConfig(replan_rate_hz=10.0)
+    replanner, _ = _ready(replan_rate_hz=1.0, skip_valid_replans=False)
+    replanner.config = AStarNodeConfig(replan_rate_hz=10.0, skip_valid_replans=False)
     assert replanner.update(0.1).trigger == 'periodic'
     assert replanner.poll_period_s <= 0.5 / 10.0
     assert Replanner(AStarNodeConfig(replan_rate_hz=0.05)).poll_period_s == pytest.approx(0.1)
@@ -112,11 +112,11 @@ def test_obstacle_points_older_than_the_timeout_are_forgotten():
     assert outcome.trigger == 'periodic'
     assert np.abs(outcome.path[:, 1] - 2.5).max() < 1e-6    # straight again
     assert outcome.costmap_changed                           # back to the map's costmap
-    assert not replanner.update(2.5).costmap_changed
+    assert replanner.update(2.5) is None                     # path valid, nothing freed
 
 
 def test_a_goal_near_a_wall_is_moved_and_reported_once_per_goal():
-    replanner, outcome = _ready(goal=NEAR_WALL_GOAL)
+    replanner, outcome = _ready(goal=NEAR_WALL_GOAL, skip_valid_replans=False)
     assert outcome.state == 'PLANNED'
     move = outcome.goal_move
     np.testing.assert_array_equal(move.requested, NEAR_WALL_GOAL)
@@ -140,6 +140,38 @@ def test_a_goal_near_a_wall_is_moved_and_reported_once_per_goal():
     assert replanner.update(1.0).goal_move_is_new
 
 
+def test_a_periodic_replan_is_skipped_only_while_the_path_stays_good():
+    replanner, first = _ready(replan_rate_hz=1.0, obstacle_timeout=10.0)
+    beside = np.array([[5.0, 3.3], [5.0, 3.35]])           # near the path, leaves it free
+    assert not replanner.on_obstacles(0.5, beside)
+    assert replanner.update(1.0) is None                    # valid, only costlier nearby
+    assert replanner.status['skipped_replans'] == 1
+    replanner.on_pose((3.0, 2.5 + 0.4))                     # 0.4 m off: still close enough
+    assert replanner.update(2.0) is None
+    replanner.on_obstacles(2.5, beside[:1])                 # a cell freed: may be cheaper now
+    assert replanner.update(3.0).trigger == 'periodic'
+    assert replanner.update(4.0) is None
+    replanner.on_pose((3.0, 2.9 + 0.6))                     # beyond max_path_deviation
+    assert replanner.update(5.0).trigger == 'periodic'
+    assert replanner.on_goal((8.0, 2.0)) and replanner.update(5.1).trigger == 'new goal'
+    assert replanner.status['skipped_replans'] == 3
+
+
+def test_moving_tracks_are_left_out_of_the_live_costmap():
+    replanner, first = _ready()
+    person = CLUSTER - [2.0, 0.0]
+    for k in range(8):                                      # walks across the path at 1 m/s
+        stamp = 0.1 * k
+        walked = person + [0.0, -1.5 + 1.0 * stamp]
+        replanner.on_obstacles(stamp, walked)
+    assert replanner.moving_tracks == 1
+    assert replanner.live_costmap(0.7).live_cells == 0      # the person is not a wall
+    still = Replanner(AStarNodeConfig(ignore_moving_obstacles=False))
+    still.on_map(_costmap())
+    still.on_obstacles(0.7, walked)
+    assert still.moving_tracks == 0 and still.live_costmap(0.7).live_cells == len(walked)
+
+
 def test_failures_empty_the_path_and_give_the_reason():
     replanner, _ = _ready()
     replanner.on_goal((50.0, 2.5))
@@ -152,7 +184,7 @@ def test_failures_empty_the_path_and_give_the_reason():
 
 
 def test_a_planner_error_is_a_failure_not_an_exception():
-    replanner, _ = _ready()
+    replanner, _ = _ready(skip_valid_replans=False)
 
     class Broken:
         """A planner config whose fields raise, as a planner bug would."""

@@ -1,0 +1,116 @@
+"""
+The planning thread of a_star_node (plain Python, no rclpy).
+
+A :class:`PlanLoop` runs a :class:`~.replanner.Replanner` on a worker thread of its own, so
+the executor that delivers scans, odometry and goals never waits for a plan or a costmap
+update. Callbacks only :meth:`post` their input: the newest value of each kind replaces an
+older one not yet taken, so the worker always uses the newest scan and pose. The worker
+wakes on each input, or every :attr:`Replanner.poll_period_s` for the periodic replan,
+applies the inputs, lets the replanner decide, and hands each outcome to ``on_outcome``
+(the node publishes the path first, then the costmap).
+
+Call :meth:`step` instead of :meth:`start` to run the same loop synchronously (tests).
+"""
+
+import threading
+import time
+from typing import Callable, Optional
+
+from .costmap import Costmap
+from .replanner import PlanOutcome, Replanner
+
+# The order in which one step applies what was posted: the map first (it resets the rest).
+_KINDS = ('configs', 'map', 'pose', 'goal', 'obstacles')
+
+
+class PlanLoop:
+    """A Replanner on its own thread, fed the newest inputs, reporting outcomes."""
+
+    def __init__(self, replanner: Replanner, on_outcome: Callable[[PlanOutcome], None],
+                 on_costmap: Callable[[Costmap], None] = lambda costmap: None,
+                 clock: Callable[[], float] = time.monotonic,
+                 on_error: Callable[[Exception], None] = lambda exc: None):
+        self.replanner = replanner
+        self._on_outcome, self._on_costmap, self._clock = on_outcome, on_costmap, clock
+        self._on_error = on_error
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._inbox = {}
+        self._requests = []
+        self._stop = False
+        self._thread: Optional[threading.Thread] = None
+        self.status = dict(replanner.status)     # a snapshot, safe to read from any thread
+        self.errors = 0
+
+    # ------------------------------------------------------------------ any thread
+    def post(self, kind: str, value) -> None:
+        """
+        Hand over an input; it replaces one of the same kind not yet taken.
+
+        Kinds: ``map`` (a callable returning the map's Costmap, built on the worker),
+        ``pose`` (x, y), ``goal`` (x, y), ``obstacles`` (receipt time, points (M, 2)) and
+        ``configs`` (node config, planner config).
+        """
+        if kind not in _KINDS:
+            raise ValueError(f'unknown input kind {kind!r}')
+        with self._lock:
+            self._inbox[kind] = value
+        self._wake.set()
+
+    def request(self, trigger: str) -> None:
+        """Ask for a replan at the next step."""
+        with self._lock:
+            self._requests.append(trigger)
+        self._wake.set()
+
+    def start(self) -> None:
+        """Run the loop on a daemon thread."""
+        self._thread = threading.Thread(target=self._run, name='a_star_planning', daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """Stop the thread after its current step."""
+        self._stop = True
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+
+    # ------------------------------------------------------------------ the worker
+    def step(self) -> Optional[PlanOutcome]:
+        """Apply the posted inputs, replan if due, report; return the outcome (or None)."""
+        with self._lock:
+            inbox, self._inbox = self._inbox, {}
+            requests, self._requests = self._requests, []
+        replanner = self.replanner
+        if 'configs' in inbox:
+            replanner.config, replanner.planner_config = inbox['configs']
+        if 'map' in inbox:
+            costmap = inbox['map']()
+            if costmap is not None:
+                self._on_costmap(costmap)
+                replanner.on_map(costmap)
+        if 'pose' in inbox:
+            replanner.on_pose(inbox['pose'])
+        if 'goal' in inbox:
+            replanner.on_goal(inbox['goal'])
+        if 'obstacles' in inbox:
+            replanner.on_obstacles(*inbox['obstacles'])
+        for trigger in requests:
+            replanner.request(trigger)
+        outcome = replanner.update(self._clock())
+        self.status = dict(replanner.status)
+        if outcome is not None:
+            self._on_outcome(outcome)
+        return outcome
+
+    def _run(self) -> None:
+        while not self._stop:
+            self._wake.wait(self.replanner.poll_period_s)
+            self._wake.clear()
+            if self._stop:
+                break
+            try:
+                self.step()
+            except Exception as exc:    # the loop must outlive a bad input: report it
+                self.errors += 1
+                self._on_error(exc)
