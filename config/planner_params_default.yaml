@@ -182,6 +182,11 @@
     path_spacing: 0.1
     shortcut: true
     smoothing_radius: 0.4
+    # coarse to fine: plans longer than coarse_min_distance [m] search a grid coarse_factor
+    # times coarser, then the full grid within corridor_width [m] of that path (1 = off)
+    coarse_factor: 4
+    coarse_min_distance: 15.0
+    corridor_width: 0.5
     # replanning: periodic rate [Hz]; live obstacle points older than obstacle_timeout [s]
     # are forgotten
     replan_rate_hz: 1.0

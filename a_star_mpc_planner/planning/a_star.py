@@ -68,6 +68,16 @@ class PlannerConfig:
     smoothing_radius: float = param(
         0.4, 'Corners are rounded over at most this distance along each side [m] (0 = off)',
         min=0.0, max=5.0)
+    coarse_factor: int = param(
+        4, 'A long plan searches a grid this many times coarser first, then the full grid '
+        'only in a corridor round the coarse path (1 = off: the full grid only)',
+        min=1, max=16)
+    coarse_min_distance: float = param(
+        15.0, 'Straight-line start-goal distance from which a plan goes coarse to fine [m]',
+        min=0.0, max=10000.0)
+    corridor_width: float = param(
+        0.5, 'The fine search keeps within this distance of the coarse path\'s cells [m]; '
+        'if it finds no path there, the whole grid is searched', min=0.05, max=100.0)
 
 
 @dataclass
@@ -156,7 +166,7 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
         if not isinstance(found, str):      # else: free but tight, and nothing clearer near
             g_row, g_col, goal, goal_moved = found
 
-    cells, expanded = _astar_grid(costmap.lethal, costmap.cost, s_row, s_col, g_row, g_col)
+    cells, expanded = _search(costmap, s_row, s_col, g_row, g_col, config)
     if cells.shape[0] == 0:
         return PlanResult(False, reason='no path: the goal is not reachable from the start',
                           expanded_cells=expanded)
@@ -217,6 +227,41 @@ def _allowed(costmap: Costmap, clearance, window) -> np.ndarray:
     if clearance is not None:
         allowed &= costmap.distance[window] >= clearance
     return allowed
+
+
+def _search(costmap: Costmap, s_row, s_col, g_row, g_col, config: PlannerConfig):
+    """
+    Grid cells start..goal and the expansions: coarse to fine for long plans, else A*.
+
+    Coarse to fine (as planning on a downsampled costmap does in Nav2's Smac planner): A*
+    on :meth:`Costmap.coarse_layers`, then A* on the full grid inside a corridor round the
+    coarse path. Either failing, the whole grid is searched, so a plan fails only when the
+    goal is unreachable; the path may cost a little more than the optimum outside the
+    corridor would.
+    """
+    factor, expanded = int(config.coarse_factor), 0
+    far = (math.hypot(s_row - g_row, s_col - g_col) * costmap.resolution
+           >= config.coarse_min_distance)
+    if factor > 1 and far:
+        lethal, cost = costmap.coarse_layers(factor)
+        lethal = lethal.copy()
+        lethal[s_row // factor, s_col // factor] = lethal[g_row // factor, g_col // factor] = 0
+        coarse, expanded = _astar_grid(lethal, cost, s_row // factor, s_col // factor,
+                                       g_row // factor, g_col // factor)
+        if coarse.shape[0]:
+            corridor = np.zeros(lethal.shape, dtype=bool)
+            corridor[coarse[:, 0], coarse[:, 1]] = True
+            grow = int(math.ceil(config.corridor_width / (costmap.resolution * factor)))
+            corridor = ndimage.binary_dilation(corridor, np.ones((3, 3), bool), grow)
+            h, w = costmap.shape
+            outside = ~np.repeat(np.repeat(corridor, factor, 0), factor, 1)[:h, :w]
+            cells, fine = _astar_grid(costmap.lethal | outside, costmap.cost, s_row, s_col,
+                                      g_row, g_col)
+            expanded += fine
+            if cells.shape[0]:
+                return cells, expanded
+    cells, fine = _astar_grid(costmap.lethal, costmap.cost, s_row, s_col, g_row, g_col)
+    return cells, expanded + fine
 
 
 @numba.njit(cache=True)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Sequence, Tuple
 
+import numba
 import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
@@ -83,6 +84,18 @@ class Costmap:
         self.lethal = self.distance <= self.lethal_distance
         self.cost = self._soft_cost()
         self._kdtree = None
+        self._coarse = {}
+
+    def coarse_layers(self, factor: int) -> Tuple[np.ndarray, np.ndarray]:
+        """
+        (lethal, cost) on a grid ``factor`` times coarser, kept until the costmap changes.
+
+        A coarse cell is lethal when any of its cells is (or lies off the map), and costs
+        the most any of its cells costs, so a coarse path keeps to wide, cheap passages.
+        """
+        if factor not in self._coarse:
+            self._coarse[factor] = _pool_max(self.lethal, self.cost, int(factor))
+        return self._coarse[factor]
 
     @property
     def map_obstacle(self) -> np.ndarray:
@@ -242,6 +255,7 @@ class LiveCostmap(Costmap):
         self.lethal = base.lethal.copy()
         self.cost = base.cost.copy()
         self._kdtree = None
+        self._coarse = {}
         cfg = base.config
         self.exact_distance_m = max(cfg.robot_radius + cfg.inflation_radius,
                                     self.lethal_distance, float(exact_distance_m))
@@ -283,6 +297,7 @@ class LiveCostmap(Costmap):
         for window in self._windows(changed):
             self._recompute(*window)
         self._kdtree = None
+        self._coarse = {}
         self.version += 1
         if removed.size:
             self.freed_version = self.version
@@ -313,6 +328,24 @@ class LiveCostmap(Costmap):
         self.lethal[r0:r1, c0:c1] = distance <= self.lethal_distance
         self.cost[r0:r1, c0:c1] = self._soft_cost(distance, self.unknown[r0:r1, c0:c1])
         self.windows += 1
+
+
+@numba.njit(cache=True)
+def _pool_max(lethal, cost, factor):
+    """Coarse (lethal: any, or off the map; cost: max) over ``factor`` x ``factor`` blocks."""
+    h, w = lethal.shape
+    ch, cw = -(-h // factor), -(-w // factor)
+    coarse_lethal = np.zeros((ch, cw), dtype=np.bool_)
+    coarse_cost = np.zeros((ch, cw))
+    for r in range(ch * factor):
+        for c in range(cw * factor):
+            i, j = r // factor, c // factor
+            if r >= h or c >= w:
+                coarse_lethal[i, j] = True
+            else:
+                coarse_lethal[i, j] |= lethal[r, c]
+                coarse_cost[i, j] = max(coarse_cost[i, j], cost[r, c])
+    return coarse_lethal, coarse_cost
 
 
 def _distance_to_obstacles(obstacle: np.ndarray, resolution: float) -> np.ndarray:
