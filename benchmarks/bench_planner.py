@@ -19,7 +19,14 @@ Compiled search libraries from PyPI are timed too when they are importable (they
 dependencies of the package): pyastar2d and scikit-image's ``MCP_Geometric``. Their step
 costs differ from ours, so only their times and whether they cut blocked corners are shown.
 
+Then, on a generated 1006 x 1674 warehouse map (``benchmarks/warehouse.py``), the figures
+of issue 23, each against today's code in the same run: a live-obstacle update for 1, 10
+and 100 changed points, a full plan across the map, a replan to the same goal (path still
+valid, and blocked), and a_star_node's CPU at 10 Hz of scans over DDS
+(``benchmarks/planner_node_cpu.py``, today's node from a ``git archive``).
+
     python benchmarks/bench_planner.py [--maps 20] [--baseline-maps 5] [--seed 0]
+        [--sections random warehouse node] [--node-seconds 15]
     # with the optional libraries, e.g.:
     pip install --target /tmp/benchdeps --no-deps pyastar2d==1.1.4 scikit-image==0.26.0 \
         lazy-loader==0.6 networkx==3.6.1 imageio==2.38.2 tifffile==2026.3.3
@@ -37,9 +44,11 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path[:0] = [os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                os.path.dirname(os.path.abspath(__file__))]
 from a_star_mpc_planner.planning.a_star import _astar_grid, plan_path, PlannerConfig  # noqa: E402
 from a_star_mpc_planner.planning.costmap import Costmap, CostmapConfig  # noqa: E402
+import warehouse  # noqa: E402
 
 RES = 0.05
 SIZE = 400
@@ -188,7 +197,56 @@ def main():
     parser.add_argument('--maps', type=int, default=20)
     parser.add_argument('--baseline-maps', type=int, default=5)
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--sections', nargs='+', default=['random', 'warehouse', 'node'],
+                        choices=['random', 'warehouse', 'node'])
+    parser.add_argument('--node-seconds', type=float, default=15.0)
     args = parser.parse_args()
+    if 'random' in args.sections:
+        random_maps(args)
+    if 'warehouse' in args.sections:
+        warehouse_figures(args.seed)
+    if 'node' in args.sections:
+        import planner_node_cpu
+        planner_node_cpu.run(args.node_seconds, 10.0, planner_node_cpu.BASELINE_REF)
+
+
+def _row(label, new, today, unit='ms'):
+    """One figure: new p50/p95, today's p50/p95, and today's p50 / the new p50."""
+    (n50, n95), (t50, t95) = percentiles(new), percentiles(today)
+    print(f'{label:44s} {n50:8.2f} {n95:8.2f} {t50:9.2f} {t95:9.2f} {t50 / n50:8.1f}x')
+    return n50, t50
+
+
+def warehouse_figures(seed: int):
+    """Print the in-process figures of issue 23 on the warehouse map."""
+    costmap = warehouse.warehouse_costmap(seed)
+    plan_path(costmap, (1.0, 1.0), (1.5, 1.5))            # numba kernels loaded
+    print(f'\nwarehouse map {costmap.shape} at {RES} m (seed {seed}); load average '
+          f'{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores')
+    print(f'{"figure [ms]":44s} {"new p50":>8s} {"new p95":>8s} {"today p50":>9s} '
+          f'{"today p95":>9s} {"speed-up":>9s}')
+    targets = []
+    for count, (new, today) in warehouse.live_updates(costmap, seed=seed).items():
+        n50, t50 = _row(f'live-obstacle update, {count} changed points', new, today)
+        if count == 10:
+            targets.append(('live update (10 points) <= 5 ms p50 and >= 20x',
+                            n50 <= 5.0 and t50 / n50 >= 20.0))
+    new, today, new_len, today_len = warehouse.full_plans(costmap)
+    n50, t50 = _row('full plan across the map', new, today)
+    targets.append(('full plan >= 3x faster', t50 / n50 >= 3.0))
+    replans = warehouse.same_goal_replans(costmap, seed=seed + 1)
+    n50, _ = _row('replan to the same goal, path still valid', *replans['valid'])
+    targets.append(('replan with a valid path skipped or <= 10 ms', n50 <= 10.0))
+    _row('replan to the same goal, path blocked', *replans['blocked'])
+    print(f'mean path length: new {np.mean(new_len):.2f} m, today {np.mean(today_len):.2f} m '
+          '(coarse to fine searches a corridor round the coarse path); the costs of every '
+          'live update were asserted identical to the full rebuild')
+    for label, met in targets:
+        print(f'target {label}: {"met" if met else "NOT met"}')
+
+
+def random_maps(args):
+    """Print the search comparison on random 400 x 400 maps."""
     rng = np.random.default_rng(args.seed)
     config, planner = CostmapConfig(), PlannerConfig()
     start_xy, goal_xy = (0.5, 0.5), (SIZE * RES - 0.5, SIZE * RES - 0.5)
