@@ -99,7 +99,7 @@ def _timed(fn, *args):
 
 
 def live_updates(costmap: Costmap, counts=(1, 10, 100), updates: int = 30, seed: int = 0):
-    """{count: (new ms list, today ms list)}: every update moves all ``count`` points."""
+    """Time live updates, {count: (new ms list, today ms list)}; each moves every point."""
     rng = np.random.default_rng(seed)
     out = {}
     for count in counts:
@@ -116,7 +116,7 @@ def live_updates(costmap: Costmap, counts=(1, 10, 100), updates: int = 30, seed:
 
 
 def full_plans(costmap: Costmap, repeats: int = 3):
-    """(new ms list, today ms list, new lengths, today lengths) over CROSSINGS x repeats."""
+    """Time plans across the map: (new ms, today ms, new lengths, today lengths) lists."""
     new, today, new_len, today_len = [], [], [], []
     for start, goal in crossings(costmap):
         for _ in range(repeats):
@@ -133,7 +133,7 @@ def full_plans(costmap: Costmap, repeats: int = 3):
 
 
 def same_goal_replans(costmap: Costmap, repeats: int = 10, seed: int = 1):
-    """{'valid': (new, today), 'blocked': (new, today)} ms lists for replans to the same goal."""
+    """Time replans to the same goal: {'valid': (new, today), 'blocked': ...} ms lists."""
     rng = np.random.default_rng(seed)
     start, goal = crossings(costmap)[0]
     replanner = Replanner(AStarNodeConfig(replan_rate_hz=1.0, obstacle_timeout=60.0))
