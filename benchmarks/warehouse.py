@@ -16,7 +16,8 @@ Each figure is measured with the new code and with today's in the same run:
   check (scan in, costmap updated, path checked) against what today's periodic replan
   costs (``with_points`` and a full-grid plan);
 - a replan to the same goal with the path blocked: the scan and the replan on the live
-  costmap, against ``with_points`` and a full-grid plan.
+  costmap with the goal's cost-to-go as the heuristic (computed once per goal, on a
+  thread of its own, after the first plan), against ``with_points`` and a full-grid plan.
 """
 
 import time
@@ -141,6 +142,9 @@ def same_goal_replans(costmap: Costmap, repeats: int = 10, seed: int = 1):
     replanner.on_pose(start)
     replanner.on_goal(goal)
     assert replanner.update(0.0).state == 'PLANNED'
+    deadline = time.monotonic() + 120.0          # the goal's cost-to-go, off this thread
+    while not replanner.cost_to_go_ready and time.monotonic() < deadline:
+        time.sleep(0.01)
     valid, blocked = ([], []), ([], [])
     scan = np.zeros((0, 2))          # the scene so far: each scan adds a cluster, frees none
     for k in range(repeats):

@@ -195,6 +195,8 @@
     # same, the robot within max_path_deviation [m] of it and no obstacle cell freed
     skip_valid_replans: true
     max_path_deviation: 0.5
+    # replans to the same goal use its cost-to-go on the map as the A* heuristic
+    reuse_cost_to_go: true
     # points of confirmed moving tracks (people) stay out of the planner's live costmap
     ignore_moving_obstacles: true
     # interface: topics (relative, so a namespace works; read-only at run time)

@@ -95,14 +95,21 @@ class PlanResult:
 
 
 def plan_path(costmap: Costmap, start_xy, goal_xy,
-              config: PlannerConfig = PlannerConfig()) -> PlanResult:
-    """Plan a collision-free path from ``start_xy`` to ``goal_xy`` on ``costmap``."""
+              config: PlannerConfig = PlannerConfig(), cost_to_go=None) -> PlanResult:
+    """
+    Plan a collision-free path from ``start_xy`` to ``goal_xy`` on ``costmap``.
+
+    ``cost_to_go`` (a :class:`~.cost_to_go.CostToGo` of the goal's cell, computed on a
+    costmap that ``costmap`` only adds obstacles to) becomes the A* heuristic: a full-grid
+    search that expands little more than the path. It is ignored when the goal moves to
+    another cell.
+    """
     t0 = time.perf_counter()
     start, goal = _as_point(start_xy), _as_point(goal_xy)
     if start is None or goal is None:
         result = PlanResult(False, reason='start and goal must each be a number pair (x, y)')
     else:
-        result = _plan(costmap, start, goal, config)
+        result = _plan(costmap, start, goal, config, cost_to_go)
     result.plan_ms = (time.perf_counter() - t0) * 1e3
     return result
 
@@ -139,7 +146,7 @@ def points_near_path(costmap: Costmap, path, points_xy) -> bool:
 
 
 def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
-          config: PlannerConfig) -> PlanResult:
+          config: PlannerConfig, cost_to_go=None) -> PlanResult:
     if costmap.is_empty:
         return PlanResult(False, reason='empty map (no cells)')
     if not np.isfinite(start).all() or not np.isfinite(goal).all():
@@ -166,7 +173,12 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
         if not isinstance(found, str):      # else: free but tight, and nothing clearer near
             g_row, g_col, goal, goal_moved = found
 
-    cells, expanded = _search(costmap, s_row, s_col, g_row, g_col, config)
+    if (cost_to_go is not None and cost_to_go.goal_cell == (g_row, g_col)
+            and cost_to_go.values.size == costmap.lethal.size):
+        cells, expanded = _astar_search(costmap.lethal, costmap.cost, s_row, s_col, g_row,
+                                        g_col, cost_to_go.values)
+    else:
+        cells, expanded = _search(costmap, s_row, s_col, g_row, g_col, config)
     if cells.shape[0] == 0:
         return PlanResult(False, reason='no path: the goal is not reachable from the start',
                           expanded_cells=expanded)
@@ -267,13 +279,26 @@ def _search(costmap: Costmap, s_row, s_col, g_row, g_col, config: PlannerConfig)
 @numba.njit(cache=True)
 def _astar_grid(lethal, cost, start_row, start_col, goal_row, goal_col):
     """8-connected A* over free cells; (K, 2) rows/cols start..goal (empty if none), count."""
+    return _astar_search(lethal, cost, start_row, start_col, goal_row, goal_col, np.zeros(0))
+
+
+@numba.njit(cache=True, nogil=True)
+def _astar_search(lethal, cost, start_row, start_col, goal_row, goal_col, table):
+    """
+    :func:`_astar_grid` with the heuristic from ``table`` (h * w) when it is not empty.
+
+    A table entry of inf marks a cell that cannot reach the goal: it is never entered.
+    """
     h, w = lethal.shape
+    use_table = table.size == h * w
     g = np.full(h * w, np.inf)
     parent = np.full(h * w, -1, dtype=np.int64)
     closed = np.zeros(h * w, dtype=np.bool_)
     start, goal = start_row * w + start_col, goal_row * w + goal_col
     g[start] = 0.0
-    h0 = _octile(start_row, start_col, goal_row, goal_col)
+    if use_table and not table[start] < np.inf:
+        use_table = False       # a lethal start (the table covers free cells): plain A*
+    h0 = table[start] if use_table else _octile(start_row, start_col, goal_row, goal_col)
     open_heap = [(h0, h0, start)]    # (f = g + h, h for tie-breaking, cell index)
     expanded = 0
     while len(open_heap) > 0:
@@ -299,9 +324,12 @@ def _astar_grid(lethal, cost, start_row, start_col, goal_row, goal_col):
             step = SQRT2 if diagonal else 1.0
             g_new = g[current] + step * (1.0 + cost[n_row, n_col])
             if g_new < g[neighbour]:
+                h_new = table[neighbour] if use_table else _octile(n_row, n_col, goal_row,
+                                                                   goal_col)
+                if not h_new < np.inf:
+                    continue
                 g[neighbour] = g_new
                 parent[neighbour] = current
-                h_new = _octile(n_row, n_col, goal_row, goal_col)
                 heapq.heappush(open_heap, (g_new + h_new, h_new, neighbour))
     if not closed[goal]:
         return np.zeros((0, 2), dtype=np.int64), expanded

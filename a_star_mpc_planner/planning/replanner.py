@@ -13,6 +13,10 @@ obstacle that blocks the current path, a requested replan, and the periodic
   on the live costmap, the goal is the same, the robot is within ``max_path_deviation`` of
   the path and no obstacle cell has been freed since the plan (nothing got cheaper), as
   Nav2 replans only when the path becomes invalid.
+- **Reused search data.** With ``reuse_cost_to_go``, the goal's cost-to-go on the map's
+  costmap (:mod:`.cost_to_go`, computed once per map and goal off the planning thread)
+  is the A* heuristic of the replans to that goal: live points only add obstacles, so it
+  stays admissible and consistent.
 - **People are not walls.** With ``ignore_moving_obstacles``, every scan goes through a
   :class:`~a_star_mpc_planner.perception.moving_obstacles.MovingObstacleTracker` (the one
   mpc_node's people monitor uses) and the points of confirmed moving tracks are left out:
@@ -33,6 +37,7 @@ import numpy as np
 from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
 from ..perception.moving_obstacles import MovingObstacleTracker
 from .a_star import path_is_collision_free, plan_path, PlannerConfig, PlanResult
+from .cost_to_go import CostToGoCache
 from .costmap import Costmap, CostmapConfig, LiveCostmap
 
 # The periodic replan is due once a period has passed, to within this much [s].
@@ -72,6 +77,9 @@ class AStarNodeConfig:
     max_path_deviation: float = param(
         0.5, 'A periodic replan is not skipped once the robot is farther than this from the '
         'path [m]', min=0.0, max=10.0)
+    reuse_cost_to_go: bool = param(
+        True, 'Replans to the same goal use its cost-to-go on the map (one backward Dijkstra '
+        'per map and goal, off the planning thread) as the A* heuristic')
     ignore_moving_obstacles: bool = param(
         True, 'Leave the points of confirmed moving tracks (people) out of the live costmap; '
         'mpc_node avoids them by their predicted motion')
@@ -127,6 +135,7 @@ class Replanner:
         self._shown = None                          # (costmap, version) of the last outcome
         self._planned_on = None                     # (live costmap, freed_version) of the path
         self._tracker = MovingObstacleTracker()
+        self._cost_to_go = CostToGoCache()
         self._pose: Optional[np.ndarray] = None     # (2,) start of the next plan
         self._goal: Optional[np.ndarray] = None
         self._obstacles = (-math.inf, np.zeros((0, 2)))    # (receipt time, points)
@@ -258,7 +267,8 @@ class Replanner:
                 costmap = self._live = LiveCostmap(self._costmap,
                                                    self.planner_config.goal_clearance)
                 costmap.set_points(self._obstacles[1])
-            result = plan_path(costmap, self._pose, self._goal, self.planner_config)
+            result = plan_path(costmap, self._pose, self._goal, self.planner_config,
+                               self._goal_cost_to_go())
         except Exception as exc:     # a planner bug must not stop the replanning
             result = PlanResult(False, reason=f'planner error: {type(exc).__name__}: {exc}')
         changed = self._shown != (costmap, costmap.version)
@@ -276,6 +286,19 @@ class Replanner:
         self._goal_move_reported |= is_new
         return PlanOutcome('PLANNED', '', trigger, result, result.path, costmap, changed,
                            move, is_new)
+
+    @property
+    def cost_to_go_ready(self) -> bool:
+        """Tell whether the current goal's cost-to-go is ready for the next replan."""
+        return self._costmap is not None and self._goal is not None and \
+            self._goal_cost_to_go() is not None
+
+    def _goal_cost_to_go(self):
+        """Return the goal's cost-to-go on the map when ready (``reuse_cost_to_go``)."""
+        if not self.config.reuse_cost_to_go:
+            return None
+        (row,), (col,), (on_map,) = self._costmap.world_to_cell(self._goal)
+        return self._cost_to_go.get(self._costmap, (row, col)) if on_map else None
 
     def _record(self, outcome: PlanOutcome) -> None:
         """Update :attr:`status`, the flat key/values the node publishes as diagnostics."""
