@@ -93,11 +93,11 @@ class AStarNode(Node):
             return
         if abs(yaw_from_quaternion(msg.info.origin.orientation)) > 1e-6:
             self.get_logger().warning('map origin is rotated: rotation ignored', once=True)
-        config = self._params.config('costmap')
 
         def build():        # on the planning thread: the inflation takes a while
             try:
-                costmap = Costmap.from_occupancy(cells, resolution, origin_xy, config)
+                costmap = Costmap.from_occupancy(cells, resolution, origin_xy,
+                                                 self._params.config('costmap'))
             except ValueError as exc:
                 self._warn('map', f'map ignored: {exc}')
                 return None
