@@ -186,10 +186,23 @@
     path_spacing: 0.1
     shortcut: true
     smoothing_radius: 0.4
+    # coarse to fine: plans longer than coarse_min_distance [m] search a grid coarse_factor
+    # times coarser, then the full grid within corridor_width [m] of that path (1 = off)
+    coarse_factor: 4
+    coarse_min_distance: 15.0
+    corridor_width: 0.5
     # replanning: periodic rate [Hz]; live obstacle points older than obstacle_timeout [s]
     # are forgotten
     replan_rate_hz: 1.0
     obstacle_timeout: 1.0
+    # a periodic replan is skipped while the path is free on the live costmap, the goal the
+    # same, the robot within max_path_deviation [m] of it and no obstacle cell freed
+    skip_valid_replans: true
+    max_path_deviation: 0.5
+    # replans to the same goal use its cost-to-go on the map as the A* heuristic
+    reuse_cost_to_go: true
+    # points of confirmed moving tracks (people) stay out of the planner's live costmap
+    ignore_moving_obstacles: true
     # interface: topics (relative, so a namespace works; read-only at run time)
     map_topic: map
     odom_topic: odom

@@ -68,6 +68,16 @@ class PlannerConfig:
     smoothing_radius: float = param(
         0.4, 'Corners are rounded over at most this distance along each side [m] (0 = off)',
         min=0.0, max=5.0)
+    coarse_factor: int = param(
+        4, 'A long plan searches a grid this many times coarser first, then the full grid '
+        'only in a corridor round the coarse path (1 = off: the full grid only)',
+        min=1, max=16)
+    coarse_min_distance: float = param(
+        15.0, 'Straight-line start-goal distance from which a plan goes coarse to fine [m]',
+        min=0.0, max=10000.0)
+    corridor_width: float = param(
+        0.5, 'The fine search keeps within this distance of the coarse path\'s cells [m]; '
+        'if it finds no path there, the whole grid is searched', min=0.05, max=100.0)
 
 
 @dataclass
@@ -85,14 +95,21 @@ class PlanResult:
 
 
 def plan_path(costmap: Costmap, start_xy, goal_xy,
-              config: PlannerConfig = PlannerConfig()) -> PlanResult:
-    """Plan a collision-free path from ``start_xy`` to ``goal_xy`` on ``costmap``."""
+              config: PlannerConfig = PlannerConfig(), cost_to_go=None) -> PlanResult:
+    """
+    Plan a collision-free path from ``start_xy`` to ``goal_xy`` on ``costmap``.
+
+    ``cost_to_go`` (a :class:`~.cost_to_go.CostToGo` of the goal's cell, computed on a
+    costmap that ``costmap`` only adds obstacles to) becomes the A* heuristic: a full-grid
+    search that expands little more than the path. It is ignored when the goal moves to
+    another cell.
+    """
     t0 = time.perf_counter()
     start, goal = _as_point(start_xy), _as_point(goal_xy)
     if start is None or goal is None:
         result = PlanResult(False, reason='start and goal must each be a number pair (x, y)')
     else:
-        result = _plan(costmap, start, goal, config)
+        result = _plan(costmap, start, goal, config, cost_to_go)
     result.plan_ms = (time.perf_counter() - t0) * 1e3
     return result
 
@@ -129,7 +146,7 @@ def points_near_path(costmap: Costmap, path, points_xy) -> bool:
 
 
 def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
-          config: PlannerConfig) -> PlanResult:
+          config: PlannerConfig, cost_to_go=None) -> PlanResult:
     if costmap.is_empty:
         return PlanResult(False, reason='empty map (no cells)')
     if not np.isfinite(start).all() or not np.isfinite(goal).all():
@@ -146,10 +163,9 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
         if isinstance(found, str):
             return PlanResult(False, reason='start is inside an obstacle: ' + found)
         s_row, s_col, start, start_moved = found
-    clear = costmap.distance >= config.goal_clearance
-    if costmap.lethal[g_row, g_col] or not clear[g_row, g_col]:
+    if costmap.lethal[g_row, g_col] or costmap.distance[g_row, g_col] < config.goal_clearance:
         found = _nearest_free_cell(costmap, goal, g_row, g_col, config.goal_tolerance,
-                                   ~costmap.lethal & clear)
+                                   config.goal_clearance)
         if isinstance(found, str) and costmap.lethal[g_row, g_col]:
             found = _nearest_free_cell(costmap, goal, g_row, g_col, config.goal_tolerance)
         if isinstance(found, str) and costmap.lethal[g_row, g_col]:
@@ -157,7 +173,12 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
         if not isinstance(found, str):      # else: free but tight, and nothing clearer near
             g_row, g_col, goal, goal_moved = found
 
-    cells, expanded = _astar_grid(costmap.lethal, costmap.cost, s_row, s_col, g_row, g_col)
+    if (cost_to_go is not None and cost_to_go.goal_cell == (g_row, g_col)
+            and cost_to_go.values.size == costmap.lethal.size):
+        cells, expanded = _astar_search(costmap.lethal, costmap.cost, s_row, s_col, g_row,
+                                        g_col, cost_to_go.values)
+    else:
+        cells, expanded = _search(costmap, s_row, s_col, g_row, g_col, config)
     if cells.shape[0] == 0:
         return PlanResult(False, reason='no path: the goal is not reachable from the start',
                           expanded_cells=expanded)
@@ -181,35 +202,103 @@ def _plan(costmap: Costmap, start: np.ndarray, goal: np.ndarray,
                       goal_moved_m=goal_moved, expanded_cells=expanded)
 
 
-def _nearest_free_cell(costmap: Costmap, point, row, col, radius, allowed=None):
+def _nearest_free_cell(costmap: Costmap, point, row, col, radius, clearance=None):
     """
     (row, col, centre_xy, distance) of the allowed cell nearest ``point``, or a reason.
 
-    ``allowed`` (a bool grid) defaults to the free (non-lethal) cells.
+    Allowed cells are free (not lethal) and, with ``clearance``, at least that far from an
+    obstacle. The nearest one to the cell's centre is searched in a window just wider than
+    ``radius``, which holds it whenever it is close enough; the whole map is searched only
+    to say how far it is when it is not.
     """
-    allowed = ~costmap.lethal if allowed is None else allowed
+    reach = int(math.ceil(radius / costmap.resolution)) + 1
+    h, w = costmap.shape
+    r0, c0 = max(row - reach, 0), max(col - reach, 0)
+    window = (slice(r0, min(row + reach + 1, h)), slice(c0, min(col + reach + 1, w)))
+    allowed = _allowed(costmap, clearance, window)
+    rows, cols = np.nonzero(allowed)
+    if rows.size:
+        k = int(np.argmin((rows + r0 - row) ** 2 + (cols + c0 - col) ** 2))
+        f_row, f_col = int(rows[k] + r0), int(cols[k] + c0)
+        centre = costmap.cell_to_world(f_row, f_col)[0]
+        distance = float(np.hypot(*(centre - point)))
+        if distance <= radius:
+            return f_row, f_col, centre, distance
+    allowed = _allowed(costmap, clearance, (slice(None), slice(None)))
     if not allowed.any():
         return 'every cell of the map is lethal'
     indices = ndimage.distance_transform_edt(~allowed, return_distances=False,
                                              return_indices=True)
     f_row, f_col = int(indices[0, row, col]), int(indices[1, row, col])
-    centre = costmap.cell_to_world(f_row, f_col)[0]
-    distance = float(np.hypot(*(centre - point)))
-    if distance > radius:
-        return f'nearest free cell is {distance:.2f} m away (limit {radius:.2f} m)'
-    return f_row, f_col, centre, distance
+    distance = float(np.hypot(*(costmap.cell_to_world(f_row, f_col)[0] - point)))
+    return f'nearest free cell is {distance:.2f} m away (limit {radius:.2f} m)'
+
+
+def _allowed(costmap: Costmap, clearance, window) -> np.ndarray:
+    allowed = ~costmap.lethal[window]
+    if clearance is not None:
+        allowed &= costmap.distance[window] >= clearance
+    return allowed
+
+
+def _search(costmap: Costmap, s_row, s_col, g_row, g_col, config: PlannerConfig):
+    """
+    Grid cells start..goal and the expansions: coarse to fine for long plans, else A*.
+
+    Coarse to fine (as planning on a downsampled costmap does in Nav2's Smac planner): A*
+    on :meth:`Costmap.coarse_layers`, then A* on the full grid inside a corridor round the
+    coarse path. Either failing, the whole grid is searched, so a plan fails only when the
+    goal is unreachable; the path may cost a little more than the optimum outside the
+    corridor would.
+    """
+    factor, expanded = int(config.coarse_factor), 0
+    far = (math.hypot(s_row - g_row, s_col - g_col) * costmap.resolution
+           >= config.coarse_min_distance)
+    if factor > 1 and far:
+        lethal, cost = costmap.coarse_layers(factor)
+        lethal = lethal.copy()
+        lethal[s_row // factor, s_col // factor] = lethal[g_row // factor, g_col // factor] = 0
+        coarse, expanded = _astar_grid(lethal, cost, s_row // factor, s_col // factor,
+                                       g_row // factor, g_col // factor)
+        if coarse.shape[0]:
+            corridor = np.zeros(lethal.shape, dtype=bool)
+            corridor[coarse[:, 0], coarse[:, 1]] = True
+            grow = int(math.ceil(config.corridor_width / (costmap.resolution * factor)))
+            corridor = ndimage.binary_dilation(corridor, np.ones((3, 3), bool), grow)
+            h, w = costmap.shape
+            outside = ~np.repeat(np.repeat(corridor, factor, 0), factor, 1)[:h, :w]
+            cells, fine = _astar_grid(costmap.lethal | outside, costmap.cost, s_row, s_col,
+                                      g_row, g_col)
+            expanded += fine
+            if cells.shape[0]:
+                return cells, expanded
+    cells, fine = _astar_grid(costmap.lethal, costmap.cost, s_row, s_col, g_row, g_col)
+    return cells, expanded + fine
 
 
 @numba.njit(cache=True)
 def _astar_grid(lethal, cost, start_row, start_col, goal_row, goal_col):
     """8-connected A* over free cells; (K, 2) rows/cols start..goal (empty if none), count."""
+    return _astar_search(lethal, cost, start_row, start_col, goal_row, goal_col, np.zeros(0))
+
+
+@numba.njit(cache=True, nogil=True)
+def _astar_search(lethal, cost, start_row, start_col, goal_row, goal_col, table):
+    """
+    :func:`_astar_grid` with the heuristic from ``table`` (h * w) when it is not empty.
+
+    A table entry of inf marks a cell that cannot reach the goal: it is never entered.
+    """
     h, w = lethal.shape
+    use_table = table.size == h * w
     g = np.full(h * w, np.inf)
     parent = np.full(h * w, -1, dtype=np.int64)
     closed = np.zeros(h * w, dtype=np.bool_)
     start, goal = start_row * w + start_col, goal_row * w + goal_col
     g[start] = 0.0
-    h0 = _octile(start_row, start_col, goal_row, goal_col)
+    if use_table and not table[start] < np.inf:
+        use_table = False       # a lethal start (the table covers free cells): plain A*
+    h0 = table[start] if use_table else _octile(start_row, start_col, goal_row, goal_col)
     open_heap = [(h0, h0, start)]    # (f = g + h, h for tie-breaking, cell index)
     expanded = 0
     while len(open_heap) > 0:
@@ -235,9 +324,12 @@ def _astar_grid(lethal, cost, start_row, start_col, goal_row, goal_col):
             step = SQRT2 if diagonal else 1.0
             g_new = g[current] + step * (1.0 + cost[n_row, n_col])
             if g_new < g[neighbour]:
+                h_new = table[neighbour] if use_table else _octile(n_row, n_col, goal_row,
+                                                                   goal_col)
+                if not h_new < np.inf:
+                    continue
                 g[neighbour] = g_new
                 parent[neighbour] = current
-                h_new = _octile(n_row, n_col, goal_row, goal_col)
                 heapq.heappush(open_heap, (g_new + h_new, h_new, neighbour))
     if not closed[goal]:
         return np.zeros((0, 2), dtype=np.int64), expanded

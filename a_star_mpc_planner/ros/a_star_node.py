@@ -3,7 +3,10 @@ a_star_node: plans the A* path that mpc_node follows.
 
 A thin rclpy shell around :class:`a_star_mpc_planner.planning.replanner.Replanner`, which owns the
 policy: the map becomes a :class:`Costmap`, odometry the start, ``goal_pose`` the goal and
-live obstacle points are handed over in the map frame. It replans at ``replan_rate_hz`` and at
+live obstacle points are handed over in the map frame. The replanner runs on a planning
+thread of its own (:class:`~a_star_mpc_planner.planning.plan_loop.PlanLoop`): callbacks only
+post the newest input, so scans and odometry keep flowing during a long plan, and the
+thread publishes the path before the costmap. It replans at ``replan_rate_hz`` and at
 once on a new goal, a new map, or live obstacles that block the current path; a failed plan
 publishes an empty path (mpc_node stops on it). A goal moved out of the lethal zone is
 logged once and reported in the diagnostics (WARN, with the goal requested and used).
@@ -14,6 +17,7 @@ mpc_node follows that; a restarted a_star_node takes the goal back from mpc_node
 ``navigation/goal`` (docs/A_STAR_MPC_PLANNER.md section 2a).
 """
 
+import copy
 import math
 import time
 
@@ -30,6 +34,7 @@ from ..common.frames import points_to_fixed_frame
 from ..common.log_throttle import KeyedThrottle
 from ..planning.a_star import plan_path
 from ..planning.costmap import Costmap
+from ..planning.plan_loop import PlanLoop
 from ..planning.replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
 from .diagnostics_publisher import NodeDiagnostics
 from .messages import (array_to_path, occupancy_grid, occupancy_grid_cells, pointcloud2_to_xy,
@@ -51,7 +56,8 @@ class AStarNodeCore:
     declares the parameters and creates the subscriptions before any slow work, so a goal
     sent while the node starts waits in its queue; :meth:`configure_node` compiles (or
     loads) the A* kernels; :meth:`activate_node` starts the replanning and the publishing
-    ("ready"); :meth:`deactivate_node` stops both (inputs are still kept).
+    ("ready": the planning thread runs); :meth:`deactivate_node` stops both (inputs are
+    still kept, and handed to the planning thread when it runs again).
     """
 
     def _declare(self):
@@ -59,6 +65,9 @@ class AStarNodeCore:
         self._params.on_change(self._on_params)
         cfg = self._params.config('node')
         self._replanner = Replanner(cfg, self._params.config('planner'))
+        self._loop = PlanLoop(self._replanner, self._on_outcome, self._publish_costmap,
+                              on_error=lambda exc: self._warn(
+                                  'loop', f'planning thread: {type(exc).__name__}: {exc}'))
         self._map_msg = None          # last valid OccupancyGrid
         self._odom = None             # (x, y, yaw), frame_id, child_frame_id
         self._warn = KeyedThrottle(self.get_logger(), THROTTLE_S)
@@ -66,7 +75,6 @@ class AStarNodeCore:
         self._frame_errors = {}       # input -> its frame mismatch (diagnostics ERROR)
         self._goal = None             # the accepted goal (PoseStamped), as published
         self._active = False
-        self._timer = None
 
         self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
         self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, LATCHED_QOS)
@@ -97,40 +105,48 @@ class AStarNodeCore:
         """Start replanning and publishing: the node acts from now on ("ready")."""
         cfg = self._params.config('node')
         self._active = True
-        self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
         if self._goal is not None:
             self._goal_pub.publish(self._goal)
-        self._replanner.request('activated')
+        self._loop.request('activated')
+        self._loop.start()
         self.get_logger().info(
             f'a_star_node ready: replanning at {cfg.replan_rate_hz:g} Hz; inputs: '
             + ', '.join(s.topic_name for s in self._inputs)
             + f'; path on {self._path_pub.topic_name}, accepted goal on '
             + self._goal_pub.topic_name)
-        self._update()
 
     def deactivate_node(self):
         """Stop replanning and publishing (the inputs, the goal included, are still kept)."""
-        self._active = False
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
+        if self._active:
+            self._active = False
+            self._loop.stop()
             self.get_logger().info('deactivated: no replanning until activated')
+
+    def destroy_node(self):
+        """Stop the planning thread, then the node."""
+        self._loop.stop()
+        super().destroy_node()
 
     # ------------------------------------------------------------------ inputs
     def _on_map(self, msg: OccupancyGrid):
         try:
             cells, origin_xy, resolution = occupancy_grid_cells(msg)
-            costmap = Costmap.from_occupancy(cells, resolution, origin_xy,
-                                             self._params.config('costmap'))
         except ValueError as exc:
             self._warn('map', f'map ignored: {exc}')
             return
         if abs(yaw_from_quaternion(msg.info.origin.orientation)) > 1e-6:
             self.get_logger().warning('map origin is rotated: rotation ignored', once=True)
-        self._map_msg = msg
-        self._publish_costmap(costmap)
-        self._replanner.on_map(costmap)
-        self._update()
+
+        def build():        # on the planning thread: the inflation takes a while
+            try:
+                costmap = Costmap.from_occupancy(cells, resolution, origin_xy,
+                                                 self._params.config('costmap'))
+            except ValueError as exc:
+                self._warn('map', f'map ignored: {exc}')
+                return None
+            self._map_msg = msg
+            return costmap
+        self._loop.post('map', build)
 
     def _on_odom(self, msg: Odometry):
         p = msg.pose.pose
@@ -142,8 +158,7 @@ class AStarNodeCore:
             f'odometry in frame "{msg.header.frame_id}", the map is in "{self._map_frame()}": '
             'used as if they were the same (no tf here)'))
         self._odom = (pose, msg.header.frame_id, msg.child_frame_id)
-        self._replanner.on_pose(pose[:2])
-        self._update()
+        self._loop.post('pose', pose[:2])
 
     def _on_goal(self, msg: PoseStamped):
         """Accept a goal request (and publish it, latched) unless it is unusable."""
@@ -166,11 +181,10 @@ class AStarNodeCore:
         if not msg.header.frame_id:
             if self._goal is not None and self._goal.header.stamp == msg.header.stamp:
                 self._goal = None
-                self._replanner.clear_goal()
+                self._loop.post('goal', None)            # cancelled
                 self._goal_move_text = ''
                 self._publish_goal(PoseStamped(header=Header(stamp=msg.header.stamp)))
                 self.get_logger().info('goal cancelled (by mpc_node): IDLE')
-                self._update()
         elif self._goal is None:
             p = msg.pose.position
             self._accept(msg, f'goal restored from {self._inputs[1].topic_name}: '
@@ -178,11 +192,10 @@ class AStarNodeCore:
 
     def _accept(self, goal: PoseStamped, text: str):
         self._goal, self._goal_move_text = goal, ''
-        self._replanner.on_goal(np.array([goal.pose.position.x, goal.pose.position.y]))
+        self._loop.post('goal', np.array([goal.pose.position.x, goal.pose.position.y]))
         self.get_logger().info(f'{text} (request {_stamp_text(goal.header.stamp)}) on '
                                + self._goal_pub.topic_name)
         self._publish_goal(goal)
-        self._update()
 
     def _publish_goal(self, goal: PoseStamped):
         if self._active:
@@ -204,8 +217,7 @@ class AStarNodeCore:
                                                 robot_frame, pose)
         if self._frame_error('obstacles', points is None and f'obstacles: {refused}: ignored'):
             return
-        self._replanner.on_obstacles(time.monotonic(), points)
-        self._update()
+        self._loop.post('obstacles', (time.monotonic(), points))
 
     def _other_frame(self, frame_id: str) -> bool:
         return bool(frame_id) and frame_id != self._map_frame()
@@ -221,32 +233,23 @@ class AStarNodeCore:
         return bool(text)
 
     def _on_params(self, changed: set):
-        self._replanner.config = self._params.config('node')
-        self._replanner.planner_config = self._params.config('planner')
-        if 'node' in changed and self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = self.create_timer(self._replanner.poll_period_s, self._on_timer)
+        self._loop.post('configs', (self._params.config('node'), self._params.config('planner')))
         if 'costmap' in changed and self._map_msg is not None:
             self._on_map(self._map_msg)          # re-inflate, then replan
         else:
-            self._replanner.request('parameters changed')
-            self._update()
-
-    def _on_timer(self):
-        self._update()
+            self._loop.request('parameters changed')
 
     # ------------------------------------------------------------------ outputs
-    def _update(self):
-        """Let the replanner replan if one is due, and publish what it gave."""
+    def _on_outcome(self, outcome: PlanOutcome):
+        """Publish what the replanner gave (on the planning thread): path, state, costmap."""
         if not self._active:
-            return
-        outcome = self._replanner.update(time.monotonic())
-        if outcome is None:
             return
         if outcome.planned:
             self._publish_plan(outcome)
         self._state_pub.publish(String(data=outcome.state))
         self._publish_diagnostics()
+        if outcome.planned and outcome.costmap_changed:
+            self._publish_costmap(outcome.costmap)   # with live points, or back without them
 
     def _publish_plan(self, outcome: PlanOutcome):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
@@ -261,12 +264,12 @@ class AStarNodeCore:
             f'moved {move.shift_m:.2f} m to ({move.used[0]:.2f}, {move.used[1]:.2f})')
         if outcome.goal_move_is_new:
             self.get_logger().warning(self._goal_move_text + '; the path ends there')
-            if self._goal is not None:                  # the accepted goal: the pose used
-                self._goal.pose.position.x, self._goal.pose.position.y = (
-                    float(v) for v in move.used)
-                self._publish_goal(self._goal)
-        if outcome.costmap_changed:
-            self._publish_costmap(outcome.costmap)   # with live points, or back without them
+            goal = self._goal
+            if goal is not None:                        # the accepted goal: the pose used
+                used = copy.deepcopy(goal)
+                used.pose.position.x, used.pose.position.y = (float(v) for v in move.used)
+                self._goal = used                       # replaced whole: read by callbacks
+                self._publish_goal(used)
 
     def _publish_costmap(self, costmap: Costmap):
         origin = self._map_msg.info.origin
@@ -277,7 +280,7 @@ class AStarNodeCore:
             header))
 
     def _publish_diagnostics(self):
-        status = self._replanner.status
+        status = self._loop.status
         state = status['state']
         level, message = _LEVEL[state], status['reason'] or state
         if state == 'PLANNED' and self._goal_move_text:
