@@ -1,4 +1,4 @@
-"""MPCC, the time-optimal contouring tracker: the public names (see :mod:`.control.mpc.mpcc`)."""
+"""MPCC, the time-optimal contouring MPC: the public names (see :mod:`.control.mpc.mpcc`)."""
 
 from .control.mpc.mpcc import MPCCConfig, MPCCResult, MPCCTracker
 

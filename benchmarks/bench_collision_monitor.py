@@ -47,16 +47,16 @@ def main(argv=None):
     parser.add_argument('--repeat', type=int, default=300)
     args = parser.parse_args(argv)
     rng = np.random.default_rng(1)
-    tracker = MPCCTracker()
+    controller = MPCCTracker()
     path = np.column_stack([np.linspace(0.0, 5.0, 51), np.zeros(51)])
     state = np.array([0.0, 0.0, 0.0, 0.4, 0.0, 0.0])
     points = ring(360, rng)
-    tracker.solve(state, path, points)
+    controller.solve(state, path, points)
 
     def warm():
-        tracker.solve(state, path, points)
+        controller.solve(state, path, points)
     base = median_s(warm, max(30, args.repeat // 10))
-    print(f'baseline: warm MPCC solve ({tracker.solver_summary}), N={tracker.config.N}, '
+    print(f'baseline: warm MPCC solve ({controller.solver_summary}), N={controller.config.N}, '
           f'360 points: {base * 1e3:.2f} ms median')
     monitor = CollisionMonitor(MPCNodeConfig())
     print(f'{"points":>7} {"people":>7} {"monitor ms":>11} {"/ warm solve":>13}')

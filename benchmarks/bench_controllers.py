@@ -215,18 +215,18 @@ def path_length(path):
 def run_variant(name, make, path, obstacles, steps):
     """Build, time three cold solves, then run the closed loop; return the figures."""
     t0 = time.perf_counter()
-    tracker = make()
+    controller = make()
     build_s = time.perf_counter() - t0
     start = np.array([0.0, 0.0, math.atan2(path[1, 1], path[1, 0]), 0.0, 0.0, 0.0])
     cold = []
     for _ in range(3):
-        tracker.reset()
-        cold.append(tracker.solve(start, path, obstacles).solve_time_ms)
-    tracker.reset()
-    run = closed_loop(tracker, start, path, obstacles, steps=steps)
+        controller.reset()
+        cold.append(controller.solve(start, path, obstacles).solve_time_ms)
+    controller.reset()
+    run = closed_loop(controller, start, path, obstacles, steps=steps)
     ms = np.array([r.solve_time_ms for r in run.results])
     return {
-        'name': name, 'solver': getattr(tracker, 'solver_summary', ''), 'build_s': build_s,
+        'name': name, 'solver': getattr(controller, 'solver_summary', ''), 'build_s': build_s,
         'cold_ms': float(np.median(cold)),
         'p50': float(np.percentile(ms, 50)), 'p95': float(np.percentile(ms, 95)),
         'max': float(ms.max()), 'success': 100.0 * np.mean([r.success for r in run.results]),
@@ -261,13 +261,13 @@ def scenarios(steps):
     s_path, _ = s_curve()
     print(f'\n{"scenario":10s} {"q_progress_stage":>16s} {"T":>6s} {"T*":>6s} {"T/T*":>6s}')
     for q_stage in (MPCCConfig().q_progress_stage, 0.0):
-        tracker = MPCCTracker(MPCCConfig(q_progress_stage=q_stage))
+        controller = MPCCTracker(MPCCConfig(q_progress_stage=q_stage))
         for name, path in (('corner', corner), ('hairpin', hairpin), ('s_curve', s_path)):
-            tracker.reset()
+            controller.reset()
             yaw = math.atan2(path[1, 1] - path[0, 1], path[1, 0] - path[0, 0])
-            run = closed_loop(tracker, [path[0, 0], path[0, 1], yaw, 0, 0, 0], path,
+            run = closed_loop(controller, [path[0, 0], path[0, 1], yaw, 0, 0, 0], path,
                               steps=steps)
-            t_star = path_length(path) / tracker.config.vx_max
+            t_star = path_length(path) / controller.config.vx_max
             t = run.time_to_goal_s
             print(f'{name:10s} {q_stage:16.1f} {t:6.1f} {t_star:6.1f} {t / t_star:6.2f}'
                   + ('' if run.reached else '  (goal not reached within 5 cm)'))

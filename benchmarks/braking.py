@@ -3,7 +3,7 @@
 Braking as planned: where the robot stops, against where its plan said it would.
 
 A robot cruising at 0.45 m/s along a straight path meets an obstacle point that appears
-on the path ``--ahead`` metres in front of it: it must stop. Each cycle the tracker
+on the path ``--ahead`` metres in front of it: it must stop. Each cycle the controller
 solves from the simulator's state, and a command rule turns the plan into the command:
 
 - ``post_lag``: ``x_pred[1, 3:6]``, the predicted velocity after one lag step (the spec's
@@ -39,7 +39,7 @@ SPEED = 0.45
 def brake(mode, backend, rule, ahead_m, seconds=6.0):
     """Run one braking scene; return (planned travel, planned gap, real travel, real gap)."""
     config = replace(registry.parameter_groups()[mode][0], backend=backend)
-    tracker = registry.make_tracker(mode, config)
+    controller = registry.make_controller(mode, config)
     path = np.column_stack([np.linspace(0.0, 8.0, 81), np.zeros(81)])
     sim = Simulator(SimConfig(physics_dt=0.01, vx_max=0.6, vy_max=0.6))
     sim.state[3] = SPEED                    # cruising
@@ -48,7 +48,7 @@ def brake(mode, backend, rule, ahead_m, seconds=6.0):
     least = math.inf
     for _ in range(int(round(seconds / config.dt))):
         state = sim.state.copy()
-        result = tracker.solve(state, path, point)
+        result = controller.solve(state, path, point)
         if planned is None and result.success:
             x = np.asarray(result.x_pred)
             planned = (float(x[-1, 0]), float(np.min(np.hypot(*(x[:, :2] - point[0]).T))))

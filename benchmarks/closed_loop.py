@@ -65,7 +65,7 @@ def static_obstacle_points(world, resolution):
     return np.vstack(points) if points else np.zeros((0, 2))
 
 
-def certificate(world, costmap_cfg, goal_tolerance, tracker_cfg):
+def certificate(world, costmap_cfg, goal_tolerance, controller_cfg):
     """
     T* along the A* path planned knowing every non-moving obstacle from the start.
 
@@ -79,10 +79,10 @@ def certificate(world, costmap_cfg, goal_tolerance, tracker_cfg):
     plan = plan_path(known, world.start[:2], world.goal[:2], PlannerConfig())
     if not plan.success:
         return None, None, plan
-    cfg = TimeOptimalConfig.from_tracker(tracker_cfg, goal_tolerance_m=goal_tolerance)
+    cfg = TimeOptimalConfig.from_controller(controller_cfg, goal_tolerance_m=goal_tolerance)
     start = [world.start[0], world.start[1], world.start[2], 0.0, 0.0, 0.0]
-    facing = TimeOptimalConfig.from_tracker(tracker_cfg, goal_tolerance_m=goal_tolerance,
-                                            max_speed=tracker_cfg.vx_max)
+    facing = TimeOptimalConfig.from_controller(controller_cfg, goal_tolerance_m=goal_tolerance,
+                                               max_speed=controller_cfg.vx_max)
     return (solve_time_optimal(plan.path, start_state=start, config=cfg),
             solve_time_optimal(plan.path, start_state=start, config=facing), plan)
 
@@ -114,7 +114,7 @@ class ClosedLoop:
         # the simulator waits for each solve: the delay to compensate is the odometry's age
         self.navigator = Navigator(dataclasses.replace(
             node_cfg, mpc_mode=mode, delay_includes_solve_time=False), tracker_cfgs)
-        self.navigator.tracker()    # built before the loop, as mpc_node does at start-up
+        self.navigator.controller()    # built before the loop, as mpc_node does at start-up
         if moving_cfg is not None:
             self.navigator.set_moving_obstacle_config(moving_cfg)
         self.navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
@@ -185,7 +185,7 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
             solve_ms.append(out.result.solve_time_ms)
         if out.prediction is not None:      # an accepted plan: through what the lidar saw?
             penetrations += np.array(accepted_penetration(out, sim.state, loop.last_hits,
-                                                          navigator.tracker().config))
+                                                          navigator.controller().config))
         if out.state == NavState.GOAL_REACHED:
             reached_at = now
             break
@@ -265,7 +265,7 @@ def main(argv=None):
                              'moving.max_inflation_m=0.5)')
     parser.add_argument('--no-certificate', action='store_true', help='skip T*')
     parser.add_argument('--backend', default='', choices=('',) + SOLVER_BACKENDS,
-                        help='both trackers\' mpc_backend (default: the dataclass default)')
+                        help='both controllers\' mpc_backend (default: the dataclass default)')
     parser.add_argument('--prediction', nargs='*', default=['on'], choices=['on', 'off'],
                         help='moving-obstacle prediction (and YIELD) on, off, or both')
     args = parser.parse_args(argv)
@@ -282,7 +282,7 @@ def main(argv=None):
     node_cfg, sim_cfg, costmap_cfg = configs['node'], configs['sim'], CostmapConfig()
     if (sim_cfg.tau_v, sim_cfg.tau_w) != (tracker_cfgs['contouring'].tau_v,
                                           tracker_cfgs['contouring'].tau_w):
-        print('note: simulator lag constants differ from the trackers\' model')
+        print('note: simulator lag constants differ from the controllers\' model')
     rows = []
     for name in worlds:
         world = load_world(resolve_world(name))

@@ -3,7 +3,7 @@
 Control-cycle latency while a large ``/map`` arrives (issue 20, item 5).
 
 mpc_node's two threads, in process: a control thread runs :meth:`Navigator.cycle` at
-``--rate`` Hz with the default contouring tracker on a straight path, and an "executor"
+``--rate`` Hz with the default contouring controller on a straight path, and an "executor"
 thread feeds odometry at 50 Hz and, every ``--map-every`` seconds, a ``--size`` x
 ``--size`` occupancy grid. Three runs, each ``--seconds`` long:
 
@@ -44,9 +44,9 @@ def grid(size):
 
 def run(how, size, seconds, rate, map_every):
     """Return (cycle periods [s], odom callback times [s], map callback times [s])."""
-    trackers = {mode: config for mode, (config, _) in registry.parameter_groups().items()}
-    nav = Navigator(MPCNodeConfig(), trackers)
-    nav.tracker()                                   # built before, as at start-up
+    controllers = {mode: config for mode, (config, _) in registry.parameter_groups().items()}
+    nav = Navigator(MPCNodeConfig(), controllers)
+    nav.controller()                                   # built before, as at start-up
     path = np.column_stack([np.linspace(0.0, 50.0, 501), np.zeros(501)])
     t0 = time.monotonic()
     nav.on_odom(0.0, np.zeros(6), 'map', 'base_link')

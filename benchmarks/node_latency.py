@@ -154,7 +154,7 @@ def measure(backend: str, rate_hz: float, seconds: float, odom_hz: float) -> dic
         executor = SingleThreadedExecutor()
         executor.add_node(robot)
         try:
-            deadline = time.monotonic() + 90.0           # start-up: both trackers built
+            deadline = time.monotonic() + 90.0           # start-up: both controllers built
             while time.monotonic() < deadline and len(robot.pred) < 5:
                 executor.spin_once(timeout_sec=0.01)
             if len(robot.pred) < 5:

@@ -7,7 +7,7 @@ tracking) and the collision monitor on, then off:
 
 - **random scenes** (:mod:`~a_star_mpc_planner.simulation.random_scenes`, seeded): a 5 m
   local path, 1-3 obstacle points on or beside it, a start speed of 0 to vx_max and 1-8
-  people crossing with exact predictions. The tracker solves, the node's command rule
+  people crossing with exact predictions. The controller solves, the node's command rule
   makes the command, :class:`~a_star_mpc_planner.control.collision_monitor.CollisionMonitor`
   checks it against the points and every person's predicted disc, and the lag plant
   moves; up to ``--scene-seconds`` per scene.
@@ -16,7 +16,7 @@ tracking) and the collision monitor on, then off:
 
 Per row: accepted penetrations (accepted plans inside ``mpc_obs_r`` − 2 cm of an obstacle
 point or a person's disc, beyond what braking would: measured here, independently of the
-trackers' own check, within the plan's first 1.5 s and over its whole horizon; in the
+controllers' own check, within the plan's first 1.5 s and over its whole horizon; in the
 worlds against every lidar hit within 6 m, of which the solver gets only the nearest per
 sector), monitor interventions (cycles it scaled or stopped the command),
 collisions (robot disc touching an obstacle or a person), least clearance (robot disc edge
@@ -55,19 +55,19 @@ from a_star_mpc_planner.simulation.worlds import load_world, resolve_world  # no
 import closed_loop  # noqa: E402 (benchmarks/closed_loop.py)
 
 
-def scene_run(tracker, node_cfg, scene, seconds):
+def scene_run(controller, node_cfg, scene, seconds):
     """One random scene in closed loop; return its figures."""
-    cfg = tracker.config
+    cfg = controller.config
     state, path, points, walkers, radii = scene
     monitor = CollisionMonitor(node_cfg)
-    tracker.reset()
+    controller.reset()
     x = state.copy()
     penetrations, interventions = [0, 0], 0
     near = int(round(node_cfg.collision_monitor_time_s / cfg.dt)) + 1
     least = math.inf
     for k in range(int(round(seconds / cfg.dt))):
         discs = predictions(walkers, radii, k * cfg.dt, cfg.N + 1, cfg.dt)
-        result = tracker.solve(x, path, points, moving_obstacles=discs)
+        result = controller.solve(x, path, points, moving_obstacles=discs)
         if result.success:
             brake = hold_command_positions(x, np.zeros((1, 3)), cfg.N, cfg.dt, cfg.tau_v,
                                            cfg.tau_w)[0]
@@ -92,12 +92,12 @@ def scene_run(tracker, node_cfg, scene, seconds):
 def random_rows(backend, mode, scenes, seconds):
     """Both monitor settings over the seeded scenes; return (on, off) summaries."""
     config = dataclasses.replace(registry.parameter_groups()[mode][0], backend=backend)
-    tracker = registry.make_tracker(mode, config)
+    controller = registry.make_controller(mode, config)
     out = []
     for monitor in (True, False):
         node_cfg = MPCNodeConfig(collision_monitor=monitor)
         rng = np.random.default_rng(2026)
-        out.append([scene_run(tracker, node_cfg, make_scene(rng, config.vx_max), seconds)
+        out.append([scene_run(controller, node_cfg, make_scene(rng, config.vx_max), seconds)
                     for _ in range(scenes)])
     return out
 
@@ -117,9 +117,9 @@ def summary(on, off):
 def world_row(name, backend, mode, timeout):
     """Run the world with the monitor on, then off, in benchmarks/closed_loop.py's loop."""
     world = load_world(resolve_world(name))
-    trackers = {m: dataclasses.replace(c, backend=backend)
-                for m, (c, _) in registry.parameter_groups().items()}
-    runs = [closed_loop.run(world, mode, trackers, MPCNodeConfig(collision_monitor=monitor),
+    controllers = {m: dataclasses.replace(c, backend=backend)
+                   for m, (c, _) in registry.parameter_groups().items()}
+    runs = [closed_loop.run(world, mode, controllers, MPCNodeConfig(collision_monitor=monitor),
                             SimConfig(), CostmapConfig(), timeout) for monitor in (True, False)]
     on, off = runs
 

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """
-Check that a change to the trackers' Python leaves their solutions unchanged.
+Check that a change to the controllers' Python leaves their solutions unchanged.
 
-Runs fixed closed loops (both trackers, both backends, the S-curve with obstacles and a
+Runs fixed closed loops (both controllers, both backends, the S-curve with obstacles and a
 corner path, plus one goal-heading run) and saves every solve's commands, predictions,
 cost terms and figures; ``--against`` a saved file prints the largest difference per
 field and fails when a command differs by more than ``--tol``.
@@ -40,15 +40,15 @@ def runs(steps):
     for backend in ('acados', 'fatrop'):
         for tracker_name, make in (('mpcc', lambda b: MPCCTracker(MPCCConfig(backend=b))),
                                    ('mpc', lambda b: MPCTracker(MPCConfig(backend=b)))):
-            tracker = make(backend)
+            controller = make(backend)
             for case, path, obstacles, goal in (('s_curve', s_path, s_obstacles, None),
                                                 ('corner', corner, None, math.pi / 2)):
-                tracker.reset()
+                controller.reset()
                 yaw = math.atan2(path[1, 1] - path[0, 1], path[1, 0] - path[0, 0])
                 start = [path[0, 0], path[0, 1], yaw, 0.0, 0.0, 0.0]
-                run = closed_loop(tracker, start, path, obstacles, steps=steps,
+                run = closed_loop(controller, start, path, obstacles, steps=steps,
                                   goal_yaw=goal, goal_yaw_weight=0.0 if goal is None else 20.0)
-                yield f'{backend}_{tracker_name}_{case}', tracker.solver_summary, run
+                yield f'{backend}_{tracker_name}_{case}', controller.solver_summary, run
 
 
 def figures(run) -> dict:

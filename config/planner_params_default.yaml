@@ -5,7 +5,7 @@
 
 /**/mpc_node:
   ros__parameters:
-    # controller: which tracker runs, and how often
+    # controller: which controller runs, and how often
     mpc_mode: contouring
     mpc_rate_hz: 10.0
     # motion among people (perception/yielding.py): moving-obstacle prediction and YIELD
@@ -24,7 +24,7 @@
     compensate_odom_delay: true
     delay_includes_solve_time: true
     max_compensated_delay_s: 0.3
-    # trackers, shared (mpc_*): horizon, actuator lag (docs/MPCC.md section 1) and velocity limits
+    # controllers, shared (mpc_*): horizon, actuator lag (docs/MPCC.md section 1) and velocity limits
     mpc_N: 50
     mpc_dt: 0.1
     mpc_tau_v: 0.15
@@ -33,20 +33,20 @@
     mpc_vy_max: 0.2
     mpc_omega_max: 1.0
     mpc_velocity_limits: box
-    # trackers, shared: effort and smoothness weights
+    # controllers, shared: effort and smoothness weights
     mpc_R_vx: 0.5
     mpc_R_vy: 2.0
     mpc_R_omega: 0.5
     mpc_R_jerk: 2.0
-    # trackers, shared: obstacle barrier (A.5). r=0.30 with a sharp alpha passes a 1.0 m doorway
+    # controllers, shared: obstacle barrier (A.5). r=0.30 with a sharp alpha passes a 1.0 m doorway
     # and still halts short of an obstacle on the path (docs/MPCC.md, tuning)
     mpc_W_obs_sigmoid: 100.0
     mpc_obs_alpha: 40.0
     mpc_obs_r: 0.3
     mpc_max_obs_constraints: 14
-    # trackers, shared: moving-obstacle slots (predicted discs per stage, moving_barrier)
+    # controllers, shared: moving-obstacle slots (predicted discs per stage, moving_barrier)
     mpc_max_moving_obstacles: 3
-    # trackers, shared: backend (acados SQP-RTI; falls back to fatrop where acados or a C
+    # controllers, shared: backend (acados SQP-RTI; falls back to fatrop where acados or a C
     # compiler is missing) and the fatrop/ipopt termination (control-grade, docs/MPCC.md section 1)
     mpc_backend: acados
     mpc_jit: auto  # fatrop/ipopt: 'off' | auto | 'on' (quote off/on: YAML reads them as booleans)

@@ -66,7 +66,7 @@ build_ws() {
   # shellcheck disable=SC1091
   . "$INSTALL/setup.bash"
   set -u
-  # Compile the trackers' jit solvers for the default params into the on-disk cache, so
+  # Compile the controllers' jit solvers for the default params into the on-disk cache, so
   # mpc_jit 'auto' finds them: once per machine (~1-2 min), then a 1-2 s no-op. A failure
   # (no C compiler, ...) only warns: 'auto' then runs the non-jit solvers.
   local share="$INSTALL/a_star_mpc_planner/share/a_star_mpc_planner" out
@@ -74,7 +74,7 @@ build_ws() {
       --params-file "$share/config/planner_params_default.yaml" 2>&1)"; then
     echo "[setup] ${out##*$'\n'}"
   else
-    echo "[setup] warning: jit precompile failed, trackers will run without jit:" \
+    echo "[setup] warning: jit precompile failed, controllers will run without jit:" \
       "$(printf '%s' "$out" | tail -n 1)" >&2
   fi
 }

@@ -2,13 +2,13 @@
 
 from dataclasses import dataclass
 
-from a_star_mpc_planner.control.mpc.config import TrackerConfig
+from a_star_mpc_planner.control.mpc.config import ControllerConfig
 from a_star_mpc_planner.control.mpc.tracking import MPCConfig
 
 
 @dataclass
 class LimitsConfig:
-    """The tracker-config fields the navigator reads."""
+    """The controller-config fields the navigator reads."""
 
     vx_max: float = 0.5
     vy_max: float = 0.2
@@ -19,8 +19,8 @@ class LimitsConfig:
     dt: float = 0.1
     tau_v: float = 0.15
     tau_w: float = 0.1
-    cruise_speed = TrackerConfig.cruise_speed     # the real configs' interface
-    in_force = TrackerConfig.in_force
+    cruise_speed = ControllerConfig.cruise_speed     # the real configs' interface
+    in_force = ControllerConfig.in_force
 
 
 @dataclass

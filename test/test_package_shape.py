@@ -102,7 +102,7 @@ def test_cycle_finder_sees_a_function_level_import(tmp_path):
     assert find_cycle(graph) == ['p.a', 'p.b', 'p.a']
 
 
-def test_only_the_registry_knows_both_trackers():
+def test_only_the_registry_knows_both_controllers():
     graph = import_graph()
     both = {'a_star_mpc_planner.control.mpc.mpcc', 'a_star_mpc_planner.control.mpc.tracking'}
     knowing = {name for name, deps in graph.items()

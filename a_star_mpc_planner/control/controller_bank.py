@@ -2,7 +2,7 @@
 The mpc_node's MPC controllers by mode.
 
 :class:`ControllerBank` keeps one built controller per mode (the factories are
-:func:`.mpc.registry.tracker_factories`), so a mode switch is immediate, and hands queued
+:func:`.mpc.registry.controller_factories`), so a mode switch is immediate, and hands queued
 config changes to them on the control thread. Each controller gets its config
 ``in_force()`` (the tracking MPC's cruise speed capped at vx_max).
 """
@@ -17,7 +17,7 @@ class ControllerBank:
     """
     Both MPC controllers, built on first use and kept, so a mode switch is immediate.
 
-    ``factories[mode](config)`` builds a tracker. Config changes are queued by
+    ``factories[mode](config)`` builds a controller. Config changes are queued by
     :meth:`set_config` (any thread) and applied with ``update_config`` on the
     next :meth:`get` (cycle thread).
     """
@@ -25,7 +25,7 @@ class ControllerBank:
     def __init__(self, factories: Dict[str, Callable], configs: Dict[str, object]):
         self._factories = dict(factories)
         self._configs = dict(configs)
-        self._trackers: Dict[str, object] = {}
+        self._controllers: Dict[str, object] = {}
         self._pending: Dict[str, object] = {}
         self._lock = threading.Lock()
         self.rebuilds = 0
@@ -43,35 +43,35 @@ class ControllerBank:
 
     def built_controller(self, mode: str):
         """Return ``mode``'s controller if built (no config applied), else None."""
-        return self._trackers.get(mode)
+        return self._controllers.get(mode)
 
     def pending_rebuilds(self) -> List[str]:
         """
-        Return the structural fields that queued configs change in built trackers.
+        Return the structural fields that queued configs change in built controllers.
 
-        A change of any of the tracker's ``STRUCTURAL_FIELDS`` rebuilds its NLP in
+        A change of any of the controller's ``STRUCTURAL_FIELDS`` rebuilds its NLP in
         ``update_config`` (seconds); the others only change NLP parameters.
         """
         with self._lock:
             pending = dict(self._pending)
         changed = set()
         for mode, config in pending.items():
-            tracker = self._trackers.get(mode)
-            for name in getattr(tracker, 'STRUCTURAL_FIELDS', ()):
-                if getattr(tracker.config, name, None) != getattr(config, name, None):
+            controller = self._controllers.get(mode)
+            for name in getattr(controller, 'STRUCTURAL_FIELDS', ()):
+                if getattr(controller.config, name, None) != getattr(config, name, None):
                     changed.add(name)
         return sorted(changed)
 
     def apply_pending(self) -> List[str]:
         """
-        Hand every queued config to its built tracker (cycle thread only).
+        Hand every queued config to its built controller (cycle thread only).
 
         Returns the structural fields that made it rebuild (see :meth:`pending_rebuilds`);
         ``rebuilds`` counts those rebuilds and ``rebuild_s`` is how long the last one took.
         """
         structural = self.pending_rebuilds()
         started = time.perf_counter()
-        for mode in list(self._trackers):
+        for mode in list(self._controllers):
             self.get(mode)
         if structural:
             self.rebuilds += 1
@@ -79,15 +79,15 @@ class ControllerBank:
         return structural
 
     def get(self, mode: str):
-        """Return the tracker of ``mode``, built or updated as needed (cycle thread only)."""
+        """Return the controller of ``mode``, built or updated as needed (cycle thread only)."""
         with self._lock:
             pending = self._pending.pop(mode, None)
             if pending is not None:
                 self._configs[mode] = pending
             config = self._configs[mode]
-        tracker = self._trackers.get(mode)
-        if tracker is None:
-            tracker = self._trackers[mode] = self._factories[mode](config.in_force())
+        controller = self._controllers.get(mode)
+        if controller is None:
+            controller = self._controllers[mode] = self._factories[mode](config.in_force())
         elif pending is not None:
-            tracker.update_config(config.in_force())
-        return tracker
+            controller.update_config(config.in_force())
+        return controller

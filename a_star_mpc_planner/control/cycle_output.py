@@ -37,7 +37,7 @@ class CycleOutput:
     state: NavState
     reason: str = ''                          # why STOPPED (or what went wrong)
     level: int = OK
-    result: object = None                     # tracker result when a solve ran
+    result: object = None                     # controller result when a solve ran
     prediction: Optional[np.ndarray] = None   # its x_pred, when the solve succeeded
     diagnostics: Dict[str, str] = field(default_factory=dict)
     generation: int = 0                       # stop generation it was planned in

@@ -1,7 +1,7 @@
 """
 The values of mpc_node's diagnostics, in plain Python.
 
-Formatting, and the parts of a status that come from a tracker result and from the input
+Formatting, and the parts of a status that come from a controller result and from the input
 stamps; the navigator adds its own.
 """
 
@@ -19,7 +19,7 @@ def number(value, fmt: str = '.3f') -> str:
 
 
 def solve_values(result) -> Dict[str, str]:
-    """Return the keys describing one tracker result (None: no solve this cycle)."""
+    """Return the keys describing one controller result (None: no solve this cycle)."""
     r = result
     values = {
         'status': str(getattr(r, 'status', '')) if r is not None else '',

@@ -190,9 +190,9 @@ def mpc_node_parameter_groups() -> Dict[str, tuple]:
     """
     Return the mpc_node parameter groups ``{key: (config, specs)}``.
 
-    ``'node'`` is :class:`MPCNodeConfig`; ``'moving'`` the moving-obstacle tracker's
+    ``'node'`` is :class:`MPCNodeConfig`; ``'moving'`` the moving-obstacle controller's
     :class:`~.moving_obstacles.MovingObstacleConfig` (``moving_*``); ``'contouring'`` and
-    ``'tracking'`` are the two trackers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
+    ``'tracking'`` are the two controllers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
     """
     return {'node': (MPCNodeConfig(), param_specs(MPCNodeConfig)),
             'moving': (MovingObstacleConfig(),

@@ -3,10 +3,10 @@ The mpc_node's state machine, in plain Python (no rclpy).
 
 :class:`Navigator` takes inputs as numpy arrays with their arrival times,
 runs one control cycle per call of :meth:`Navigator.cycle` (picking the
-state, calling the active tracker, applying soft-hold, adaptive limits and
+state, calling the active controller, applying soft-hold, adaptive limits and
 the final clamp) and reports what to publish. The ROS node only converts
 messages and parameters. Inputs may arrive on other threads than the cycle;
-a lock guards them and the tracker solve runs outside it.
+a lock guards them and the controller solve runs outside it.
 
 States: IDLE (no goal) -> NAVIGATING -> ALIGNING (only with
 ``require_goal_heading``) -> GOAL_REACHED (holds zero until a goal, the same one
@@ -46,21 +46,21 @@ ALIGN_EXIT_FACTOR = 1.5
 
 class Navigator:
     """
-    State machine, safety logic and tracker calls of mpc_node.
+    State machine, safety logic and controller calls of mpc_node.
 
     Input methods (``on_*``) may be called from any thread; :meth:`cycle`
     from one thread at a time. Times are seconds on one monotonic clock.
     Input methods return a warning text when they drop the input, else None.
     """
 
-    def __init__(self, config: MPCNodeConfig, tracker_configs: Dict[str, object],
-                 tracker_factories: Optional[Dict[str, Callable]] = None):
+    def __init__(self, config: MPCNodeConfig, controller_configs: Dict[str, object],
+                 controller_factories: Optional[Dict[str, Callable]] = None):
         self._lock = threading.Lock()
         self._config = config
-        self._bank = ControllerBank(tracker_factories or registry.tracker_factories(),
-                                    tracker_configs)
+        self._bank = ControllerBank(controller_factories or registry.controller_factories(),
+                                    controller_configs)
         self._soft_hold = SoftHold(config.soft_hold_decay, config.soft_hold_cycles)
-        self._adaptive = self._new_adaptive(config, tracker_configs[config.mpc_mode])
+        self._adaptive = self._new_adaptive(config, controller_configs[config.mpc_mode])
         self._solve_times = SolveTimes(config.diagnostics_window)
         self._mode = config.mpc_mode
         self._people = PeopleMonitor(config)    # moving-obstacle prediction and YIELD
@@ -83,8 +83,8 @@ class Navigator:
         self._rebuilding = False                # read by stall_output (another thread)
 
     @staticmethod
-    def _new_adaptive(cfg: MPCNodeConfig, tracker_cfg) -> AdaptiveVxLimit:
-        return AdaptiveVxLimit(tracker_cfg.vx_max, cfg.adaptive_window,
+    def _new_adaptive(cfg: MPCNodeConfig, controller_cfg) -> AdaptiveVxLimit:
+        return AdaptiveVxLimit(controller_cfg.vx_max, cfg.adaptive_window,
                                cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
                                cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow,
                                cfg.adaptive_vx_floor_ratio)
@@ -202,11 +202,11 @@ class Navigator:
 
     @property
     def mode(self) -> str:
-        """Return the active tracker mode."""
+        """Return the active controller mode."""
         return self._mode
 
-    def tracker(self, mode: Optional[str] = None):
-        """Return the tracker of ``mode`` (default: the active one), built if needed."""
+    def controller(self, mode: Optional[str] = None):
+        """Return the controller of ``mode`` (default: the active one), built if needed."""
         return self._bank.get(mode or self._mode)
 
     def set_node_config(self, config: MPCNodeConfig) -> None:
@@ -214,8 +214,8 @@ class Navigator:
         with self._lock:
             self._config = config
 
-    def set_tracker_config(self, mode: str, config) -> None:
-        """Take a new tracker config for ``mode`` (applied on the next cycle)."""
+    def set_controller_config(self, mode: str, config) -> None:
+        """Take a new controller config for ``mode`` (applied on the next cycle)."""
         self._bank.set_config(mode, config)
 
     def _apply_config(self) -> None:
@@ -226,17 +226,17 @@ class Navigator:
                                                              cfg.soft_hold_cycles)
         if cfg.diagnostics_window != self._solve_times.window:
             self._solve_times = SolveTimes(cfg.diagnostics_window)
-        tracker_cfg = self._bank.config(cfg.mpc_mode)
+        controller_cfg = self._bank.config(cfg.mpc_mode)
         a = self._adaptive
-        if (cfg.mpc_mode != self._mode or tracker_cfg.vx_max != a.ceiling
+        if (cfg.mpc_mode != self._mode or controller_cfg.vx_max != a.ceiling
                 or cfg.adaptive_window != a.window
                 or (a.high, a.low, a.shrink, a.grow, a.floor_ratio) != (
                     cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
                     cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow, cfg.adaptive_vx_floor_ratio)):
-            self._adaptive = self._new_adaptive(cfg, tracker_cfg)
+            self._adaptive = self._new_adaptive(cfg, controller_cfg)
         if cfg.mpc_mode != self._mode:
             self._mode = cfg.mpc_mode
-            self._was_driving = False           # the new tracker starts cold
+            self._was_driving = False           # the new controller starts cold
 
     @property
     def generation(self) -> int:
@@ -259,7 +259,7 @@ class Navigator:
             self._generation += 1
             generation = self._generation
         if self._rebuilding:
-            reason += ' (rebuilding the tracker NLP)'
+            reason += ' (rebuilding the controller NLP)'
         self.counters['watchdog_stops'] += 1
         values = {'mode': self._mode, 'state': NavState.STOPPED.value, 'reason': reason,
                   'success': 'false'}
@@ -301,7 +301,7 @@ class Navigator:
             plan = self._plan(now, cfg)
             plan.generation = self._generation
         plan.started = started
-        rebuild = self._update_trackers(plan)
+        rebuild = self._update_controllers(plan)
         if rebuild is not None:
             return rebuild
         if plan.state is not NavState.NAVIGATING:
@@ -338,39 +338,39 @@ class Navigator:
             step = self._people.check(now, plan.odom.state, plan.path, plan.result, *scene)
         if step is None:
             return command
-        self._was_driving = False                   # the tracker restarts cold afterwards
+        self._was_driving = False                   # the controller restarts cold afterwards
         self._soft_hold.clear()
         plan.state, plan.reason = NavState.YIELDING, step.reason
         return step.command
 
-    def _update_trackers(self, plan: CyclePlan) -> Optional[CycleOutput]:
+    def _update_controllers(self, plan: CyclePlan) -> Optional[CycleOutput]:
         """
-        Apply queued tracker configs; a rebuild is announced by one zero cycle first.
+        Apply queued controller configs; a rebuild is announced by one zero cycle first.
 
         An NLP rebuild blocks this thread for seconds (an acados code generation and
         compile: 5-20 s, more on a small ARM board), so the cycle before it publishes zero
         (STOPPED, the reason names the fields) and the next cycle rebuilds; that cycle's
-        reason says ``tracker rebuilt in X s`` when it is done, and the ``rebuilds``
+        reason says ``controller rebuilt in X s`` when it is done, and the ``rebuilds``
         counter and ``rebuild_s`` diagnostics keep it (that cycle's output is void when the
         watchdog stopped the robot meanwhile).
         """
         structural = self._bank.pending_rebuilds()
         if structural and not self._rebuild_announced:
             self._rebuild_announced = True
-            return self._hold(plan, 'rebuilding the tracker NLP ('
+            return self._hold(plan, 'rebuilding the controller NLP ('
                               + ', '.join(structural) + ' changed)', WARN)
         self._rebuild_announced = False
         try:
             self._rebuilding = bool(structural)
             structural = self._bank.apply_pending()
-        except Exception as exc:    # a config the tracker refuses: hold zero, say why
-            return self._hold(plan, f'tracker config refused: {exc}', ERROR)
+        except Exception as exc:    # a config the controller refuses: hold zero, say why
+            return self._hold(plan, f'controller config refused: {exc}', ERROR)
         finally:
             self._rebuilding = False
         if structural:
             self._was_driving = False           # the rebuilt NLP starts cold
             self.counters['rebuilds'] = self._bank.rebuilds
-            rebuilt = (f'tracker rebuilt in {self._bank.rebuild_s:.1f} s ('
+            rebuilt = (f'controller rebuilt in {self._bank.rebuild_s:.1f} s ('
                        + ', '.join(structural) + ' changed)')
             plan.notice = '; '.join(filter(None, (rebuilt, plan.notice)))
         return None
@@ -460,7 +460,7 @@ class Navigator:
 
     def _solve(self, plan: CyclePlan, cfg: MPCNodeConfig, period_s: Optional[float],
                now: float) -> np.ndarray:
-        """Call the active tracker; return the raw command (soft-hold on failure)."""
+        """Call the active controller; return the raw command (soft-hold on failure)."""
         goal_yaw, goal_yaw_weight = None, 0.0
         if cfg.require_goal_heading:
             goal_yaw = float(plan.goal[2])
@@ -468,25 +468,25 @@ class Navigator:
                 plan.distance_to_goal, cfg.goal_align_start_dist,
                 float(getattr(self._bank.config(self._mode), 'Q_goal_yaw', 0.0)))
         try:
-            tracker = self._bank.get(self._mode)
-        except Exception as exc:            # e.g. a config the tracker refuses
-            plan.reason, plan.level = f'{self._mode} tracker unavailable: {exc}', ERROR
+            controller = self._bank.get(self._mode)
+        except Exception as exc:            # e.g. a config the controller refuses
+            plan.reason, plan.level = f'{self._mode} controller unavailable: {exc}', ERROR
             self.counters['solve_failures'] += 1
             return np.zeros(3)
         plan.reason, result, ok = '', None, False
         budget_s = cfg.solve_budget_fraction * period_s if period_s is not None else None
         started = time.perf_counter()
-        try:                                # a tracker must not raise; never let it stop us
+        try:                                # a controller must not raise; never let it stop us
             if not self._was_driving:
-                tracker.reset()             # stale warm start after a stop or a switch
+                controller.reset()             # stale warm start after a stop or a switch
                 self._was_driving = True
-            tracker.update_velocity_limits(vx_max=self._adaptive.value)
+            controller.update_velocity_limits(vx_max=self._adaptive.value)
             state = self._delay.predict(plan.odom.state, plan.odom.measured_at, now,
                                         1e-3 * self._solve_times.percentiles((50,))[0],
-                                        tracker.config.tau_v, tracker.config.tau_w)
-            result = tracker.solve(state, plan.path, plan.obstacles,
-                                   goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight,
-                                   moving_obstacles=plan.moving, budget_s=budget_s)
+                                        controller.config.tau_v, controller.config.tau_w)
+            result = controller.solve(state, plan.path, plan.obstacles,
+                                      goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight,
+                                      moving_obstacles=plan.moving, budget_s=budget_s)
             x_pred = np.asarray(result.x_pred, dtype=float)
             ok = bool(result.success) and x_pred.ndim == 2 and x_pred.shape[0] >= 2 \
                 and x_pred.shape[1] >= 6 and bool(np.isfinite(x_pred).all())
@@ -495,7 +495,7 @@ class Navigator:
                 ok = raw.shape == (3,) and bool(np.isfinite(raw).all())
             self._solve_times.add(float(result.solve_time_ms))
         except Exception as exc:
-            plan.reason = f'tracker raised {type(exc).__name__}: {exc}'
+            plan.reason = f'controller raised {type(exc).__name__}: {exc}'
         solve_s = time.perf_counter() - started
         if period_s is not None and solve_s > period_s:
             self.counters['deadline_misses'] += 1
@@ -588,9 +588,9 @@ class Navigator:
             'rebuild_s': num(self._bank.rebuild_s, '.2f'),
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
         }
-        tracker_cfg = self._bank.config(self._mode)
-        if tracker_cfg.cruise_speed() is not None:      # tracking: min(v_ref, vx_max)
-            values['v_ref_eff'] = num(tracker_cfg.cruise_speed())
+        controller_cfg = self._bank.config(self._mode)
+        if controller_cfg.cruise_speed() is not None:      # tracking: min(v_ref, vx_max)
+            values['v_ref_eff'] = num(controller_cfg.cruise_speed())
         values.update({k: str(v) for k, v in self.counters.items()})
         values.update(monitor_values(plan.monitor), static_map=self._maps.status)
         values.update(self._people.diagnostics(plan.moving_ids))

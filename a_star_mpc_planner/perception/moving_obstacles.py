@@ -1,5 +1,5 @@
 """
-Moving-obstacle tracker: lidar points to tracked, predicted discs (plain numpy/scipy, no ROS).
+Moving-obstacle tracks: lidar points to tracked, predicted discs (plain numpy/scipy, no ROS).
 
 Each scan (obstacle points in the fixed map/odom frame, plus a timestamp) goes through:
 
@@ -23,20 +23,20 @@ Each scan (obstacle points in the fixed map/odom frame, plus a timestamp) goes t
 5. Classification: a confirmed track is moving when its speed, less
    ``speed_confidence_sigma`` standard deviations, exceeds ``speed_threshold_mps``.
 
-:meth:`MovingObstacleTracker.update` returns the points that are not on a moving track
+:meth:`MovingObstacleTracks.update` returns the points that are not on a moving track
 (static structure and static clusters), for the existing point barrier; the points on a
-moving track, with its velocity, stay in :attr:`MovingObstacleTracker.moving_points` for
+moving track, with its velocity, stay in :attr:`MovingObstacleTracks.moving_points` for
 the hard checks (the collision monitor, the proximity stop). A cluster that merges a walker
 with an unmapped object next to it (within ``cluster_distance_m``) is split: only its
 points within the track's extent plus ``track_point_margin_m`` of the predicted centre
 are the walker's.
-:meth:`MovingObstacleTracker.predict` gives each moving track's positions over a horizon
+:meth:`MovingObstacleTracks.predict` gives each moving track's positions over a horizon
 with a radius inflated by its position uncertainty, and :func:`pack_obstacle_slots` packs
 them into a fixed number of NLP parameter slots.
 
 Bad input never raises: non-finite points are dropped, an empty scan only ages the tracks,
 a scan with a non-finite timestamp or the same timestamp as the last is ignored, a
-timestamp earlier than the last resets the tracker (as after a bag loop or a simulator
+timestamp earlier than the last resets the tracks (as after a bag loop or a simulator
 restart) and the scan starts it afresh, and a long gap deletes the tracks by timeout.
 
 Run ``python -m a_star_mpc_planner.perception.moving_obstacles`` for the per-scan update time.
@@ -307,7 +307,7 @@ def _process_noise(dt: float, accel_sigma: float) -> np.ndarray:
     return np.kron(per_axis, np.eye(2))
 
 
-class MovingObstacleTracker:
+class MovingObstacleTracks:
     """
     Track obstacle clusters over scans; report moving ones and predict them over a horizon.
 

@@ -3,9 +3,9 @@ Motion among people for mpc_node, in plain Python (no rclpy): prediction feed an
 
 :class:`PeopleMonitor` sits between the obstacle inputs and the MPC solve:
 
-* every obstacle scan goes through a :class:`~.moving_obstacles.MovingObstacleTracker`
+* every obstacle scan goes through a :class:`~.moving_obstacles.MovingObstacleTracks`
   (one per source); the points on moving tracks leave the static point barrier, and
-  :meth:`PeopleMonitor.predictions` gives the trackers each moving track's predicted
+  :meth:`PeopleMonitor.predictions` gives the controllers each moving track's predicted
   disc per stage (the ``moving_barrier`` term);
 * YIELD: after each solve, :meth:`PeopleMonitor.check` looks at every moving track whose
   predicted disc comes onto the path ahead within the horizon (a *crossing*), nearest
@@ -27,7 +27,7 @@ import numpy as np
 from ..common.frames import body_to_fixed
 from ..common.geometry import arc_lengths, distance_to_polyline, points_at_arc_length
 from ..common.param_fields import param
-from .moving_obstacles import MovingObstacleConfig, MovingObstacleTracker, StaticMapMask
+from .moving_obstacles import MovingObstacleConfig, MovingObstacleTracks, StaticMapMask
 
 # Sidestep directions in the body frame [rad]; backwards ones at yield_reverse_mps.
 STEP_DIRECTIONS = np.radians([90.0, -90.0, 45.0, -45.0, 0.0, 180.0, 135.0, -135.0])
@@ -38,7 +38,7 @@ class PeopleConfig:
     """Moving-obstacle prediction and the YIELD behaviour (mpc_node parameters)."""
 
     predict_moving_obstacles: bool = param(
-        True, 'track moving obstacles in the obstacle points and give the trackers their '
+        True, 'track moving obstacles in the obstacle points and give the controllers their '
         'predicted discs per stage (off: every point is a static barrier point)')
     yield_to_moving_obstacles: bool = param(
         True, 'YIELD: when a predicted crossing of the path ahead cannot be passed safely, '
@@ -75,13 +75,13 @@ class YieldStep:
 
 
 class PeopleMonitor:
-    """Feed the moving-obstacle trackers, predict for the solve, and decide YIELD."""
+    """Feed the moving-obstacle tracks, predict for the solve, and decide YIELD."""
 
     def __init__(self, config: Optional[PeopleConfig] = None,
                  track_config: Optional[MovingObstacleConfig] = None):
         self.config = config or PeopleConfig()
         self._track_config = track_config or MovingObstacleConfig()
-        self._trackers: Dict[str, MovingObstacleTracker] = {}
+        self._tracks_by_source: Dict[str, MovingObstacleTracks] = {}
         self._mask: Optional[StaticMapMask] = None
         self._static_map = None                 # (occupied, origin_xy, resolution)
         self._static = np.zeros((0, 2))
@@ -102,8 +102,8 @@ class PeopleMonitor:
     def install_static_mask(self, mask: StaticMapMask, static_map) -> None:
         """Use a mask built elsewhere (a worker thread) of ``static_map`` (grid, origin, res)."""
         self._static_map, self._mask = static_map, mask
-        for tracker in self._trackers.values():
-            tracker.static_mask = mask
+        for obstacle_tracks in self._tracks_by_source.values():
+            obstacle_tracks.static_mask = mask
 
     @property
     def static_map(self):
@@ -117,15 +117,15 @@ class PeopleMonitor:
 
     def set_track_config(self, config: MovingObstacleConfig, rebuild: bool = True) -> bool:
         """
-        Give every moving-obstacle tracker ``config`` (their tracks are kept).
+        Give every moving-obstacle tracks ``config`` (their tracks are kept).
 
         Return whether the static mask must be rebuilt (its margin changed); with
         ``rebuild`` it is, here.
         """
         margin_changed = config.static_margin_m != self._track_config.static_margin_m
         self._track_config = config
-        for tracker in self._trackers.values():
-            tracker.config = config
+        for obstacle_tracks in self._tracks_by_source.values():
+            obstacle_tracks.config = config
         stale = margin_changed and self._static_map is not None
         if stale and rebuild:
             self.set_static_map(*self._static_map)
@@ -141,25 +141,25 @@ class PeopleMonitor:
         """
         if not self.config.predict_moving_obstacles:
             return points, np.zeros((0, 4))
-        tracker = self._trackers.get(source)
-        if tracker is None:
-            tracker = self._trackers[source] = MovingObstacleTracker(self._track_config,
-                                                                     self._mask)
-        static = tracker.update(points, now, sensor_xy=sensor_xy)
-        return static, tracker.moving_points
+        obstacle_tracks = self._tracks_by_source.get(source)
+        if obstacle_tracks is None:
+            obstacle_tracks = self._tracks_by_source[source] = MovingObstacleTracks(
+                self._track_config, self._mask)
+        static = obstacle_tracks.update(points, now, sensor_xy=sensor_xy)
+        return static, obstacle_tracks.moving_points
 
     def predictions(self, now: float, n_steps: int, dt: float):
         """Return ``(ids, discs)``: moving track ids and their (n, N+1, 3) predictions."""
         ids, discs = [], [np.zeros((0, n_steps + 1, 3))]
         if self.config.predict_moving_obstacles:
-            for source, tracker in sorted(self._trackers.items()):
-                ids += [f'{source}/{t.id}' for t in tracker.moving_tracks()]
-                discs.append(tracker.predict(n_steps, dt, stamp_s=now))
+            for source, obstacle_tracks in sorted(self._tracks_by_source.items()):
+                ids += [f'{source}/{t.id}' for t in obstacle_tracks.moving_tracks()]
+                discs.append(obstacle_tracks.predict(n_steps, dt, stamp_s=now))
         return ids, np.concatenate(discs)
 
     def moving_count(self) -> int:
         """Return the number of moving tracks."""
-        return sum(len(t.moving_tracks()) for t in self._trackers.values())
+        return sum(len(t.moving_tracks()) for t in self._tracks_by_source.values())
 
     # -- YIELD -----------------------------------------------------------------------
     def check(self, now: float, state, path, result, discs, ids, robot_radius: float,

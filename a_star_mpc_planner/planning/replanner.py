@@ -18,7 +18,7 @@ obstacle that blocks the current path, a requested replan, and the periodic
   is the A* heuristic of the replans to that goal: live points only add obstacles, so it
   stays admissible and consistent.
 - **People are not walls.** With ``ignore_moving_obstacles``, every scan goes through a
-  :class:`~a_star_mpc_planner.perception.moving_obstacles.MovingObstacleTracker` (the one
+  :class:`~a_star_mpc_planner.perception.moving_obstacles.MovingObstacleTracks` (the one
   mpc_node's people monitor uses) and the points of confirmed moving tracks are left out:
   the controller avoids people by their predicted motion, so the path does not route
   round where a person was.
@@ -35,7 +35,7 @@ from typing import Optional
 import numpy as np
 
 from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
-from ..perception.moving_obstacles import MovingObstacleTracker
+from ..perception.moving_obstacles import MovingObstacleTracks
 from .a_star import path_is_collision_free, plan_path, PlannerConfig, PlanResult
 from .cost_to_go import CostToGoCache
 from .costmap import Costmap, CostmapConfig, LiveCostmap
@@ -141,7 +141,7 @@ class Replanner:
         self._live: Optional[LiveCostmap] = None    # the same, with the live points, in place
         self._shown = None                          # (costmap, version) of the last outcome
         self._planned_on = None                     # (live costmap, freed_version) of the path
-        self._tracker = MovingObstacleTracker()
+        self._obstacle_tracks = MovingObstacleTracks()
         self._cost_to_go = CostToGoCache()
         self._pose: Optional[np.ndarray] = None     # (2,) start of the next plan
         self._goal: Optional[np.ndarray] = None
@@ -169,9 +169,9 @@ class Replanner:
         self._costmap = costmap
         self._live = LiveCostmap(costmap, self.planner_config.goal_clearance)
         self._shown, self._planned_on = (self._live, 0), None
-        self._tracker.reset()
-        self._tracker.set_static_map(costmap.map_obstacle, costmap.origin_xy,
-                                     costmap.resolution)
+        self._obstacle_tracks.reset()
+        self._obstacle_tracks.set_static_map(costmap.map_obstacle, costmap.origin_xy,
+                                             costmap.resolution)
         self._obstacles = (-math.inf, np.zeros((0, 2)))
         self.request('new map')
 
@@ -203,7 +203,7 @@ class Replanner:
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         points = points[np.isfinite(points).all(axis=1)]
         if self.config.ignore_moving_obstacles:
-            points = self._tracker.update(points, now)
+            points = self._obstacle_tracks.update(points, now)
         self._obstacles = (now, points)
         if self._live is None:
             return False
@@ -216,7 +216,9 @@ class Replanner:
     @property
     def moving_tracks(self) -> int:
         """Return how many confirmed moving tracks the last scan had (their points left out)."""
-        return len(self._tracker.moving_tracks()) if self.config.ignore_moving_obstacles else 0
+        if not self.config.ignore_moving_obstacles:
+            return 0
+        return len(self._obstacle_tracks.moving_tracks())
 
     def request(self, trigger: str) -> None:
         """Ask for a replan at the next :meth:`update` (the first pending trigger is kept)."""

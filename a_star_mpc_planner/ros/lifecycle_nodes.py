@@ -8,7 +8,7 @@ logic as ``mpc_node`` and ``a_star_node`` (the :class:`MPCNodeCore` and
 (``ros2 lifecycle set /mpc_node configure``, then ``activate``; or
 ``full_stack.launch.py managed:=true``):
 
-- configure: builds the trackers' solvers (mpc_node) or the A* kernels (a_star_node), and
+- configure: builds the controllers' solvers (mpc_node) or the A* kernels (a_star_node), and
   mpc_node's publishers and subscriptions;
 - activate: starts the control loop (replanning) and the publishing; the log says "ready";
 - deactivate: mpc_node sends one zero command; both stop acting;

@@ -62,7 +62,7 @@ class MPCNodeCore:
     mpc_node's logic, shared by :class:`MPCNode` and the managed ``MPCLifecycleNode``.
 
     Mixed into an rclpy ``Node`` (or ``LifecycleNode``): :meth:`_declare` (in the
-    constructor) declares the parameters; :meth:`configure_node` builds both trackers'
+    constructor) declares the parameters; :meth:`configure_node` builds both controllers'
     solvers, the publishers and the subscriptions; :meth:`activate_node` starts the control
     timer and thread; :meth:`deactivate_node` sends one zero command and stops them;
     :meth:`cleanup_node` destroys what configure made. Nothing is published while inactive.
@@ -81,17 +81,17 @@ class MPCNodeCore:
         self._params.on_change(self._on_params)
 
     def configure_node(self):
-        """Build the trackers (solvers), publishers, subscriptions and the cancel service."""
+        """Build the controllers (solvers), publishers, subscriptions and the cancel service."""
         cfg = self._params.config('node')
         self._nav = Navigator(cfg, {m: self._params.config(m) for m in MODES})
         self._nav.set_moving_obstacle_config(self._params.config('moving'))
         for mode in (cfg.mpc_mode,) + tuple(m for m in MODES if m != cfg.mpc_mode):
             started = time.perf_counter()
-            tracker = self._nav.tracker(mode)    # both cached: a mode switch is immediate
-            summary = str(getattr(tracker, 'solver_summary', '?'))
+            controller = self._nav.controller(mode)    # both cached: a mode switch is immediate
+            summary = str(getattr(controller, 'solver_summary', '?'))
             log = self.get_logger().warning if 'unavailable' in summary else \
                 self.get_logger().info             # the Fatrop fallback for acados
-            log(f'{mode} tracker built in {time.perf_counter() - started:.1f} s, solver '
+            log(f'{mode} controller built in {time.perf_counter() - started:.1f} s, solver '
                 + summary)
         self._tf = OdomFrameTransforms(self, cfg.use_tf2)
 
@@ -281,7 +281,7 @@ class MPCNodeCore:
             self._watchdog.periods = self._params.config('node').watchdog_periods
         for mode in MODES:
             if mode in changed:
-                self._nav.set_tracker_config(mode, self._params.config(mode))
+                self._nav.set_controller_config(mode, self._params.config(mode))
         self.get_logger().info(f'parameters changed ({", ".join(sorted(changed))}): '
                                'effective next cycle')
 

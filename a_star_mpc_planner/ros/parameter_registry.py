@@ -64,7 +64,7 @@ class ParameterRegistry:
     Declares parameters for config groups and keeps the configs in sync.
 
     ``groups`` maps a group key (e.g. ``'mpcc'``) to ``(config, specs)``. One
-    ROS parameter may feed several groups (``mpc_N`` feeds both trackers); it
+    ROS parameter may feed several groups (``mpc_N`` feeds both controllers); it
     is still declared once. A config with a ``validate()`` method returning a
     list of problems gets cross-field checks on every change.
     """

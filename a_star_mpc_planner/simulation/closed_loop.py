@@ -1,5 +1,5 @@
 """
-Closed-loop harness for the trackers (tests and benchmarks): the plant is their own model.
+Closed-loop harness for the controllers (tests and benchmarks): the plant is their own model.
 
 The command rule is the node's (``navigator.Navigator._solve``, its ``command_rule``): by
 default it publishes ``u_opt[0]``, the command the plan gives the lagged plant (``post_lag``,
@@ -32,27 +32,27 @@ class ClosedLoopRun:
     """Outcome of :func:`closed_loop`."""
 
     states: np.ndarray        # (T+1, 6) robot states, plant-simulated
-    results: list             # one tracker result per step
+    results: list             # one controller result per step
     reached: bool             # ended within goal_tol of the path end
     time_to_goal_s: float     # steps x dt until reached (inf if never)
     min_obstacle_distance_m: float
 
 
-def closed_loop(tracker, state, path, obstacles=None, steps=150, goal_tol=0.05,
+def closed_loop(controller, state, path, obstacles=None, steps=150, goal_tol=0.05,
                 goal_yaw=None, goal_yaw_weight=0.0) -> ClosedLoopRun:
     """
-    Drive the plant model with ``tracker`` (the node's command rule); stop at the path end.
+    Drive the plant model with ``controller`` (the node's command rule); stop at the path end.
 
-    The plant is the tracker's own lag model, so this checks the controller, not the
+    The plant is the controller's own lag model, so this checks the controller, not the
     model mismatch.
     """
-    cfg = tracker.config
+    cfg = controller.config
     goal = np.asarray(path, dtype=float)[-1, :2]
     x = np.asarray(state, dtype=float).copy()
     states, results = [x.copy()], []
     reached, t_goal = False, math.inf
     for k in range(steps):
-        res = tracker.solve(x, path, obstacles, goal_yaw, goal_yaw_weight)
+        res = controller.solve(x, path, obstacles, goal_yaw, goal_yaw_weight)
         results.append(res)
         x = simulate_step(x, node_command(res), cfg)
         states.append(x.copy())

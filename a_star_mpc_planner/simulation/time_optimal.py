@@ -65,9 +65,9 @@ class TimeOptimalConfig:
     max_iter: int = param(3000, 'IPOPT iteration cap', min=1, max=100000)
 
     @classmethod
-    def from_tracker(cls, tracker_config, **overrides) -> 'TimeOptimalConfig':
-        """Take the limits and lag constants of a tracker config (``TrackerConfig``)."""
-        values = {name: getattr(tracker_config, name) for name in (
+    def from_controller(cls, controller_config, **overrides) -> 'TimeOptimalConfig':
+        """Take the limits and lag constants of a controller config (``ControllerConfig``)."""
+        values = {name: getattr(controller_config, name) for name in (
             'vx_max', 'vy_max', 'omega_max', 'tau_v', 'tau_w', 'velocity_limits')}
         values.update(overrides)
         return cls(**values)

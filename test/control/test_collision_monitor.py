@@ -1,7 +1,7 @@
 """
 The collision monitor (collision_monitor.py): every command checked, whatever the solver says.
 
-A tracker that claims success for a plan straight through an obstacle is stopped before
+A controller that claims success for a plan straight through an obstacle is stopped before
 the base; a person stepping into the way, a silent sensor and more people than the
 solver's slots are each caught; the zones and the diagnostics say what happened.
 """
@@ -132,7 +132,7 @@ LIMITS = LimitsConfig(vx_max=0.45, N=20)
 
 
 class ThroughEverything:
-    """A tracker that reports success for full speed straight ahead, obstacles or not."""
+    """A controller that reports success for full speed straight ahead, obstacles or not."""
 
     STRUCTURAL_FIELDS = ('N',)
 
@@ -179,7 +179,7 @@ def drive(config, steps=60, points=((1.5, 0.0),)):
     return outs, least
 
 
-def test_a_tracker_claiming_success_through_an_obstacle_is_stopped_before_it():
+def test_a_controller_claiming_success_through_an_obstacle_is_stopped_before_it():
     outs, least = drive(CFG)
     assert least >= BAR - 0.01, least                    # the disc kept the margin
     assert all(o.state is NavState.NAVIGATING for o in outs[:5])

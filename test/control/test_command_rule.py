@@ -24,33 +24,33 @@ PATH = np.column_stack([np.linspace(0.0, 8.0, 81), np.zeros(81)])
 
 
 @pytest.fixture(scope='module')
-def tracker():
+def controller():
     return MPCTracker(replace(MPCConfig(), backend='fatrop'))
 
 
-def brake(tracker, rule):
+def brake(controller, rule):
     """Return (the first plan's travel, the real travel) [m] of the braking scene."""
-    tracker.reset()
+    controller.reset()
     sim = Simulator(SimConfig(physics_dt=0.01, vx_max=0.6, vy_max=0.6))
     sim.state[3] = 0.45
     planned = None
     for _ in range(40):
-        result = tracker.solve(sim.state.copy(), PATH, POINT)
+        result = controller.solve(sim.state.copy(), PATH, POINT)
         assert result.success, result.status
         planned = float(result.x_pred[-1, 0]) if planned is None else planned
         sim.set_command(*command_of(result, rule))
-        sim.step(tracker.config.dt)
+        sim.step(controller.config.dt)
         if abs(sim.state[3]) < 1e-3:
             break
     return planned, float(sim.state[0])
 
 
-def test_the_default_rule_stops_where_the_plan_says(tracker):
+def test_the_default_rule_stops_where_the_plan_says(controller):
     assert MPCNodeConfig().command_rule == 'u0'
-    planned, real = brake(tracker, 'u0')
+    planned, real = brake(controller, 'u0')
     assert planned < 0.1, planned                          # the plan is a full stop
     assert real - planned < 0.025, (planned, real)
-    _, late = brake(tracker, 'post_lag')
+    _, late = brake(controller, 'post_lag')
     assert late - planned > 0.04, (planned, late)          # the spec's rule runs on
 
 

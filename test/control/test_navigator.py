@@ -20,7 +20,7 @@ from repo_paths import DEFAULT_PARAMS
 
 class ScriptedTracker:
     """
-    A tracker double: replays scripted outcomes and records every call.
+    A controller double: replays scripted outcomes and records every call.
 
     Each script entry is a command (vx, vy, wz) for a successful solve, or None
     for a failed one; the last entry repeats.
@@ -117,7 +117,7 @@ def test_navigating_publishes_the_first_predicted_velocity():
     assert call.goal_yaw is None and call.goal_yaw_weight == 0.0
     assert out.diagnostics['success'] == 'true' and out.prediction.shape == (6, 7)
     assert out.diagnostics['distance_to_goal_m'] == '3.000'
-    assert 'tracking' not in built      # the other tracker is built on first use only
+    assert 'tracking' not in built      # the other controller is built on first use only
 
 
 def test_estop_stops_at_once_and_release_resumes():
@@ -194,7 +194,7 @@ def test_a_goal_without_a_path_for_path_wait_timeout_is_an_error_naming_the_caus
     assert out.level == ERROR and 'is a_star_node running' in out.reason
 
 
-def test_one_point_path_goes_to_the_tracker():
+def test_one_point_path_goes_to_the_controller():
     nav, built = make_navigator()
     feed(nav, 0.0, path=np.array([[3.0, 0.0]]))
     assert nav.cycle(0.0).state is NavState.NAVIGATING
@@ -409,7 +409,7 @@ def test_soft_hold_bridges_failed_solves_with_the_decayed_command():
     assert nav.counters['consecutive_failures'] == 5
 
 
-def test_adaptive_limit_reaches_the_tracker_and_the_diagnostics():
+def test_adaptive_limit_reaches_the_controller_and_the_diagnostics():
     nav, built = make_navigator(script=[None])
     feed(nav, 0.0)
     for i in range(21):
@@ -426,7 +426,7 @@ def test_final_clamp_bounds_every_command_and_counts():
     assert out.diagnostics['clamped_commands'] == '1'
 
 
-def test_tracker_exception_and_non_finite_prediction_are_failures():
+def test_controller_exception_and_non_finite_prediction_are_failures():
     nav, _ = make_navigator(script=[(0.4, 0.0, 0.0), RuntimeError('boom'), (np.nan, 0, 0)])
     feed(nav, 0.0)
     nav.cycle(0.0)
@@ -438,7 +438,7 @@ def test_tracker_exception_and_non_finite_prediction_are_failures():
     assert out.prediction is None and out.diagnostics['success'] == 'false'
 
 
-def test_mode_switch_and_tracker_config_change_take_effect_next_cycle():
+def test_mode_switch_and_controller_config_change_take_effect_next_cycle():
     nav, built = make_navigator()
     feed(nav, 0.0)
     nav.cycle(0.0)
@@ -447,7 +447,7 @@ def test_mode_switch_and_tracker_config_change_take_effect_next_cycle():
     assert out.diagnostics['mode'] == 'tracking' and len(built['tracking'].calls) == 1
     assert built['tracking'].resets == 1
     assert out.command[0] == pytest.approx(0.3)          # tracking config's vx_max
-    nav.set_tracker_config('tracking', LimitsConfig(vx_max=0.2))
+    nav.set_controller_config('tracking', LimitsConfig(vx_max=0.2))
     out = nav.cycle(0.2)
     assert built['tracking'].updates[-1].vx_max == 0.2
     assert built['tracking'].limits[-1] == 0.2 and out.command[0] == pytest.approx(0.2)
@@ -460,9 +460,9 @@ def test_structural_change_holds_zero_one_cycle_before_the_rebuild():
     nav, built = make_navigator()
     feed(nav, 0.0)
     nav.cycle(0.0)
-    nav.tracker('tracking')
-    nav.set_tracker_config('contouring', LimitsConfig(N=20))
-    nav.set_tracker_config('tracking', LimitsConfig(vx_max=0.3, N=20))
+    nav.controller('tracking')
+    nav.set_controller_config('contouring', LimitsConfig(N=20))
+    nav.set_controller_config('tracking', LimitsConfig(vx_max=0.3, N=20))
     out = nav.cycle(0.1)
     assert out.state is NavState.STOPPED and 'N changed' in out.reason
     assert not out.command.any() and not built['contouring'].updates
@@ -470,7 +470,7 @@ def test_structural_change_holds_zero_one_cycle_before_the_rebuild():
     assert out.state is NavState.NAVIGATING and out.command[0] == pytest.approx(0.4)
     assert built['contouring'].config.N == 20 and built['tracking'].config.N == 20
     assert built['contouring'].resets == 2            # the rebuilt NLP starts cold
-    nav.set_tracker_config('contouring', LimitsConfig(N=20, vx_max=0.35))
+    nav.set_controller_config('contouring', LimitsConfig(N=20, vx_max=0.35))
     assert nav.cycle(0.3).command[0] == pytest.approx(0.35)   # no rebuild: no hold
 
 
@@ -493,7 +493,7 @@ def test_core_does_not_import_rclpy():
     code = ('import sys, a_star_mpc_planner.control.navigator, '
             'a_star_mpc_planner.control.mpc_node_config as c, '
             'a_star_mpc_planner.control.mpc.registry as r; c.mpc_node_parameter_groups(); '
-            'r.tracker_factories(); print("rclpy" in sys.modules)')
+            'r.controller_factories(); print("rclpy" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == 'False'
@@ -508,7 +508,7 @@ def test_params_file_matches_the_node_parameters():
 
 
 @pytest.mark.parametrize('mode', ['contouring', 'tracking'])
-def test_real_tracker_arrives_aligned_with_the_goal_heading(mode):
+def test_real_controller_arrives_aligned_with_the_goal_heading(mode):
     """Closed loop on the plant model: the section 4 ramp turns the robot on the way in."""
     from a_star_mpc_planner.mpc_tracker import MPCConfig
     from a_star_mpc_planner.mpcc_tracker import MPCCConfig
@@ -525,7 +525,7 @@ def test_real_tracker_arrives_aligned_with_the_goal_heading(mode):
         states.append(out.state)
         if out.state is NavState.GOAL_REACHED:
             break
-        state = simulate_step(state, out.command, nav.tracker().config)
+        state = simulate_step(state, out.command, nav.controller().config)
     assert states[-1] is NavState.GOAL_REACHED, states[-5:]
     assert math.hypot(state[0] - 2.0, state[1]) <= cfg.goal_xy_tolerance
     assert abs(wrap_angle(state[2] - math.pi / 2)) <= cfg.goal_yaw_tolerance
@@ -568,12 +568,12 @@ def test_a_lower_vx_max_caps_the_tracking_cruise_speed_and_says_so():
                                 mpc_mode='tracking')
     feed(nav, 0.0)
     assert nav.cycle(0.0).diagnostics['v_ref_eff'] == '0.300'
-    nav.set_tracker_config('tracking', TrackingLimitsConfig(vx_max=0.15, v_ref=0.3))
+    nav.set_controller_config('tracking', TrackingLimitsConfig(vx_max=0.15, v_ref=0.3))
     out = nav.cycle(0.1)
     assert out.state is NavState.NAVIGATING and out.diagnostics['v_ref_eff'] == '0.150'
     assert built['tracking'].config.v_ref == 0.15 and built['tracking'].config.vx_max == 0.15
-    assert nav.tracker().config.v_ref == 0.15
-    nav.set_tracker_config('tracking', TrackingLimitsConfig(vx_max=0.5, v_ref=0.3))
+    assert nav.controller().config.v_ref == 0.15
+    nav.set_controller_config('tracking', TrackingLimitsConfig(vx_max=0.5, v_ref=0.3))
     nav.cycle(0.2)
     assert built['tracking'].config.v_ref == 0.3          # raised again: v_ref itself
     assert 'v_ref_eff' not in make_navigator()[0].cycle(0.0).diagnostics   # contouring
@@ -585,7 +585,7 @@ def test_real_tracking_config_with_vx_max_below_v_ref_is_accepted():
     nav = Navigator(MPCNodeConfig(mpc_mode='tracking'),
                     {'contouring': MPCCConfig(), 'tracking': MPCConfig()})
     feed(nav, 0.0, path=STRAIGHT_PATH[:, :2])
-    nav.set_tracker_config('tracking', replace(MPCConfig(), vx_max=0.15))
+    nav.set_controller_config('tracking', replace(MPCConfig(), vx_max=0.15))
     out = nav.cycle(0.0)
     assert out.state is NavState.NAVIGATING and out.diagnostics['v_ref_eff'] == '0.150'
     assert 0.0 < out.command[0] <= 0.15 + 1e-9
@@ -602,11 +602,11 @@ def test_the_solve_gets_its_time_budget():
 def test_a_command_whose_odometry_aged_past_the_timeout_is_not_published():
     nav, built = make_navigator(odom_timeout=0.05)
     feed(nav, 0.0)
-    nav.tracker().delay_s = 0.08             # the command is ready 0.08 s after the odometry
+    nav.controller().delay_s = 0.08             # the command is ready 0.08 s after the odometry
     out = nav.cycle(0.0)
     assert out.state is NavState.STOPPED and out.level == WARN and not out.command.any()
     assert 'not published' in out.reason and out.diagnostics['stale_commands'] == '1'
-    nav.tracker().delay_s = 0.0
+    nav.controller().delay_s = 0.0
     assert nav.cycle(0.0).command[0] > 0.0
 
 

@@ -14,7 +14,7 @@ from a_star_mpc_planner.control import static_map_worker
 from a_star_mpc_planner.control.static_map_worker import StaticMapWorker
 from a_star_mpc_planner.perception.moving_obstacles import MovingObstacleConfig, StaticMapMask
 
-from test_navigator import feed, make_navigator     # noqa: F401 (the tracker double)
+from test_navigator import feed, make_navigator     # noqa: F401 (the controller double)
 
 
 class HeldMask(StaticMapMask):

@@ -1,10 +1,10 @@
-"""Moving-obstacle tracker: crossing people, walls and boxes, prediction, bad input."""
+"""Moving-obstacle tracks: crossing people, walls and boxes, prediction, bad input."""
 
 import math
 
 from a_star_mpc_planner.simulation.worlds import ObstacleSpec, occupancy_from_rectangles, World
 from a_star_mpc_planner.perception.moving_obstacles import (
-    cluster_points, MovingObstacleConfig, MovingObstacleTracker, pack_obstacle_slots,
+    cluster_points, MovingObstacleConfig, MovingObstacleTracks, pack_obstacle_slots,
     SENTINEL_DISTANCE_M, StaticMapMask)
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
 from hypothesis import given, settings, strategies as st
@@ -27,19 +27,20 @@ def mask_of(sim):
                          MovingObstacleConfig().static_margin_m)
 
 
-def run_scans(sim, tracker, duration_s, command=(0.0, 0.0, 0.0), every_scan=None):
-    """Scan at 10 Hz from t = 0 to ``duration_s`` inclusive, updating the tracker."""
+def run_scans(sim, obstacle_tracks, duration_s, command=(0.0, 0.0, 0.0), every_scan=None):
+    """Scan at 10 Hz from t = 0 to ``duration_s`` inclusive, updating the tracks."""
     sim.set_command(*command)
     for k in range(int(round(duration_s / SCAN_DT)) + 1):
         if k:
             sim.step(SCAN_DT)
-        static_points = tracker.update(sim.scan().hits_xy, sim.time_s, sensor_xy=sim.state[:2])
+        static_points = obstacle_tracks.update(
+            sim.scan().hits_xy, sim.time_s, sensor_xy=sim.state[:2])
         if every_scan is not None:
             every_scan(static_points)
 
 
-def nearest_track(tracker, xy):
-    return min(tracker.tracks, key=lambda t: math.hypot(*(t.position - np.asarray(xy))))
+def nearest_track(obstacle_tracks, xy):
+    return min(obstacle_tracks.tracks, key=lambda t: math.hypot(*(t.position - np.asarray(xy))))
 
 
 @pytest.mark.parametrize('lidar_noise', [0.0, 0.01])
@@ -50,33 +51,33 @@ def test_crossing_people_velocities_and_ids(lidar_noise):
     a = ObstacleSpec(0.25, np.array([[4.0, 3.6], [4.0, 7.0]]), speed=speed)
     b = ObstacleSpec(0.25, np.array([[4.7, 4.4], [4.7, 1.0]]), speed=speed)
     sim = simulated_world([a, b], lidar_noise=lidar_noise)
-    tracker = MovingObstacleTracker(static_mask=mask_of(sim))
+    obstacle_tracks = MovingObstacleTracks(static_mask=mask_of(sim))
     ids_seen = []
 
     def record_ids(_):
         if sim.time_s > 0.35:      # confirmed by then
-            ids_seen.append((nearest_track(tracker, sim.obstacles[0].xy).id,
-                             nearest_track(tracker, sim.obstacles[1].xy).id))
+            ids_seen.append((nearest_track(obstacle_tracks, sim.obstacles[0].xy).id,
+                             nearest_track(obstacle_tracks, sim.obstacles[1].xy).id))
 
-    run_scans(sim, tracker, 1.0, every_scan=record_ids)
-    track_a = nearest_track(tracker, sim.obstacles[0].xy)
-    track_b = nearest_track(tracker, sim.obstacles[1].xy)
+    run_scans(sim, obstacle_tracks, 1.0, every_scan=record_ids)
+    track_a = nearest_track(obstacle_tracks, sim.obstacles[0].xy)
+    track_b = nearest_track(obstacle_tracks, sim.obstacles[1].xy)
     np.testing.assert_allclose(track_a.velocity, [0.0, speed], atol=0.1)
     np.testing.assert_allclose(track_b.velocity, [0.0, -speed], atol=0.1)
     assert track_a.moving and track_b.moving
-    assert {t.id for t in tracker.moving_tracks()} == {track_a.id, track_b.id}
+    assert {t.id for t in obstacle_tracks.moving_tracks()} == {track_a.id, track_b.id}
     assert track_a.id != track_b.id
     assert set(ids_seen) == {(track_a.id, track_b.id)}   # same ids before and after crossing
     # Walls are on the mask: the only tracks are the two people.
-    assert len(tracker.tracks) == 2
+    assert len(obstacle_tracks.tracks) == 2
 
 
 def test_moving_track_points_leave_the_barrier_points():
     person = ObstacleSpec(0.25, np.array([[4.0, 2.5], [4.0, 7.0]]), speed=0.8)
     sim = simulated_world([person])
-    tracker = MovingObstacleTracker(static_mask=mask_of(sim))
+    obstacle_tracks = MovingObstacleTracks(static_mask=mask_of(sim))
     kept = []
-    run_scans(sim, tracker, 1.0, every_scan=kept.append)
+    run_scans(sim, obstacle_tracks, 1.0, every_scan=kept.append)
     hits = sim.scan().hits_xy
     on_person = np.hypot(*(hits - sim.obstacles[0].xy).T) < 0.3
     assert on_person.sum() >= 3
@@ -89,10 +90,10 @@ def test_wall_on_static_mask_gives_no_track_while_driving_past():
     # A short wall (pillar) on the map; the robot drives past it, so its visible side
     # changes; with the mask no track is ever made.
     sim = simulated_world([], rectangles=[(4.0, 5.0, 4.6, 5.2)], start=(2.0, 4.0, 0.0))
-    tracker = MovingObstacleTracker(static_mask=mask_of(sim))
-    run_scans(sim, tracker, 3.0, command=(0.5, 0.0, 0.0),
-              every_scan=lambda _: tracker.tracks and pytest.fail('a wall was tracked'))
-    assert tracker.moving_tracks() == []
+    obstacle_tracks = MovingObstacleTracks(static_mask=mask_of(sim))
+    run_scans(sim, obstacle_tracks, 3.0, command=(0.5, 0.0, 0.0),
+              every_scan=lambda _: obstacle_tracks.tracks and pytest.fail('a wall was tracked'))
+    assert obstacle_tracks.moving_tracks() == []
 
 
 def test_unmapped_static_box_is_tracked_but_not_moving():
@@ -100,12 +101,12 @@ def test_unmapped_static_box_is_tracked_but_not_moving():
     sim = simulated_world([], rectangles=[(4.0, 5.0, 4.4, 5.4)])
     empty_room = occupancy_from_rectangles((10.0, 8.0), 0.05, [])
     mask = StaticMapMask(empty_room.occupied_mask(), (0.0, 0.0), 0.05)
-    tracker = MovingObstacleTracker(static_mask=mask)
+    obstacle_tracks = MovingObstacleTracks(static_mask=mask)
     moving_seen = []
-    run_scans(sim, tracker, 3.0, command=(0.2, 0.0, 0.0),
-              every_scan=lambda _: moving_seen.extend(tracker.moving_tracks()))
+    run_scans(sim, obstacle_tracks, 3.0, command=(0.2, 0.0, 0.0),
+              every_scan=lambda _: moving_seen.extend(obstacle_tracks.moving_tracks()))
     assert moving_seen == []
-    box = nearest_track(tracker, (4.2, 5.2))
+    box = nearest_track(obstacle_tracks, (4.2, 5.2))
     assert box.confirmed and not box.moving and box.speed < 0.1
 
 
@@ -151,19 +152,19 @@ def disc_scan(centre, radius=0.25, sensor=(0.0, 0.0), rays=720):
     return np.asarray(sensor) + directions[ok] * (-b[ok] - np.sqrt(disc[ok]))[:, None]
 
 
-def constant_velocity_tracker(velocity=(0.5, -0.3), scans=15):
-    tracker = MovingObstacleTracker()
+def constant_velocity_tracks(velocity=(0.5, -0.3), scans=15):
+    obstacle_tracks = MovingObstacleTracks()
     for k in range(scans):
         centre = np.array([3.0, 1.0]) + np.asarray(velocity) * SCAN_DT * k
-        tracker.update(disc_scan(centre), SCAN_DT * k, sensor_xy=(0.0, 0.0))
-    return tracker
+        obstacle_tracks.update(disc_scan(centre), SCAN_DT * k, sensor_xy=(0.0, 0.0))
+    return obstacle_tracks
 
 
 def test_prediction_follows_constant_velocity_with_growing_radius():
-    tracker = constant_velocity_tracker()
-    (track,) = tracker.moving_tracks()
+    obstacle_tracks = constant_velocity_tracks()
+    (track,) = obstacle_tracks.moving_tracks()
     n, dt = 20, 0.1
-    predicted = tracker.predict(n, dt)
+    predicted = obstacle_tracks.predict(n, dt)
     assert predicted.shape == (1, n + 1, 3)
     k = np.arange(n + 1)[:, None]
     np.testing.assert_allclose(predicted[0, :, :2], track.position + track.velocity * k * dt)
@@ -171,20 +172,20 @@ def test_prediction_follows_constant_velocity_with_growing_radius():
     radii = predicted[0, :, 2]
     assert np.all(np.diff(radii) >= 0.0) and radii[-1] > radii[0]
     assert radii[0] >= track.radius
-    cfg = tracker.config
+    cfg = obstacle_tracks.config
     assert radii.max() <= track.radius + cfg.max_inflation_m + 1e-12
 
 
 def test_prediction_from_a_later_stamp_starts_ahead():
-    tracker = constant_velocity_tracker()
-    (track,) = tracker.moving_tracks()
-    later = tracker.predict(5, 0.1, stamp_s=tracker.stamp_s + 0.25)
+    obstacle_tracks = constant_velocity_tracks()
+    (track,) = obstacle_tracks.moving_tracks()
+    later = obstacle_tracks.predict(5, 0.1, stamp_s=obstacle_tracks.stamp_s + 0.25)
     np.testing.assert_allclose(later[0, 0, :2], track.position + 0.25 * track.velocity)
 
 
 def test_pack_slots_keeps_nearest_and_fills_far_sentinels():
-    tracker = constant_velocity_tracker()
-    predicted = tracker.predict(10, 0.1)
+    obstacle_tracks = constant_velocity_tracks()
+    predicted = obstacle_tracks.predict(10, 0.1)
     packed, used = pack_obstacle_slots(predicted, slots=3, robot_xy=(1.0, 2.0))
     assert packed.shape == (3, 11, 3) and used == 1
     np.testing.assert_array_equal(packed[0], predicted[0])
@@ -195,53 +196,54 @@ def test_pack_slots_keeps_nearest_and_fills_far_sentinels():
     packed, used = pack_obstacle_slots(np.concatenate([far, predicted]), 1)
     assert used == 1
     np.testing.assert_array_equal(packed[0], predicted[0])
-    empty, used = pack_obstacle_slots(tracker.predict(0, 0.1)[:0], 2)
+    empty, used = pack_obstacle_slots(obstacle_tracks.predict(0, 0.1)[:0], 2)
     assert empty.shape == (2, 1, 3) and used == 0
 
 
 def test_unseen_track_times_out_and_ids_are_not_reused():
-    tracker = constant_velocity_tracker()
-    old_id = tracker.tracks[0].id
-    tracker.update(np.zeros((0, 2)), tracker.stamp_s + 1.0)
-    assert tracker.tracks == []
-    tracker.update(disc_scan((3.0, 1.0)), tracker.stamp_s + 0.1)
-    assert [t.id for t in tracker.tracks] == [old_id + 1]
+    obstacle_tracks = constant_velocity_tracks()
+    old_id = obstacle_tracks.tracks[0].id
+    obstacle_tracks.update(np.zeros((0, 2)), obstacle_tracks.stamp_s + 1.0)
+    assert obstacle_tracks.tracks == []
+    obstacle_tracks.update(disc_scan((3.0, 1.0)), obstacle_tracks.stamp_s + 0.1)
+    assert [t.id for t in obstacle_tracks.tracks] == [old_id + 1]
 
 
 def test_nan_empty_and_malformed_scans_do_not_raise():
-    tracker = constant_velocity_tracker()
-    stamp = tracker.stamp_s
+    obstacle_tracks = constant_velocity_tracks()
+    stamp = obstacle_tracks.stamp_s
     points = disc_scan((3.0 + 0.5 * SCAN_DT * 15, 1.0 - 0.3 * SCAN_DT * 15))
     with_nans = np.vstack([points, [[np.nan, 1.0], [np.inf, -np.inf]]])
-    kept = tracker.update(with_nans, stamp + 0.1, sensor_xy=(0.0, 0.0))
+    kept = obstacle_tracks.update(with_nans, stamp + 0.1, sensor_xy=(0.0, 0.0))
     assert np.all(np.isfinite(kept))
-    assert len(tracker.moving_tracks()) == 1
+    assert len(obstacle_tracks.moving_tracks()) == 1
     for bad in (np.zeros((0, 2)), [], None, np.full((5, 2), np.nan), 'scan', [[1.0]],
                 np.zeros((4, 3))):
-        out = tracker.update(bad, stamp + 0.2)
+        out = obstacle_tracks.update(bad, stamp + 0.2)
         assert out.ndim == 2 and out.shape[1] == 2
-    tracker.update(points, math.nan)
-    tracker.update(points, None)
-    assert len(tracker.tracks) == 1
+    obstacle_tracks.update(points, math.nan)
+    obstacle_tracks.update(points, None)
+    assert len(obstacle_tracks.tracks) == 1
 
 
 def test_repeated_stamp_is_ignored_and_backwards_time_resets():
-    tracker = constant_velocity_tracker()
-    before = [(t.id, t.state.copy()) for t in tracker.tracks]
-    tracker.update(disc_scan((5.0, 5.0)), tracker.stamp_s)          # same stamp: ignored
-    assert [(t.id, t.state.tolist()) for t in tracker.tracks] == \
+    obstacle_tracks = constant_velocity_tracks()
+    before = [(t.id, t.state.copy()) for t in obstacle_tracks.tracks]
+    # same stamp: ignored
+    obstacle_tracks.update(disc_scan((5.0, 5.0)), obstacle_tracks.stamp_s)
+    assert [(t.id, t.state.tolist()) for t in obstacle_tracks.tracks] == \
         [(i, s.tolist()) for i, s in before]
-    tracker.update(disc_scan((3.0, 1.0)), 0.05)                      # backwards: reset
-    assert tracker.stamp_s == 0.05
-    assert len(tracker.tracks) == 1 and tracker.tracks[0].id > before[0][0]
-    assert tracker.moving_tracks() == []
+    obstacle_tracks.update(disc_scan((3.0, 1.0)), 0.05)                      # backwards: reset
+    assert obstacle_tracks.stamp_s == 0.05
+    assert len(obstacle_tracks.tracks) == 1 and obstacle_tracks.tracks[0].id > before[0][0]
+    assert obstacle_tracks.moving_tracks() == []
 
 
 def test_huge_time_gap_deletes_tracks_instead_of_extrapolating():
-    tracker = constant_velocity_tracker()
-    tracker.update(disc_scan((3.0, 1.0)), tracker.stamp_s + 1e9)
-    assert len(tracker.tracks) == 1 and tracker.tracks[0].hits == 1
-    assert np.all(np.isfinite(tracker.tracks[0].state))
+    obstacle_tracks = constant_velocity_tracks()
+    obstacle_tracks.update(disc_scan((3.0, 1.0)), obstacle_tracks.stamp_s + 1e9)
+    assert len(obstacle_tracks.tracks) == 1 and obstacle_tracks.tracks[0].hits == 1
+    assert np.all(np.isfinite(obstacle_tracks.tracks[0].state))
 
 
 @settings(max_examples=60, deadline=None)
@@ -250,24 +252,24 @@ def test_huge_time_gap_deletes_tracks_instead_of_extrapolating():
                                    min_size=0, max_size=60)),
                 min_size=1, max_size=8))
 def test_arbitrary_scans_never_raise_and_predict_finite(scans):
-    tracker = MovingObstacleTracker()
+    obstacle_tracks = MovingObstacleTracks()
     for stamp, coords in scans:
         points = np.array(coords[:len(coords) // 2 * 2], dtype=float).reshape(-1, 2)
-        kept = tracker.update(points, stamp)
+        kept = obstacle_tracks.update(points, stamp)
         assert kept.ndim == 2 and kept.shape[1] == 2 and np.all(np.isfinite(kept))
-    predicted = tracker.predict(10, 0.1)
+    predicted = obstacle_tracks.predict(10, 0.1)
     assert predicted.shape[1:] == (11, 3) and np.all(np.isfinite(predicted))
 
 
 def test_moving_track_points_are_kept_apart_with_the_track_velocity():
     person = ObstacleSpec(0.25, np.array([[4.0, 2.5], [4.0, 7.0]]), speed=0.8)
     sim = simulated_world([person])
-    tracker = MovingObstacleTracker(static_mask=mask_of(sim))
-    run_scans(sim, tracker, 1.0)
-    people = tracker.moving_points
+    obstacle_tracks = MovingObstacleTracks(static_mask=mask_of(sim))
+    run_scans(sim, obstacle_tracks, 1.0)
+    people = obstacle_tracks.moving_points
     assert len(people) >= 3
     assert np.all(np.hypot(*(people[:, :2] - sim.obstacles[0].xy).T) < 0.3)
-    np.testing.assert_allclose(people[:, 2:] - tracker.moving_tracks()[0].velocity, 0.0)
+    np.testing.assert_allclose(people[:, 2:] - obstacle_tracks.moving_tracks()[0].velocity, 0.0)
     assert abs(people[0, 3] - 0.8) < 0.2 and abs(people[0, 2]) < 0.2
 
 
@@ -277,19 +279,19 @@ def test_a_walker_passing_an_unmapped_object_never_hides_it():
     sensor = np.array([2.0, 4.0])
     box = np.column_stack([np.full(4, 3.5), np.linspace(4.6, 4.75, 4)])
     arc = np.radians(np.linspace(120.0, 240.0, 7))            # the walker's near side
-    tracker = MovingObstacleTracker()
+    obstacle_tracks = MovingObstacleTracks()
     merged = 0
     for k in range(45):
         walker = np.array([4.0, 2.5 + 0.08 * k])             # +y at 0.8 m/s
         person = walker + 0.25 * np.column_stack([np.cos(arc), np.sin(arc)])
-        static = tracker.update(np.vstack([person, box]), 0.1 * k, sensor_xy=sensor)
+        static = obstacle_tracks.update(np.vstack([person, box]), 0.1 * k, sensor_xy=sensor)
         near = np.min(np.hypot(*(person[:, None] - box[None]).T)) < 0.3
-        if near and tracker.moving_tracks():
+        if near and obstacle_tracks.moving_tracks():
             merged += 1
             assert all(np.min(np.hypot(*(static - b).T)) < 1e-9 for b in box), k
             assert not any(np.min(np.hypot(*(static - p).T)) < 1e-9 for p in person), k
     assert merged >= 3
-    walker_track = nearest_track(tracker, walker)
+    walker_track = nearest_track(obstacle_tracks, walker)
     assert walker_track.moving and abs(walker_track.velocity[1] - 0.8) < 0.15
 
 

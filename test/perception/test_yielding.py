@@ -23,9 +23,9 @@ def crossing_world(person_speed=0.8, person_x=2.6):
 
 def drive(world, node_config, seconds):
     """Run the navigator on the simulator along a straight path; return what happened."""
-    trackers = {mode: config for mode, (config, _) in parameter_groups().items()}
-    navigator = Navigator(node_config, trackers)
-    navigator.tracker()             # built before the loop, as mpc_node does at start-up
+    controllers = {mode: config for mode, (config, _) in parameter_groups().items()}
+    navigator = Navigator(node_config, controllers)
+    navigator.controller()             # built before the loop, as mpc_node does at start-up
     navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
                             world.map.resolution)
     assert navigator.wait_static_map(60.0)      # built on its worker thread
@@ -88,9 +88,9 @@ def walk_a_disc(monitor, t0=0.0, scans=10):
         monitor.on_points('scan', t, points + [0.8 * t, 0.0], (0.0, 0.0))
 
 
-def test_live_tracker_config_reaches_the_existing_tracks():
-    trackers = {mode: config for mode, (config, _) in parameter_groups().items()}
-    navigator = Navigator(MPCNodeConfig(), trackers)
+def test_live_track_config_reaches_the_existing_tracks():
+    controllers = {mode: config for mode, (config, _) in parameter_groups().items()}
+    navigator = Navigator(MPCNodeConfig(), controllers)
     monitor = navigator._people
     walk_a_disc(monitor)
     assert monitor.moving_count() == 1

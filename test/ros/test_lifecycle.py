@@ -65,7 +65,7 @@ def test_mpc_node_configure_activate_deactivate_cleanup_shutdown(ros):
         assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED, proc.read_output()
         assert manager.change(Transition.TRANSITION_CONFIGURE), proc.read_output()
         assert manager.state() == State.PRIMARY_STATE_INACTIVE
-        assert 'tracker built in' in proc.read_output()
+        assert 'controller built in' in proc.read_output()
         spin_for(executor, 0.5)
         assert not cmds, 'an inactive mpc_node published commands'
         assert 'ready' not in proc.read_output()

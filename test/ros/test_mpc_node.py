@@ -40,7 +40,7 @@ pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
 
 RATE_HZ = 8.0                # not the default (10), to see the parameter work
 PATH_LENGTH_M = 6.0
-DISCOVERY_S = 30.0           # node start-up (both trackers built) plus DDS discovery
+DISCOVERY_S = 30.0           # node start-up (both controllers built) plus DDS discovery
 REBUILD_S = 60.0             # a new horizon's NLP: an acados code generation and compile
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -206,7 +206,7 @@ def ros():
     with ros_context() as (context, executor):
         robots = {}
         for ns in ('/robot1', '/robot2'):
-            nodes.get(ns)                    # both start (and build trackers) in parallel
+            nodes.get(ns)                    # both start (and build controllers) in parallel
             robots[ns] = FakeRobot(context, ns)
             executor.add_node(robots[ns])
         try:
@@ -386,7 +386,7 @@ def test_horizon_change_rebuilds_after_a_zero_command(ros):
     t0 = time.monotonic()
     try:
         change_horizon(executor, robot, 30)
-        assert any('rebuilding the tracker NLP (N changed)' in d[2]
+        assert any('rebuilding the controller NLP (N changed)' in d[2]
                    for d in robot.diags if d[0] > t0)
         assert float(robot.last('rebuild_s')) >= 0.0         # how long it took (nan before)
         assert (0.0, 0.0, 0.0) in robot.cmds_since(t0)   # the hold before the blocking rebuild
@@ -467,7 +467,7 @@ def test_a_walking_person_is_predicted_in_the_markers(ros):
         assert np.all(np.abs(points[:, 0] - 2.5) < 0.2), points
         assert points[-1, 1] - points[0, 1] == pytest.approx(0.6 * 5.0, abs=0.8)
         assert spin_until(executor, lambda: robot.last('moving_obstacles') == '1', 2.0)
-        # the tracker's parameters live: faster than it walks is moving, so it is not
+        # the controller's parameters live: faster than it walks is moving, so it is not
         refused = robot.set_params(executor, moving_confirm_hits=0)[0]
         assert not refused.successful and 'moving_confirm_hits' in refused.reason
         assert robot.set_params(executor, moving_speed_threshold_mps=2.0)[0].successful

@@ -23,7 +23,7 @@ import yaml
 
 pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
 
-START_UP_S = 60.0            # mpc_node builds both trackers, then DDS discovery
+START_UP_S = 60.0            # mpc_node builds both controllers, then DDS discovery
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-START_S = 60.0            # a node's start-up (mpc_node builds both trackers) and discovery
+START_S = 60.0            # a node's start-up (mpc_node builds both controllers) and discovery
 WORLD = 'open_room'       # start (1, 1), goal (7, 5): a short run
 GOAL = (7.0, 5.0)
 

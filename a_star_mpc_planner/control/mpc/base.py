@@ -1,13 +1,13 @@
 """
-What both trackers share: the OCP's common parts and the solve flow.
+What both controllers share: the OCP's common parts and the solve flow.
 
-The shared config fields are in :mod:`.config`. A tracker's state is
+The shared config fields are in :mod:`.config`. A controller's state is
 ``[px, py, yaw, vx, vy, wz] + EXTRA_STATES`` and its control
 ``[vx_cmd, vy_cmd, wz_cmd] + EXTRA_CONTROLS``; each stage also carries the previous
-control (so the jerk term is stage-wise, as Fatrop needs). :class:`TrackerBase` writes
+control (so the jerk term is stage-wise, as Fatrop needs). :class:`ControllerBase` writes
 once the lag dynamics, the control bounds, the path errors e_c / e_l, the yaw term with
 its goal-heading blend, the effort, jerk and barrier terms, the terminal goal heading,
-the cold guess and the result; a tracker adds its extra states, its parameters and its
+the cold guess and the result; a controller adds its extra states, its parameters and its
 own cost terms (:mod:`.mpcc`, :mod:`.tracking`).
 """
 
@@ -23,7 +23,7 @@ import numpy as np
 from ...common.geometry import wrap_angle
 from .backends.factory import build_ocp_solver
 from .config import (SHARED_STRUCTURAL_FIELDS, structural_key,  # noqa: F401 (re-exported)
-                     TrackerConfig)
+                     ControllerConfig)
 from .lag_model import hold_command_positions, lag_factor, lag_step
 from .obstacles import (CLEARANCE_TOLERANCE_M, clearance_shortfall, moving_obstacle_cost,
                         obstacle_cost, pack_obstacle_slots, select_obstacles)
@@ -34,7 +34,7 @@ PHYSICAL_NX, PHYSICAL_NU = 6, 3   # [px, py, yaw, vx, vy, wz], [vx, vy, wz]_cmd
 
 
 @dataclass
-class TrackerResult:
+class ControllerResult:
     """One solve. On failure: success False, zero controls, held state."""
 
     success: bool
@@ -56,7 +56,7 @@ class TrackerResult:
 
 @dataclass
 class SolveInputs:
-    """Validated per-solve data handed to a tracker's formulation."""
+    """Validated per-solve data handed to a controller's formulation."""
 
     state: np.ndarray         # (6,) [px, py, yaw, vx, vy, wz]
     fit: PathFit
@@ -84,17 +84,17 @@ _BUILD_CACHE: Dict[Tuple, tuple] = {}
 atexit.register(_BUILD_CACHE.clear)
 
 
-class TrackerBase:
+class ControllerBase:
     """
-    Solve flow shared by both trackers: input checks, path fit, obstacles, warm start.
+    Solve flow shared by both controllers: input checks, path fit, obstacles, warm start.
 
     A subclass names its extra states and controls, its solver (``NAME``), its config
     fields for the yaw weight and extra effort weights, and provides the hooks below:
     parameters, reference, cost terms, extra dynamics, bounds and guess, result figures.
     """
 
-    CONFIG_CLS = TrackerConfig
-    RESULT_CLS = TrackerResult
+    CONFIG_CLS = ControllerConfig
+    RESULT_CLS = ControllerResult
     NAME = ''                 # solver name (jit cache file prefix)
     STRUCTURAL_FIELDS: Tuple[str, ...] = SHARED_STRUCTURAL_FIELDS
     EXTRA_STATES: Tuple[str, ...] = ()
@@ -107,7 +107,7 @@ class TrackerBase:
         self.config = config if config is not None else self.CONFIG_CLS()
         problems = self.config.validate()
         if problems:
-            raise ValueError('invalid tracker config: ' + '; '.join(problems))
+            raise ValueError('invalid controller config: ' + '; '.join(problems))
         self._limits = {'vx_max': self.config.vx_max, 'vy_max': self.config.vy_max,
                         'omega_max': self.config.omega_max}
         self._warm = None
@@ -155,7 +155,7 @@ class TrackerBase:
         """
         problems = config.validate()
         if problems:
-            raise ValueError('invalid tracker config: ' + '; '.join(problems))
+            raise ValueError('invalid controller config: ' + '; '.join(problems))
         old = self.config
         self.config = config
         for name in self._limits:
@@ -174,7 +174,7 @@ class TrackerBase:
         One receding-horizon solve; never raises (see the result's ``status``).
 
         ``moving_obstacles``: predicted discs (n, S, 3) [x, y, radius], stage k at time
-        k dt (``MovingObstacleTracker.predict``); at each stage, the ones nearest the
+        k dt (``MovingObstacleTracks.predict``); at each stage, the ones nearest the
         robot's guessed position then (the last plan shifted, or coasting) fill the
         ``max_moving_obstacles`` slots (:func:`~.obstacles.pack_obstacle_slots`), stages
         past S repeat the last.
@@ -294,7 +294,7 @@ class TrackerBase:
 
     @classmethod
     def _build_ocp(cls, config) -> Tuple[OcpDefinition, ParamLayout]:
-        """Describe the OCP: the shared dynamics, parameters and cost terms, then the tracker's."""
+        """Describe the OCP: the shared dynamics, parameters and costs, then the controller's."""
         N, dt = config.N, config.dt
         nx_result, nu, nx = cls.sizes()
         layout = ParamLayout()
@@ -401,7 +401,7 @@ class TrackerBase:
                   'goal_blend': self._goal_blend(inputs), 'obs': inputs.obstacles,
                   'moving': inputs.moving,
                   'inv_v': [1.0 / max(self._limits[name], 1e-6) for name in ('vx_max', 'vy_max')]}
-        values.update(self._tracker_param_values(inputs))
+        values.update(self._controller_param_values(inputs))
         return values
 
     def _goal_blend(self, inputs: SolveInputs) -> float:
@@ -423,7 +423,7 @@ class TrackerBase:
         return lbx, ubx, lbu, ubu
 
     def _cold_guess(self, inputs: SolveInputs):
-        """Follow the fit at the tracker's guessed arc lengths (they stop short of obstacles)."""
+        """Follow the fit at the controller's guessed arc lengths (short of obstacles)."""
         cfg = self.config
         nx_result, _, nx = self.sizes()
         s = self._guess_arclength(inputs)
@@ -450,7 +450,7 @@ class TrackerBase:
     # -- formulation hooks -------------------------------------------------------------
     @classmethod
     def _add_params(cls, layout: ParamLayout, config) -> None:
-        """Add the tracker's own parameter blocks to the stage layout."""
+        """Add the controller's own parameter blocks to the stage layout."""
         raise NotImplementedError
 
     @staticmethod
@@ -460,12 +460,12 @@ class TrackerBase:
 
     @staticmethod
     def _stage_terms(x, u, P, ref: StageReference, dt: float) -> Dict[str, object]:
-        """Return the tracker's own named stage cost terms."""
+        """Return the controller's own named stage cost terms."""
         raise NotImplementedError
 
     @staticmethod
     def _terminal_terms(x, P, ref: StageReference, dt: float) -> Dict[str, object]:
-        """Return the tracker's own named terminal cost terms."""
+        """Return the controller's own named terminal cost terms."""
         raise NotImplementedError
 
     @staticmethod
@@ -473,7 +473,7 @@ class TrackerBase:
         """Next values of the extra states."""
         return []
 
-    def _tracker_param_values(self, inputs: SolveInputs) -> dict:
+    def _controller_param_values(self, inputs: SolveInputs) -> dict:
         """Values of the blocks added by :meth:`_add_params`."""
         raise NotImplementedError
 

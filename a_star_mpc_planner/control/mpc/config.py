@@ -1,5 +1,5 @@
 """
-The config fields both trackers share (ROS names ``mpc_`` + field), and which are structural.
+The config fields both controllers share (ROS names ``mpc_`` + field), and which are structural.
 
 A structural field changes the NLP's size or the solver's fixed options: changing it
 rebuilds the solver (:func:`structural_key`); the others are per-solve parameters.
@@ -14,7 +14,7 @@ from .lag_model import VELOCITY_LIMITS
 
 
 @dataclass
-class TrackerConfig:
+class ControllerConfig:
     """Fields shared by the MPCC and the tracking MPC (ROS names: ``mpc_`` + field)."""
 
     N: int = param(50, 'horizon length [steps]; a change at run time rebuilds the solver, '
@@ -73,7 +73,7 @@ class TrackerConfig:
         """Return the cruise speed in force, for a controller that has one (else None)."""
         return None
 
-    def in_force(self) -> 'TrackerConfig':
+    def in_force(self) -> 'ControllerConfig':
         """Return this config as its controller gets it (here: unchanged)."""
         return self
 

@@ -1,5 +1,5 @@
 """
-MPCC: model predictive contouring control, the time-optimal tracker (docs/MPCC.md).
+MPCC: model predictive contouring control, the time-optimal controller (docs/MPCC.md).
 
 State x = [px, py, yaw, vx, vy, wz, theta] (7), control u = [vx_cmd, vy_cmd, wz_cmd,
 v_theta] (4); see docs/MPCC.md section 1. The shared parts (lag model, bounds, yaw,
@@ -13,8 +13,8 @@ from typing import List, Tuple
 import numpy as np
 
 from ...common.param_fields import param
-from .base import (SHARED_STRUCTURAL_FIELDS, SolveInputs, TrackerBase, TrackerConfig,
-                   TrackerResult)
+from .base import (SHARED_STRUCTURAL_FIELDS, SolveInputs, ControllerBase, ControllerConfig,
+                   ControllerResult)
 from .obstacles import stop_short_distance
 from .path_fit import poly_path_reference
 
@@ -22,7 +22,7 @@ THETA = 6                     # index of theta in the state
 
 
 @dataclass
-class MPCCConfig(TrackerConfig):
+class MPCCConfig(ControllerConfig):
     """MPCC tuning (ROS names: ``mpcc_`` + field; shared fields: ``mpc_`` + field)."""
 
     vtheta_max: float = param(0.55, 'max progress speed v_theta [m/s]', min=0.0, max=5.0)
@@ -60,7 +60,7 @@ class MPCCConfig(TrackerConfig):
         return problems
 
 
-class MPCCResult(TrackerResult):
+class MPCCResult(ControllerResult):
     """
     One MPCC solve: x_pred (N+1, 7) [px, py, yaw, vx, vy, wz, theta], u_opt (N, 4).
 
@@ -68,7 +68,7 @@ class MPCCResult(TrackerResult):
     """
 
 
-class MPCCTracker(TrackerBase):
+class MPCCTracker(ControllerBase):
     """Contouring MPC: minimum-time progress along the fitted path, with obstacle barrier."""
 
     CONFIG_CLS = MPCCConfig
@@ -115,7 +115,7 @@ class MPCCTracker(TrackerBase):
     def _extra_dynamics(x, u, dt):
         return [x[THETA] + u[3] * dt]                              # theta+ = theta + v_th dt
 
-    def _tracker_param_values(self, inputs: SolveInputs) -> dict:
+    def _controller_param_values(self, inputs: SolveInputs) -> dict:
         cfg, fit = self.config, inputs.fit
         return {'cx': fit.cx, 'cy': fit.cy, 'L': fit.length, 'w_c': cfg.w_contour,
                 'w_l': cfg.w_lag, 'q': cfg.q_progress, 'q_T': cfg.q_progress_terminal,

@@ -1,5 +1,5 @@
 """
-A tracker's optimal control problem, described independently of the solver that solves it.
+A controller's optimal control problem, described independently of the solver that solves it.
 
 :class:`OcpDefinition` is the structure (sizes and casadi Functions, built once per
 structural config); :class:`OcpInstance` is one solve's numbers (initial state, per-stage

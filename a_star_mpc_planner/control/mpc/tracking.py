@@ -14,12 +14,12 @@ from typing import Tuple
 import numpy as np
 
 from ...common.param_fields import param
-from .base import SolveInputs, TrackerBase, TrackerConfig, TrackerResult
+from .base import SolveInputs, ControllerBase, ControllerConfig, ControllerResult
 from .obstacles import stop_short_distance
 
 
 @dataclass
-class MPCConfig(TrackerConfig):
+class MPCConfig(ControllerConfig):
     """Tracking MPC tuning (ROS names: ``mpc_`` + field)."""
 
     v_ref: float = param(0.30, 'cruise speed of the reference along the path [m/s]',
@@ -49,7 +49,7 @@ class MPCConfig(TrackerConfig):
         return self
 
 
-class MPCResult(TrackerResult):
+class MPCResult(ControllerResult):
     """
     One tracking-MPC solve: x_pred (N+1, 6) [px, py, yaw, vx, vy, wz], u_opt (N, 3).
 
@@ -58,7 +58,7 @@ class MPCResult(TrackerResult):
     """
 
 
-class MPCTracker(TrackerBase):
+class MPCTracker(ControllerBase):
     """Reference-tracking MPC with the shared lag model and obstacle barrier."""
 
     CONFIG_CLS = MPCConfig
@@ -106,7 +106,7 @@ class MPCTracker(TrackerBase):
 
     _guess_arclength = _reference_arclength            # the cold guess follows r_k
 
-    def _tracker_param_values(self, inputs: SolveInputs) -> dict:
+    def _controller_param_values(self, inputs: SolveInputs) -> dict:
         cfg, fit = self.config, inputs.fit
         s = self._reference_arclength(inputs)
         ref = np.hstack([fit.point(s), fit.tangent(s)])

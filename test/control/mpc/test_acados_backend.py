@@ -21,7 +21,7 @@ from repo_paths import REPO_ROOT
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
 from a_star_mpc_planner.control.mpc.backends.acados_build import availability
 from a_star_mpc_planner.control.mpc.ocp import OcpInstance
-from a_star_mpc_planner.control.mpc.registry import TRACKERS
+from a_star_mpc_planner.control.mpc.registry import CONTROLLERS
 from machine_speed import scaled
 
 ROOT = REPO_ROOT
@@ -33,15 +33,15 @@ OBSTACLES = np.array([[1.5, 0.9], [2.5, -0.4], [3.0, 0.9]])
 START = np.array([0.0, 0.05, 0.3, 0.1, 0.0, 0.0])
 
 
-def acados_tracker(config=SMALL, cls=MPCCTracker):
+def acados_controller(config=SMALL, cls=MPCCTracker):
     """Build an MPCC on the acados backend (its Fatrop fallback where acados is missing)."""
     return cls(replace(config, backend='acados'))
 
 
-def assert_fallback(tracker):
+def assert_fallback(controller):
     """Check the documented fallback: Fatrop, and the summary says why."""
-    assert tracker.solver_summary.startswith('fatrop ')
-    assert '[acados unavailable: ' in tracker.solver_summary
+    assert controller.solver_summary.startswith('fatrop ')
+    assert '[acados unavailable: ' in controller.solver_summary
 
 
 def test_casadi_is_the_pinned_one_not_the_acados_wheels_copy():
@@ -51,19 +51,19 @@ def test_casadi_is_the_pinned_one_not_the_acados_wheels_copy():
     assert ca.has_nlpsol('fatrop') and ca.has_nlpsol('ipopt')   # the slim copy lacks plugins
 
 
-def test_acados_is_the_default_backend_of_both_trackers():
-    for mode, entry in TRACKERS.items():
+def test_acados_is_the_default_backend_of_both_controllers():
+    for mode, entry in CONTROLLERS.items():
         config = entry.config_cls(N=20, max_obs_constraints=4)
         assert config.backend == 'acados', mode
-        tracker = entry.tracker_cls(config)
+        controller = entry.controller_cls(config)
         if PROBLEM:
-            assert_fallback(tracker)
+            assert_fallback(controller)
         else:
-            assert tracker.solver_summary.startswith('acados rti ('), tracker.solver_summary
+            assert controller.solver_summary.startswith('acados rti ('), controller.solver_summary
 
 
 def test_first_command_matches_fatrop_on_fixed_inputs():
-    acados, fatrop = acados_tracker(), MPCCTracker(replace(SMALL, backend='fatrop'))
+    acados, fatrop = acados_controller(), MPCCTracker(replace(SMALL, backend='fatrop'))
     if PROBLEM:
         assert_fallback(acados)
     else:
@@ -96,70 +96,70 @@ class BrokenBoundsMPCC(MPCCTracker):
         return lbx, ubx, lbu, ubu
 
 
-def problem_of(tracker, state):
-    """Return the OcpInstance the tracker would solve from its cold guess at ``state``."""
-    inputs, _ = tracker._check_inputs(state, PATH, OBSTACLES, None, 0.0)
-    assert tracker._check_moving(inputs, None) is None          # no moving obstacles
-    x, u = tracker._cold_guess(inputs)
-    params = tracker._layout.pack(tracker._param_values(inputs), tracker.config.N + 1)
+def problem_of(controller, state):
+    """Return the OcpInstance the controller would solve from its cold guess at ``state``."""
+    inputs, _ = controller._check_inputs(state, PATH, OBSTACLES, None, 0.0)
+    assert controller._check_moving(inputs, None) is None          # no moving obstacles
+    x, u = controller._cold_guess(inputs)
+    params = controller._layout.pack(controller._param_values(inputs), controller.config.N + 1)
     x[0, :6] = inputs.state
-    return OcpInstance(x[0].copy(), params, *tracker._bounds(inputs), x, u)
+    return OcpInstance(x[0].copy(), params, *controller._bounds(inputs), x, u)
 
 
 def test_a_forced_qp_failure_ends_in_the_safety_net_never_in_a_non_finite_command():
-    tracker = acados_tracker(cls=BrokenBoundsMPCC)
+    controller = acados_controller(cls=BrokenBoundsMPCC)
     if PROBLEM:
-        assert_fallback(tracker)
-    assert tracker.solve(START, PATH, OBSTACLES).success
-    tracker.broken = True
-    failed = tracker.solve(START, PATH, OBSTACLES)
+        assert_fallback(controller)
+    assert controller.solve(START, PATH, OBSTACLES).success
+    controller.broken = True
+    failed = controller.solve(START, PATH, OBSTACLES)
     assert not failed.success and 'solver_failed' in failed.status
     assert np.all(np.isfinite(failed.u_opt)) and np.all(failed.u_opt == 0.0)
-    tracker.broken = False
-    assert tracker.solve(START, PATH, OBSTACLES).success           # recovers at once
+    controller.broken = False
+    assert controller.solve(START, PATH, OBSTACLES).success           # recovers at once
     if PROBLEM:
         return
-    nlp = tracker._nlp
-    warm = nlp.solve(problem_of(tracker, START))
+    nlp = controller._nlp
+    warm = nlp.solve(problem_of(controller, START))
     assert warm.success
-    nan_params = problem_of(tracker, START)
+    nan_params = problem_of(controller, START)
     nan_params.params[10, 0] = np.nan                              # a NaN weight (Q_yaw)
-    tracker.broken = True
-    for bad in (problem_of(tracker, START), nan_params):
+    controller.broken = True
+    for bad in (problem_of(controller, START), nan_params):
         sol = nlp.solve(bad, warm)
         assert not sol.success and sol.info['stage'] == 'failed'
         assert sol.info['attempts'].startswith('rti:') and ' sqp_warm:' in sol.info['attempts']
         assert 'ok' not in sol.info['attempts']
-    stopped = nlp.solve(problem_of(tracker, START), warm, deadline=time.perf_counter())
+    stopped = nlp.solve(problem_of(controller, START), warm, deadline=time.perf_counter())
     assert stopped.info['attempts'].endswith('sqp_warm:deadline') and not stopped.success
 
 
 def test_the_compiled_defect_check_agrees_with_casadi():
     """The shim's max |x_{k+1} - f(x_k, u_k)| is the one OcpDefinition computes."""
-    tracker = acados_tracker()
+    controller = acados_controller()
     if PROBLEM:
-        assert_fallback(tracker)
+        assert_fallback(controller)
         return
-    nlp = tracker._nlp
+    nlp = controller._nlp
     assert all(solver.dynamics is not None for solver in nlp._solvers.values())
-    cold = nlp.solve(problem_of(tracker, START))
+    cold = nlp.solve(problem_of(controller, START))
     state = np.array([0.2, 0.1, 0.35, 0.3, 0.0, 0.1])
-    warm = nlp.solve(problem_of(tracker, state), cold)     # one RTI step: a small defect
+    warm = nlp.solve(problem_of(controller, state), cold)     # one RTI step: a small defect
     for sol in (cold, warm):
         assert sol.success, sol.status
-        reference = tracker._ocp.dynamics_defect(sol.x, sol.u)
+        reference = controller._ocp.dynamics_defect(sol.x, sol.u)
         assert sol.info['defect'] == pytest.approx(reference, rel=1e-9, abs=1e-15)
     assert warm.info['stage'] == 'rti' and warm.info['defect'] > 0.0
 
 
 def test_a_solve_after_reset_does_not_depend_on_earlier_solves():
     """The QP hot start never reaches across a reset: the same inputs, the same answers."""
-    tracker = acados_tracker()
+    controller = acados_controller()
     states = [START + [0.1 * k, 0.02 * k, 0.0, 0.1, 0.0, 0.0] for k in range(4)]
 
     def episode(path, obstacles):
-        tracker.reset()
-        return [tracker.solve(state, path, obstacles) for state in states]
+        controller.reset()
+        return [controller.solve(state, path, obstacles) for state in states]
 
     first = episode(PATH, OBSTACLES)
     episode(PATH[:, ::-1] * [1.0, -2.0], OBSTACLES[:1])       # another problem in between
@@ -188,12 +188,12 @@ from dataclasses import replace
 import numpy as np
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
 started = time.perf_counter()
-tracker = MPCCTracker(MPCCConfig(N=20, max_obs_constraints=4, fit_window_m=3.0,
+controller = MPCCTracker(MPCCConfig(N=20, max_obs_constraints=4, fit_window_m=3.0,
                                  backend='acados'))
 built = time.perf_counter() - started
-result = tracker.solve([0, 0, 0, 0, 0, 0], np.column_stack([np.linspace(0, 3, 31),
+result = controller.solve([0, 0, 0, 0, 0, 0], np.column_stack([np.linspace(0, 3, 31),
                                                              np.zeros(31)]))
-print('SUMMARY', tracker.solver_summary)
+print('SUMMARY', controller.solver_summary)
 print('BUILD_S', built, 'OK', result.success, 'FINITE', bool(np.isfinite(result.u_opt).all()))
 """
 

@@ -33,16 +33,16 @@ def least_distance(result, points):
 
 @pytest.mark.parametrize('backend', ['acados', 'fatrop'])
 def test_the_issue_scene_never_gives_an_accepted_plan_through_the_point(backend):
-    tracker = MPCCTracker(replace(ISSUE, backend=backend))
+    controller = MPCCTracker(replace(ISSUE, backend=backend))
     for _ in range(3):
-        result = tracker.solve(STATE, LINE, POINT)
+        result = controller.solve(STATE, LINE, POINT)
         assert result.success, result.status
         # before the fix acados' first answer passed 0.015 m from the point
         assert least_distance(result, POINT) >= ISSUE.obs_r - CLEARANCE_TOLERANCE_M, (
             backend, least_distance(result, POINT), result.solver_info)
     if backend == 'acados' and PROBLEM is None:
-        tracker.reset()
-        cold = tracker.solve(STATE, LINE, POINT)
+        controller.reset()
+        cold = controller.solve(STATE, LINE, POINT)
         assert cold.solver_info['stage'].startswith('sqp_cold')   # converged, line search
         assert cold.solver_info['residual'] < 1e-2
 
@@ -88,24 +88,24 @@ class ThroughTheObstacle:
 
 
 def test_a_backend_that_claims_success_through_an_obstacle_gives_a_solve_failure():
-    tracker = MPCCTracker(replace(ISSUE, backend='fatrop'))
-    tracker._nlp = ThroughTheObstacle(tracker._nlp)
-    result = tracker.solve(STATE, LINE, POINT)
+    controller = MPCCTracker(replace(ISSUE, backend='fatrop'))
+    controller._nlp = ThroughTheObstacle(controller._nlp)
+    result = controller.solve(STATE, LINE, POINT)
     assert not result.success
     assert 'inside obs_r at point (2.00, 0.00)' in result.status, result.status
     assert np.all(result.u_opt == 0.0)                 # a failure: the node soft-holds
-    assert tracker.solve(STATE, LINE, None).success    # the same plan with no point: fine
+    assert controller.solve(STATE, LINE, None).success    # the same plan with no point: fine
 
 
 def test_an_acados_answer_that_costs_more_than_its_guess_is_refused():
-    tracker = MPCCTracker(ISSUE)
+    controller = MPCCTracker(ISSUE)
     if PROBLEM is not None:
-        assert tracker.solver_summary.startswith('fatrop ')     # the documented fallback
+        assert controller.solver_summary.startswith('fatrop ')     # the documented fallback
         return
-    assert tracker.solve(STATE, LINE, POINT).success              # cold: SQP
-    warm = tracker.solve(STATE, LINE, POINT)                        # warm: one RTI step
+    assert controller.solve(STATE, LINE, POINT).success              # cold: SQP
+    warm = controller.solve(STATE, LINE, POINT)                        # warm: one RTI step
     assert warm.success and warm.solver_info['stage'] == 'rti', warm.status
-    nlp = tracker._nlp
+    nlp = controller._nlp
     solver = nlp._solvers['rti']
     x0 = nlp._inputs[0].copy()
     params = nlp._inputs[1]

@@ -1,5 +1,5 @@
 """
-The trackers' per-solve shortcuts give numpy's own numbers.
+The controllers' per-solve shortcuts give numpy's own numbers.
 
 Bit for bit where they can: the acados RTI closed loop amplifies a last-ulp change of its
 inputs to ~1e-9 in the commands within 170 steps (benchmarks/same_solutions.py). The path

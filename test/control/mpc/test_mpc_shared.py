@@ -1,4 +1,4 @@
-"""The trackers' shared parts: lag model, path fit, obstacles, barrier, parameters, jit cache."""
+"""The MPCs' shared parts: lag model, path fit, obstacles, barrier, parameters, jit cache."""
 
 from dataclasses import replace
 import math
@@ -10,13 +10,13 @@ import pytest
 from a_star_mpc_planner.common.param_fields import load_node_params, yaml_mismatches
 from a_star_mpc_planner.control.mpc import base
 from a_star_mpc_planner.control.mpc.backends import casadi_nlp
-from a_star_mpc_planner.control.mpc.base import TrackerConfig
+from a_star_mpc_planner.control.mpc.base import ControllerConfig
 from a_star_mpc_planner.control.mpc.lag_model import lag_factor
 from a_star_mpc_planner.control.mpc.obstacles import (barrier, select_obstacles,
                                                       SENTINEL_DISTANCE_M, stop_short_distance)
 from a_star_mpc_planner.control.mpc.path_fit import fit_path
 from a_star_mpc_planner.control.mpc.precompile import precompile
-from a_star_mpc_planner.control.mpc.registry import tracker_param_specs
+from a_star_mpc_planner.control.mpc.registry import controller_param_specs
 from a_star_mpc_planner.control.mpc.backends.casadi_nlp import shift_stagewise
 from a_star_mpc_planner.simulation.closed_loop import simulate_step
 from repo_paths import DEFAULT_PARAMS
@@ -24,27 +24,27 @@ from repo_paths import DEFAULT_PARAMS
 PARAMS = DEFAULT_PARAMS
 
 
-def test_params_file_carries_the_tracker_defaults():
+def test_params_file_carries_the_controller_defaults():
     values = load_node_params(PARAMS, 'mpc_node')
-    groups = tracker_param_specs()
+    groups = controller_param_specs()
     specs = {s.name: s for group in groups.values() for s in group}
-    tracker_values = {k: v for k, v in values.items() if k in specs}
-    assert yaml_mismatches(tracker_values, list(specs.values())) == []
+    controller_values = {k: v for k, v in values.items() if k in specs}
+    assert yaml_mismatches(controller_values, list(specs.values())) == []
 
 
 def test_shared_specs_are_identical_in_both_groups():
-    groups = tracker_param_specs()
+    groups = controller_param_specs()
     contouring = {s.name: s for s in groups['contouring']}
     tracking = {s.name: s for s in groups['tracking']}
     shared = set(contouring) & set(tracking)
-    assert shared == {'mpc_' + name for name in TrackerConfig.__dataclass_fields__}
+    assert shared == {'mpc_' + name for name in ControllerConfig.__dataclass_fields__}
     assert all(contouring[n] is tracking[n] for n in shared)
     assert all(n.startswith('mpcc_') for n in set(contouring) - shared)
     assert 'mpc_v_ref' in tracking and 'mpcc_w_contour' in contouring
 
 
 def test_lag_model_matches_the_exact_first_order_response():
-    cfg = TrackerConfig()
+    cfg = ControllerConfig()
     lag_v = lag_factor(cfg.dt, cfg.tau_v)
     x = np.zeros(6)
     for _ in range(10):
@@ -117,7 +117,7 @@ def test_obstacle_selection_covers_every_direction():
 
 
 def test_barrier_is_soft_outside_and_steep_inside():
-    cfg = TrackerConfig()
+    cfg = ControllerConfig()
     d = ca.SX.sym('d')
     f = ca.Function('b', [d], [barrier(d, cfg.W_obs_sigmoid, cfg.obs_alpha, cfg.obs_r)])
     at_door_wall = float(f(0.5))                            # doorway wall, 0.5 m off path
@@ -141,11 +141,11 @@ def test_stop_short_distance_and_shift():
 
 
 def test_config_validate():
-    assert TrackerConfig().validate() == []
-    assert TrackerConfig(backend='nope').validate()
-    assert any('acceptable_tol' in p for p in TrackerConfig(acceptable_tol=1e-4).validate())
-    assert TrackerConfig(jit='sometimes').validate() and TrackerConfig(jit=True).validate()
-    assert TrackerConfig(jit='off').validate() == []
+    assert ControllerConfig().validate() == []
+    assert ControllerConfig(backend='nope').validate()
+    assert any('acceptable_tol' in p for p in ControllerConfig(acceptable_tol=1e-4).validate())
+    assert ControllerConfig(jit='sometimes').validate() and ControllerConfig(jit=True).validate()
+    assert ControllerConfig(jit='off').validate() == []
 
 
 @pytest.fixture
@@ -169,10 +169,10 @@ def test_jit_auto_with_an_empty_cache_builds_the_sx_solver_at_once(jit_cache, mo
     from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
     forbid_compiling(monkeypatch)
     assert MPCCConfig().jit == 'auto'
-    tracker = MPCCTracker(MPCCConfig(N=5, max_obs_constraints=1, backend='fatrop'))
-    assert tracker.solver_variant == 'sx'
-    assert tracker.solver_summary == 'fatrop sx (jit auto: not cached)'
-    res = tracker.solve(np.zeros(6), [(0.0, 0.0), (2.0, 0.0)], [[1.0, 1.0]])
+    controller = MPCCTracker(MPCCConfig(N=5, max_obs_constraints=1, backend='fatrop'))
+    assert controller.solver_variant == 'sx'
+    assert controller.solver_summary == 'fatrop sx (jit auto: not cached)'
+    res = controller.solve(np.zeros(6), [(0.0, 0.0), (2.0, 0.0)], [[1.0, 1.0]])
     assert res.success and res.u_opt[0, 0] > 0.2
     assert not jit_cache.exists()                             # nothing written
 
@@ -192,13 +192,13 @@ def test_jit_solvers_are_precompiled_once_and_reused_from_disk(jit_cache, monkey
     forbid_compiling(monkeypatch)
     monkeypatch.setattr(base, '_BUILD_CACHE', {})      # forget the in-memory builds
     config = MPCConfig(N=5, max_obs_constraints=1, backend='fatrop')
-    trackers = {jit: MPCTracker(replace(config, jit=jit)) for jit in ('on', 'auto', 'off')}
-    assert trackers['on'].solver_summary == 'fatrop jit (cache)'
-    assert trackers['auto'].solver_summary == 'fatrop jit (cache)'
-    assert trackers['off'].solver_summary == 'fatrop sx (jit off)'
+    controllers = {jit: MPCTracker(replace(config, jit=jit)) for jit in ('on', 'auto', 'off')}
+    assert controllers['on'].solver_summary == 'fatrop jit (cache)'
+    assert controllers['auto'].solver_summary == 'fatrop jit (cache)'
+    assert controllers['off'].solver_summary == 'fatrop sx (jit off)'
     assert sorted(p.name for p in jit_cache.iterdir()) == cached  # nothing recompiled
     path = [(0.0, 0.0), (2.0, 0.0)]
-    results = {jit: t.solve(np.zeros(6), path, [[1.0, 1.0]]) for jit, t in trackers.items()}
+    results = {jit: t.solve(np.zeros(6), path, [[1.0, 1.0]]) for jit, t in controllers.items()}
     assert all(r.success for r in results.values())
     np.testing.assert_allclose(results['auto'].u_opt, results['off'].u_opt, atol=1e-6)
     np.testing.assert_allclose(results['on'].u_opt, results['off'].u_opt, atol=1e-6)
@@ -228,35 +228,35 @@ def test_unreadable_cache_entry_auto_falls_back_and_on_rebuilds_it(jit_cache, mo
 @pytest.mark.parametrize('mode, own_terms', [
     ('contouring', {'contour', 'lag', 'progress'}), ('tracking', {'position'})])
 def test_cost_terms_are_named_and_add_up_to_the_cost(mode, own_terms):
-    from a_star_mpc_planner.control.mpc.registry import make_tracker, TRACKERS
-    tracker = make_tracker(mode, TRACKERS[mode].config_cls(N=10, jit='off'))
+    from a_star_mpc_planner.control.mpc.registry import make_controller, CONTROLLERS
+    controller = make_controller(mode, CONTROLLERS[mode].config_cls(N=10, jit='off'))
     path = [(0.0, 0.0), (1.0, 0.3), (3.0, 0.0)]
     person = np.tile([1.5, 0.2, 0.25], (1, 11, 1))              # a disc by the path
-    res = tracker.solve(np.zeros(6), path, [[1.0, 0.6]], goal_yaw=0.5, goal_yaw_weight=5.0,
-                        moving_obstacles=person)
+    res = controller.solve(np.zeros(6), path, [[1.0, 0.6]], goal_yaw=0.5, goal_yaw_weight=5.0,
+                           moving_obstacles=person)
     assert res.success, res.status
     assert res.cost_terms['moving_barrier'] > 0.0
     shared = {'yaw', 'effort', 'jerk', 'barrier', 'goal_heading', 'moving_barrier'}
     assert set(res.cost_terms) == shared | own_terms
     assert sum(res.cost_terms.values()) == pytest.approx(res.cost, rel=1e-9, abs=1e-9)
     assert res.cost_terms['barrier'] > 0.0 and res.cost_terms['goal_heading'] > 0.0
-    assert tracker.solve(np.zeros(6), None).cost_terms == {}     # failure: no terms
+    assert controller.solve(np.zeros(6), None).cost_terms == {}     # failure: no terms
 
 
 @pytest.mark.parametrize('mode', ['contouring', 'tracking'])
 def test_a_predicted_crossing_disc_is_barred_at_its_own_stage(mode):
     """A person crossing the path at 0.8 m/s: the plan keeps clear of them at every stage."""
-    from a_star_mpc_planner.control.mpc.registry import make_tracker, TRACKERS
-    config = TRACKERS[mode].config_cls(jit='off')
-    tracker = make_tracker(mode, config)
+    from a_star_mpc_planner.control.mpc.registry import make_controller, CONTROLLERS
+    config = CONTROLLERS[mode].config_cls(jit='off')
+    controller = make_controller(mode, config)
     path = np.column_stack([np.linspace(0.0, 6.0, 61), np.zeros(61)])
     state = [0.0, 0.0, 0.0, 0.4, 0.0, 0.0]
     t = config.dt * np.arange(config.N + 1)
     radius = 0.3
     person = np.column_stack([np.full_like(t, 1.5), -2.6 + 0.8 * t, np.full_like(t, radius)])
-    blind = tracker.solve(state, path)
-    tracker.reset()
-    seen = tracker.solve(state, path, moving_obstacles=person[None])
+    blind = controller.solve(state, path)
+    controller.reset()
+    seen = controller.solve(state, path, moving_obstacles=person[None])
     assert blind.success and seen.success, (blind.status, seen.status)
 
     def gap(result):
@@ -267,9 +267,9 @@ def test_a_predicted_crossing_disc_is_barred_at_its_own_stage(mode):
     # a disc standing where the person crosses, but only at stage 0, is far later: no effect
     early = np.tile([1.5, 0.0, radius], (config.N + 1, 1))
     early[1:, :2] = [1.5, -20.0]
-    tracker.reset()
-    assert tracker.solve(state, path, moving_obstacles=early[None]).progress_m == pytest.approx(
+    controller.reset()
+    assert controller.solve(state, path, moving_obstacles=early[None]).progress_m == pytest.approx(
         blind.progress_m, abs=0.05)
     # bad input is refused with a clear status, never raised
-    assert tracker.solve(state, path, moving_obstacles=[[1.0, 2.0]]).status.startswith(
+    assert controller.solve(state, path, moving_obstacles=[[1.0, 2.0]]).status.startswith(
         'bad_moving_obstacles')

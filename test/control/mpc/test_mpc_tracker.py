@@ -15,15 +15,15 @@ AT_ORIGIN = np.zeros(6)
 
 
 @pytest.fixture(scope='module')
-def tracker():
+def controller():
     return MPCTracker()
 
 
 @pytest.fixture(autouse=True)
-def fresh(tracker):
-    tracker.reset()
-    tracker.update_config(MPCConfig())
-    tracker.update_velocity_limits(vx_max=MPCConfig().vx_max)
+def fresh(controller):
+    controller.reset()
+    controller.update_config(MPCConfig())
+    controller.update_velocity_limits(vx_max=MPCConfig().vx_max)
 
 
 def assert_finite_failure(res, n):
@@ -32,10 +32,10 @@ def assert_finite_failure(res, n):
     assert np.all(np.isfinite(res.x_pred)) and np.all(res.u_opt == 0.0)
 
 
-def test_result_layout(tracker):
-    n = tracker.config.N
+def test_result_layout(controller):
+    n = controller.config.N
     state = np.array([0.1, -0.2, 0.3, 0.2, 0.0, 0.1])
-    res = tracker.solve(state, STRAIGHT)
+    res = controller.solve(state, STRAIGHT)
     assert isinstance(res, MPCResult) and res.success, res.status
     assert res.x_pred.shape == (n + 1, 6) and res.u_opt.shape == (n, 3)
     np.testing.assert_allclose(res.x_pred[0], state, atol=1e-6)
@@ -44,44 +44,44 @@ def test_result_layout(tracker):
     assert res.progress_m > 1.0
 
 
-def test_cruises_at_v_ref_on_a_clear_path(tracker):
-    run = closed_loop(tracker, AT_ORIGIN, STRAIGHT, steps=30)
+def test_cruises_at_v_ref_on_a_clear_path(controller):
+    run = closed_loop(controller, AT_ORIGIN, STRAIGHT, steps=30)
     assert all(r.success for r in run.results)
-    np.testing.assert_allclose(run.states[-10:, 3], tracker.config.v_ref, atol=0.02)
+    np.testing.assert_allclose(run.states[-10:, 3], controller.config.v_ref, atol=0.02)
 
 
-def test_obstacle_on_path_not_run_over(tracker):
+def test_obstacle_on_path_not_run_over(controller):
     obstacle = np.array([[2.0, 0.0]])
-    run = closed_loop(tracker, AT_ORIGIN, STRAIGHT, obstacle, steps=90)
-    keep_out = 0.7 * tracker.config.obs_r
+    run = closed_loop(controller, AT_ORIGIN, STRAIGHT, obstacle, steps=90)
+    keep_out = 0.7 * controller.config.obs_r
     for res in run.results:
         assert res.success, res.status
         assert np.min(np.linalg.norm(res.x_pred[:, :2] - obstacle, axis=1)) > keep_out
     assert 1.0 < run.states[-1, 0] < 2.0 - keep_out and abs(run.states[-1, 3]) < 0.05
 
 
-def test_velocity_limit_update_caps_command(tracker):
-    tracker.update_velocity_limits(vx_max=0.10)
-    res = tracker.solve(AT_ORIGIN, STRAIGHT)
+def test_velocity_limit_update_caps_command(controller):
+    controller.update_velocity_limits(vx_max=0.10)
+    res = controller.solve(AT_ORIGIN, STRAIGHT)
     assert res.success, res.status
     assert np.all(res.u_opt[:, 0] <= 0.10 + 1e-6) and res.u_opt[0, 0] > 0.08
 
 
-def test_contour_error_on_curved_path(tracker):
+def test_contour_error_on_curved_path(controller):
     s = np.linspace(0.0, 5.0, 80)
     s_curve = np.column_stack([s, 0.6 * np.sin(s * 2.0 * np.pi / 5.0)])
     yaw = math.atan2(s_curve[1, 1], s_curve[1, 0])
-    run = closed_loop(tracker, [0, 0, yaw, 0, 0, 0], s_curve, steps=200)
+    run = closed_loop(controller, [0, 0, yaw, 0, 0, 0], s_curve, steps=200)
     assert run.reached
     assert max(r.contour_error_m for r in run.results) < 0.10
 
 
-def test_goal_heading_term_turns_terminal_yaw(tracker):
+def test_goal_heading_term_turns_terminal_yaw(controller):
     short = np.column_stack([np.linspace(0.0, 1.0, 11), np.zeros(11)])
-    off = tracker.solve(AT_ORIGIN, short, goal_yaw=math.pi / 2, goal_yaw_weight=0.0)
-    tracker.reset()
-    on = tracker.solve(AT_ORIGIN, short, goal_yaw=math.pi / 2,
-                       goal_yaw_weight=tracker.config.Q_goal_yaw)
+    off = controller.solve(AT_ORIGIN, short, goal_yaw=math.pi / 2, goal_yaw_weight=0.0)
+    controller.reset()
+    on = controller.solve(AT_ORIGIN, short, goal_yaw=math.pi / 2,
+                          goal_yaw_weight=controller.config.Q_goal_yaw)
     assert off.success and on.success
     assert abs(off.x_pred[-1, 2]) < 0.1 and abs(on.x_pred[-1, 2] - math.pi / 2) < 0.3
 
@@ -91,43 +91,43 @@ def test_goal_heading_term_turns_terminal_yaw(tracker):
     (np.array([[0.0, 0.0], [np.nan, 1.0]]), 'non_finite_input'),
     ('not a path', 'bad_path'),
 ])
-def test_bad_paths_fail_cleanly(tracker, path, expected):
-    res = tracker.solve(AT_ORIGIN, path)
-    assert_finite_failure(res, tracker.config.N)
+def test_bad_paths_fail_cleanly(controller, path, expected):
+    res = controller.solve(AT_ORIGIN, path)
+    assert_finite_failure(res, controller.config.N)
     assert res.status.startswith(expected), res.status
 
 
-def test_bad_state_fails_cleanly(tracker):
-    res = tracker.solve([0.0, np.nan, 0.0, 0.0, 0.0, 0.0], STRAIGHT)
-    assert_finite_failure(res, tracker.config.N)
+def test_bad_state_fails_cleanly(controller):
+    res = controller.solve([0.0, np.nan, 0.0, 0.0, 0.0, 0.0], STRAIGHT)
+    assert_finite_failure(res, controller.config.N)
     assert res.status.startswith('non_finite_input')
 
 
-def test_degenerate_paths(tracker):
-    res = tracker.solve(AT_ORIGIN, [(0.0, 0.0), (0.0, 0.0), (1.0, 0.0)])
+def test_degenerate_paths(controller):
+    res = controller.solve(AT_ORIGIN, [(0.0, 0.0), (0.0, 0.0), (1.0, 0.0)])
     assert res.success and res.path_status == 'short_or_duplicate_path_resampled'
-    res = tracker.solve(AT_ORIGIN, [(1.0, 0.0)])
+    res = controller.solve(AT_ORIGIN, [(1.0, 0.0)])
     assert res.success and res.path_status == 'single_point_goal' and res.u_opt[0, 0] > 0.2
-    res = tracker.solve([6.0, 0.0, 0.0, 0.0, 0.0, 0.0], STRAIGHT)
+    res = controller.solve([6.0, 0.0, 0.0, 0.0, 0.0, 0.0], STRAIGHT)
     assert res.success and res.path_status == 'path_behind_robot'
     assert np.all(np.isfinite(res.x_pred))
 
 
-def test_update_config_rebuilds_only_for_structure(tracker):
-    cfg = tracker.config
-    assert tracker.update_config(replace(cfg, v_ref=0.15)) is False
-    run = closed_loop(tracker, AT_ORIGIN, STRAIGHT, steps=30)
+def test_update_config_rebuilds_only_for_structure(controller):
+    cfg = controller.config
+    assert controller.update_config(replace(cfg, v_ref=0.15)) is False
+    run = closed_loop(controller, AT_ORIGIN, STRAIGHT, steps=30)
     np.testing.assert_allclose(run.states[-5:, 3], 0.15, atol=0.02)
-    assert tracker.update_config(replace(cfg, max_obs_constraints=4)) is True
+    assert controller.update_config(replace(cfg, max_obs_constraints=4)) is True
     # a speed limit below the cruise speed is a valid config (the node then cruises at
     # min(v_ref, vx_max)): lowering mpc_vx_max at run time is never refused
     assert MPCConfig(v_ref=0.5, vx_max=0.4).validate() == []
 
 
-def test_a_failed_warm_solve_is_retried_cold_only_while_budget_remains(tracker):
+def test_a_failed_warm_solve_is_retried_cold_only_while_budget_remains(controller):
     """The cold retry runs only if the solve budget leaves room for a second solve."""
-    assert tracker.solve(AT_ORIGIN, STRAIGHT).success        # a warm start exists now
-    nlp = tracker._nlp
+    assert controller.solve(AT_ORIGIN, STRAIGHT).success        # a warm start exists now
+    nlp = controller._nlp
     real_solve, calls = nlp.solve, []
 
     def failing_warm_solve(problem, warm=None, deadline=None):
@@ -139,10 +139,10 @@ def test_a_failed_warm_solve_is_retried_cold_only_while_budget_remains(tracker):
 
     nlp.solve = failing_warm_solve
     try:
-        res = tracker.solve(AT_ORIGIN, STRAIGHT, budget_s=10.0)
+        res = controller.solve(AT_ORIGIN, STRAIGHT, budget_s=10.0)
         assert calls == ['warm', 'cold'] and res.success
         calls.clear()
-        res = tracker.solve(AT_ORIGIN, STRAIGHT, budget_s=1e-6)
+        res = controller.solve(AT_ORIGIN, STRAIGHT, budget_s=1e-6)
         assert calls == ['warm'] and not res.success
         assert 'no cold retry: solve budget spent' in res.status
     finally:
@@ -159,12 +159,12 @@ def test_mpcc_reaches_the_end_faster_than_tracking():
     yaw = math.atan2(path[1, 1], path[1, 0])
     start = [0.0, 0.0, yaw, 0.0, 0.0, 0.0]
     runs = {}
-    for name, tracker in (('contouring', MPCCTracker()),
-                          ('tracking', MPCTracker(MPCConfig(v_ref=0.30)))):
-        run = closed_loop(tracker, start, path, obstacle, steps=230)
+    for name, controller in (('contouring', MPCCTracker()),
+                             ('tracking', MPCTracker(MPCConfig(v_ref=0.30)))):
+        run = closed_loop(controller, start, path, obstacle, steps=230)
         assert run.reached, name
         assert all(r.success for r in run.results), name
-        assert run.min_obstacle_distance_m > tracker.config.obs_r, name
+        assert run.min_obstacle_distance_m > controller.config.obs_r, name
         runs[name] = run.time_to_goal_s
     assert runs['contouring'] < 0.8 * runs['tracking']
     assert runs['contouring'] < 1.15 * length / MPCConfig().vx_max

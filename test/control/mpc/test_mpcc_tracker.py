@@ -1,4 +1,4 @@
-"""Behaviour of the MPCC tracker (plain Python, no ROS)."""
+"""Behaviour of the MPCC controller (plain Python, no ROS)."""
 
 from dataclasses import replace
 import math
@@ -22,15 +22,15 @@ def wall(start, end, step=0.05):
 
 
 @pytest.fixture(scope='module')
-def tracker():
+def controller():
     return MPCCTracker()
 
 
 @pytest.fixture(autouse=True)
-def fresh(tracker):
-    tracker.reset()
-    tracker.update_config(MPCCConfig())
-    tracker.update_velocity_limits(vx_max=MPCCConfig().vx_max)
+def fresh(controller):
+    controller.reset()
+    controller.update_config(MPCCConfig())
+    controller.update_velocity_limits(vx_max=MPCCConfig().vx_max)
 
 
 def assert_finite_failure(res, n):
@@ -39,10 +39,10 @@ def assert_finite_failure(res, n):
     assert np.all(np.isfinite(res.x_pred)) and np.all(res.u_opt == 0.0)
 
 
-def test_result_layout(tracker):
-    n = tracker.config.N
+def test_result_layout(controller):
+    n = controller.config.N
     state = np.array([0.1, -0.2, 0.3, 0.2, 0.0, 0.1])
-    res = tracker.solve(state, STRAIGHT)
+    res = controller.solve(state, STRAIGHT)
     assert isinstance(res, MPCCResult) and res.success, res.status
     assert res.x_pred.shape == (n + 1, 7)
     assert res.u_opt.shape == (n, 4)
@@ -54,26 +54,27 @@ def test_result_layout(tracker):
     np.testing.assert_allclose(res.ref_point, [0.1, 0.0], atol=0.02)  # closest point
 
 
-def test_clear_straight_path_drives_near_vx_max(tracker):
-    res = tracker.solve(AT_ORIGIN, STRAIGHT)
+def test_clear_straight_path_drives_near_vx_max(controller):
+    res = controller.solve(AT_ORIGIN, STRAIGHT)
     assert res.success, res.status
     assert res.u_opt[0, 0] > 0.40
-    assert np.all(res.u_opt[:, 0] <= tracker.config.vx_max + 1e-6)
+    assert np.all(res.u_opt[:, 0] <= controller.config.vx_max + 1e-6)
 
 
-def test_theta_advances_monotonically(tracker):
-    res = tracker.solve(AT_ORIGIN, STRAIGHT)
+def test_theta_advances_monotonically(controller):
+    res = controller.solve(AT_ORIGIN, STRAIGHT)
     theta = res.x_pred[:, 6]
     assert np.all(np.diff(theta) >= -1e-7)
     assert res.progress_m > 1.0
-    assert theta[-1] <= tracker.config.vtheta_max * tracker.config.N * tracker.config.dt + 1e-6
+    assert theta[-1] <= controller.config.vtheta_max * \
+        controller.config.N * controller.config.dt + 1e-6
 
 
-def test_obstacle_on_path_not_run_over(tracker):
+def test_obstacle_on_path_not_run_over(controller):
     """Closed loop towards an obstacle on the path: halts short, never plans through it."""
     obstacle = np.array([[2.0, 0.0]])
-    run = closed_loop(tracker, AT_ORIGIN, STRAIGHT, obstacle, steps=80)
-    keep_out = 0.7 * tracker.config.obs_r
+    run = closed_loop(controller, AT_ORIGIN, STRAIGHT, obstacle, steps=80)
+    keep_out = 0.7 * controller.config.obs_r
     for res in run.results:
         assert res.success, res.status
         assert np.min(np.linalg.norm(res.x_pred[:, :2] - obstacle, axis=1)) > keep_out
@@ -82,61 +83,61 @@ def test_obstacle_on_path_not_run_over(tracker):
     assert abs(run.states[-1, 3]) < 0.05
 
 
-def test_cold_start_next_to_obstacle_keeps_clear(tracker):
+def test_cold_start_next_to_obstacle_keeps_clear(controller):
     """Starting 1 m from an obstacle at 0.4 m/s: the first (cold) plan must not graze it."""
     obstacle = np.array([[1.0, 0.0]])
-    res = tracker.solve(np.array([0.0, 0.0, 0.0, 0.4, 0.0, 0.0]), STRAIGHT, obstacle)
+    res = controller.solve(np.array([0.0, 0.0, 0.0, 0.4, 0.0, 0.0]), STRAIGHT, obstacle)
     assert res.success, res.status
     assert np.min(np.linalg.norm(res.x_pred[:, :2] - obstacle, axis=1)) > \
-        0.7 * tracker.config.obs_r
+        0.7 * controller.config.obs_r
     np.testing.assert_allclose(res.obstacles_used, obstacle)
 
 
-def test_doorway_and_corridor_passed_at_speed(tracker):
+def test_doorway_and_corridor_passed_at_speed(controller):
     """A 1.0 m doorway (walls 0.5 m from the path) and corridor do not stall the robot."""
     door = np.vstack([wall((2.5, 0.5), (2.5, 2.0)), wall((2.5, -2.0), (2.5, -0.5)),
                       wall((3.0, 0.5), (4.5, 0.5)), wall((3.0, -0.5), (4.5, -0.5))])
-    run = closed_loop(tracker, AT_ORIGIN, STRAIGHT, door, steps=160)
+    run = closed_loop(controller, AT_ORIGIN, STRAIGHT, door, steps=160)
     assert run.reached and all(r.success for r in run.results)
     crossing = (run.states[:, 0] > 2.2) & (run.states[:, 0] < 4.5)
     assert np.min(run.states[crossing, 3]) > 0.35                      # no stall
     assert run.min_obstacle_distance_m > 0.45
-    assert run.time_to_goal_s < 1.1 * 5.0 / tracker.config.vx_max + 1.0
+    assert run.time_to_goal_s < 1.1 * 5.0 / controller.config.vx_max + 1.0
 
 
-def test_velocity_limit_update_caps_command(tracker):
-    tracker.update_velocity_limits(vx_max=0.10)
-    res = tracker.solve(AT_ORIGIN, STRAIGHT)
+def test_velocity_limit_update_caps_command(controller):
+    controller.update_velocity_limits(vx_max=0.10)
+    res = controller.solve(AT_ORIGIN, STRAIGHT)
     assert res.success, res.status
     assert np.all(res.u_opt[:, 0] <= 0.10 + 1e-6)
     assert np.all(res.x_pred[:, 3] <= 0.10 + 1e-6)
     assert res.u_opt[0, 0] > 0.08                                      # still drives
-    tracker.update_velocity_limits(vx_max=0.45)
-    assert tracker.solve(AT_ORIGIN, STRAIGHT).u_opt[0, 0] > 0.40
+    controller.update_velocity_limits(vx_max=0.45)
+    assert controller.solve(AT_ORIGIN, STRAIGHT).u_opt[0, 0] > 0.40
 
 
-def test_contour_error_on_curved_path(tracker):
+def test_contour_error_on_curved_path(controller):
     """On an S-curve and on a sharp 90 degree corner the robot stays within 10 cm."""
     s = np.linspace(0.0, 5.0, 80)
     s_curve = np.column_stack([s, 0.6 * np.sin(s * 2.0 * np.pi / 5.0)])
     corner = np.vstack([np.column_stack([np.linspace(0, 2.5, 26), np.zeros(26)]),
                         np.column_stack([np.full(25, 2.5), np.linspace(0.1, 2.5, 25)])])
     for path in (s_curve, corner):
-        tracker.reset()
+        controller.reset()
         yaw = math.atan2(path[1, 1] - path[0, 1], path[1, 0] - path[0, 0])
-        run = closed_loop(tracker, [0, 0, yaw, 0, 0, 0], path, steps=160)
+        run = closed_loop(controller, [0, 0, yaw, 0, 0, 0], path, steps=160)
         assert run.reached
         assert np.max(distance_to_polyline(run.states[:, :2], path)) < 0.10
         assert max(r.contour_error_m for r in run.results) < 0.10
 
 
-def test_goal_heading_term_turns_terminal_yaw(tracker):
+def test_goal_heading_term_turns_terminal_yaw(controller):
     short = np.column_stack([np.linspace(0.0, 1.0, 11), np.zeros(11)])
     goal_yaw = math.pi / 2
-    off = tracker.solve(AT_ORIGIN, short, goal_yaw=goal_yaw, goal_yaw_weight=0.0)
-    tracker.reset()
-    on = tracker.solve(AT_ORIGIN, short, goal_yaw=goal_yaw,
-                       goal_yaw_weight=tracker.config.Q_goal_yaw)
+    off = controller.solve(AT_ORIGIN, short, goal_yaw=goal_yaw, goal_yaw_weight=0.0)
+    controller.reset()
+    on = controller.solve(AT_ORIGIN, short, goal_yaw=goal_yaw,
+                          goal_yaw_weight=controller.config.Q_goal_yaw)
     assert off.success and on.success
     assert abs(off.x_pred[-1, 2]) < 0.1
     assert abs(on.x_pred[-1, 2] - goal_yaw) < 0.3
@@ -150,91 +151,91 @@ def test_goal_heading_term_turns_terminal_yaw(tracker):
     ('not a path', 'bad_path'),
     (np.ones((3, 5)), 'bad_path'),
 ])
-def test_bad_paths_fail_cleanly(tracker, path, expected):
-    res = tracker.solve(AT_ORIGIN, path)
-    assert_finite_failure(res, tracker.config.N)
+def test_bad_paths_fail_cleanly(controller, path, expected):
+    res = controller.solve(AT_ORIGIN, path)
+    assert_finite_failure(res, controller.config.N)
     assert res.status.startswith(expected), res.status
 
 
 @pytest.mark.parametrize('state', [
     [np.nan, 0, 0, 0, 0, 0], [0, 0, np.inf, 0, 0, 0], [0, 0, 0], 'x'])
-def test_bad_state_fails_cleanly(tracker, state):
-    res = tracker.solve(state, STRAIGHT)
-    assert_finite_failure(res, tracker.config.N)
+def test_bad_state_fails_cleanly(controller, state):
+    res = controller.solve(state, STRAIGHT)
+    assert_finite_failure(res, controller.config.N)
     assert res.status.startswith(('non_finite_input', 'bad_state')), res.status
 
 
-def test_bad_goal_yaw_fails_cleanly(tracker):
-    res = tracker.solve(AT_ORIGIN, STRAIGHT, goal_yaw=np.nan, goal_yaw_weight=1.0)
-    assert_finite_failure(res, tracker.config.N)
+def test_bad_goal_yaw_fails_cleanly(controller):
+    res = controller.solve(AT_ORIGIN, STRAIGHT, goal_yaw=np.nan, goal_yaw_weight=1.0)
+    assert_finite_failure(res, controller.config.N)
     assert res.status.startswith('non_finite_input')
-    res = tracker.solve(AT_ORIGIN, STRAIGHT, goal_yaw=1.0, goal_yaw_weight=-1.0)
-    assert_finite_failure(res, tracker.config.N)
+    res = controller.solve(AT_ORIGIN, STRAIGHT, goal_yaw=1.0, goal_yaw_weight=-1.0)
+    assert_finite_failure(res, controller.config.N)
     assert res.status.startswith('bad_goal_yaw')
 
 
 @pytest.mark.parametrize('obstacles', ['abc', np.ones((3, 1)), np.ones((2, 2, 2))])
-def test_bad_obstacles_fail_cleanly(tracker, obstacles):
-    res = tracker.solve(AT_ORIGIN, STRAIGHT, obstacles)
-    assert_finite_failure(res, tracker.config.N)
+def test_bad_obstacles_fail_cleanly(controller, obstacles):
+    res = controller.solve(AT_ORIGIN, STRAIGHT, obstacles)
+    assert_finite_failure(res, controller.config.N)
     assert res.status.startswith('bad_obstacles'), res.status
 
 
-def test_obstacles_with_a_z_column_and_empty_obstacles(tracker):
-    res = tracker.solve(AT_ORIGIN, STRAIGHT, np.array([[3.0, 1.5, 0.2]]))
+def test_obstacles_with_a_z_column_and_empty_obstacles(controller):
+    res = controller.solve(AT_ORIGIN, STRAIGHT, np.array([[3.0, 1.5, 0.2]]))
     assert res.success
     np.testing.assert_allclose(res.obstacles_used, [[3.0, 1.5]])
-    res = tracker.solve(AT_ORIGIN, STRAIGHT, np.zeros((0, 2)))
+    res = controller.solve(AT_ORIGIN, STRAIGHT, np.zeros((0, 2)))
     assert res.success and res.obstacles_used.shape == (0, 2)
 
 
-def test_non_finite_obstacle_points_are_ignored(tracker):
+def test_non_finite_obstacle_points_are_ignored(controller):
     obstacles = np.array([[np.nan, 1.0], [1.0, np.inf], [3.0, 1.5]])
-    res = tracker.solve(AT_ORIGIN, STRAIGHT, obstacles)
+    res = controller.solve(AT_ORIGIN, STRAIGHT, obstacles)
     assert res.success, res.status
     np.testing.assert_allclose(res.obstacles_used, [[3.0, 1.5]])
 
 
-def test_short_and_duplicate_paths_are_resampled(tracker):
+def test_short_and_duplicate_paths_are_resampled(controller):
     two_points = np.array([[0.0, 0.0], [2.0, 0.0]])
     duplicates = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
     for path in (two_points, duplicates):
-        tracker.reset()
-        res = tracker.solve(AT_ORIGIN, path)
+        controller.reset()
+        res = controller.solve(AT_ORIGIN, path)
         assert res.success, res.status
         assert res.path_status == 'short_or_duplicate_path_resampled'
         assert res.u_opt[0, 0] > 0.3 and res.contour_error_m < 0.02
 
 
-def test_single_point_path_drives_to_the_goal(tracker):
-    res = tracker.solve(AT_ORIGIN, [(1.5, 0.0, 0.0)])
+def test_single_point_path_drives_to_the_goal(controller):
+    res = controller.solve(AT_ORIGIN, [(1.5, 0.0, 0.0)])
     assert res.success, res.status
     assert res.path_status == 'single_point_goal'
     assert res.u_opt[0, 0] > 0.3
     assert np.hypot(*(res.x_pred[-1, :2] - [1.5, 0.0])) < 0.05
 
 
-def test_path_behind_robot_and_at_goal_hold_position(tracker):
-    behind = tracker.solve([6.0, 0.0, 0.0, 0.0, 0.0, 0.0], STRAIGHT)
+def test_path_behind_robot_and_at_goal_hold_position(controller):
+    behind = controller.solve([6.0, 0.0, 0.0, 0.0, 0.0, 0.0], STRAIGHT)
     assert behind.success and behind.path_status == 'path_behind_robot'
     assert behind.progress_m == pytest.approx(0.0, abs=1e-6)
-    tracker.reset()
-    at_goal = tracker.solve([5.0, 0.0, 0.0, 0.0, 0.0, 0.0], [(5.0, 0.0)])
+    controller.reset()
+    at_goal = controller.solve([5.0, 0.0, 0.0, 0.0, 0.0, 0.0], [(5.0, 0.0)])
     assert at_goal.success and at_goal.path_status == 'at_goal'
     assert np.max(np.abs(at_goal.u_opt[:, :3])) < 0.05
     np.testing.assert_allclose(at_goal.x_pred[-1, :2], [5.0, 0.0], atol=0.02)
 
 
-def test_update_config_rebuilds_only_for_structure(tracker):
-    cfg = tracker.config
-    assert tracker.update_config(replace(cfg, w_contour=10.0, vtheta_max=0.2)) is False
-    res = tracker.solve(AT_ORIGIN, STRAIGHT)
+def test_update_config_rebuilds_only_for_structure(controller):
+    cfg = controller.config
+    assert controller.update_config(replace(cfg, w_contour=10.0, vtheta_max=0.2)) is False
+    res = controller.solve(AT_ORIGIN, STRAIGHT)
     assert res.success and np.all(res.u_opt[:, 3] <= 0.2 + 1e-6)      # new bound in force
-    assert tracker.update_config(replace(cfg, N=20)) is True
-    res = tracker.solve(AT_ORIGIN, STRAIGHT)
+    assert controller.update_config(replace(cfg, N=20)) is True
+    res = controller.solve(AT_ORIGIN, STRAIGHT)
     assert res.success and res.x_pred.shape == (21, 7)
     with pytest.raises(ValueError):
-        tracker.update_config(replace(cfg, acceptable_tol=1e-6, tol=1e-3))
+        controller.update_config(replace(cfg, acceptable_tol=1e-6, tol=1e-3))
 
 
 def test_config_validate_reports_cross_field_problems():
@@ -244,9 +245,9 @@ def test_config_validate_reports_cross_field_problems():
     assert any(p.startswith('N must be >=') for p in problems)
 
 
-def test_ipopt_backend_agrees_with_default(tracker):
+def test_ipopt_backend_agrees_with_default(controller):
     ipopt = MPCCTracker(replace(MPCCConfig(), backend='ipopt'))
     a = ipopt.solve(AT_ORIGIN, STRAIGHT)
-    b = tracker.solve(AT_ORIGIN, STRAIGHT)
+    b = controller.solve(AT_ORIGIN, STRAIGHT)
     assert a.success and b.success
     np.testing.assert_allclose(a.u_opt[:5, :3], b.u_opt[:5, :3], atol=0.03)

@@ -4,8 +4,8 @@ Random obstacle scenes on both backends: no accepted plan through an obstacle, n
 Seeded scenes (their own generator, below): a straight or arc local path, 1-3 obstacle
 points 0.5-2 m ahead of the robot or beside the path, a start speed of 0 to vx_max, and
 1-8 people walking across at constant velocity (their predictions are exact). Each
-scene gets a fresh tracker's cold solve and two warm ones; every accepted plan is
-measured here, independently of the trackers' own check. Then short closed loops on the
+scene gets a fresh controller's cold solve and two warm ones; every accepted plan is
+measured here, independently of the controllers' own check. Then short closed loops on the
 lag plant with the node's command rule (``x_pred[1, 3:6]``, zero on a failure) count
 collisions: the robot centre within ``robot_radius`` of a point or a person's disc.
 """
@@ -53,20 +53,20 @@ def plan_shortfall(result, state, points, discs):
 
 
 @pytest.fixture(scope='module', params=['acados', 'fatrop'])
-def tracker(request):
+def controller(request):
     return MPCCTracker(replace(CONFIG, backend=request.param))
 
 
-def test_no_accepted_plan_passes_an_obstacle_cold_or_warm(tracker):
+def test_no_accepted_plan_passes_an_obstacle_cold_or_warm(controller):
     rng = np.random.default_rng(20)
     accepted, worst = 0, -math.inf
     for scene in range(SCENES):
         state, path, points, walkers, radii = make_scene(rng)
-        tracker.reset()
+        controller.reset()
         x = state
         for k in range(3):                       # cold, then warm
             discs = predictions(walkers, radii, k * CONFIG.dt, CONFIG.N + 1, CONFIG.dt)
-            result = tracker.solve(x, path, points, moving_obstacles=discs)
+            result = controller.solve(x, path, points, moving_obstacles=discs)
             if result.success:
                 accepted += 1
                 short = plan_shortfall(result, x, points, discs)
@@ -76,22 +76,22 @@ def test_no_accepted_plan_passes_an_obstacle_cold_or_warm(tracker):
     assert accepted >= 2 * SCENES, accepted      # the check must not refuse everything
 
 
-def test_closed_loops_among_points_and_people_never_collide(tracker):
+def test_closed_loops_among_points_and_people_never_collide(controller):
     rng = np.random.default_rng(2020)
     least, moved = math.inf, 0.0
     for scene in range(LOOPS):
         state, path, points, walkers, radii = make_scene(rng)
-        tracker.reset()
+        controller.reset()
         x = state
         for k in range(LOOP_STEPS):
             t = k * CONFIG.dt
             discs = predictions(walkers, radii, t, CONFIG.N + 1, CONFIG.dt)
-            result = tracker.solve(x, path, points, moving_obstacles=discs)
+            result = controller.solve(x, path, points, moving_obstacles=discs)
             x = simulate_step(x, node_command(result), CONFIG)
             now = predictions(walkers, radii, t + CONFIG.dt, 1, CONFIG.dt)[:, 0]
             gaps = np.concatenate([np.linalg.norm(points - x[:2], axis=1),
                                    np.linalg.norm(now[:, :2] - x[:2], axis=1) - now[:, 2]])
             least = min(least, float(gaps.min()))
-            assert gaps.min() >= ROBOT_RADIUS, (scene, k, gaps.min(), tracker.config.backend)
+            assert gaps.min() >= ROBOT_RADIUS, (scene, k, gaps.min(), controller.config.backend)
         moved += float(np.hypot(*(x[:2] - state[:2])))
     assert moved > 0.5 * LOOPS, moved            # the loops drove, they did not only stop

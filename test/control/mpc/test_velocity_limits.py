@@ -1,4 +1,4 @@
-"""The (vx, vy) limit shapes: box and ellipse, in the trackers, the clamps and T*."""
+"""The (vx, vy) limit shapes: box and ellipse, in the controllers, the clamps and T*."""
 
 import math
 
@@ -8,7 +8,7 @@ from a_star_mpc_planner.control.safety import clamp_command
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
 from a_star_mpc_planner.simulation.time_optimal import (solve_time_optimal, straight_line_time,
                                                         TimeOptimalConfig)
-from a_star_mpc_planner.control.mpc.registry import make_tracker, parameter_groups, TRACKERS
+from a_star_mpc_planner.control.mpc.registry import make_controller, parameter_groups, CONTROLLERS
 import numpy as np
 import pytest
 
@@ -22,18 +22,18 @@ def ratio(vx, vy):
 
 @pytest.mark.parametrize('backend', ['fatrop', 'ipopt', 'acados'])
 @pytest.mark.parametrize('mode', ['contouring', 'tracking'])
-def test_the_ellipse_holds_at_every_stage_of_both_trackers(mode, backend):
-    config = TRACKERS[mode].config_cls(velocity_limits='ellipse', jit='off', backend=backend,
-                                       N=20)
-    tracker = make_tracker(mode, config)
+def test_the_ellipse_holds_at_every_stage_of_both_controllers(mode, backend):
+    config = CONTROLLERS[mode].config_cls(velocity_limits='ellipse', jit='off', backend=backend,
+                                          N=20)
+    controller = make_controller(mode, config)
     # acados' real-time iteration meets the constraint as linearised at the last iterate:
     # measured within 1e-3 of the squared norm (0.05 % in speed), asserted within 1e-2;
     # the node's final clamp (test below) puts every published command on the ellipse
-    tolerance = 1e-2 if tracker.solver_summary.startswith('acados') else 1e-6
+    tolerance = 1e-2 if controller.solver_summary.startswith('acados') else 1e-6
     path = np.array([[0.0, 0.0], [1.0, 0.8], [3.0, 0.8]])     # 39 deg off the heading
     state = [0.0, 0.0, 0.0, 0.3, 0.0, 0.0]
     for _ in range(3):
-        result = tracker.solve(state, path)
+        result = controller.solve(state, path)
         assert result.success, result.status
         assert np.all(ratio(result.u_opt[:, 0], result.u_opt[:, 1]) <= 1.0 + tolerance)
         state = result.x_pred[1, :6]
@@ -54,11 +54,11 @@ def test_clamps_scale_onto_the_ellipse_and_the_box_clips():
 
 
 def test_the_ellipse_bound_holds_on_every_command_in_closed_loop():
-    trackers = {mode: config for mode, (config, _) in parameter_groups().items()}
-    trackers = {mode: type(c)(**{**c.__dict__, 'velocity_limits': 'ellipse'})
-                for mode, c in trackers.items()}
-    navigator = Navigator(MPCNodeConfig(), trackers)
-    navigator.tracker()             # built before the loop, as mpc_node does at start-up
+    controllers = {mode: config for mode, (config, _) in parameter_groups().items()}
+    controllers = {mode: type(c)(**{**c.__dict__, 'velocity_limits': 'ellipse'})
+                   for mode, c in controllers.items()}
+    navigator = Navigator(MPCNodeConfig(), controllers)
+    navigator.controller()             # built before the loop, as mpc_node does at start-up
     sim = Simulator(SimConfig(velocity_limits='ellipse'), start=(0.0, 0.0, 0.0))
     path = np.column_stack([np.linspace(0.0, 2.0, 21), np.linspace(0.0, 1.5, 21)])
     navigator.on_goal(0.0, 2.0, 1.5, 0.0, frame_id='map')

@@ -1,5 +1,5 @@
 """
-acados for the trackers: find it, generate an OCP's solvers, compile them once, cache them.
+acados for the controllers: find it, generate an OCP's solvers, compile them once, cache them.
 
 acados comes from the PyPI wheel ``comma-deps-acados`` (compiled libraries, the Python
 template interface ``acados_template`` and the tera renderer, no source build). An

@@ -9,8 +9,8 @@ than the guess's); an unusable step falls back, in the same call, to SQP with a 
 line search from the same guess. A cold solve (no previous solution) is that SQP from
 the given guess, run until it converges (rounds of ``sqp_max_iter`` iterations, while
 the deadline allows); where it does not, full RTI steps from the guess, checked alike.
-A failed answer is a normal solve failure: the tracker then retries from its cold guess
-(:meth:`~.base.TrackerBase._solve`).
+A failed answer is a normal solve failure: the controller then retries from its cold guess
+(:meth:`~.base.ControllerBase._solve`).
 
 "The cost of the guess" is the cost of the guess's controls rolled out from x0 through
 the dynamics: a feasible plan the answer must not be worse than. A full RTI step from
