@@ -48,6 +48,8 @@ from std_msgs.msg import Header  # noqa: E402
 from a_star_mpc_planner.ros.node_process import node_process  # noqa: E402
 from a_star_mpc_planner.ros.messages import (array_to_path, quaternion_from_yaw,  # noqa: E402
                                              xy_to_pointcloud2)
+from a_star_mpc_planner.ros.qos import LATCHED_QOS  # noqa: E402
+from proc_stats import cpu_seconds  # noqa: E402
 from bench_controllers import s_curve  # noqa: E402
 
 TAG_M = 1e-5                  # odometry k is offset by (k % TAG_CYCLE) * TAG_M in x
@@ -68,7 +70,8 @@ class Robot(Node):
         self._dt = 1.0 / odom_hz
         self._odom = self.create_publisher(Odometry, 'odom', qos_profile_sensor_data)
         self._path = self.create_publisher(Path, 'a_star/path', 10)
-        self._goal = self.create_publisher(PoseStamped, 'goal_pose', 10)
+        # the accepted goal, as a_star_node (the goal owner) publishes it
+        self._goal = self.create_publisher(PoseStamped, 'a_star/goal', LATCHED_QOS)
         self._cloud = self.create_publisher(PointCloud2, 'obstacles', qos_profile_sensor_data)
         self.create_subscription(Twist, 'mpc/cmd_vel', self._on_cmd, 10)
         self.create_subscription(Path, 'mpc/predicted_path', self._on_pred, 10)
@@ -114,13 +117,6 @@ class Robot(Node):
         self.sent_x.append((tagged, self.pose[1]))
         self.sent_t.append(time.monotonic())
         self._odom.publish(msg)
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time [s] of process ``pid`` (from /proc/<pid>/stat)."""
-    with open(f'/proc/{pid}/stat') as f:
-        fields = f.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def latencies(robot: Robot, since: float):

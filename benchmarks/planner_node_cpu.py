@@ -43,6 +43,7 @@ from std_msgs.msg import Header  # noqa: E402
 from a_star_mpc_planner.ros.messages import (occupancy_grid, path_to_array,  # noqa: E402
                                              quaternion_from_yaw, xy_to_pointcloud2)
 from a_star_mpc_planner.ros.qos import LATCHED_QOS  # noqa: E402
+from proc_stats import cpu_seconds  # noqa: E402
 from warehouse import crossings, RES, warehouse_costmap, warehouse_map  # noqa: E402
 
 # Today's code: the commit this work started from (before issue 23).
@@ -109,13 +110,6 @@ class Robot(Node):
                 if gap.min() > 0.25:
                     return arrival - self.first_scan
         return float('nan')
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time [s] of process ``pid``."""
-    with open(f'/proc/{pid}/stat') as f:
-        fields = f.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def measure(tree: str, label: str, seconds: float, scan_hz: float) -> dict:
