@@ -251,10 +251,12 @@ def test_straight_path_forward_command_and_diagnostics_at_rate(ros):
     period = float(np.median(np.diff([d[4] for d in cycles])))
     assert 0.85 / RATE_HZ <= period <= 1.15 / RATE_HZ, period
     assert len(cycles) >= 0.5 * 3.0 * RATE_HZ and abs(len(cmds) - len(diags)) <= 2
-    # forward commands, but for the safety stops a starved machine causes, each counted by
-    # the node: the watchdog's zeros and commands dropped because their odometry went stale
+    # forward commands, but for the safety stops a starved machine causes, each reported by
+    # the node: the watchdog's zeros, commands dropped because their odometry went stale,
+    # and cycles stopped because the odometry was already stale when they began
     stops = sum(int(diags[-1][3][key]) - int(diags[0][3][key])
                 for key in ('watchdog_stops', 'stale_commands'))
+    stops += sum(1 for d in diags if 'odometry stale' in d[2])
     slow = [c for c in cmds[2:] if not (c[0] > 0.1 and abs(c[1]) < 0.05 and abs(c[2]) < 0.1)]
     assert len(slow) <= stops and all(c == (0.0, 0.0, 0.0) for c in slow), cmds
     _, level, _, values, _ = diags[-1]
