@@ -253,10 +253,11 @@ def test_straight_path_forward_command_and_diagnostics_at_rate(ros):
     assert len(cycles) >= 0.5 * 3.0 * RATE_HZ and abs(len(cmds) - len(diags)) <= 2
     # forward commands, but for the safety stops a starved machine causes, each reported by
     # the node: the watchdog's zeros, commands dropped because their odometry went stale,
-    # and cycles stopped because the odometry was already stale when they began
+    # and cycles stopped because an input (odometry, path) was already stale when they began
     stops = sum(int(diags[-1][3][key]) - int(diags[0][3][key])
                 for key in ('watchdog_stops', 'stale_commands'))
-    stops += sum(1 for d in diags if 'odometry stale' in d[2])
+    stops += sum(1 for d in diags if d[3].get('state') == 'STOPPED'
+                 and ('odometry stale (' in d[2] or 'path stale (' in d[2]))
     slow = [c for c in cmds[2:] if not (c[0] > 0.1 and abs(c[1]) < 0.05 and abs(c[2]) < 0.1)]
     assert len(slow) <= stops and all(c == (0.0, 0.0, 0.0) for c in slow), cmds
     _, level, _, values, _ = diags[-1]
