@@ -15,6 +15,7 @@ from nav_msgs.msg import Path
 import pytest
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from machine_speed import scaled
 from ros_test_utils import node_process, ros_context, spin_for, spin_until
 from std_msgs.msg import Header, String
 
@@ -25,26 +26,49 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 START_S = 60.0            # start-up, a transition that builds the solvers, and discovery
 
 
+ATTEMPT_S = 5.0           # one service call's wait before it is taken as lost
+# The state each transition ends in, when it succeeds.
+TARGET = {Transition.TRANSITION_CONFIGURE: State.PRIMARY_STATE_INACTIVE,
+          Transition.TRANSITION_ACTIVATE: State.PRIMARY_STATE_ACTIVE,
+          Transition.TRANSITION_DEACTIVATE: State.PRIMARY_STATE_INACTIVE,
+          Transition.TRANSITION_CLEANUP: State.PRIMARY_STATE_UNCONFIGURED,
+          Transition.TRANSITION_ACTIVE_SHUTDOWN: State.PRIMARY_STATE_FINALIZED}
+
+
 class _Manager:
-    """A lifecycle manager for one node: get_state and change_state, as ros2 lifecycle."""
+    """
+    A lifecycle manager for one node: get_state and change_state, as ros2 lifecycle.
+
+    A new client's first reply can be lost while DDS still matches its reply path (the
+    request arrives, the answer is dropped): a call unanswered after ``ATTEMPT_S`` is sent
+    again, and for a transition the node's state first tells whether it already ran.
+    """
 
     def __init__(self, node, executor, name):
         self.executor = executor
         self._get = node.create_client(GetState, f'{name}/get_state')
         self._change = node.create_client(ChangeState, f'{name}/change_state')
 
-    def _call(self, client, request):
+    def _call(self, client, request, answered_by=None):
         assert spin_until(self.executor, client.service_is_ready, START_S), client.srv_name
-        future = client.call_async(request)
-        assert spin_until(self.executor, future.done, START_S), f'{client.srv_name} timed out'
-        return future.result()
+        deadline = time.monotonic() + scaled(START_S)
+        while time.monotonic() < deadline:
+            future = client.call_async(request)
+            if spin_until(self.executor, future.done, ATTEMPT_S):
+                return future.result()
+            client.remove_pending_request(future)
+            if answered_by is not None and answered_by():
+                return None
+        raise AssertionError(f'{client.srv_name} timed out')
 
     def state(self) -> int:
         return self._call(self._get, GetState.Request()).current_state.id
 
     def change(self, transition: int) -> bool:
-        return self._call(self._change, ChangeState.Request(
-            transition=Transition(id=transition))).success
+        result = self._call(self._change, ChangeState.Request(
+            transition=Transition(id=transition)),
+            answered_by=lambda: self.state() == TARGET[transition])
+        return True if result is None else result.success
 
 
 @pytest.fixture
