@@ -99,10 +99,14 @@ def test_map_and_odometry_frames_and_rate(sim):
     assert odom.header.frame_id == 'map' and odom.child_frame_id == 'base_link'
     np.testing.assert_allclose(client.pose(), (1.0, 1.0), atol=1e-6)    # the world's start
     start = len(client.odom)
-    t0 = time.monotonic()
     spin_for(client.executor, 2.0)
-    rate = (len(client.odom) - start) / (time.monotonic() - t0)
-    assert 40.0 <= rate <= 60.0, f'odom at {rate:.1f} Hz, expected 50'
+    # The node's own timing: the median period between the stamps of the odometry received
+    # (a loaded test process drops best-effort messages, which a count would take for a
+    # slower node; the median stands while most consecutive pairs arrive).
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in client.odom[start:]]
+    assert len(stamps) > 20, f'{len(stamps)} odometry messages in 2 s'
+    period = float(np.median(np.diff(stamps)))
+    assert 0.85 / 50.0 <= period <= 1.15 / 50.0, f'odom every {1e3 * period:.1f} ms, expected 20'
 
 
 def test_lidar_cloud_is_in_the_map_frame_on_the_walls(sim):
