@@ -505,8 +505,9 @@ def test_with_the_map_a_wall_seen_from_the_moving_robot_is_no_moving_track(ros):
         map_pub.publish(occupancy_grid(cells, resolution, origin, Header(frame_id='map')))
         assert spin_until(executor, lambda: robot.last('moving_obstacles') == '0', 3.0)
         t0, x0 = time.monotonic(), robot.pose[0]
-        assert spin_until(executor, lambda: robot.pose[0] - x0 > 0.6, 3.0), \
-            'the robot did not drive past the wall'            # 0.6 m along the wall
+        assert spin_until(executor, lambda: robot.pose[0] - x0 > 0.6           # along it,
+                          and time.monotonic() - t0 >= 3.0, 6.0), \
+            'the robot did not drive past the wall'            # for 3 s at least
         counts = moving_counts_since(t0)
         assert counts and set(counts) == {'0'}, counts
     finally:
