@@ -40,9 +40,27 @@ from ..common.param_fields import param
 from .costmap import Costmap, CostmapConfig
 
 SQRT2 = math.sqrt(2.0)
-# 8-connected moves (d_row, d_col): 4 straight, then 4 diagonal.
-_MOVES = np.array([(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)],
-                  dtype=np.int64)
+# 8-connected moves (d_row, d_col): 4 straight, then 4 diagonal. A* and the cost-to-go share
+# them and :func:`grid_step_allowed`, so that the cost-to-go is the exact cost of A*'s steps.
+GRID_MOVES = np.array([(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)],
+                      dtype=np.int64)
+
+
+@numba.njit(cache=True, nogil=True, inline='always')
+def grid_step_allowed(lethal, row, col, d_row, d_col):
+    """
+    Whether the step (d_row, d_col) from (row, col) stays in bounds and off lethal cells.
+
+    A diagonal step never cuts past a lethal corner (either side cell lethal); the rule is
+    the same in both directions.
+    """
+    h, w = lethal.shape
+    n_row, n_col = row + d_row, col + d_col
+    if n_row < 0 or n_row >= h or n_col < 0 or n_col >= w or lethal[n_row, n_col]:
+        return False
+    if d_row != 0 and d_col != 0 and (lethal[row + d_row, col] or lethal[row, col + d_col]):
+        return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -311,13 +329,11 @@ def _astar_search(lethal, cost, start_row, start_col, goal_row, goal_col, table)
             break
         row, col = current // w, current % w
         for k in range(8):
-            d_row, d_col = _MOVES[k, 0], _MOVES[k, 1]
-            n_row, n_col = row + d_row, col + d_col
-            if n_row < 0 or n_row >= h or n_col < 0 or n_col >= w or lethal[n_row, n_col]:
+            d_row, d_col = GRID_MOVES[k, 0], GRID_MOVES[k, 1]
+            if not grid_step_allowed(lethal, row, col, d_row, d_col):
                 continue
+            n_row, n_col = row + d_row, col + d_col
             diagonal = d_row != 0 and d_col != 0
-            if diagonal and (lethal[row + d_row, col] or lethal[row, col + d_col]):
-                continue    # never cut a diagonal past a lethal corner
             neighbour = n_row * w + n_col
             if closed[neighbour]:
                 continue

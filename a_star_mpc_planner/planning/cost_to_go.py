@@ -23,11 +23,10 @@ from typing import Optional, Tuple
 import numba
 import numpy as np
 
+from .a_star import grid_step_allowed, GRID_MOVES
 from .costmap import Costmap
 
 SQRT2 = math.sqrt(2.0)
-_MOVES = np.array([(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)],
-                  dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -64,13 +63,11 @@ def _backward_dijkstra(lethal, cost, goal_row, goal_col):
         # A step from a neighbour into ``current`` costs step * (1 + cost[current]).
         into = 1.0 + cost[row, col]
         for k in range(8):
-            d_row, d_col = _MOVES[k, 0], _MOVES[k, 1]
+            d_row, d_col = GRID_MOVES[k, 0], GRID_MOVES[k, 1]
+            if not grid_step_allowed(lethal, row, col, d_row, d_col):
+                continue    # the same rule blocks the step either way
             p_row, p_col = row + d_row, col + d_col
-            if p_row < 0 or p_row >= h or p_col < 0 or p_col >= w or lethal[p_row, p_col]:
-                continue
             diagonal = d_row != 0 and d_col != 0
-            if diagonal and (lethal[row + d_row, col] or lethal[row, col + d_col]):
-                continue    # the same two side cells block the step either way
             neighbour = p_row * w + p_col
             if done[neighbour]:
                 continue
