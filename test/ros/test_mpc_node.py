@@ -77,6 +77,7 @@ class FakeRobot(Node):
         self.create_subscription(String, 'navigation/state',
                                  lambda m: self.states.append(m.data), 10)
         self._dt = 0.02
+        self._stepped = time.monotonic()
         self.create_timer(self._dt, self._step)
         self.create_timer(0.5, self._republish_path)
         self.cloud, self.cloud_frame = np.zeros((0, 2)), 'map'    # what the lidar sees
@@ -97,11 +98,16 @@ class FakeRobot(Node):
 
     # the simulated robot ----------------------------------------------------------------
     def _step(self):
+        # the time since the last step, not the timer's period: a starved test process ticks
+        # late, and a robot that moved a period a tick would crawl (its odometry, stamped
+        # now, would then disagree with its speed); capped, so that a long stall is no jump
+        now = time.monotonic()
+        dt, self._stepped = min(now - self._stepped, 5 * self._dt), now
         x, y, yaw = self.pose
         vx, vy, wz = (0.0, 0.0, 0.0) if self.held else self.twist
-        self.pose = [x + (vx * math.cos(yaw) - vy * math.sin(yaw)) * self._dt,
-                     y + (vx * math.sin(yaw) + vy * math.cos(yaw)) * self._dt,
-                     yaw + wz * self._dt]
+        self.pose = [x + (vx * math.cos(yaw) - vy * math.sin(yaw)) * dt,
+                     y + (vx * math.sin(yaw) + vy * math.cos(yaw)) * dt,
+                     yaw + wz * dt]
         if self.odom_mode == 'off':
             return
         msg = Odometry(header=Header(frame_id='map', stamp=self._stamp(self.odom_stamp_offset_s)),
