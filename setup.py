@@ -25,6 +25,7 @@ setup(
         share('launch', '*.launch.py'),
         share('rviz', '*.rviz'),
         share('worlds'),
+        share('worlds/tracks'),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -56,7 +56,7 @@ def static_obstacle_points(world, resolution):
     """Rasterised boundary points of the world's non-moving discs (appearing ones too)."""
     points = []
     for spec in world.obstacles:
-        if spec.speed > 0.0 and len(spec.waypoints) > 1:
+        if spec.is_person:
             continue
         n = max(8, int(2.0 * math.pi * spec.radius / (0.5 * resolution)))
         ang = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
@@ -88,8 +88,8 @@ def certificate(world, costmap_cfg, goal_tolerance, controller_cfg):
 
 
 def is_person(spec) -> bool:
-    """Tell whether a world obstacle is a moving disc (a person walking waypoints)."""
-    return spec.speed > 0.0 and len(spec.waypoints) > 1
+    """Tell whether a world obstacle is a person (a walking disc or a timed track)."""
+    return spec.is_person
 
 
 def without_people(world):

@@ -101,12 +101,21 @@ class DiscObstacle:
 
     def __post_init__(self):
         """Start at the first waypoint; precompute the arc length along the waypoints."""
+        if self.spec.track is not None:
+            self.xy = np.array(self.spec.track[0, 1:], dtype=float)
+            return
         self.xy = np.array(self.spec.waypoints[0], dtype=float)
         self._arc = arc_lengths(self.spec.waypoints)
 
     def update(self, time_s: float, robot_xy: np.ndarray) -> None:
         """Move along the waypoints (ping-pong at ``speed``) and check the appear triggers."""
         spec = self.spec
+        if spec.track is not None:              # a timed track: there during its times only
+            at = spec.position_at(time_s)
+            self.visible = at is not None
+            if at is not None:
+                self.xy = at
+            return
         if not self.visible:
             near = (spec.appear_within_m <= 0.0 or float(np.hypot(
                 *(robot_xy - spec.waypoints[0]))) <= spec.appear_within_m)

@@ -17,6 +17,11 @@ and optional dynamic obstacles (discs that move along waypoints and/or appear mi
     obstacles:
       - {radius: 0.25, waypoints: [[x, y], [x, y]], speed: 0.3}   # ping-pongs
       - {radius: 0.3, waypoints: [[x, y]], appear_within_m: 2.0}  # appears near the robot
+      - {radius: 0.25, track: [[t, x, y], [t, x, y], ...]}        # a timed track
+
+A timed track (a recorded or generated walker) is absent before its first time, moves by
+linear interpolation between its samples and is gone after its last; its times must be
+strictly increasing.
 
 Every problem with a file raises :class:`MapFormatError` naming the file and the fault.
 """
@@ -81,11 +86,13 @@ class OccupancyMap:
 @dataclass
 class ObstacleSpec:
     """
-    A disc obstacle of a world: static, moving along ``waypoints``, and/or appearing late.
+    A disc obstacle of a world: static, moving along ``waypoints``, appearing late, or timed.
 
     With two or more waypoints and ``speed > 0`` it moves along them and back (ping-pong).
     It is absent until the run time reaches ``appear_time_s`` *and* the robot has come
     within ``appear_within_m`` of its first waypoint (0 disables that trigger).
+    With ``track`` (K, 3) rows ``[t, x, y]`` it is a timed track instead: present from its
+    first time to its last, linearly interpolated in between (``waypoints`` are its points).
     """
 
     radius: float
@@ -93,6 +100,20 @@ class ObstacleSpec:
     speed: float = 0.0
     appear_time_s: float = 0.0
     appear_within_m: float = 0.0
+    track: Optional[np.ndarray] = None      # (K, 3) [t, x, y], times strictly increasing
+
+    @property
+    def is_person(self) -> bool:
+        """Tell whether it is a person: a timed track, or waypoints walked at a speed."""
+        return self.track is not None or (self.speed > 0.0 and len(self.waypoints) > 1)
+
+    def position_at(self, time_s: float) -> Optional[np.ndarray]:
+        """Return a timed track's (x, y) at ``time_s``, None outside its times."""
+        t = self.track[:, 0]
+        if not t[0] <= time_s <= t[-1]:
+            return None
+        return np.array([np.interp(time_s, t, self.track[:, 1]),
+                         np.interp(time_s, t, self.track[:, 2])])
 
 
 @dataclass
@@ -226,6 +247,9 @@ def _obstacle(path: str, index: int, raw) -> ObstacleSpec:
     radius = _number(path, raw, 'radius')
     if radius <= 0.0:
         _fail(path, f'{key}.radius must be > 0')
+    if 'track' in raw:
+        samples = _track(path, key, raw['track'])
+        return ObstacleSpec(radius, samples[:, 1:].copy(), track=samples)
     waypoints = raw.get('waypoints')
     if not isinstance(waypoints, list) or not waypoints:
         _fail(path, f'{key}.waypoints must be a non-empty list of [x, y]')
@@ -236,6 +260,16 @@ def _obstacle(path: str, index: int, raw) -> ObstacleSpec:
     if speed < 0.0 or appear_time < 0.0 or appear_within < 0.0:
         _fail(path, f'{key}: speed, appear_time_s and appear_within_m must be >= 0')
     return ObstacleSpec(radius, points, speed, appear_time, appear_within)
+
+
+def _track(path: str, key: str, raw) -> np.ndarray:
+    """Read a timed track's ``[[t, x, y], ...]`` (at least one sample, times increasing)."""
+    if not isinstance(raw, list) or not raw:
+        _fail(path, f'{key}.track must be a non-empty list of [t, x, y]')
+    samples = np.array([_vector(path, row, 3, f'{key}.track') for row in raw])
+    if np.any(np.diff(samples[:, 0]) <= 0.0):
+        _fail(path, f'{key}.track: the times must be strictly increasing')
+    return samples
 
 
 def load_world(world_path: str) -> World:

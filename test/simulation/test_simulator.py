@@ -141,6 +141,21 @@ def test_appearing_and_moving_obstacles():
     assert sim.obstacles[0].visible                            # stays once it has appeared
 
 
+def test_timed_track_appears_moves_and_is_gone():
+    track = np.array([[1.0, 5.0, 1.0], [3.0, 5.0, 5.0]])       # up the room at 2 m/s
+    person = ObstacleSpec(0.25, track[:, 1:].copy(), track=track)
+    sim = Simulator(SimConfig(), world=World('t', room(), (1.0, 3.0, 0.0), (7.0, 3.0, 0.0),
+                                             [person]))
+    assert not sim.obstacles[0].visible and len(sim.clearances()) == 1     # walls only
+    sim.step(2.0)
+    assert sim.obstacles[0].visible
+    np.testing.assert_allclose(sim.obstacles[0].xy, (5.0, 3.0), atol=1e-9)
+    ahead = sim.scan().ranges[np.argmin(np.abs(sim.scan().angles))]
+    assert ahead == pytest.approx(5.0 - 0.25 - 1.0, abs=1e-6)              # the lidar sees it
+    sim.step(1.5)
+    assert not sim.obstacles[0].visible and len(sim.clearances()) == 1     # gone after 3 s
+
+
 def test_odometry_latency_and_noise():
     sim = Simulator(SimConfig(odom_latency_s=0.2, tau_v=0.01))
     run_steps(sim, [(0.5, 0.0, 0.0)] * 10, control_dt=0.1)

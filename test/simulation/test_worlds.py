@@ -15,8 +15,9 @@ import pytest
 from repo_paths import WORLDS_DIR
 
 WORLDS = WORLDS_DIR
-BUILTIN = ['appearing_obstacle', 'corridor_slalom', 'office', 'open_room', 'people_crossing',
-           'person_head_on', 'u_turn']
+BUILTIN = ['appearing_obstacle', 'corridor_slalom', 'crowd_counterflow', 'crowd_groups',
+           'crowd_junction', 'crowd_overtaking', 'office', 'open_room', 'people_crossing',
+           'person_head_on', 'replay_synthetic', 'u_turn']
 
 
 def write_pgm(path, pixels):
@@ -103,6 +104,24 @@ def test_world_file_errors(tmp_path):
         load_world(str(tmp_path / 'b.world.yaml'))
     with pytest.raises(MapFormatError, match='unknown world'):
         resolve_world('no_such_world', WORLDS)
+    for track, message in (('[[0, 1, 1], [0, 2, 2]]', 'strictly increasing'),
+                           ('[[0, 1]]', r'obstacles\[0\].track'), ('[]', 'non-empty')):
+        write_yaml(tmp_path / 'c.world.yaml', 'map: m.yaml\nstart: [0, 0, 0]\ngoal: [1, 1, 0]\n'
+                   f'obstacles:\n  - {{radius: 0.2, track: {track}}}\n')
+        with pytest.raises(MapFormatError, match=message):
+            load_world(str(tmp_path / 'c.world.yaml'))
+
+
+def test_timed_track_is_read_and_interpolated(tmp_path):
+    write_pgm(tmp_path / 'm.pgm', [[254, 254]])
+    write_yaml(tmp_path / 'm.yaml', 'image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n')
+    write_yaml(tmp_path / 'a.world.yaml', 'map: m.yaml\nstart: [0, 0, 0]\ngoal: [1, 1, 0]\n'
+               'obstacles:\n  - {radius: 0.25, track: [[2, 1, 1], [4, 3, 1], [5, 3, 2]]}\n')
+    spec = load_world(str(tmp_path / 'a.world.yaml')).obstacles[0]
+    assert spec.is_person and spec.track.shape == (3, 3)
+    assert spec.position_at(1.99) is None and spec.position_at(5.01) is None
+    np.testing.assert_allclose(spec.position_at(3.0), (2.0, 1.0))
+    np.testing.assert_allclose(spec.position_at(4.5), (3.0, 1.5))
 
 
 def test_builtin_worlds_load_and_are_consistent():

@@ -1,0 +1,141 @@
+"""
+Recorded pedestrian tracks to a world file (plain Python).
+
+The input is the text format of the ETH and UCY pedestrian data sets: one row per
+sample, ``frame person_id x y`` separated by blanks or tabs (``#`` starts a comment).
+A sample's time is ``frame * time_step_s - time_offset_s``; its position is moved by
+``offset_xy`` and kept only inside the crop window ``(x0, y0, x1, y1)``. Each person
+becomes one timed track (:class:`~.worlds.ObstacleSpec` ``track``); a person who leaves
+the window and comes back, or who has a gap of more than ``max_gap_s``, becomes one track
+per piece, and pieces of a single sample are dropped (they would blink in and out).
+
+    python -m a_star_mpc_planner.simulation.pedestrian_tracks rows.txt out.world.yaml \\
+        --map hall.yaml --start 1 3 0 --goal 11 3 0 --time-step 0.4 \\
+        [--offset DX DY] [--time-offset S] [--crop X0 Y0 X1 Y1] [--radius 0.25]
+
+The map named must exist beside the output (a relative path is relative to it).
+"""
+
+import argparse
+import os
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+import yaml
+
+
+def read_rows(text: str) -> np.ndarray:
+    """Parse ``frame id x y`` rows into (M, 4) floats; raise ValueError naming a bad line."""
+    rows = []
+    for number, line in enumerate(text.splitlines(), 1):
+        line = line.split('#', 1)[0].strip()
+        if not line:
+            continue
+        fields = line.replace(',', ' ').split()
+        try:
+            values = [float(v) for v in fields[:4]]
+        except ValueError:
+            values = []
+        if len(fields) < 4 or len(values) < 4 or not np.all(np.isfinite(values)):
+            raise ValueError(f'line {number}: expected "frame id x y" numbers, got {line!r}')
+        rows.append(values)
+    return np.array(rows, dtype=float).reshape(-1, 4)
+
+
+def tracks_from_rows(rows: np.ndarray, time_step_s: float,
+                     offset_xy: Sequence[float] = (0.0, 0.0), time_offset_s: float = 0.0,
+                     crop: Optional[Sequence[float]] = None,
+                     max_gap_s: Optional[float] = None) -> List[np.ndarray]:
+    """
+    Cut the rows into timed tracks, (K, 3) ``[t, x, y]`` each, sorted by their first time.
+
+    ``max_gap_s`` (default 1.5 time steps of the data, ``1.5 * time_step_s * frame step``)
+    splits a person's samples where they are further apart in time.
+    """
+    if not time_step_s > 0.0:
+        raise ValueError(f'time_step_s must be > 0, got {time_step_s!r}')
+    rows = np.asarray(rows, dtype=float).reshape(-1, 4)
+    t = rows[:, 0] * time_step_s - time_offset_s
+    xy = rows[:, 2:4] + np.asarray(offset_xy, dtype=float)
+    inside = np.ones(len(rows), dtype=bool)
+    if crop is not None:
+        x0, y0, x1, y1 = (float(v) for v in crop)
+        inside = ((xy[:, 0] >= min(x0, x1)) & (xy[:, 0] <= max(x0, x1))
+                  & (xy[:, 1] >= min(y0, y1)) & (xy[:, 1] <= max(y0, y1)))
+    if max_gap_s is None:
+        frames = np.unique(rows[:, 0])
+        step = float(np.min(np.diff(frames))) if len(frames) > 1 else 1.0
+        max_gap_s = 1.5 * step * time_step_s
+    tracks = []
+    for person in np.unique(rows[:, 1]):
+        mine = np.flatnonzero(rows[:, 1] == person)
+        mine = mine[np.argsort(t[mine], kind='stable')]
+        keep = inside[mine]
+        piece: List[int] = []
+        for k, index in enumerate(mine):
+            gap = k > 0 and t[index] - t[mine[k - 1]] > max_gap_s + 1e-9
+            if piece and (gap or not keep[k]):
+                tracks.append(piece)
+                piece = []
+            if keep[k] and (not piece or t[index] > t[piece[-1]]):
+                piece.append(index)
+        tracks.append(piece)
+    out = [np.column_stack([t[p], xy[p]]) for p in tracks if len(p) >= 2]
+    return sorted(out, key=lambda track: (track[0, 0], track[0, 1], track[0, 2]))
+
+
+def world_dict(tracks: Sequence[np.ndarray], map_yaml: str, start: Sequence[float],
+               goal: Sequence[float], radius: float = 0.25, description: str = '') -> Dict:
+    """Return a world file's content (a dict for YAML) with one timed track per person."""
+    def numbers(values):
+        return [round(float(v), 3) for v in values]
+    return {'description': description, 'map': map_yaml, 'start': numbers(start),
+            'goal': numbers(goal),
+            'obstacles': [{'radius': float(radius), 'track': [numbers(row) for row in track]}
+                          for track in tracks]}
+
+
+def write_world(path: str, world: Dict, header: str = '') -> None:
+    """Write a world dict as ``path`` (flow-style rows), with ``header`` comment lines."""
+    with open(path, 'w') as f:
+        for line in header.splitlines():
+            f.write(f'# {line}\n'.replace('# \n', '#\n'))
+        obstacles = world.get('obstacles', [])
+        yaml.safe_dump({k: v for k, v in world.items() if k != 'obstacles'}, f,
+                       sort_keys=False, default_flow_style=None, width=99)
+        if obstacles:
+            f.write('obstacles:\n')
+            for obstacle in obstacles:
+                f.write('  - ' + yaml.safe_dump(obstacle, default_flow_style=True,
+                                                width=10 ** 6).strip() + '\n')
+
+
+def main(argv=None) -> int:
+    """Console entry: convert a rows file to a world file."""
+    parser = argparse.ArgumentParser(description='frame/id/x/y pedestrian rows to a world file')
+    parser.add_argument('rows')
+    parser.add_argument('world')
+    parser.add_argument('--map', required=True, help='map_server YAML of the world')
+    parser.add_argument('--start', nargs=3, type=float, required=True, metavar=('X', 'Y', 'YAW'))
+    parser.add_argument('--goal', nargs=3, type=float, required=True, metavar=('X', 'Y', 'YAW'))
+    parser.add_argument('--time-step', type=float, required=True,
+                        help='seconds per frame number (0.4 for frames 0, 1, 2 at 2.5 Hz; '
+                             '0.04 for frames 0, 10, 20 at 2.5 Hz)')
+    parser.add_argument('--offset', nargs=2, type=float, default=(0.0, 0.0), metavar=('DX', 'DY'))
+    parser.add_argument('--time-offset', type=float, default=0.0,
+                        help='seconds subtracted from every time')
+    parser.add_argument('--crop', nargs=4, type=float, default=None,
+                        metavar=('X0', 'Y0', 'X1', 'Y1'), help='keep samples inside (after offset)')
+    parser.add_argument('--radius', type=float, default=0.25)
+    args = parser.parse_args(argv)
+    with open(args.rows) as f:
+        rows = read_rows(f.read())
+    tracks = tracks_from_rows(rows, args.time_step, args.offset, args.time_offset, args.crop)
+    write_world(args.world, world_dict(tracks, args.map, args.start, args.goal, args.radius,
+                                       f'{len(tracks)} tracks replayed from {os.path.basename(args.rows)}'))
+    print(f'{args.world}: {len(tracks)} tracks from {len(rows)} rows')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
