@@ -300,6 +300,10 @@ class Navigator:
             cfg = self._config
             plan = self._plan(now, cfg)
             plan.generation = self._generation
+            if plan.state in (NavState.NAVIGATING, NavState.ALIGNING):   # one snapshot
+                limits = self._bank.config(self._mode)
+                plan.moving_ids, plan.moving = self._people.predictions(
+                    now, limits.N, limits.dt, cfg.obstacle_timeout)
         plan.started = started
         rebuild = self._update_controllers(plan)
         if rebuild is not None:
@@ -329,7 +333,6 @@ class Navigator:
     def _drive(self, now: float, plan: CyclePlan, cfg: MPCNodeConfig, period_s) -> np.ndarray:
         """NAVIGATING: solve with the moving obstacles' predictions, or YIELD to them."""
         limits = self._bank.config(self._mode)
-        plan.moving_ids, plan.moving = self._people.predictions(now, limits.N, limits.dt)
         scene = (plan.moving, plan.moving_ids, cfg.robot_radius,
                  (self._adaptive.value, limits.vy_max, limits.dt), plan.obstacles)
         step = self._people.keep_yielding(now, plan.odom.state, plan.path, *scene)

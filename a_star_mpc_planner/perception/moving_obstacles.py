@@ -397,9 +397,13 @@ class MovingObstacleTracks:
         centre, radius = _disc_of(own[near], sensor_xy, self.config.near_side_offset)
         return Cluster(centre, radius, cluster.indices[near], cluster.occluded)
 
-    def predict(self, n_steps: int, dt: float, stamp_s: Optional[float] = None) -> np.ndarray:
+    def predict(self, n_steps: int, dt: float, stamp_s: Optional[float] = None,
+                tracks: Optional[List[Track]] = None) -> np.ndarray:
         """
         Predict the moving tracks over ``n_steps`` stages of ``dt`` [s]: (n, N+1, 3) [x, y, r].
+
+        ``tracks``: the moving tracks to predict, as :meth:`moving_tracks` returned them
+        (one snapshot, so that the caller's ids and these discs agree); default: now's.
 
         Stage 0 is the last scan's time, or ``stamp_s`` when it is later. Positions follow
         each track's constant velocity; the radius is the extent plus ``prediction_k_sigma``
@@ -409,7 +413,7 @@ class MovingObstacleTracks:
         n_steps = int(n_steps)
         if n_steps < 0 or not (math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f'need n_steps >= 0 and a finite dt >= 0, got {n_steps}, {dt}')
-        moving = self.moving_tracks()
+        moving = self.moving_tracks() if tracks is None else tracks
         out = np.zeros((len(moving), n_steps + 1, 3))
         if not moving:
             return out

@@ -82,6 +82,7 @@ class PeopleMonitor:
         self.config = config or PeopleConfig()
         self._track_config = track_config or MovingObstacleConfig()
         self._tracks_by_source: Dict[str, MovingObstacleTracks] = {}
+        self._arrivals: Dict[str, float] = {}   # source -> time of its last scan
         self._mask: Optional[StaticMapMask] = None
         self._static_map = None                 # (occupied, origin_xy, resolution)
         self._static = np.zeros((0, 2))
@@ -146,20 +147,29 @@ class PeopleMonitor:
             obstacle_tracks = self._tracks_by_source[source] = MovingObstacleTracks(
                 self._track_config, self._mask)
         static = obstacle_tracks.update(points, now, sensor_xy=sensor_xy)
+        self._arrivals[source] = now
         return static, obstacle_tracks.moving_points
 
-    def predictions(self, now: float, n_steps: int, dt: float):
-        """Return ``(ids, discs)``: moving track ids and their (n, N+1, 3) predictions."""
+    def predictions(self, now: float, n_steps: int, dt: float,
+                    max_age_s: float = math.inf):
+        """
+        Return ``(ids, discs)``: moving track ids and their (n, N+1, 3) predictions.
+
+        One snapshot: each source's moving tracks are read once, so ids and discs agree
+        (call it under the lock the scans come in under). A source whose last scan
+        arrived more than ``max_age_s`` before ``now`` (its sensor stopped) predicts
+        nothing, and its tracks are dropped: no phantom people extrapolated ever further.
+        """
         ids, discs = [], [np.zeros((0, n_steps + 1, 3))]
         if self.config.predict_moving_obstacles:
             for source, obstacle_tracks in sorted(self._tracks_by_source.items()):
-                ids += [f'{source}/{t.id}' for t in obstacle_tracks.moving_tracks()]
-                discs.append(obstacle_tracks.predict(n_steps, dt, stamp_s=now))
+                if now - self._arrivals.get(source, -math.inf) > max_age_s:
+                    obstacle_tracks.reset()
+                    continue
+                moving = obstacle_tracks.moving_tracks()
+                ids += [f'{source}/{t.id}' for t in moving]
+                discs.append(obstacle_tracks.predict(n_steps, dt, stamp_s=now, tracks=moving))
         return ids, np.concatenate(discs)
-
-    def moving_count(self) -> int:
-        """Return the number of moving tracks."""
-        return sum(len(t.moving_tracks()) for t in self._tracks_by_source.values())
 
     # -- YIELD -----------------------------------------------------------------------
     def check(self, now: float, state, path, result, discs, ids, robot_radius: float,
@@ -208,7 +218,7 @@ class PeopleMonitor:
     def diagnostics(self, ids: List[str]) -> Dict[str, str]:
         """Return the people-related diagnostics values."""
         track = ids[self._track_id] if self.yielding and 0 <= self._track_id < len(ids) else ''
-        return {'moving_obstacles': str(self.moving_count()),
+        return {'moving_obstacles': str(len(ids)),
                 'yielding': 'true' if self.yielding else 'false',
                 'yield_reason': self.reason if self.yielding else '',
                 'yield_track': track}
