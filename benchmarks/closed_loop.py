@@ -169,8 +169,12 @@ class ClosedLoop:
 
 
 def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
-        moving_cfg=None):
-    """One closed-loop run; returns its figures and trajectory."""
+        moving_cfg=None, observe=None):
+    """
+    One closed-loop run; returns its figures and trajectory.
+
+    ``observe(sim, path)``, when given, is called after every control period's step.
+    """
     loop = ClosedLoop(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, moving_cfg)
     sim, navigator = loop.sim, loop.navigator
     people = {f'obstacle {i}' for i, spec in enumerate(world.obstacles) if is_person(spec)}
@@ -193,6 +197,8 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
             errors.append(distance_to_polyline(sim.state[:2], path))
         yielding_s += loop.period if out.state == NavState.YIELDING else 0.0
         loop.step(out.command)
+        if observe is not None:
+            observe(sim, path)
         clearances.append(sim.clearance())
         people_clearance = min([people_clearance] + [g for g, what in sim.clearances()
                                                      if what in people])
