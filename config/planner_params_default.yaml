@@ -17,7 +17,7 @@
     yield_min_progress_m: 0.4
     yield_clear_s: 0.6
     yield_timeout_s: 20.0
-    yield_step_m: 0.5
+    yield_step_m: 0.75
     yield_gain: 1.5
     yield_reverse_mps: 0.15
     # odometry delay compensation (control/odom_delay.py): the state predicted to when the command acts

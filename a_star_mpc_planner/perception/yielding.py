@@ -25,7 +25,8 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from ..common.frames import body_to_fixed
-from ..common.geometry import arc_lengths, distance_to_polyline, points_at_arc_length
+from ..common.geometry import (arc_lengths, distance_to_polyline, points_at_arc_length,
+                               wrap_angle)
 from ..common.param_fields import param
 from .moving_obstacles import MovingObstacleConfig, MovingObstacleTracks, StaticMapMask
 
@@ -45,7 +46,8 @@ class PeopleConfig:
         'wait out of the predicted way or step aside, and go on once it is clear')
     yield_horizon_s: float = param(
         2.0, 'how far ahead the predictions count for YIELD (crossing, planned gap, where '
-        'to wait) [s]', min=0.1, max=20.0)
+        'to wait) [s], at least the time a full sidestep takes plus yield_clear_s (so that '
+        'the robot is out of the way before a person arrives)', min=0.1, max=20.0)
     yield_lookahead_m: float = param(1.5, 'path ahead checked for predicted crossings [m]',
                                      min=0.1, max=50.0)
     yield_clearance_m: float = param(
@@ -58,7 +60,9 @@ class PeopleConfig:
                                  min=0.0, max=30.0)
     yield_timeout_s: float = param(20.0, 'stop yielding after this long (navigate again) [s]',
                                    min=0.5, max=600.0)
-    yield_step_m: float = param(0.5, 'length of a sidestep [m]', min=0.05, max=3.0)
+    yield_step_m: float = param(
+        0.75, 'length of a full sidestep [m] (half steps are tried too); a person\'s disc '
+        'walking at the robot is passed at this centre distance', min=0.05, max=3.0)
     yield_gain: float = param(1.5, 'sidestep position gain [1/s]', min=0.05, max=20.0)
     yield_reverse_mps: float = param(
         0.15, 'YIELDING only: the robot may step back this fast (out of a crossing person\'s '
@@ -90,6 +94,7 @@ class PeopleMonitor:
         self._since = self._last_crossing = -math.inf
         self._target: Optional[np.ndarray] = None
         self._track_id = -1
+        self._track_name = ''                  # the id of the track yielded to, for diagnostics
         self._dt = 0.1
         self.reason = ''
 
@@ -188,7 +193,7 @@ class PeopleMonitor:
         if not why:
             return None
         self.yielding, self._since, self._last_crossing = True, now, now
-        self._target, self._track_id = None, crossing
+        self._target, self._track_id, self._track_name = None, crossing, ids[crossing]
         self.reason = f'yielding to moving obstacle {ids[crossing]}: {why}'
         return self._step(state, discs, robot_radius, limits)
 
@@ -203,7 +208,7 @@ class PeopleMonitor:
         crossings = self._crossings(state, path, discs, robot_radius) if len(discs) else []
         crossing = crossings[0] if crossings else None
         if crossing is not None:
-            self._last_crossing, self._track_id = now, crossing
+            self._last_crossing, self._track_id, self._track_name = now, crossing, ids[crossing]
             self.reason = f'yielding to moving obstacle {ids[crossing]}: predicted crossing'
         if (now - self._last_crossing >= cfg.yield_clear_s
                 or now - self._since >= cfg.yield_timeout_s or not cfg.yield_to_moving_obstacles):
@@ -217,16 +222,29 @@ class PeopleMonitor:
 
     def diagnostics(self, ids: List[str]) -> Dict[str, str]:
         """Return the people-related diagnostics values."""
-        track = ids[self._track_id] if self.yielding and 0 <= self._track_id < len(ids) else ''
+        track = self._track_name if self.yielding else ''
         return {'moving_obstacles': str(len(ids)),
                 'yielding': 'true' if self.yielding else 'false',
                 'yield_reason': self.reason if self.yielding else '',
                 'yield_track': track}
 
+    def horizon_s(self, limits) -> float:
+        """
+        Return how far ahead YIELD looks [s]: ``yield_horizon_s``, or longer when needed.
+
+        A full sidestep (``yield_step_m`` at the slower of ``vx_max`` and ``vy_max``, then
+        the proportional approach's last ``1 / yield_gain`` s) and ``yield_clear_s`` must
+        fit, or a person would be seen too late to step out of their way in time.
+        """
+        cfg = self.config
+        slowest = max(min(limits[0], limits[1]), 1e-3)
+        return max(cfg.yield_horizon_s,
+                   cfg.yield_step_m / slowest + 1.0 / cfg.yield_gain + cfg.yield_clear_s)
+
     def _near_term(self, discs, limits):
-        """Return the predicted stages within ``yield_horizon_s``, and the stage step [s]."""
+        """Return the predicted stages within :meth:`horizon_s`, and the stage step [s]."""
         dt = limits[2]
-        return discs[:, :max(2, int(round(self.config.yield_horizon_s / dt)) + 1)], dt
+        return discs[:, :max(2, int(round(self.horizon_s(limits) / dt)) + 1)], dt
 
     def _set_static(self, points) -> None:
         self._static = (np.zeros((0, 2)) if points is None
@@ -263,8 +281,8 @@ class PeopleMonitor:
         """Hold where the predicted discs stay clear, else go to the best nearby spot."""
         cfg = self.config
         here = np.asarray(state[:2], dtype=float)
-        offsets = cfg.yield_step_m * np.column_stack([np.cos(STEP_DIRECTIONS),
-                                                      np.sin(STEP_DIRECTIONS)])
+        unit = np.column_stack([np.cos(STEP_DIRECTIONS), np.sin(STEP_DIRECTIONS)])
+        offsets = cfg.yield_step_m * np.vstack([unit, 0.5 * unit])      # full and half steps
         spots = np.vstack([here, body_to_fixed(offsets, state[:3])])
         if self._target is not None:
             spots = np.vstack([spots, self._target])
@@ -321,9 +339,20 @@ class PeopleMonitor:
         return body / scale[:, None]
 
     def _command_to(self, state, target, limits) -> np.ndarray:
-        """Body-frame velocity towards ``target`` (proportional, within the limits)."""
+        """
+        Body-frame velocity towards ``target`` (proportional, within the limits).
+
+        More than a half step away, sideways or ahead, the robot also turns to face the
+        way it goes (up to 90 degrees: never backwards), so that its faster forward speed
+        takes over from its slow lateral one (the navigator clamps the turn rate).
+        """
         delta = np.asarray(target, dtype=float).reshape(1, 2) - np.asarray(state[:2])
-        return np.r_[self._body_velocity(state, delta, limits)[0], 0.0]
+        turn = 0.0
+        if float(np.hypot(*delta[0])) > 0.5 * self.config.yield_step_m:
+            bearing = wrap_angle(math.atan2(delta[0, 1], delta[0, 0]) - state[2])
+            if abs(bearing) <= 0.5 * math.pi + 1e-6:
+                turn = self.config.yield_gain * bearing
+        return np.r_[self._body_velocity(state, delta, limits)[0], turn]
 
 
 def path_ahead(path, position, length_m: float) -> np.ndarray:

@@ -4,6 +4,7 @@ import sys
 import threading
 
 import numpy as np
+import pytest
 
 from a_star_mpc_planner.simulation.worlds import ObstacleSpec, occupancy_from_rectangles, World
 from a_star_mpc_planner.perception.moving_obstacles import MovingObstacleConfig
@@ -65,6 +66,21 @@ def test_robot_yields_to_a_crossing_person_and_reaches_the_goal():
     assert states[-1] is NavState.GOAL_REACHED
     assert not sim.collisions and gap >= 0.05
     assert 'moving obstacle' in reasons[0]
+
+
+@pytest.mark.parametrize('mode', ['contouring', 'tracking'])
+@pytest.mark.parametrize('speed', [1.0, 1.5])
+def test_robot_steps_out_of_the_way_of_a_person_walking_at_it_in_time(mode, speed):
+    # a person walks down the robot's line towards it and does not yield (a replay): the
+    # robot must be out of their way before they arrive, a sidestep at 0.2 m/s is slow
+    grid = occupancy_from_rectangles((8.0, 5.0), 0.05, [])
+    track = np.array([[0.0, 6.0, 2.5], [5.7 / speed, 0.3, 2.5]])
+    person = ObstacleSpec(PERSON_RADIUS, track[:, 1:].copy(), track=track)
+    world = World('head_on', grid, (0.8, 2.5, 0.0), (7.0, 2.5, 0.0), [person])
+    states, _, sim, gap = drive(world, MPCNodeConfig(mpc_mode=mode), 30.0)
+    assert not sim.collisions, sim.collisions
+    assert gap >= 0.10, f'passed {gap:.3f} m from the person'
+    assert states[-1] is NavState.GOAL_REACHED
 
 
 def test_path_ahead_starts_at_the_nearest_point():
