@@ -248,3 +248,52 @@ def test_a_step_out_of_the_way_of_a_person_walking_at_the_robot_is_kept(monitor)
     assert ahead_aside.scale > 0.0 and ahead_aside.action != 'stop', ahead_aside
     towards = monitor.check([0.3, 0.0, 0.0], at_rest, None, walker, 0.1)
     assert towards.scale == 0.0, towards
+
+
+
+BLOB = np.array([[0.0, 0.0], [0.06, 0.04], [0.12, 0.0]])    # a person's lidar points
+
+
+def twenty_people_at(t):
+    """19 people walking beside and behind the robot at its pace, and one crossing its way."""
+    angle = np.radians(100.0 + np.arange(19) * 160.0 / 18.0)
+    radius = 1.6 + 0.5 * (np.arange(19) % 3)
+    escort = np.column_stack([radius * np.cos(angle) + 0.45 * t, radius * np.sin(angle)])
+    return np.vstack([escort, [1.3, -3.6 + 1.2 * t]])
+
+
+def drive_among_twenty(config, steps=60):
+    """Drive :class:`ThroughEverything` among :func:`twenty_people_at`; return the runs."""
+    nav = Navigator(config, {'contouring': LIMITS, 'tracking': LIMITS},
+                    {'contouring': ThroughEverything, 'tracking': ThroughEverything})
+    x, outs, crosser_gap = np.zeros(6), [], math.inf
+    for k in range(steps):
+        now = 0.1 * k
+        nav.on_odom(now, x, 'map', 'base_link')
+        nav.on_path(now, PATH, 'map')
+        if k == 0:
+            nav.on_goal(now, 4.0, 0.0, 0.0, 'map')
+        centres = twenty_people_at(now)
+        nav.on_obstacles(now, (centres[:, None, :] + BLOB[None]).reshape(-1, 2), 'map')
+        outs.append(nav.cycle(now))
+        x = simulate_step(x, outs[-1].command, LIMITS)
+        crosser_gap = min(crosser_gap, float(np.hypot(*(twenty_people_at(now + 0.1)[19]
+                                                        - x[:2]))) - 0.12 - CFG.robot_radius)
+    return outs, crosser_gap
+
+
+def test_twenty_people_none_hidden_by_the_solvers_slots():
+    # 19 people walk beside and behind the robot (the nearest), one crosses its way from
+    # afar: a controller has a few slots (this one claims success straight ahead), the
+    # monitor checks all
+    from a_star_mpc_planner.mpcc_tracker import MPCCConfig
+    slots = MPCCConfig().max_moving_obstacles                # the real controller's slots
+    nearest = np.argsort(np.linalg.norm(twenty_people_at(0.0), axis=1))
+    assert 19 not in nearest[:slots] and slots < 20
+    alone = replace(CFG, yield_to_moving_obstacles=False)      # the monitor alone
+    outs, crosser_gap = drive_among_twenty(alone)
+    assert max(int(o.diagnostics.get('moving_obstacles', 0)) for o in outs) == 20
+    assert any(o.diagnostics['monitor_action'] in ('approach', 'stop') for o in outs)
+    assert crosser_gap > 0.0, f'the crossing person was hit ({crosser_gap:.3f} m)'
+    _, unmonitored = drive_among_twenty(replace(alone, collision_monitor=False))
+    assert unmonitored < 0.0                    # without the monitor: driven into them
