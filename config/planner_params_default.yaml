@@ -220,7 +220,8 @@
 /**/sim_node:
   ros__parameters:
     # world: a built-in name (open_room, office, corridor_slalom, u_turn,
-    # appearing_obstacle) or a path to a *.world.yaml
+    # appearing_obstacle, people_crossing, person_head_on, crowd_counterflow, crowd_junction,
+    # crowd_groups, crowd_overtaking, replay_synthetic) or a path to a *.world.yaml
     world: open_room
     # robot model (docs/MPCC.md section 1): first-order lag, integrated at physics_dt [s]
     tau_v: 0.15
@@ -248,6 +249,8 @@
     cmd_timeout_s: 0.5
     # ground-truth contact reports on collision_topic
     collision_detection: true
+    # the world's people (timed tracks, walking discs); false: the world without them (T0)
+    people: true
     # interface: topics (relative, so a namespace works), cmd_vel type, frames
     use_twist_stamped: false
     cmd_vel_topic: mpc/cmd_vel
@@ -256,5 +259,6 @@
     obstacles_topic: obstacles
     collision_topic: sim/collision
     clearance_topic: sim/clearance
+    people_topic: sim/people
     map_frame: map
     base_frame: base_link

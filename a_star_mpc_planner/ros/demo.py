@@ -24,7 +24,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry, Path
 import numpy as np
 import rclpy
@@ -37,9 +37,12 @@ from std_msgs.msg import Float64, String
 from ..common.geometry import distance_to_polyline
 from ..control.mpc.registry import MODES
 from .domains import claim_domain
-from .messages import path_to_array, pointcloud2_to_xy, quaternion_from_yaw
+from .messages import (path_to_array, pointcloud2_to_xy, pose_array_to_xy, quaternion_from_yaw,
+                       yaw_from_quaternion)
 from .qos import LATCHED_QOS
 from .share import package_path, worlds_dir
+from ..simulation.crowd_metrics import CrowdRecording, world_velocity
+from ..simulation.simulator import SimConfig
 from ..simulation.worlds import builtin_world_names, load_world, MapFormatError, resolve_world
 
 NODES = ('sim_node', 'a_star_node', 'mpc_node')
@@ -66,6 +69,7 @@ class Recorder(Node):
         self.state, self.diag, self.grid, self.costmap = 'UNKNOWN', {}, None, None
         self.clearance, self.collisions, self.reached_at = math.inf, [], None
         self.goal_sent_at = None
+        self.odom_velocity, self.people = [], []      # world-frame (vx, vy); (time, (P, 2))
         self.planner_state, self.planner_reason, self.planner_failed_since = '', '', None
         self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
@@ -79,6 +83,7 @@ class Recorder(Node):
         self.create_subscription(String, 'navigation/state', self._on_state, 10)
         self.create_subscription(String, 'sim/collision', self._on_collision, 10)
         self.create_subscription(Float64, 'sim/clearance', self._on_clearance, 10)
+        self.create_subscription(PoseArray, 'sim/people', self._on_people, 10)
 
     def send_goal(self, goal) -> None:
         """Publish the goal pose (map frame)."""
@@ -94,6 +99,12 @@ class Recorder(Node):
     def _on_odom(self, msg):
         p, t = msg.pose.pose.position, msg.twist.twist
         self.odom.append((time.monotonic(), p.x, p.y, math.hypot(t.linear.x, t.linear.y)))
+        yaw = yaw_from_quaternion(msg.pose.pose.orientation)
+        self.odom_velocity.append(world_velocity((p.x, p.y, yaw, t.linear.x, t.linear.y, 0.0)))
+
+    def _on_people(self, msg):
+        if self.goal_sent_at is not None and self.reached_at is None:
+            self.people.append((time.monotonic(), pose_array_to_xy(msg)))
 
     def _on_path(self, msg):
         self.paths.append((time.monotonic(), path_to_array(msg)[0][:, :2]))
@@ -158,9 +169,10 @@ def _float(text) -> float:
 class Supervisor:
     """Starts the nodes as child processes with one params file; stops them on exit."""
 
-    def __init__(self, params_file, world_path, mode, log_dir):
+    def __init__(self, params_file, world_path, mode, log_dir, people=True):
         self.procs, self.logs = {}, {}
-        extra = {'sim_node': ['-p', f'world:={world_path}'],
+        extra = {'sim_node': ['-p', f'world:={world_path}', '-p',
+                              f'people:={"true" if people else "false"}'],
                  'mpc_node': ['-p', f'mpc_mode:={mode}']}
         os.makedirs(log_dir, exist_ok=True)
         for name in NODES:
@@ -190,8 +202,30 @@ class Supervisor:
             log.close()
 
 
-def summarize(rec: Recorder, world_name, mode, goal, timeout_s) -> dict:
-    """Reduce the recording to the summary figures."""
+def crowd_figures(rec: Recorder, people_radius, path_xy, t0_s=None) -> dict:
+    """
+    Return the crowd metrics of the run (:mod:`..simulation.crowd_metrics`) as a dict.
+
+    Each odometry sample of the drive is paired with the newest ``sim/people`` message
+    that arrived before it; ``t0_s`` is T0, the time to goal without the people.
+    """
+    start, end = rec.goal_sent_at or 0.0, rec.reached_at or math.inf
+    recording = CrowdRecording(people_radius, SimConfig().robot_radius)
+    k, latest = 0, None
+    for (stamp, x, y, _), velocity in zip(rec.odom, rec.odom_velocity):
+        while k < len(rec.people) and rec.people[k][0] <= stamp:
+            latest, k = rec.people[k][1], k + 1
+        if start <= stamp <= end and latest is not None and len(latest) == len(people_radius):
+            recording.add(stamp - start, (x, y), velocity, latest)
+    reached = (rec.reached_at - start) if rec.reached_at else None
+    if not recording.times:
+        return {}
+    return recording.metrics(path_xy, reached, t0_s).as_dict()
+
+
+def summarize(rec: Recorder, world_name, mode, goal, timeout_s, people_radius=(),
+              t0_s=None) -> dict:
+    """Reduce the recording to the summary figures (crowd ones too when there are people)."""
     t0 = rec.goal_sent_at or 0.0
     t1 = rec.reached_at or math.inf
     drive = [o for o in rec.odom if t0 <= o[0] <= t1]
@@ -227,6 +261,9 @@ def summarize(rec: Recorder, world_name, mode, goal, timeout_s) -> dict:
         'final_state': rec.state,
         'planner_state': rec.planner_state,
         'planner_reason': rec.planner_reason,
+        'people': len(people_radius),
+        'crowd': crowd_figures(rec, people_radius, first_path, t0_s) if len(people_radius)
+        else {},
     }
 
 
@@ -248,6 +285,19 @@ def print_summary(summary: dict) -> None:
         ('solve failures', f'{summary["solve_failures"]} of {summary["solves"]}'),
         ('collisions', str(summary['collisions'])),
     ]
+    crowd = summary.get('crowd') or {}
+    if crowd:
+        rows += [
+            ('people', str(summary['people'])),
+            ('collisions robot / person at fault', f'{crowd["robot_at_fault_collisions"]} / '
+                                                   f'{crowd["person_at_fault_collisions"]}'),
+            ('least distance to a person', fmt(crowd['least_person_distance_m'], '.3f', ' m')
+             + f' ({fmt(crowd["least_person_distance_moving_m"], ".3f", " m")} moving)'),
+            ('within 0.5 m of a person', fmt(crowd['personal_space_s'], '.1f', ' s')),
+            ('path irregularity', fmt(crowd['path_irregularity_rad_per_m'], '.3f', ' rad/m')),
+            ('T / T0', fmt(crowd['time_ratio'], '.2f') if crowd['time_ratio'] is not None
+             else '- (--t0 S: the time without people, from --no-people)'),
+        ]
     width = max(len(k) for k, _ in rows)
     print('\n'.join(f'  {k:<{width}}  {v}' for k, v in rows))
 
@@ -338,6 +388,10 @@ def _parse_args(argv):
     parser.add_argument('--params-file', default=None)
     parser.add_argument('--output', default='demo_output')
     parser.add_argument('--no-plot', action='store_true')
+    parser.add_argument('--no-people', action='store_true',
+                        help="the world without its people (its time to goal is T0)")
+    parser.add_argument('--t0', type=float, default=None, metavar='S',
+                        help='T0 of the world (a --no-people run\'s time), for T/T0')
     parser.add_argument('--domain', type=int, default=None, choices=range(0, 233),
                         metavar='ID', help='ROS_DOMAIN_ID of the demo (default: a random '
                         'one in 1-101 other than the inherited ROS_DOMAIN_ID and than those '
@@ -397,7 +451,9 @@ def run(args) -> int:
           f'{goal[1]:.2f}, {goal[2]:.2f}), params {params}, ROS_DOMAIN_ID {domain} '
           f'(--domain to choose)')
     supervisor = Supervisor(params, os.path.abspath(world_path), args.mode,
-                            os.path.join(args.output, 'logs'))
+                            os.path.join(args.output, 'logs'), not args.no_people)
+    people_radius = [] if args.no_people else [o.radius for o in world.obstacles
+                                               if o.is_person]
     context = rclpy.Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -411,7 +467,8 @@ def run(args) -> int:
         status = EXIT_NO_GOAL
     finally:
         supervisor.stop()
-        summary = summarize(rec, world.name, args.mode, goal, args.timeout)
+        summary = summarize(rec, world.name, args.mode, goal, args.timeout, people_radius,
+                            args.t0)
         summary['exit_status'] = status
         with open(os.path.join(args.output, 'summary.json'), 'w') as f:
             json.dump(summary, f, indent=2)

@@ -2,14 +2,15 @@
 Conversions between ROS messages and numpy arrays, shared by every node.
 
 ``sensor_msgs_py`` is not on PyPI, so PointCloud2 packing lives here.
-Every reader drops non-finite values and reports how many it dropped.
+Every reader drops non-finite values and reports how many it dropped, except
+:func:`pose_array_to_xy`, whose NaN rows mean "absent" (the simulator's people).
 """
 
 from array import array
 import math
 from typing import Optional, Sequence, Tuple
 
-from geometry_msgs.msg import PoseStamped, Quaternion
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid, Path
 import numpy as np
 from sensor_msgs.msg import LaserScan, PointCloud2, PointField
@@ -145,3 +146,19 @@ def array_to_path(points: Sequence, header: Header) -> Path:
         pose.pose.orientation = quaternion_from_yaw(float(row[2]) if row.size > 2 else 0.0)
         msg.poses.append(pose)
     return msg
+
+
+def xy_to_pose_array(points: np.ndarray, header: Header) -> PoseArray:
+    """Pack (P, 2) positions (NaN rows: absent, kept so that the index names the same one)."""
+    msg = PoseArray(header=header)
+    for x, y in np.asarray(points, dtype=float).reshape(-1, 2):
+        pose = Pose()
+        pose.position.x, pose.position.y = float(x), float(y)
+        msg.poses.append(pose)
+    return msg
+
+
+def pose_array_to_xy(msg: PoseArray) -> np.ndarray:
+    """Return the (P, 2) positions of a PoseArray, NaN rows included (absent)."""
+    return np.array([[p.position.x, p.position.y] for p in msg.poses],
+                    dtype=float).reshape(-1, 2)

@@ -4,19 +4,21 @@ sim_node: the simulated robot over ROS (a thin shell around :mod:`simulator`).
 Subscribes ``mpc/cmd_vel`` (Twist, or TwistStamped); publishes ``odom`` at ``odom_rate_hz``
 (``header.frame_id`` = map frame, ``child_frame_id`` = base frame, twist in the body frame),
 ``map`` once (transient local), ``obstacles`` (PointCloud2 of the lidar hits, in the map
-frame), ``sim/clearance`` and, for every new ground-truth contact, ``sim/collision``.
+frame), ``sim/clearance``, ``sim/people`` (every person's position, NaN while absent) and,
+for every new ground-truth contact, ``sim/collision``.
 """
 
+import dataclasses
 import math
 import time
 
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PoseArray, Twist, TwistStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64, Header, String
 
-from .messages import occupancy_grid, quaternion_from_yaw, xy_to_pointcloud2
+from .messages import occupancy_grid, quaternion_from_yaw, xy_to_pointcloud2, xy_to_pose_array
 from .node_main import run_node
 from .parameter_registry import ParameterRegistry
 from .qos import LATCHED_QOS
@@ -35,6 +37,9 @@ class SimNode(Node):
         self._params.on_change(self._on_params)
         cfg = self._params.config('node')
         self.world = load_world(resolve_world(cfg.world, worlds_dir()))
+        if not cfg.people:
+            self.world = dataclasses.replace(self.world, obstacles=[
+                o for o in self.world.obstacles if not o.is_person])
         self.sim = Simulator(self._params.config('sim'), world=self.world)
         self._last_cmd_time = -math.inf
         self._last_tick = time.monotonic()
@@ -47,6 +52,8 @@ class SimNode(Node):
         self._cloud_pub = self.create_publisher(PointCloud2, cfg.obstacles_topic, 10)
         self._collision_pub = self.create_publisher(String, cfg.collision_topic, 10)
         self._clearance_pub = self.create_publisher(Float64, cfg.clearance_topic, 10)
+        self._people_pub = self.create_publisher(PoseArray, cfg.people_topic, 10)
+        self._people = [o for o in self.sim.obstacles if o.spec.is_person]
         self.create_timer(1.0 / cfg.odom_rate_hz, self._on_tick)
         self.create_timer(1.0 / cfg.lidar_rate_hz, self._on_scan)
         self._map_pub.publish(self._map_msg())
@@ -79,6 +86,10 @@ class SimNode(Node):
         self._odom_pub.publish(self._odom_msg(stamp))
         clearance = self.sim.clearance()
         self._clearance_pub.publish(Float64(data=float(clearance)))
+        if self._people:
+            people = [o.xy if o.visible else (math.nan, math.nan) for o in self._people]
+            self._people_pub.publish(xy_to_pose_array(people, Header(
+                stamp=stamp, frame_id=self._params.config('node').map_frame)))
         self._report_collisions()
 
     def _on_scan(self) -> None:

@@ -21,6 +21,9 @@ class SimNodeConfig:
     cmd_timeout_s: float = param(0.5, 'A command older than this is replaced by zero [s]',
                                  min=0.01, max=10.0)
     collision_detection: bool = param(True, 'Report ground-truth contact on collision_topic')
+    people: bool = param(True, 'Put the world\'s people (timed tracks, walking discs) in it; '
+                         'false: the same world without them (T0 of the crowd figures)',
+                         read_only=True)
     use_twist_stamped: bool = param(False, 'Subscribe cmd_vel as TwistStamped, not Twist',
                                     read_only=True)
     map_frame: str = param('map', 'Fixed frame: odom header, map and obstacles cloud',
@@ -36,6 +39,8 @@ class SimNodeConfig:
                                  read_only=True)
     clearance_topic: str = param('sim/clearance', 'std_msgs/Float64 robot-to-obstacle gap [m]',
                                  read_only=True)
+    people_topic: str = param('sim/people', 'geometry_msgs/PoseArray of the world\'s people in '
+                              'world order, each tick (NaN while absent)', read_only=True)
 
 
 def sim_node_param_groups() -> dict:

@@ -64,6 +64,11 @@ def test_demo_reaches_the_goal_in_the_open_room(tmp_path, decoy_robot):
     assert summary['closest_approach_m'] > 0.3
     assert summary['contour_error_max_m'] < 0.2
     assert summary['solves'] > 20 and summary['solve_ms_p50'] > 0.0
+    crowd = summary['crowd']                   # the room's one slow walker is a person
+    assert summary['people'] == 1 and crowd['goal_reached']
+    assert crowd['robot_at_fault_collisions'] == crowd['person_at_fault_collisions'] == 0
+    assert crowd['least_person_distance_m'] > 0.3 and crowd['personal_space_s'] >= 0.0
+    assert crowd['time_ratio'] is None         # no --t0 given
     assert (out / 'demo_run.png').stat().st_size > 10000
     assert (out / 'solve_times.png').stat().st_size > 5000
     assert 'time to goal' in proc.stdout and 'distance to goal' in proc.stdout

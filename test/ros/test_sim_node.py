@@ -7,9 +7,9 @@ import sys
 import time
 
 from a_star_mpc_planner.common.param_fields import load_node_params, yaml_mismatches
-from a_star_mpc_planner.ros.messages import pointcloud2_to_xy
+from a_star_mpc_planner.ros.messages import pointcloud2_to_xy, pose_array_to_xy
 from a_star_mpc_planner.simulation.sim_node_config import sim_node_param_groups
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import PoseArray, Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
@@ -49,6 +49,8 @@ class _Client:
                               qos_profile_sensor_data)
         n.create_subscription(String, 'sim/collision', self.collisions.append, 10)
         n.create_subscription(Float64, 'sim/clearance', self.clearance.append, 10)
+        self.people = []
+        n.create_subscription(PoseArray, 'sim/people', self.people.append, 10)
 
     def _on_odom(self, msg):
         self.odom.append((time.monotonic(), msg))
@@ -107,6 +109,17 @@ def test_map_and_odometry_frames_and_rate(sim):
     assert len(stamps) > 20, f'{len(stamps)} odometry messages in 2 s'
     period = float(np.median(np.diff(stamps)))
     assert 0.85 / 50.0 <= period <= 1.15 / 50.0, f'odom every {1e3 * period:.1f} ms, expected 20'
+
+
+def test_the_people_are_published_in_world_order(sim):
+    client, _ = sim
+    assert client.spin_until(lambda: len(client.people) > 2, 10.0), 'no sim/people'
+    first = pose_array_to_xy(client.people[0])
+    assert client.spin_until(lambda: not np.allclose(pose_array_to_xy(client.people[-1]),
+                                                     first), 10.0), 'the person stands still'
+    xy = pose_array_to_xy(client.people[-1])
+    assert xy.shape == (1, 2) and client.people[-1].header.frame_id == 'map'
+    assert 1.0 <= xy[0, 0] <= 3.0 and xy[0, 1] == pytest.approx(5.0)   # its waypoints' line
 
 
 def test_lidar_cloud_is_in_the_map_frame_on_the_walls(sim):
