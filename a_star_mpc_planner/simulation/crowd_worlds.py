@@ -60,7 +60,7 @@ def _speeds(rng, n):
 
 
 def counterflow(seed: int) -> CrowdScene:
-    """Ten people walk down a 16 m x 4 m corridor towards the robot, spread over 24 s."""
+    """Let 10 people walk down a 16 m x 4 m corridor towards the robot, over 24 s."""
     rng = np.random.default_rng(seed)
     scene = CrowdScene('10 people walk down a 4 m corridor towards the robot (counter-flow)',
                        (16.0, 4.0), [], (1.0, 2.0, 0.0), (15.0, 2.0, 0.0))
@@ -73,7 +73,7 @@ def counterflow(seed: int) -> CrowdScene:
 
 
 def junction(seed: int) -> CrowdScene:
-    """Two 4 m corridors cross; 12 people cross the robot's corridor both ways."""
+    """Let 12 people cross the robot's corridor at a junction of two, both ways."""
     rng = np.random.default_rng(seed)
     scene = CrowdScene('12 people cross a junction of two 4 m corridors, both ways, '
                        'while the robot goes straight through', (14.0, 14.0),
@@ -91,7 +91,7 @@ def junction(seed: int) -> CrowdScene:
 
 
 def groups(seed: int) -> CrowdScene:
-    """Groups of 2 to 4 people stand beside the path in a hall; 4 walk past on the far side."""
+    """Put groups of 2 to 4 standing people beside the path in a hall; 4 walk past."""
     rng = np.random.default_rng(seed)
     scene = CrowdScene('groups of 2 to 4 people stand beside the path; 4 people walk past',
                        (14.0, 6.0), [], (1.0, 3.0, 0.0), (13.0, 3.0, 0.0))
@@ -110,7 +110,7 @@ def groups(seed: int) -> CrowdScene:
 
 
 def overtaking(seed: int) -> CrowdScene:
-    """One person overtakes the robot along its line; 4 walk the other way on the far side."""
+    """Let one person overtake the robot along its line; 4 walk the other way far off."""
     rng = np.random.default_rng(seed)
     scene = CrowdScene('a person comes from behind along the robot\'s line and overtakes it; '
                        '4 people walk the other way along the far wall', (16.0, 4.0), [],

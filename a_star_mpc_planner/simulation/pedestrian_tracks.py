@@ -1,4 +1,4 @@
-"""
+r"""
 Recorded pedestrian tracks to a world file (plain Python).
 
 The input is the text format of the ETH and UCY pedestrian data sets: one row per
@@ -121,18 +121,21 @@ def main(argv=None) -> int:
     parser.add_argument('--time-step', type=float, required=True,
                         help='seconds per frame number (0.4 for frames 0, 1, 2 at 2.5 Hz; '
                              '0.04 for frames 0, 10, 20 at 2.5 Hz)')
-    parser.add_argument('--offset', nargs=2, type=float, default=(0.0, 0.0), metavar=('DX', 'DY'))
+    parser.add_argument('--offset', nargs=2, type=float, default=(0.0, 0.0),
+                        metavar=('DX', 'DY'))
     parser.add_argument('--time-offset', type=float, default=0.0,
                         help='seconds subtracted from every time')
     parser.add_argument('--crop', nargs=4, type=float, default=None,
-                        metavar=('X0', 'Y0', 'X1', 'Y1'), help='keep samples inside (after offset)')
+                        metavar=('X0', 'Y0', 'X1', 'Y1'),
+                        help='keep samples inside (after offset)')
     parser.add_argument('--radius', type=float, default=0.25)
     args = parser.parse_args(argv)
     with open(args.rows) as f:
         rows = read_rows(f.read())
     tracks = tracks_from_rows(rows, args.time_step, args.offset, args.time_offset, args.crop)
+    description = f'{len(tracks)} tracks replayed from {os.path.basename(args.rows)}'
     write_world(args.world, world_dict(tracks, args.map, args.start, args.goal, args.radius,
-                                       f'{len(tracks)} tracks replayed from {os.path.basename(args.rows)}'))
+                                       description))
     print(f'{args.world}: {len(tracks)} tracks from {len(rows)} rows')
     return 0
 

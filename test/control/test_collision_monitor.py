@@ -250,7 +250,6 @@ def test_a_step_out_of_the_way_of_a_person_walking_at_the_robot_is_kept(monitor)
     assert towards.scale == 0.0, towards
 
 
-
 BLOB = np.array([[0.0, 0.0], [0.06, 0.04], [0.12, 0.0]])    # a person's lidar points
 
 
