@@ -160,10 +160,16 @@ class ThroughEverything:
         return False
 
 
-def drive(config, steps=60, points=((1.5, 0.0),)):
-    """Run the navigator with :class:`ThroughEverything` on the lag plant; return the runs."""
+def drive(config, steps=60, points=((1.5, 0.0),), watched=None):
+    """
+    Run the navigator with :class:`ThroughEverything` on the lag plant; return the runs.
+
+    ``points``: the obstacle points, or a function of time giving them; returns the cycles'
+    outputs and the least distance of the robot centre to the ``watched`` points (all).
+    """
     nav = Navigator(config, {'contouring': LIMITS, 'tracking': LIMITS},
                     {'contouring': ThroughEverything, 'tracking': ThroughEverything})
+    points_at = points if callable(points) else (lambda t: np.array(points, dtype=float))
     x, least, outs = np.zeros(6), math.inf, []
     for k in range(steps):
         now = 0.1 * k
@@ -171,11 +177,13 @@ def drive(config, steps=60, points=((1.5, 0.0),)):
         nav.on_path(now, PATH, 'map')
         if k == 0:
             nav.on_goal(now, 4.0, 0.0, 0.0, 'map')
-        nav.on_obstacles(now, np.array(points, dtype=float), 'map')
+        nav.on_obstacles(now, points_at(now), 'map')
         out = nav.cycle(now)
         outs.append(out)
         x = simulate_step(x, out.command, LIMITS)
-        least = min(least, float(np.min(np.linalg.norm(np.array(points) - x[:2], axis=1))))
+        seen = points_at(now + 0.1)
+        seen = seen if watched is None else seen[watched]
+        least = min(least, float(np.min(np.linalg.norm(seen - x[:2], axis=1))))
     return outs, least
 
 
@@ -261,24 +269,16 @@ def twenty_people_at(t):
     return np.vstack([escort, [1.3, -3.6 + 1.2 * t]])
 
 
-def drive_among_twenty(config, steps=60):
-    """Drive :class:`ThroughEverything` among :func:`twenty_people_at`; return the runs."""
-    nav = Navigator(config, {'contouring': LIMITS, 'tracking': LIMITS},
-                    {'contouring': ThroughEverything, 'tracking': ThroughEverything})
-    x, outs, crosser_gap = np.zeros(6), [], math.inf
-    for k in range(steps):
-        now = 0.1 * k
-        nav.on_odom(now, x, 'map', 'base_link')
-        nav.on_path(now, PATH, 'map')
-        if k == 0:
-            nav.on_goal(now, 4.0, 0.0, 0.0, 'map')
-        centres = twenty_people_at(now)
-        nav.on_obstacles(now, (centres[:, None, :] + BLOB[None]).reshape(-1, 2), 'map')
-        outs.append(nav.cycle(now))
-        x = simulate_step(x, outs[-1].command, LIMITS)
-        crosser_gap = min(crosser_gap, float(np.hypot(*(twenty_people_at(now + 0.1)[19]
-                                                        - x[:2]))) - 0.12 - CFG.robot_radius)
-    return outs, crosser_gap
+def twenty_people_points(t):
+    """Return the lidar points of :func:`twenty_people_at` at ``t`` (3 per person)."""
+    return (twenty_people_at(t)[:, None, :] + BLOB[None]).reshape(-1, 2)
+
+
+def drive_among_twenty(config):
+    """Drive among the twenty; return the outputs and the crosser's least gap to the robot."""
+    crosser = slice(3 * 19, 3 * 20)
+    outs, least = drive(config, points=twenty_people_points, watched=crosser)
+    return outs, least - CFG.robot_radius
 
 
 def test_twenty_people_none_hidden_by_the_solvers_slots():
