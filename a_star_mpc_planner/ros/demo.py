@@ -6,11 +6,14 @@ localhost with one parameter file, sends a goal, shows a progress line until
 ``navigation/state`` says GOAL_REACHED (or a timeout), then stops the nodes and writes
 ``demo_output/``: ``demo_run.png`` (map, inflated costmap, A* path, trajectory coloured by
 speed, lidar hits), ``solve_times.png`` (histogram), ``summary.json`` and the nodes' logs.
+In a world with people the summary has the crowd figures too (``crowd``:
+:mod:`..simulation.crowd_metrics`, from ``sim/people``).
 Exit status: 0 goal reached without collision, 1 goal not reached, 2 collision,
 3 the stack did not start. On a robot with full ROS the same stack is
 ``launch/full_stack.launch.py``.
 
     demo [--world open_room] [--mode tracking] [--goal X Y [YAW]] [--timeout 120]
+         [--no-people] [--t0 S]
 """
 
 import argparse
