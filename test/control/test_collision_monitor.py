@@ -160,10 +160,16 @@ class ThroughEverything:
         return False
 
 
-def drive(config, steps=60, points=((1.5, 0.0),)):
-    """Run the navigator with :class:`ThroughEverything` on the lag plant; return the runs."""
+def drive(config, steps=60, points=((1.5, 0.0),), watched=None):
+    """
+    Run the navigator with :class:`ThroughEverything` on the lag plant; return the runs.
+
+    ``points``: the obstacle points, or a function of time giving them; returns the cycles'
+    outputs and the least distance of the robot centre to the ``watched`` points (all).
+    """
     nav = Navigator(config, {'contouring': LIMITS, 'tracking': LIMITS},
                     {'contouring': ThroughEverything, 'tracking': ThroughEverything})
+    points_at = points if callable(points) else (lambda t: np.array(points, dtype=float))
     x, least, outs = np.zeros(6), math.inf, []
     for k in range(steps):
         now = 0.1 * k
@@ -171,11 +177,13 @@ def drive(config, steps=60, points=((1.5, 0.0),)):
         nav.on_path(now, PATH, 'map')
         if k == 0:
             nav.on_goal(now, 4.0, 0.0, 0.0, 'map')
-        nav.on_obstacles(now, np.array(points, dtype=float), 'map')
+        nav.on_obstacles(now, points_at(now), 'map')
         out = nav.cycle(now)
         outs.append(out)
         x = simulate_step(x, out.command, LIMITS)
-        least = min(least, float(np.min(np.linalg.norm(np.array(points) - x[:2], axis=1))))
+        seen = points_at(now + 0.1)
+        seen = seen if watched is None else seen[watched]
+        least = min(least, float(np.min(np.linalg.norm(seen - x[:2], axis=1))))
     return outs, least
 
 
@@ -248,3 +256,43 @@ def test_a_step_out_of_the_way_of_a_person_walking_at_the_robot_is_kept(monitor)
     assert ahead_aside.scale > 0.0 and ahead_aside.action != 'stop', ahead_aside
     towards = monitor.check([0.3, 0.0, 0.0], at_rest, None, walker, 0.1)
     assert towards.scale == 0.0, towards
+
+
+BLOB = np.array([[0.0, 0.0], [0.06, 0.04], [0.12, 0.0]])    # a person's lidar points
+
+
+def twenty_people_at(t):
+    """19 people walking beside and behind the robot at its pace, and one crossing its way."""
+    angle = np.radians(100.0 + np.arange(19) * 160.0 / 18.0)
+    radius = 1.6 + 0.5 * (np.arange(19) % 3)
+    escort = np.column_stack([radius * np.cos(angle) + 0.45 * t, radius * np.sin(angle)])
+    return np.vstack([escort, [1.3, -3.6 + 1.2 * t]])
+
+
+def twenty_people_points(t):
+    """Return the lidar points of :func:`twenty_people_at` at ``t`` (3 per person)."""
+    return (twenty_people_at(t)[:, None, :] + BLOB[None]).reshape(-1, 2)
+
+
+def drive_among_twenty(config):
+    """Drive among the twenty; return the outputs and the crosser's least gap to the robot."""
+    crosser = slice(3 * 19, 3 * 20)
+    outs, least = drive(config, points=twenty_people_points, watched=crosser)
+    return outs, least - CFG.robot_radius
+
+
+def test_twenty_people_none_hidden_by_the_solvers_slots():
+    # 19 people walk beside and behind the robot (the nearest), one crosses its way from
+    # afar: a controller has a few slots (this one claims success straight ahead), the
+    # monitor checks all
+    from a_star_mpc_planner.mpcc_tracker import MPCCConfig
+    slots = MPCCConfig().max_moving_obstacles                # the real controller's slots
+    nearest = np.argsort(np.linalg.norm(twenty_people_at(0.0), axis=1))
+    assert 19 not in nearest[:slots] and slots < 20
+    alone = replace(CFG, yield_to_moving_obstacles=False)      # the monitor alone
+    outs, crosser_gap = drive_among_twenty(alone)
+    assert max(int(o.diagnostics.get('moving_obstacles', 0)) for o in outs) == 20
+    assert any(o.diagnostics['monitor_action'] in ('approach', 'stop') for o in outs)
+    assert crosser_gap > 0.0, f'the crossing person was hit ({crosser_gap:.3f} m)'
+    _, unmonitored = drive_among_twenty(replace(alone, collision_monitor=False))
+    assert unmonitored < 0.0                    # without the monitor: driven into them
