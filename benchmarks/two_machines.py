@@ -10,7 +10,9 @@ in ``robot`` (state, diagnostics, collisions) and sends the office world's goal 
 
 Per run: time to goal (from the goal sent to GOAL_REACHED), time STOPPED while the link
 was up and its most frequent reasons, the outage's resume delay (the link back up to the
-first NAVIGATING), collisions, and the link's traffic each way. Variants:
+first NAVIGATING), collisions, the link's traffic each way and the IP fragments it carried
+(none once the profile's 1400-byte UDP messages are in use). The goal is sent once
+mpc_node has odometry and a_star_node is ready. Variants:
 
 - ``main``: the source tree of ``--baseline-ref`` (``git archive``), as the issue measured;
 - ``this``: this tree, with its two-machine settings (the Fast DDS profile
@@ -43,6 +45,7 @@ SCENARIOS = {            # name: (link spec, outage (s after the goal, duration)
 BASELINE_REF = '59b392c'            # main when issue 22's work started
 PROFILE = os.path.join('config', 'fastdds_two_machines.xml')
 DOMAINS = range(150, 200)           # the benchmark's own, held by ros.domains' lock
+MPC_RATE_HZ = 10.0                  # mpc_node's default: one diagnostics message a cycle
 
 
 class Run:
@@ -53,6 +56,7 @@ class Run:
         self.reasons = []          # (time, diagnostics message) while STOPPED
         self.collisions = []
         self.goal_sent = self.reached = None
+        self.has_odometry = False  # mpc_node's diagnostics say it has odometry
 
 
 def _recorder(rclpy_modules, context, run: Run):
@@ -68,8 +72,11 @@ def _recorder(rclpy_modules, context, run: Run):
 
     def on_diag(msg):
         for status in msg.status:
-            if status.name.endswith('controller') and run.states \
-                    and run.states[-1][1] == 'STOPPED':
+            if not status.name.endswith('controller'):
+                continue
+            ages = {kv.key: kv.value for kv in status.values}
+            run.has_odometry = ages.get('odom_age_receipt_s', 'nan') != 'nan'
+            if run.states and run.states[-1][1] == 'STOPPED':
                 run.reasons.append((time.monotonic(), status.message))
     node.create_subscription(String, 'navigation/state', on_state, 10)
     node.create_subscription(DiagnosticArray, 'mpc/diagnostics', on_diag, 10)
@@ -175,7 +182,8 @@ def _record(link, procs, logs, outage, timeout_s, domain, env, modules) -> dict:
 def _drive(link, procs, logs, outage, timeout_s, run, node, executor) -> dict:
     deadline = time.monotonic() + 180.0
     while time.monotonic() < deadline and not (
-            _ready(logs) and run.states and node.goal_pub.get_subscription_count() > 0):
+            _ready(logs) and run.states and run.has_odometry
+            and node.goal_pub.get_subscription_count() > 0):
         executor.spin_once(timeout_sec=0.05)
         if any(p.poll() is not None for p in procs.values()):
             raise RuntimeError('a node exited during start-up: see the logs')
@@ -296,7 +304,7 @@ def _row(variant, scenario, r, rows) -> str:
     link = spec.text() + (f', plus a {outage[1]:g} s outage' if outage else '')
     none = [x['time_to_goal'] for v, s, x in rows if v == variant and s == 'none']
     ratio = r['time_to_goal'] / none[0] if none and none[0] > 0 else math.nan
-    why = '; '.join(f'{kind} ×{n}' for kind, n in r['reasons']) or '–'
+    why = '; '.join(f'{kind} {n / MPC_RATE_HZ:.1f} s' for kind, n in r['reasons']) or '–'
     resume = '–' if math.isnan(r['resume']) else f'{r["resume"]:.2f} s'
     return (f'| {variant} | {link} | {r["time_to_goal"]:.1f} s | {ratio:.2f} | '
             f'{r["stopped"]:.1f} s | {why} | {resume} | {r["collisions"]} | '

@@ -135,6 +135,8 @@
     path_topic: a_star/path
     obstacles_topic: obstacles
     scan_topic: ''
+    planner_odom_topic: planner/odom  # odometry forwarded for an a_star_node elsewhere
+    planner_odom_rate_hz: 5.0
     goal_topic: a_star/goal          # the accepted goal, from a_star_node (latched)
     followed_goal_topic: navigation/goal
     estop_topic: mpc/estop
@@ -195,6 +197,9 @@
     # are forgotten
     replan_rate_hz: 1.0
     obstacle_timeout: 1.0
+    # the costmap only when its cells changed: a new map at once, live updates at most
+    # every costmap_publish_period_s [s]
+    costmap_publish_period_s: 5.0
     # a periodic replan is skipped while the path is free on the live costmap, the goal the
     # same, the robot within max_path_deviation [m] of it and no obstacle cell freed
     skip_valid_replans: true

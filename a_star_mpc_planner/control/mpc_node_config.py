@@ -56,7 +56,10 @@ class MPCNodeConfig(DelayConfig, PeopleConfig):
     # input timeouts (STOPPED when exceeded)
     odom_timeout: float = param(0.5, 'odometry older than this stops the robot [s]',
                                 min=0.01, max=60.0)
-    path_timeout: float = param(2.0, 'a path older than this stops the robot [s]',
+    path_timeout: float = param(2.0, 'a path received longer ago than this stops the robot '
+                                '[s]; a_star_node republishes its path every replan period '
+                                '(1 / replan_rate_hz), so keep it above 2 periods plus the '
+                                'delivery time: one lost path then does not stop the robot',
                                 min=0.05, max=600.0)
     path_wait_timeout: float = param(5.0, 'a goal with no fresh path for this long is a '
                                      'diagnostics ERROR naming the likely cause (a_star_node '
@@ -147,6 +150,13 @@ class MPCNodeConfig(DelayConfig, PeopleConfig):
                                  read_only=True)
     scan_topic: str = param('', 'optional sensor_msgs/LaserScan input in the fixed, robot or '
                             'sensor_frame (empty = off)', read_only=True)
+    planner_odom_topic: str = param('planner/odom', 'nav_msgs/Odometry output: the odometry '
+                                    'forwarded at planner_odom_rate_hz, for an a_star_node on '
+                                    'another machine (its odom_topic; empty = off)',
+                                    read_only=True)
+    planner_odom_rate_hz: float = param(5.0, 'rate of planner_odom_topic [Hz]: replanning at '
+                                        '1 Hz needs a few Hz', min=0.1, max=100.0,
+                                        read_only=True)
     goal_topic: str = param('a_star/goal', 'geometry_msgs/PoseStamped accepted goal input '
                             '(a_star_node\'s, latched); a_star_node takes goal_pose',
                             read_only=True)

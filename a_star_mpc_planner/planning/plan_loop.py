@@ -7,14 +7,21 @@ update. Callbacks only :meth:`post` their input: the newest value of each kind r
 older one not yet taken, so the worker always uses the newest scan and pose. The worker
 wakes on each input, or every :attr:`Replanner.poll_period_s` for the periodic replan,
 applies the inputs, lets the replanner decide, and hands each outcome to ``on_outcome``
-(the node publishes the path first, then the costmap).
+(the node publishes the path first, then the costmap), and a periodic replan skipped
+because the path is still valid to ``on_path_kept`` (the node republishes that path, so
+mpc_node's ``path_timeout`` holds on a quiet map too). :class:`CostmapSendGate` says
+when a costmap is worth sending: only when its cells changed, and live updates at most
+every ``min_period_s``.
 
 Call :meth:`step` instead of :meth:`start` to run the same loop synchronously (tests).
 """
 
+import math
 import threading
 import time
 from typing import Callable, Optional
+
+import numpy as np
 
 from .costmap import Costmap
 from .replanner import PlanOutcome, Replanner
@@ -29,10 +36,11 @@ class PlanLoop:
     def __init__(self, replanner: Replanner, on_outcome: Callable[[PlanOutcome], None],
                  on_costmap: Callable[[Costmap], None] = lambda costmap: None,
                  clock: Callable[[], float] = time.monotonic,
-                 on_error: Callable[[Exception], None] = lambda exc: None):
+                 on_error: Callable[[Exception], None] = lambda exc: None,
+                 on_path_kept: Callable[[], None] = lambda: None):
         self.replanner = replanner
         self._on_outcome, self._on_costmap, self._clock = on_outcome, on_costmap, clock
-        self._on_error = on_error
+        self._on_error, self._on_path_kept = on_error, on_path_kept
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._inbox = {}
@@ -103,10 +111,13 @@ class PlanLoop:
             replanner.on_obstacles(*inbox['obstacles'])
         for trigger in requests:
             replanner.request(trigger)
+        skipped = replanner.status['skipped_replans']
         outcome = replanner.update(self._clock())
         self.status = dict(replanner.status)
         if outcome is not None:
             self._on_outcome(outcome)
+        elif replanner.status['skipped_replans'] > skipped:
+            self._on_path_kept()            # checked just now: still valid
         return outcome
 
     def _run(self) -> None:
@@ -120,3 +131,34 @@ class PlanLoop:
             except Exception as exc:    # the loop must outlive a bad input: report it
                 self.errors += 1
                 self._on_error(exc)
+
+
+class CostmapSendGate:
+    """
+    Say when a costmap is worth sending (a latched 38 kB message, on a link maybe lossy).
+
+    :meth:`offer` takes the cells about to be sent: never the same cells again; a new map
+    at once; a live update (obstacle points) at most every ``min_period_s``, else it is
+    left pending and :meth:`pending_due` says when to send the newest one.
+    """
+
+    def __init__(self, min_period_s: float):
+        self.min_period_s = min_period_s
+        self._sent: Optional[np.ndarray] = None
+        self._sent_at = -math.inf
+        self._pending = False
+
+    def offer(self, cells: np.ndarray, now: float, new_map: bool) -> bool:
+        """Return whether to send ``cells`` now (then they count as sent)."""
+        if self._sent is not None and np.array_equal(cells, self._sent):
+            self._pending = False
+            return False
+        if not new_map and now - self._sent_at < self.min_period_s:
+            self._pending = True
+            return False
+        self._sent, self._sent_at, self._pending = cells.copy(), now, False
+        return True
+
+    def pending_due(self, now: float) -> bool:
+        """Tell whether a live update was held back and may be sent now."""
+        return self._pending and now - self._sent_at >= self.min_period_s

@@ -74,7 +74,11 @@ class AStarNodeConfig:
     diagnostics_aggregator_period_s: float = diagnostics_aggregator_period_param()
     replan_rate_hz: float = param(
         1.0, 'Periodic replanning rate [Hz]; goal, map and blocking-obstacle changes '
-        'replan at once', min=0.05, max=50.0)
+        'replan at once. The path is published at least at this rate (a skipped replan '
+        'republishes it): keep mpc_node\'s path_timeout above 2 periods', min=0.05, max=50.0)
+    costmap_publish_period_s: float = param(
+        5.0, 'The costmap is published only when its cells changed: at once for a new map, '
+        'at most every this many seconds for live obstacle updates [s]', min=0.0, max=600.0)
     obstacle_timeout: float = param(
         1.0, 'Live obstacle points older than this are forgotten [s]', min=0.0, max=60.0)
     skip_valid_replans: bool = param(
@@ -265,8 +269,7 @@ class Replanner:
     def replan(self, now: float, trigger: str) -> PlanOutcome:
         """Plan from the pose to the goal now (or say what is missing)."""
         self._pending, self._last_replan = None, now
-        missing = [name for name, value in (('map', self._costmap), ('odometry', self._pose))
-                   if value is None]
+        missing = self.missing_inputs()
         if self._goal is None:
             outcome = PlanOutcome('IDLE', 'no goal yet', trigger)
         elif missing:
@@ -275,6 +278,11 @@ class Replanner:
             outcome = self._plan(now, trigger)
         self._record(outcome)
         return outcome
+
+    def missing_inputs(self) -> list:
+        """Return the inputs a plan still needs: 'map', 'odometry' (empty when none)."""
+        return [name for name, value in (('map', self._costmap), ('odometry', self._pose))
+                if value is None]
 
     def _plan(self, now: float, trigger: str) -> PlanOutcome:
         costmap = self.live_costmap(now)

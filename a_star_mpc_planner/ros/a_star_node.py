@@ -8,8 +8,12 @@ thread of its own (:class:`~a_star_mpc_planner.planning.plan_loop.PlanLoop`): ca
 post the newest input, so scans and odometry keep flowing during a long plan, and the
 thread publishes the path before the costmap. It replans at ``replan_rate_hz`` and at
 once on a new goal, a new map, or live obstacles that block the current path; a failed plan
-publishes an empty path (mpc_node stops on it). A goal moved out of the lethal zone is
-logged once and reported in the diagnostics (WARN, with the goal requested and used).
+publishes an empty path (mpc_node stops on it). A periodic replan skipped because the path
+is still valid republishes that path, so mpc_node gets one at least every replan period.
+The costmap is published only when its cells changed (:class:`CostmapSendGate`). A goal
+moved out of the lethal zone is logged once and reported in the diagnostics (WARN, with
+the goal requested and used). The node logs the map and the first odometry it receives,
+and, while a goal waits for them, what it waits for.
 
 It is the one goal owner: each goal request accepted is published, latched, on
 ``a_star/goal`` (its stamp identifies the request; the pose used once it moved), and
@@ -34,14 +38,14 @@ from ..common.frames import points_to_fixed_frame
 from ..common.log_throttle import KeyedThrottle
 from ..planning.a_star import plan_path
 from ..planning.costmap import Costmap
-from ..planning.plan_loop import PlanLoop
+from ..planning.plan_loop import CostmapSendGate, PlanLoop
 from ..planning.replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
 from .diagnostics_publisher import NodeDiagnostics
 from .messages import (array_to_path, occupancy_grid, occupancy_grid_cells, pointcloud2_to_xy,
                        yaw_from_quaternion)
 from .node_main import run_node
 from .parameter_registry import ParameterRegistry
-from .qos import LATCHED_QOS
+from .qos import LATCHED_QOS, PATH_QOS
 
 THROTTLE_S = 5.0
 _LEVEL = {'PLANNED': DiagnosticStatus.OK, 'IDLE': DiagnosticStatus.OK,
@@ -65,9 +69,13 @@ class AStarNodeCore:
         self._params.on_change(self._on_params)
         cfg = self._params.config('node')
         self._replanner = Replanner(cfg, self._params.config('planner'))
-        self._loop = PlanLoop(self._replanner, self._on_outcome, self._publish_costmap,
+        self._loop = PlanLoop(self._replanner, self._on_outcome, self._publish_map_costmap,
                               on_error=lambda exc: self._warn(
-                                  'loop', f'planning thread: {type(exc).__name__}: {exc}'))
+                                  'loop', f'planning thread: {type(exc).__name__}: {exc}'),
+                              on_path_kept=self._republish_path)
+        self._costmap_gate = CostmapSendGate(cfg.costmap_publish_period_s)
+        self._live_costmap = None     # the costmap of the last plan (live points marked)
+        self._path_msg = None         # the last path published, republished while valid
         self._map_msg = None          # last valid OccupancyGrid
         self._odom = None             # (x, y, yaw), frame_id, child_frame_id
         self._warn = KeyedThrottle(self.get_logger(), THROTTLE_S)
@@ -76,7 +84,7 @@ class AStarNodeCore:
         self._goal = None             # the accepted goal (PoseStamped), as published
         self._active = False
 
-        self._path_pub = self.create_publisher(Path, cfg.path_topic, 10)
+        self._path_pub = self.create_publisher(Path, cfg.path_topic, PATH_QOS)
         self._costmap_pub = self.create_publisher(OccupancyGrid, cfg.costmap_topic, LATCHED_QOS)
         self._goal_pub = self.create_publisher(PoseStamped, cfg.accepted_goal_topic,
                                                LATCHED_QOS)
@@ -145,6 +153,9 @@ class AStarNodeCore:
                 self._warn('map', f'map ignored: {exc}')
                 return None
             self._map_msg = msg
+            self.get_logger().info(
+                f'map {cells.shape[1]}x{cells.shape[0]} cells of {resolution:g} m received on '
+                f'{self._inputs[2].topic_name}')
             return costmap
         self._loop.post('map', build)
 
@@ -157,6 +168,8 @@ class AStarNodeCore:
         self._frame_error('odom', self._other_frame(msg.header.frame_id) and (
             f'odometry in frame "{msg.header.frame_id}", the map is in "{self._map_frame()}": '
             'used as if they were the same (no tf here)'))
+        if self._odom is None:
+            self.get_logger().info(f'odometry received on {self._inputs[3].topic_name}')
         self._odom = (pose, msg.header.frame_id, msg.child_frame_id)
         self._loop.post('pose', pose[:2])
 
@@ -233,6 +246,7 @@ class AStarNodeCore:
         return bool(text)
 
     def _on_params(self, changed: set):
+        self._costmap_gate.min_period_s = self._params.config('node').costmap_publish_period_s
         self._loop.post('configs', (self._params.config('node'), self._params.config('planner')))
         if 'costmap' in changed and self._map_msg is not None:
             self._on_map(self._map_msg)          # re-inflate, then replan
@@ -246,18 +260,46 @@ class AStarNodeCore:
             return
         if outcome.planned:
             self._publish_plan(outcome)
+        elif outcome.state == 'WAITING':
+            self._warn(('waiting', *self._replanner.missing_inputs()), self._waiting_text())
         self._state_pub.publish(String(data=outcome.state))
         self._publish_diagnostics()
-        if outcome.planned and outcome.costmap_changed:
-            self._publish_costmap(outcome.costmap)   # with live points, or back without them
+        if outcome.planned:
+            self._live_costmap = outcome.costmap
+            if outcome.costmap_changed:       # with live points, or back without them
+                self._publish_costmap(outcome.costmap, new_map=False)
+        self._send_held_costmap()
+
+    def _waiting_text(self) -> str:
+        topics = {'map': self._inputs[2].topic_name, 'odometry': self._inputs[3].topic_name}
+        goal = self._goal.pose.position if self._goal is not None else None
+        return ('goal ' + ('' if goal is None else f'({goal.x:.2f}, {goal.y:.2f}) ')
+                + 'accepted, no plan yet: waiting for '
+                + ' and '.join(f'{name} on {topics[name]}'
+                               for name in self._replanner.missing_inputs())
+                + ' (is its publisher running, and reachable over the network?)')
+
+    def _republish_path(self):
+        """Send the path again, stamped now: a skipped replan found it still valid."""
+        if not self._active or self._path_msg is None:
+            return
+        self._path_msg.header.stamp = self.get_clock().now().to_msg()
+        self._path_pub.publish(self._path_msg)
+        self._publish_diagnostics()             # its skipped_replans count
+        self._send_held_costmap()
+
+    def _send_held_costmap(self):
+        if self._live_costmap is not None and self._costmap_gate.pending_due(time.monotonic()):
+            self._publish_costmap(self._live_costmap, new_map=False)
 
     def _publish_plan(self, outcome: PlanOutcome):
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
         if outcome.state == 'FAILED':
-            self._path_pub.publish(Path(header=header))
+            self._path_msg = Path(header=header)
             self._warn('plan', f'planning failed ({outcome.trigger}): {outcome.reason}')
         else:
-            self._path_pub.publish(array_to_path(_with_headings(outcome.path), header))
+            self._path_msg = array_to_path(_with_headings(outcome.path), header)
+        self._path_pub.publish(self._path_msg)
         move = outcome.goal_move
         self._goal_move_text = '' if move is None else (
             f'goal ({move.requested[0]:.2f}, {move.requested[1]:.2f}) is in the lethal zone: '
@@ -271,11 +313,19 @@ class AStarNodeCore:
                 self._goal = used                       # replaced whole: read by callbacks
                 self._publish_goal(used)
 
-    def _publish_costmap(self, costmap: Costmap):
+    def _publish_map_costmap(self, costmap: Costmap):
+        self._live_costmap = None            # the previous map's: never sent again
+        self._publish_costmap(costmap, new_map=True)
+
+    def _publish_costmap(self, costmap: Costmap, new_map: bool):
+        """Publish the costmap when its cells changed (:class:`CostmapSendGate`)."""
+        cells = costmap.to_occupancy()
+        if not self._costmap_gate.offer(cells, time.monotonic(), new_map):
+            return
         origin = self._map_msg.info.origin
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame())
         self._costmap_pub.publish(occupancy_grid(
-            costmap.to_occupancy(), costmap.resolution,
+            cells, costmap.resolution,
             (origin.position.x, origin.position.y, yaw_from_quaternion(origin.orientation)),
             header))
 

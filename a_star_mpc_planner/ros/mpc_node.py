@@ -39,7 +39,7 @@ from .messages import (array_to_path, laserscan_to_xy, occupancy_grid_cells, pat
                        pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
 from .node_main import destroy_entities, run_node
 from .parameter_registry import ParameterRegistry
-from .qos import CANCEL_QOS, ESTOP_VOLATILE_QOS, LATCHED_QOS
+from .qos import CANCEL_QOS, ESTOP_VOLATILE_QOS, LATCHED_QOS, PATH_QOS
 from .transforms import OdomFrameTransforms
 from ..simulation.worlds import OCCUPIED
 
@@ -108,7 +108,7 @@ class MPCNodeCore:
         self._inputs = [
             self.create_subscription(Odometry, cfg.odom_topic, self._on_odom,
                                      qos_profile_sensor_data),
-            self.create_subscription(Path, cfg.path_topic, self._on_path, 10),
+            self.create_subscription(Path, cfg.path_topic, self._on_path, PATH_QOS),
             self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, LATCHED_QOS),
             self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
                                      qos_profile_sensor_data),
@@ -129,6 +129,11 @@ class MPCNodeCore:
         self._entities = [self._cmd_pub, self._pred_pub, self._marker_pub, self._state_pub,
                           self._followed_goal_pub, self._cancel_srv, *self._inputs,
                           *self._diagnostics.entities]
+        self._odom_msg = self._planner_odom_timer = None    # the newest odometry, unsent
+        if cfg.planner_odom_topic:      # odometry for a planner on another machine
+            self._planner_odom_pub = self.create_publisher(
+                Odometry, cfg.planner_odom_topic, qos_profile_sensor_data)
+            self._entities.append(self._planner_odom_pub)
         self._period = 1.0 / cfg.mpc_rate_hz
         self._tick = threading.Event()           # set by the timer, taken by the control thread
 
@@ -141,6 +146,9 @@ class MPCNodeCore:
         self._control_thread = threading.Thread(target=self._control_loop, daemon=True,
                                                 name='mpc_control')
         self._control_thread.start()
+        if cfg.planner_odom_topic:
+            self._planner_odom_timer = self.create_timer(1.0 / cfg.planner_odom_rate_hz,
+                                                         self._forward_odom)
         self.get_logger().info(
             f'mpc_node ready: running {cfg.mpc_mode} at {cfg.mpc_rate_hz:g} Hz; inputs: '
             + ', '.join(sorted({s.topic_name for s in self._inputs}))
@@ -152,6 +160,9 @@ class MPCNodeCore:
             return
         self.stop_robot()
         self.destroy_timer(self._timer)
+        if self._planner_odom_timer is not None:
+            self.destroy_timer(self._planner_odom_timer)
+            self._planner_odom_timer = None
         self._control_thread.join(timeout=5.0)
         self._timer = self._control_thread = None
         self.get_logger().info('deactivated: zero command sent, control loop stopped')
@@ -178,8 +189,17 @@ class MPCNodeCore:
         now, stamp = time.monotonic(), stamp_seconds(msg.header)
         # its age on the ROS clock, moved to ours: the delay compensation predicts from there
         age = None if stamp is None else self.get_clock().now().nanoseconds * 1e-9 - stamp
-        self._warn('odom', self._nav.on_odom(
-            now, state, *self._frames, stamp, None if age is None or age < 0.0 else now - age))
+        warning = self._nav.on_odom(
+            now, state, *self._frames, stamp, None if age is None or age < 0.0 else now - age)
+        self._warn('odom', warning)
+        if warning is None:
+            self._odom_msg = msg        # forwarded by _forward_odom
+
+    def _forward_odom(self):
+        """Forward the newest odometry on planner_odom_topic (once; none while none came)."""
+        msg, self._odom_msg = self._odom_msg, None
+        if msg is not None:
+            self._planner_odom_pub.publish(msg)
 
     @_guarded
     def _on_path(self, msg: Path):

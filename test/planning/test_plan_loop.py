@@ -15,7 +15,7 @@ class _BlockingReplanner:
     """Records its inputs; the first replan blocks until released, as a long plan would."""
 
     poll_period_s = 0.05
-    status = {'state': 'IDLE'}
+    status = {'state': 'IDLE', 'skipped_replans': 0}
 
     def __init__(self):
         self.entered, self.release = threading.Event(), threading.Event()
@@ -79,3 +79,27 @@ def test_a_step_builds_the_map_on_the_worker_and_reports_the_costmap_first():
     assert loop.step() is None and loop.status['plans'] == 1
     with pytest.raises(ValueError):
         loop.post('scan', None)
+
+
+def test_the_costmap_gate_sends_changed_cells_only_and_live_updates_at_most_every_period():
+    from a_star_mpc_planner.planning.plan_loop import CostmapSendGate
+    gate = CostmapSendGate(min_period_s=5.0)
+    cells = np.zeros((4, 4), np.int8)
+    assert gate.offer(cells, 0.0, new_map=True)
+    assert not gate.offer(cells.copy(), 100.0, new_map=False)     # the same cells: never
+    assert not gate.offer(cells.copy(), 100.0, new_map=True)
+    live = cells.copy()
+    live[1, 1] = 100
+    assert gate.offer(live, 100.0, new_map=False)                # changed, period up
+    moved = cells.copy()
+    moved[2, 2] = 100
+    assert not gate.offer(moved, 101.0, new_map=False)           # within the period: held
+    assert not gate.pending_due(104.9)
+    assert gate.pending_due(105.0)
+    assert gate.offer(moved, 105.0, new_map=False)
+    assert not gate.pending_due(200.0)                           # sent: nothing held
+    other_map = np.full((4, 4), 50, np.int8)
+    assert gate.offer(other_map, 105.5, new_map=True)            # a new map: at once
+    assert not gate.offer(moved, 106.0, new_map=False)
+    assert not gate.offer(other_map, 106.0, new_map=False)       # back to the sent cells:
+    assert not gate.pending_due(500.0)                           # nothing held any more

@@ -61,12 +61,14 @@ def test_params_file_section_matches_the_declared_parameters():
 class _Client:
     """The test's side: publishes map, odometry, goals and obstacles; records outputs."""
 
-    def __init__(self, context, executor):
-        self.node = rclpy.create_node('a_star_test_client', context=context)
+    def __init__(self, context, executor, namespace=None, with_map=True, with_odom=True):
+        self.node = rclpy.create_node('a_star_test_client', namespace=namespace,
+                                      context=context)
         executor.add_node(self.node)
         self.executor = executor
         self.paths, self.states, self.diagnostics, self.costmaps = [], [], [], []
-        self.obstacles_body = None
+        self.obstacles_body = self.obstacles_map = None
+        self.with_odom = with_odom
         n = self.node
         self.map_pub = n.create_publisher(OccupancyGrid, 'map', LATCHED)
         self.odom_pub = n.create_publisher(Odometry, 'odom', qos_profile_sensor_data)
@@ -84,6 +86,10 @@ class _Client:
         self.logs = []
         n.create_subscription(Log, '/rosout', self.logs.append, 100)
         n.create_timer(0.05, self._publish_inputs)
+        if with_map:
+            self.publish_map()
+
+    def publish_map(self):
         grid = OccupancyGrid(header=Header(frame_id='map'))
         grid.info.resolution = RES
         grid.info.height, grid.info.width = _map_data().shape
@@ -92,6 +98,11 @@ class _Client:
         self.map_pub.publish(grid)
 
     def _publish_inputs(self):
+        if self.obstacles_map is not None:
+            self.obstacles_pub.publish(xy_to_pointcloud2(self.obstacles_map,
+                                                         Header(frame_id='map')))
+        if not self.with_odom:
+            return
         odom = Odometry(header=Header(frame_id='map', stamp=self.node.get_clock().now().to_msg()),
                         child_frame_id='base_link')
         odom.pose.pose.position.x, odom.pose.pose.position.y = START[:2]
@@ -281,3 +292,97 @@ def test_a_live_parameter_change_reinflates_and_a_bad_value_is_refused(planner):
     assert not reinflated()
     assert set_robot_radius(0.4).successful
     assert spin_until(client.executor, reinflated, 10.0)
+
+
+# ---------------------------------------------------------------- on a lossy link (issue 22)
+# A quiet map (no live points): every periodic replan is skipped, as on a robot whose lidar
+# sees only mapped walls. Replanning at 5 Hz keeps the waits short.
+QUIET_RATE_HZ = 5.0
+COSTMAP_PERIOD_S = 2.0
+
+
+@pytest.fixture(scope='module')
+def quiet_planner():
+    with ros_context() as (context, executor), \
+            node_process('a_star_node', '-p', f'replan_rate_hz:={QUIET_RATE_HZ}',
+                         '-p', f'costmap_publish_period_s:={COSTMAP_PERIOD_S}',
+                         namespace='/quiet') as proc:
+        client = _Client(context, executor, namespace='/quiet')
+        client.send_goal(*GOAL)
+        assert client.wait_for_path(lambda p, _: _ends_at(p, GOAL), 30.0), 'no path'
+        yield client, proc
+        assert proc.poll() is None, 'a_star_node died'
+
+
+def _skipped(client) -> int:
+    values = {kv.key: kv.value for kv in client.last_status().values}
+    return int(values['skipped_replans'])
+
+
+def test_a_skipped_replan_republishes_the_path_so_it_never_goes_stale(quiet_planner):
+    client, _ = quiet_planner
+    since = len(client.paths)
+    # Without the republishing, the first path would be the only one: mpc_node would stop
+    # after path_timeout (2 s) on any map where the lidar sees nothing new.
+    assert spin_until(client.executor, lambda: len(client.paths) - since >= 4, 10.0)
+    paths = client.paths[since:]
+    first = path_to_array(paths[0])[0]
+    for msg in paths[1:]:
+        np.testing.assert_array_equal(path_to_array(msg)[0], first)      # the same path
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in paths]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))               # stamped when sent
+    assert spin_until(client.executor, lambda: _skipped(client) >= 4, 5.0)
+
+
+def test_the_costmap_is_sent_only_when_its_cells_changed_and_at_most_every_period(
+        quiet_planner):
+    client, _ = quiet_planner
+    assert spin_until(client.executor, lambda: client.costmaps, 10.0)
+    # Unchanged cells: paths keep coming, no costmap.
+    since_maps, since_paths = len(client.costmaps), len(client.paths)
+    assert spin_until(client.executor, lambda: len(client.paths) - since_paths >= 5, 10.0)
+    assert len(client.costmaps) == since_maps
+    # A point off the path that hops between two cells: each scan changes the live costmap
+    # and each replan's costmap (5 a second), which is sent at most every COSTMAP_PERIOD_S.
+    hops = (np.array([[5.0, 4.0]]), np.array([[6.0, 4.0]]))
+    t0, since_maps, scans = time.monotonic(), len(client.costmaps), [0]
+
+    def hop():
+        scans[0] += 1
+        client.obstacles_map = hops[scans[0] // 4 % 2]      # a new cell every 0.2 s
+        return False
+    spin_until(client.executor, hop, 3 * COSTMAP_PERIOD_S)
+    window = time.monotonic() - t0
+    sent = len(client.costmaps) - since_maps
+    assert 1 <= sent <= math.ceil(window / COSTMAP_PERIOD_S) + 1, (sent, window)
+    # The point stays: the newest cells are sent once the period is up.
+    client.obstacles_map = hops[0]
+
+    def shows_it():
+        cells = np.asarray(client.costmaps[-1].data, np.int8).reshape(100, 200)
+        return cells[80, 100] == 100 and cells[80, 120] < 100     # (5, 4) lethal, (6, 4) not
+    assert spin_until(client.executor, shows_it, 3 * COSTMAP_PERIOD_S)
+    client.obstacles_map = None
+
+
+def test_a_goal_waiting_for_map_and_odometry_says_so_in_the_log():
+    with ros_context() as (context, executor), \
+            node_process('a_star_node', namespace='/waiting') as proc:
+        client = _Client(context, executor, namespace='/waiting', with_map=False,
+                         with_odom=False)
+
+        def logged(text):
+            return lambda: any(log.name == 'waiting.a_star_node' and text in log.msg
+                               for log in client.logs)
+        client.send_goal(*GOAL)
+        assert spin_until(executor, logged(
+            'goal (9.00, 2.50) accepted, no plan yet: waiting for map on /waiting/map and '
+            'odometry on /waiting/odom'), 10.0), [log.msg for log in client.logs]
+        client.with_odom = True
+        assert spin_until(executor, logged('odometry received on /waiting/odom'), 10.0)
+        assert spin_until(executor, logged('waiting for map on /waiting/map '), 10.0)
+        client.publish_map()
+        assert spin_until(executor, logged('map 200x100 cells of 0.05 m received on '
+                                           '/waiting/map'), 10.0)
+        assert client.wait_for_path(lambda p, _: _ends_at(p, GOAL), 10.0)
+        assert proc.poll() is None

@@ -23,7 +23,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
@@ -894,3 +894,28 @@ def test_cancel_topic_and_service_go_back_to_idle(ros):
     future = robot.cancel_client.call_async(Trigger.Request())
     assert spin_until(executor, future.done, 10.0)
     assert future.result().message == 'no goal to cancel, IDLE'
+
+
+def test_odometry_is_forwarded_to_the_planner_at_planner_odom_rate_hz(ros):
+    # A planner on a base station takes this 5 Hz copy (planner/odom), not the 50 Hz odom.
+    executor, nodes, robots = ros
+    nodes.get('/robot1')
+    robot = robots['/robot1']
+    robot.odom_mode = 'ok'
+    forwarded, sent = [], []
+    sub = robot.create_subscription(Odometry, 'planner/odom', forwarded.append,
+                                    qos_profile_sensor_data)      # as a_star_node does
+    counter = robot.create_subscription(Odometry, 'odom', sent.append, 100)     # what it got
+    try:
+        assert spin_until(executor, lambda: len(forwarded) >= 6, DISCOVERY_S)
+        stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in forwarded]
+        gaps = np.diff(stamps)
+        # each is an odometry message as received (its stamp), one per 0.2 s at most: a
+        # loaded node forwards fewer, never more
+        assert gaps.min() > 0.15 and np.median(gaps) >= 0.18, gaps
+        assert len(sent) >= 5 * len(forwarded[1:]), (len(sent), len(forwarded))
+        assert forwarded[-1].header.frame_id == 'map'
+        assert forwarded[-1].child_frame_id == 'base_link'
+    finally:
+        robot.destroy_subscription(sub)
+        robot.destroy_subscription(counter)
