@@ -22,6 +22,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         share('config', '*.yaml'),
+        share('config', '*.xml'),        # the Fast DDS profile for two machines
         share('launch', '*.launch.py'),
         share('rviz', '*.rviz'),
         share('worlds'),

@@ -5,6 +5,10 @@ Launch the whole stack: a_star_node + mpc_node, plus sim_node unless on a real r
     ros2 launch a_star_mpc_planner full_stack.launch.py simulate:=false   # on the robot
     ros2 launch a_star_mpc_planner full_stack.launch.py rviz:=true        # plus RViz
     ros2 launch a_star_mpc_planner full_stack.launch.py managed:=true     # lifecycle nodes
+    # the planner on a base station, the controller on the robot (a lossy Wi-Fi link):
+    ros2 launch a_star_mpc_planner full_stack.launch.py two_machines:=true controller:=false \
+        simulate:=false                                                   # on the base
+    ros2 launch a_star_mpc_planner full_stack.launch.py two_machines:=true planner:=false
 
 Then send a goal to a_star_node, the goal owner: RViz's "2D Goal Pose" on /goal_pose, or
 ``ros2 topic pub --once -w 1 --keep-alive 3 /goal_pose geometry_msgs/msg/PoseStamped ...``.
@@ -16,19 +20,26 @@ with ``autostart:=true`` (the default) launch configures then activates them, as
 lifecycle manager does; ``autostart:=false`` leaves them unconfigured for
 ``ros2 lifecycle set /mpc_node configure`` then ``activate``. Without ROS launch, the
 ``demo`` console script starts the three plain nodes as a small process supervisor.
+
+``two_machines:=true`` sets ``FASTRTPS_DEFAULT_PROFILES_FILE`` to the package's
+``config/fastdds_two_machines.xml`` for every node it starts (short writer heartbeat,
+1400-byte UDP messages) and points a_star_node at mpc_node's 5 Hz ``planner/odom``;
+``planner:=false`` / ``controller:=false`` leave out a_star_node / mpc_node
+(docs/A_STAR_MPC_PLANNER.md, "Planner on another machine").
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.conditions import IfCondition, UnlessCondition
-from launch.substitutions import LaunchConfiguration
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import LifecycleNode, LifecycleTransition, Node
 from lifecycle_msgs.msg import Transition
 
 MANAGED = ('a_star_node', 'mpc_node')     # the nodes with a lifecycle variant
+ROLE = {'a_star_node': 'planner', 'mpc_node': 'controller'}     # the argument starting each
 
 
 def generate_launch_description():
@@ -52,16 +63,18 @@ def generate_launch_description():
                     output='screen', emulate_tty=True, condition=condition)
 
     def both(executable, extra=None):
-        """Start the plain node unless managed:=true, else its lifecycle variant."""
-        return [node(executable, extra, UnlessCondition(LaunchConfiguration('managed'))),
-                node(executable, extra, IfCondition(LaunchConfiguration('managed')), True)]
+        """Start the plain node unless managed:=true, else its lifecycle variant (if its role)."""
+        role = LaunchConfiguration(ROLE[executable])
+        return [node(executable, extra, _all_true(role, ('not', 'managed'))),
+                node(executable, extra, _all_true(role, 'managed'), True)]
 
     def autostart(context):
         """Configure, then activate, the managed nodes (launch_ros' LifecycleTransition)."""
         if not (_true(context, 'managed') and _true(context, 'autostart')):
             return []
         ns = namespace.perform(context).strip('/')
-        names = ['/' + '/'.join(filter(None, (ns, n))) for n in MANAGED]
+        names = ['/' + '/'.join(filter(None, (ns, n))) for n in MANAGED
+                 if _true(context, ROLE[n])]
         return [LifecycleTransition(lifecycle_node_names=names, transition_ids=[
             Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE])]
 
@@ -85,13 +98,27 @@ def generate_launch_description():
                                           'simulator that publishes it; sim_node does not)'),
         DeclareLaunchArgument('rviz', default_value='false',
                               description='start RViz with rviz/a_star_mpc_planner.rviz'),
+        DeclareLaunchArgument('two_machines', default_value='false',
+                              description='planner and controller on two machines: the Fast '
+                                          'DDS profile config/fastdds_two_machines.xml, and '
+                                          'a_star_node on planner/odom'),
+        DeclareLaunchArgument('planner', default_value='true',
+                              description='start a_star_node (false on the robot when the '
+                                          'planner runs on a base station)'),
+        DeclareLaunchArgument('controller', default_value='true',
+                              description='start mpc_node (false on the base station)'),
+        SetEnvironmentVariable('FASTRTPS_DEFAULT_PROFILES_FILE',
+                               os.path.join(share, 'config', 'fastdds_two_machines.xml'),
+                               condition=IfCondition(LaunchConfiguration('two_machines'))),
         Node(package='rviz2', executable='rviz2', name='rviz2', namespace=namespace,
              arguments=['-d', os.path.join(share, 'rviz', 'a_star_mpc_planner.rviz')],
              parameters=[sim_time], output='screen',
              condition=IfCondition(LaunchConfiguration('rviz'))),
         node('sim_node', {'world': LaunchConfiguration('world')},
              IfCondition(LaunchConfiguration('simulate'))),
-        *both('a_star_node'),
+        *both('a_star_node', {'odom_topic': PythonExpression([
+            "'planner/odom' if '", LaunchConfiguration('two_machines'),
+            "'.lower() in ('true', '1', 'yes') else 'odom'"])}),
         *both('mpc_node', {'mpc_mode': LaunchConfiguration('mode')}),
         OpaqueFunction(function=autostart),
     ])
@@ -99,3 +126,14 @@ def generate_launch_description():
 
 def _true(context, name: str) -> bool:
     return LaunchConfiguration(name).perform(context).lower() in ('true', '1', 'yes')
+
+
+def _all_true(*terms) -> IfCondition:
+    """A condition: every launch argument of ``terms`` is true (``('not', name)``: false)."""
+    expression = []
+    for term in terms:
+        negate, value = (True, LaunchConfiguration(term[1])) if isinstance(term, tuple) else \
+            (False, term if not isinstance(term, str) else LaunchConfiguration(term))
+        expression += [' and ' if expression else '', 'not ' if negate else '', "'", value,
+                       "'.lower() in ('true', '1', 'yes')"]
+    return IfCondition(PythonExpression(expression))
