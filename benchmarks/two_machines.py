@@ -8,8 +8,9 @@ outages, both ways), with ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``. This process
 in ``robot`` (state, diagnostics, collisions) and sends the office world's goal on
 ``goal_pose`` once both nodes are ready, once, as a user would; the goal crosses the link.
 
-Per run: time to goal (from the goal sent to GOAL_REACHED), time STOPPED while the link
-was up and its most frequent reasons, the outage's resume delay (the link back up to the
+Per run: time to goal (from the goal sent to GOAL_REACHED), the first path (from the goal
+sent to the first NAVIGATING: the goal's and the path's trip over the link, and the plan),
+time STOPPED from then on while the link was up and its most frequent reasons, the outage's resume delay (the link back up to the
 first NAVIGATING), collisions, the link's traffic each way and the IP fragments it carried
 (none once the profile's 1400-byte UDP messages are in use). The goal is sent once
 mpc_node has odometry and a_star_node is ready. Variants:
@@ -219,7 +220,9 @@ def PoseStampedOf(node):  # noqa: N802 (reads as the message it returns)
 def summarize(run: Run, window, end: float, link, stats0) -> dict:
     """Reduce the recording: time to goal, STOPPED (link up), reasons, resume delay."""
     stopped = 0.0
-    states = [(t, s) for t, s in run.states if t >= run.goal_sent] + [(end, '')]
+    driving = [t for t, s in run.states if t >= run.goal_sent and s == 'NAVIGATING']
+    first_drive = driving[0] if driving else end
+    states = [(t, s) for t, s in run.states if t >= first_drive] + [(end, '')]
     for (t0, s0), (t1, _) in zip(states, states[1:]):
         if s0 != 'STOPPED':
             continue
@@ -228,8 +231,8 @@ def summarize(run: Run, window, end: float, link, stats0) -> dict:
             stopped += (t1 - t0) - overlap
         else:
             stopped += t1 - t0
-    reasons = Counter(_reason_kind(m) for t, m in run.reasons
-                      if window is None or not window[0] <= t < window[1])
+    reasons = Counter(_reason_kind(m) for t, m in run.reasons if t >= first_drive
+                      and (window is None or not window[0] <= t < window[1]))
     resume = math.nan
     if window is not None:
         at_return = [s for t, s in run.states if t <= window[1]]
@@ -243,7 +246,7 @@ def summarize(run: Run, window, end: float, link, stats0) -> dict:
                for side in link.stats}
     fragments = sum(link.stats[side]['fragments'] for side in link.stats)
     return {'time_to_goal': (run.reached - run.goal_sent) if run.reached else math.nan,
-            'stopped': stopped, 'reasons': reasons.most_common(2), 'resume': resume,
+            'first_drive': first_drive - run.goal_sent, 'stopped': stopped, 'reasons': reasons.most_common(2), 'resume': resume,
             'collisions': len(run.collisions), 'uplink_kBps': traffic['robot'],
             'downlink_kBps': traffic['base'], 'ip_fragments': fragments}
 
@@ -291,9 +294,10 @@ def main():
                 rows.append((variant, scenario, r))
                 print(_row(variant, scenario, r, rows), flush=True)
     print()
-    print('| code | link (each direction) | time to goal | × none | time STOPPED (link up) '
-          '| why | resume after outage | collisions | uplink / downlink kB/s | IP fragments |')
-    print('|---|---|---|---|---|---|---|---|---|---|')
+    print('| code | link (each direction) | time to goal | × none | first path | time STOPPED '
+          '(link up) | why | resume after outage | collisions | uplink / downlink kB/s '
+          '| IP fragments |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
     for variant, scenario, r in rows:
         print(_row(variant, scenario, r, rows))
     print(f'load average at the end {os.getloadavg()[0]:.2f}')
@@ -307,7 +311,7 @@ def _row(variant, scenario, r, rows) -> str:
     why = '; '.join(f'{kind} {n / MPC_RATE_HZ:.1f} s' for kind, n in r['reasons']) or '–'
     resume = '–' if math.isnan(r['resume']) else f'{r["resume"]:.2f} s'
     return (f'| {variant} | {link} | {r["time_to_goal"]:.1f} s | {ratio:.2f} | '
-            f'{r["stopped"]:.1f} s | {why} | {resume} | {r["collisions"]} | '
+            f'{r["first_drive"]:.1f} s | {r["stopped"]:.1f} s | {why} | {resume} | {r["collisions"]} | '
             f'{r["uplink_kBps"]:.0f} / {r["downlink_kBps"]:.0f} | {r["ip_fragments"]} |')
 
 
