@@ -10,9 +10,10 @@ in ``robot`` (state, diagnostics, collisions) and sends the office world's goal 
 
 Per run: time to goal (from the goal sent to GOAL_REACHED), the first path (from the goal
 sent to the first NAVIGATING: the goal's and the path's trip over the link, and the plan),
-time STOPPED from then on while the link was up and its most frequent reasons, the outage's resume delay (the link back up to the
-first NAVIGATING), collisions, the link's traffic each way and the IP fragments it carried
-(none once the profile's 1400-byte UDP messages are in use). The goal is sent once
+time STOPPED from then on while the link was up and its most frequent reasons, the
+outage's resume delay (the link back up to the first NAVIGATING), collisions, the link's
+traffic each way and the IP fragments it carried (none once the profile's 1400-byte UDP
+messages are in use). The goal is sent once
 mpc_node has odometry and a_star_node is ready. Variants:
 
 - ``main``: the source tree of ``--baseline-ref`` (``git archive``), as the issue measured;
@@ -246,7 +247,8 @@ def summarize(run: Run, window, end: float, link, stats0) -> dict:
                for side in link.stats}
     fragments = sum(link.stats[side]['fragments'] for side in link.stats)
     return {'time_to_goal': (run.reached - run.goal_sent) if run.reached else math.nan,
-            'first_drive': first_drive - run.goal_sent, 'stopped': stopped, 'reasons': reasons.most_common(2), 'resume': resume,
+            'first_drive': first_drive - run.goal_sent, 'stopped': stopped,
+            'reasons': reasons.most_common(2), 'resume': resume,
             'collisions': len(run.collisions), 'uplink_kBps': traffic['robot'],
             'downlink_kBps': traffic['base'], 'ip_fragments': fragments}
 
@@ -311,7 +313,8 @@ def _row(variant, scenario, r, rows) -> str:
     why = '; '.join(f'{kind} {n / MPC_RATE_HZ:.1f} s' for kind, n in r['reasons']) or '–'
     resume = '–' if math.isnan(r['resume']) else f'{r["resume"]:.2f} s'
     return (f'| {variant} | {link} | {r["time_to_goal"]:.1f} s | {ratio:.2f} | '
-            f'{r["first_drive"]:.1f} s | {r["stopped"]:.1f} s | {why} | {resume} | {r["collisions"]} | '
+            f'{r["first_drive"]:.1f} s | {r["stopped"]:.1f} s | {why} | {resume} | '
+            f'{r["collisions"]} | '
             f'{r["uplink_kBps"]:.0f} / {r["downlink_kBps"]:.0f} | {r["ip_fragments"]} |')
 
 
