@@ -197,6 +197,8 @@
     # are forgotten
     replan_rate_hz: 1.0
     obstacle_timeout: 1.0
+    # an accepted goal not echoed by mpc_node (navigation/goal) for this long: WARN [s]
+    goal_confirm_timeout_s: 5.0
     # the costmap only when its cells changed: a new map at once, live updates at most
     # every costmap_publish_period_s [s]
     costmap_publish_period_s: 5.0

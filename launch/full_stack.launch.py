@@ -129,7 +129,7 @@ def _true(context, name: str) -> bool:
 
 
 def _all_true(*terms) -> IfCondition:
-    """A condition: every launch argument of ``terms`` is true (``('not', name)``: false)."""
+    """Return a condition: every launch argument of ``terms`` true (``("not", name)``: false)."""
     expression = []
     for term in terms:
         negate, value = (True, LaunchConfiguration(term[1])) if isinstance(term, tuple) else \

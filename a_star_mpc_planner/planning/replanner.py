@@ -76,6 +76,10 @@ class AStarNodeConfig:
         1.0, 'Periodic replanning rate [Hz]; goal, map and blocking-obstacle changes '
         'replan at once. The path is published at least at this rate (a skipped replan '
         'republishes it): keep mpc_node\'s path_timeout above 2 periods', min=0.05, max=50.0)
+    goal_confirm_timeout_s: float = param(
+        5.0, 'An accepted goal that mpc_node has not echoed on followed_goal_topic for this '
+        'long is a diagnostics WARN and a log line: mpc_node is not running, or the goal '
+        'did not reach it [s]', min=0.1, max=3600.0)
     costmap_publish_period_s: float = param(
         5.0, 'The costmap is published only when its cells changed: at once for a new map, '
         'at most every this many seconds for live obstacle updates [s]', min=0.0, max=600.0)

@@ -82,6 +82,7 @@ class AStarNodeCore:
         self._goal_move_text = ''     # the diagnostics' message while the goal is moved
         self._frame_errors = {}       # input -> its frame mismatch (diagnostics ERROR)
         self._goal = None             # the accepted goal (PoseStamped), as published
+        self._goal_unconfirmed_since = None   # accepted, not yet echoed by mpc_node
         self._active = False
 
         self._path_pub = self.create_publisher(Path, cfg.path_topic, PATH_QOS)
@@ -193,7 +194,7 @@ class AStarNodeCore:
         """mpc_node's followed goal: taken back after a restart; no frame_id: cancelled."""
         if not msg.header.frame_id:
             if self._goal is not None and self._goal.header.stamp == msg.header.stamp:
-                self._goal = None
+                self._goal = self._goal_unconfirmed_since = None
                 self._loop.post('goal', None)            # cancelled
                 self._goal_move_text = ''
                 self._publish_goal(PoseStamped(header=Header(stamp=msg.header.stamp)))
@@ -202,9 +203,13 @@ class AStarNodeCore:
             p = msg.pose.position
             self._accept(msg, f'goal restored from {self._inputs[1].topic_name}: '
                               f'({p.x:.2f}, {p.y:.2f})')
+            self._goal_unconfirmed_since = None      # mpc_node's own goal
+        elif self._goal.header.stamp == msg.header.stamp:
+            self._goal_unconfirmed_since = None      # mpc_node follows it
 
     def _accept(self, goal: PoseStamped, text: str):
         self._goal, self._goal_move_text = goal, ''
+        self._goal_unconfirmed_since = time.monotonic()
         self._loop.post('goal', np.array([goal.pose.position.x, goal.pose.position.y]))
         self.get_logger().info(f'{text} (request {_stamp_text(goal.header.stamp)}) on '
                                + self._goal_pub.topic_name)
@@ -335,6 +340,9 @@ class AStarNodeCore:
         level, message = _LEVEL[state], status['reason'] or state
         if state == 'PLANNED' and self._goal_move_text:
             level, message = DiagnosticStatus.WARN, self._goal_move_text
+        unconfirmed = self._unconfirmed_goal_text()
+        if unconfirmed and level < DiagnosticStatus.WARN:
+            level, message = DiagnosticStatus.WARN, unconfirmed
         if self._frame_errors:
             level, message = DiagnosticStatus.ERROR, '; '.join(self._frame_errors.values())
         request = 'none' if self._goal is None else _stamp_text(self._goal.header.stamp)
@@ -342,6 +350,18 @@ class AStarNodeCore:
                                   {**status, 'goal_request': request,
                                    'frame_errors': message if self._frame_errors
                                    else 'none'})
+
+    def _unconfirmed_goal_text(self) -> str:
+        """Say (and log, throttled) that mpc_node has not echoed the goal in time; or ''."""
+        since = self._goal_unconfirmed_since
+        waited = 0.0 if since is None else time.monotonic() - since
+        if since is None or waited <= self._params.config('node').goal_confirm_timeout_s:
+            return ''
+        text = (f'goal accepted {waited:.0f} s ago, not confirmed by mpc_node on '
+                f'{self._inputs[1].topic_name}: is mpc_node running, and reachable over the '
+                'network?')
+        self._warn('unconfirmed', text)
+        return text
 
     def _map_frame(self) -> str:
         frame = self._map_msg.header.frame_id if self._map_msg is not None else ''

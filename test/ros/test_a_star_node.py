@@ -132,8 +132,10 @@ class _Client:
 @pytest.fixture(scope='module')
 def planner():
     # Periodic replanning every 20 s: any replan within the tests' waits is event-driven.
+    # No mpc_node here to confirm the goals: their levels are the planner's own.
     with ros_context() as (context, executor), \
-            node_process('a_star_node', '-p', 'replan_rate_hz:=0.05') as proc:
+            node_process('a_star_node', '-p', 'replan_rate_hz:=0.05',
+                         '-p', 'goal_confirm_timeout_s:=3600.0') as proc:
         client = _Client(context, executor)
         yield client, proc
         assert proc.poll() is None, 'a_star_node died'
@@ -299,6 +301,7 @@ def test_a_live_parameter_change_reinflates_and_a_bad_value_is_refused(planner):
 # sees only mapped walls. Replanning at 5 Hz keeps the waits short.
 QUIET_RATE_HZ = 5.0
 COSTMAP_PERIOD_S = 2.0
+CONFIRM_S = 1.0         # goal_confirm_timeout_s
 
 
 @pytest.fixture(scope='module')
@@ -306,6 +309,7 @@ def quiet_planner():
     with ros_context() as (context, executor), \
             node_process('a_star_node', '-p', f'replan_rate_hz:={QUIET_RATE_HZ}',
                          '-p', f'costmap_publish_period_s:={COSTMAP_PERIOD_S}',
+                         '-p', f'goal_confirm_timeout_s:={CONFIRM_S}',
                          namespace='/quiet') as proc:
         client = _Client(context, executor, namespace='/quiet')
         client.send_goal(*GOAL)
@@ -386,3 +390,24 @@ def test_a_goal_waiting_for_map_and_odometry_says_so_in_the_log():
                                            '/waiting/map'), 10.0)
         assert client.wait_for_path(lambda p, _: _ends_at(p, GOAL), 10.0)
         assert proc.poll() is None
+
+
+def test_a_goal_mpc_node_never_confirmed_is_a_warning_until_it_echoes_it(quiet_planner):
+    # The goal owner's goal lost on the way to the robot (or no mpc_node): never silent.
+    client, _ = quiet_planner
+    accepted = []
+    client.node.create_subscription(PoseStamped, 'a_star/goal', accepted.append, LATCHED)
+    assert spin_until(client.executor, lambda: accepted, 10.0)
+
+    def unconfirmed():
+        status = client.last_status()
+        return status.level == DiagnosticStatus.WARN and \
+            'not confirmed by mpc_node on /quiet/navigation/goal' in status.message
+    assert spin_until(client.executor, unconfirmed, 10.0 + CONFIRM_S)
+    assert spin_until(client.executor, lambda: any(
+        log.name == 'quiet.a_star_node' and 'not confirmed by mpc_node' in log.msg
+        for log in client.logs), 5.0)
+    echo = client.node.create_publisher(PoseStamped, 'navigation/goal', LATCHED)
+    echo.publish(accepted[-1])              # mpc_node's echo: the same request
+    assert spin_until(client.executor, lambda: client.last_status().level
+                      == DiagnosticStatus.OK, 10.0)
