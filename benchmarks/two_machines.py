@@ -222,7 +222,7 @@ def summarize(run: Run, window, end: float, link, stats0) -> dict:
     """Reduce the recording: time to goal, STOPPED (link up), reasons, resume delay."""
     stopped = 0.0
     driving = [t for t, s in run.states if t >= run.goal_sent and s == 'NAVIGATING']
-    first_drive = driving[0] if driving else end
+    first_drive = driving[0] if driving else end         # never drove: STOPPED is 0 then
     states = [(t, s) for t, s in run.states if t >= first_drive] + [(end, '')]
     for (t0, s0), (t1, _) in zip(states, states[1:]):
         if s0 != 'STOPPED':
@@ -247,7 +247,8 @@ def summarize(run: Run, window, end: float, link, stats0) -> dict:
                for side in link.stats}
     fragments = sum(link.stats[side]['fragments'] for side in link.stats)
     return {'time_to_goal': (run.reached - run.goal_sent) if run.reached else math.nan,
-            'first_drive': first_drive - run.goal_sent, 'stopped': stopped,
+            'first_drive': (first_drive - run.goal_sent) if driving else math.nan,
+            'stopped': stopped if driving else math.nan,
             'reasons': reasons.most_common(2), 'resume': resume,
             'collisions': len(run.collisions), 'uplink_kBps': traffic['robot'],
             'downlink_kBps': traffic['base'], 'ip_fragments': fragments}
@@ -312,8 +313,11 @@ def _row(variant, scenario, r, rows) -> str:
     ratio = r['time_to_goal'] / none[0] if none and none[0] > 0 else math.nan
     why = '; '.join(f'{kind} {n / MPC_RATE_HZ:.1f} s' for kind, n in r['reasons']) or '–'
     resume = '–' if math.isnan(r['resume']) else f'{r["resume"]:.2f} s'
-    return (f'| {variant} | {link} | {r["time_to_goal"]:.1f} s | {ratio:.2f} | '
-            f'{r["first_drive"]:.1f} s | {r["stopped"]:.1f} s | {why} | {resume} | '
+    def seconds(value, missing):
+        return missing if math.isnan(value) else f'{value:.1f} s'
+    return (f'| {variant} | {link} | {seconds(r["time_to_goal"], "not reached")} | '
+            f'{ratio:.2f} | {seconds(r["first_drive"], "never drove")} | '
+            f'{seconds(r["stopped"], "–")} | {why} | {resume} | '
             f'{r["collisions"]} | '
             f'{r["uplink_kBps"]:.0f} / {r["downlink_kBps"]:.0f} | {r["ip_fragments"]} |')
 
