@@ -232,7 +232,8 @@ def summarize(run: Run, window, end: float, link, stats0) -> dict:
             stopped += (t1 - t0) - overlap
         else:
             stopped += t1 - t0
-    reasons = Counter(_reason_kind(m) for t, m in run.reasons if t >= first_drive
+    since = first_drive if driving else run.goal_sent        # never drove: why not
+    reasons = Counter(_reason_kind(m) for t, m in run.reasons if since <= t < end
                       and (window is None or not window[0] <= t < window[1]))
     resume = math.nan
     if window is not None:
@@ -313,6 +314,7 @@ def _row(variant, scenario, r, rows) -> str:
     ratio = r['time_to_goal'] / none[0] if none and none[0] > 0 else math.nan
     why = '; '.join(f'{kind} {n / MPC_RATE_HZ:.1f} s' for kind, n in r['reasons']) or '–'
     resume = '–' if math.isnan(r['resume']) else f'{r["resume"]:.2f} s'
+
     def seconds(value, missing):
         return missing if math.isnan(value) else f'{value:.1f} s'
     return (f'| {variant} | {link} | {seconds(r["time_to_goal"], "not reached")} | '
