@@ -21,7 +21,7 @@ mpc_node has odometry and a_star_node is ready. Variants:
   ``config/fastdds_two_machines.xml`` and a_star_node on mpc_node's ``planner/odom``);
 - ``this-no-profile``: this tree without the profile.
 
-    python benchmarks/two_machines.py      # as root [--variants main this] [--scenarios none lossy]
+    python benchmarks/two_machines.py [--variants main this] [--scenarios none lossy]  # root
 """
 
 import argparse
