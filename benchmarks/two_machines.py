@@ -175,7 +175,7 @@ def _record(link, procs, logs, outage, timeout_s, domain, env, modules) -> dict:
             executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown(context=context)
-    thread = threading.Thread(target=body, name='recorder')
+    thread = threading.Thread(target=body, name='recorder', daemon=True)   # Ctrl-C ends it
     thread.start()
     thread.join()
     return result
