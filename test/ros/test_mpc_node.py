@@ -41,6 +41,7 @@ pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
 RATE_HZ = 8.0                # not the default (10), to see the parameter work
 PATH_LENGTH_M = 6.0
 DISCOVERY_S = 30.0           # node start-up (both controllers built) plus DDS discovery
+CMD_DEPTH = 10               # the test's cmd_vel queue: at most this many can predate a change
 REBUILD_S = 60.0             # a new horizon's NLP: an acados code generation and compile
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -72,7 +73,7 @@ class FakeRobot(Node):
         self.predicted, self.markers = [], []
         self.create_subscription(Path, 'mpc/predicted_path', self.predicted.append, 10)
         self.create_subscription(MarkerArray, 'mpc/markers', self.markers.append, 10)
-        self.create_subscription(Twist, 'mpc/cmd_vel', self._on_cmd, 10)
+        self.create_subscription(Twist, 'mpc/cmd_vel', self._on_cmd, CMD_DEPTH)
         self.create_subscription(DiagnosticArray, 'mpc/diagnostics', self._on_diag, 10)
         self.create_subscription(String, 'navigation/state',
                                  lambda m: self.states.append(m.data), 10)
@@ -348,8 +349,10 @@ def test_vx_max_parameter_change_caps_the_next_commands(ros):
     try:
         assert robot.set_params(executor, mpc_vx_max=CAP)[0].successful
         t1 = time.monotonic()
-        assert spin_until(executor, lambda: len(robot.cmds_since(t1)) >= 12, 3.0)
-        cmds = robot.cmds_since(t1)[2:]             # the cycle in flight may predate it
+        # commands published before the change may still be queued, at most the depth of
+        # the test's subscription (10): skip that many
+        assert spin_until(executor, lambda: len(robot.cmds_since(t1)) >= 20, 5.0)
+        cmds = robot.cmds_since(t1)[CMD_DEPTH:]
         assert all(c[0] <= CAP + 1e-9 for c in cmds), cmds
         assert max(c[0] for c in cmds) > CAP - 0.05, cmds
         assert float(robot.last('vx_max_eff')) == pytest.approx(CAP)
@@ -555,7 +558,14 @@ def test_two_namespaced_nodes_without_crosstalk(ros):
     spin_for(executor, 1.0)
     assert robot2.last('state') == 'NAVIGATING'
     assert all(c[0] > 0.1 for c in robot2.cmds_since(t0)), robot2.cmds_since(t0)
-    assert all(c == (0.0, 0.0, 0.0) for c in robot1.cmds_since(t0)[2:])
+    # stopped, and held: the commands of one publisher arrive in order, so once a zero has
+    # come, every later one is zero (a starved test process may still take some published
+    # before the e-stop, however many its queue holds: they all come before that zero)
+    cmds = robot1.cmds_since(t0)
+    first_zero = next((i for i, c in enumerate(cmds) if c == (0.0, 0.0, 0.0)), len(cmds))
+    assert cmds[first_zero:] and all(c == (0.0, 0.0, 0.0) for c in cmds[first_zero:]), cmds
+    states = states_since(robot1, t0)
+    assert all(s == 'STOPPED' for s in states[states.index('STOPPED'):]), states
     robot1.estop(False)
 
 
