@@ -20,6 +20,7 @@
     yield_step_m: 0.75
     yield_gain: 1.5
     yield_reverse_mps: 0.15
+    yield_search_m: 2.25
     # odometry delay compensation (control/odom_delay.py): the state predicted to when the command acts
     compensate_odom_delay: true
     delay_includes_solve_time: true

@@ -333,8 +333,8 @@ class Navigator:
     def _drive(self, now: float, plan: CyclePlan, cfg: MPCNodeConfig, period_s) -> np.ndarray:
         """NAVIGATING: solve with the moving obstacles' predictions, or YIELD to them."""
         limits = self._bank.config(self._mode)
-        scene = (plan.moving, plan.moving_ids, cfg.robot_radius,
-                 (self._adaptive.value, limits.vy_max, limits.dt), plan.obstacles)
+        scene = (plan.moving, plan.moving_ids, cfg.robot_radius, (self._adaptive.value,
+                 limits.vy_max, limits.dt, limits.omega_max), plan.obstacles)
         step = self._people.keep_yielding(now, plan.odom.state, plan.path, *scene)
         if step is None:
             command = self._solve(plan, cfg, period_s, now)

@@ -12,9 +12,9 @@ Motion among people for mpc_node, in plain Python (no rclpy): prediction feed an
   first; when one does and the solve cannot pass it safely (the solve failed, its plan overlaps the
   predicted (inflated) disc, or its progress collapsed), the robot
   yields. While yielding (:meth:`PeopleMonitor.keep_yielding`, no solve) it holds its
-  place when that place stays out of every predicted disc, else steps to the best of a
-  few nearby spots (forward and sideways: it is holonomic, but does not reverse) scored
-  by their predicted clearance to the people and to the static points. It goes on once
+  place when that place stays out of every predicted disc, else goes to the best of the
+  spots round it, up to ``yield_search_m`` away (:mod:`.wait_spots`), scored by their
+  predicted clearance to the people along the way there and to the static points. It goes on once
   no crossing has been seen for ``yield_clear_s`` (or after ``yield_timeout_s``).
 """
 
@@ -24,14 +24,11 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..common.frames import body_to_fixed
 from ..common.geometry import (arc_lengths, distance_to_polyline, points_at_arc_length,
                                wrap_angle)
 from ..common.param_fields import param
 from .moving_obstacles import MovingObstacleConfig, MovingObstacleTracks, StaticMapMask
-
-# Sidestep directions in the body frame [rad]; backwards ones at yield_reverse_mps.
-STEP_DIRECTIONS = np.radians([90.0, -90.0, 45.0, -45.0, 0.0, 180.0, 135.0, -135.0])
+from .wait_spots import candidate_spots, spot_scores, transit
 
 
 @dataclass
@@ -67,6 +64,10 @@ class PeopleConfig:
     yield_reverse_mps: float = param(
         0.15, 'YIELDING only: the robot may step back this fast (out of a crossing person\'s '
         'way) [m/s]; 0 = never reverse', min=0.0, max=2.0)
+    yield_search_m: float = param(
+        2.25, 'farthest spot YIELD looks at to wait in [m]: rings every yield_step_m from '
+        'twice it out to this, each scored along the way there at the robot\'s speed limits '
+        '(below 2 x yield_step_m: the sidesteps only)', min=0.0, max=10.0)
 
 
 @dataclass
@@ -278,12 +279,9 @@ class PeopleMonitor:
         return ''
 
     def _step(self, state, discs, robot_radius: float, limits) -> YieldStep:
-        """Hold where the predicted discs stay clear, else go to the best nearby spot."""
+        """Hold where the predicted discs stay clear, else go to the best spot (wait_spots)."""
         cfg = self.config
-        here = np.asarray(state[:2], dtype=float)
-        unit = np.column_stack([np.cos(STEP_DIRECTIONS), np.sin(STEP_DIRECTIONS)])
-        offsets = cfg.yield_step_m * np.vstack([unit, 0.5 * unit])      # full and half steps
-        spots = np.vstack([here, body_to_fixed(offsets, state[:3])])
+        spots = candidate_spots(state, cfg.yield_step_m, cfg.yield_search_m)
         if self._target is not None:
             spots = np.vstack([spots, self._target])
         score = self._spot_scores(state, spots, discs, robot_radius, limits)
@@ -298,32 +296,11 @@ class PeopleMonitor:
                          self._track_id)
 
     def _spot_scores(self, state, spots, discs, robot_radius: float, limits) -> np.ndarray:
-        """
-        Least predicted gap of the robot disc to the people on its way to each spot and there.
-
-        The robot goes straight to a spot at the speed its direction allows; a spot whose
-        gap to the static points is below ``yield_clearance_m`` scores -inf.
-        """
-        here = np.asarray(state[:2], dtype=float)
-        delta = spots - here
-        distance = np.hypot(delta[:, 0], delta[:, 1])
-        body = self._body_velocity(state, delta, limits)
-        speed = np.maximum(np.hypot(body[:, 0], body[:, 1]) / self.config.yield_gain, 1e-3)
-        t = self._dt * np.arange(discs.shape[1])
-        share = np.minimum(1.0, speed[:, None] * t[None, :]
-                           / np.maximum(distance, 1e-9)[:, None])          # (S, K)
-        path = here + share[..., None] * delta[:, None, :]                  # (S, K, 2)
-        score = np.full(len(spots), np.inf)
-        if len(discs):
-            d = np.hypot(path[:, None, :, 0] - discs[None, ..., 0],
-                         path[:, None, :, 1] - discs[None, ..., 1]) - discs[None, ..., 2]
-            score = d.min(axis=(1, 2)) - robot_radius
-        if len(self._static):
-            walls = np.hypot(*(spots[:, None, :] - self._static[None]).transpose(2, 0, 1))
-            static_gap = walls.min(axis=1) - robot_radius
-            score = np.where(static_gap < self.config.yield_clearance_m, -np.inf,
-                             np.minimum(score, static_gap))
-        return score
+        """Least predicted gap to the people on the way to each spot and there (wait_spots)."""
+        cfg = self.config
+        path = transit(state, spots, max(2, discs.shape[1]), self._dt, limits, cfg.yield_gain,
+                       cfg.yield_reverse_mps, 0.5 * cfg.yield_step_m)
+        return spot_scores(path, discs, self._static, robot_radius, cfg.yield_clearance_m)
 
     def _body_velocity(self, state, delta, limits) -> np.ndarray:
         """Body-frame (vx, vy) towards world offsets ``delta`` (S, 2), within the limits."""

@@ -251,3 +251,46 @@ def test_navigator_stops_predicting_people_when_the_sensor_stops():
         out = navigator.cycle(t)
         counts.append((out.diagnostics['moving_obstacles'], len(out.moving_predictions)))
     assert counts == [('1', 1), ('1', 1), ('0', 0), ('0', 0)]
+
+
+def lanes_scene(stages=51, dt=0.1):
+    """
+    People walking at the robot (at the origin, facing +x) in lanes 0.75 m apart.
+
+    The lane on the robot's line arrives in 3 s, the lane 0.75 m to its left in 5 s and
+    the one to its right in 2.5 s: every spot within one sidestep is in someone's way
+    within the horizon, a spot two steps to the left is not, and the robot gets there
+    across the left lane before that lane's walker comes.
+    """
+    t = dt * np.arange(stages)[:, None]
+
+    def walker(x0, y):
+        return np.column_stack([[x0, y] + t * [-1.0, 0.0], np.full(stages, PERSON_RADIUS)])
+    return np.array([walker(3.0, 0.0), walker(5.0, 0.75), walker(2.5, -0.75)])
+
+
+def test_yield_waits_beyond_one_step_when_it_gets_there_between_the_people():
+    monitor = PeopleMonitor(MPCNodeConfig())
+    path = np.column_stack([np.linspace(0.0, 5.0, 51), np.zeros(51)])
+    discs = lanes_scene()
+    limits = (0.45, 0.2, 0.1, 1.0)
+    step = monitor.check(0.0, np.zeros(6), path, None, discs, ['scan/0', 'scan/1', 'scan/2'],
+                         0.2, limits, None)
+    assert step is not None and 'solve failed' in step.reason
+    target = monitor._target
+    assert target is not None and target[1] > 1.0, f'stayed within one step: {target}'
+    score = monitor._spot_scores(np.zeros(6), target[None], discs, 0.2, limits)
+    assert score[0] >= MPCNodeConfig().yield_clearance_m     # clear all the way there
+    assert step.command[1] > 0.0 and step.command[2] > 0.0   # goes left, turning to it
+
+
+def test_a_far_spot_behind_a_wall_is_not_a_place_to_wait():
+    from a_star_mpc_planner.perception.wait_spots import spot_scores, transit
+    state = np.zeros(6)
+    spots = np.array([[0.0, 0.0], [0.0, 1.5], [0.0, -1.5]])
+    wall = np.column_stack([np.linspace(-1.0, 1.0, 41), np.full(41, 0.7)])  # between
+    path = transit(state, spots, 51, 0.1, (0.45, 0.2, 0.1, 1.0), 1.5, 0.15, 0.375)
+    assert np.allclose(path[:, 0], 0.0)                      # every transit starts here
+    assert np.allclose(path[1, -1], spots[1], atol=0.05)     # there within the horizon
+    score = spot_scores(path, np.zeros((0, 51, 3)), wall, 0.2, 0.1)
+    assert score[1] == -np.inf and np.isfinite(score[2])
