@@ -112,12 +112,15 @@ def test_a_goal_sent_while_a_star_node_starts_is_acted_on(observer, tmp_path):
     cold_cache = {'NUMBA_CACHE_DIR': str(tmp_path / 'numba')}    # it compiles its kernels
     with node_process('sim_node', '-p', f'world:={WORLD}') as sim, \
             node_process('a_star_node', env=cold_cache) as planner:
-        assert observer.until(lambda: observer.odom, START_S), sim.read_output()
+        # the goal as soon as a_star_node's subscription exists (it is made before the
+        # kernels compile), not after sim_node's odometry: a fast machine may compile
+        # them in less time than sim_node takes to start
         assert observer.until(lambda: observer.goal_pub.get_subscription_count() > 0,
                               START_S), planner.read_output()
         starting = 'a_star_node ready' not in planner.read_output()
         observer.send_goal(*GOAL)             # once, reliable and volatile: `topic pub --once`
         assert starting, 'a_star_node was ready before the goal: nothing tested'
+        assert observer.until(lambda: observer.odom, START_S), sim.read_output()
         assert observer.until(lambda: observer.accepted and observer.paths
                               and len(observer.paths[-1].poses) > 1, START_S), \
             planner.read_output()
