@@ -95,10 +95,16 @@ def _stop(proc, observer, signals):
 @pytest.mark.parametrize('case', sorted(SIGNALS))
 def test_every_node_exits_zero_without_a_traceback(observer, module, case):
     args = ('-p', f'world:={WORLD}') if module == 'sim_node' else ()
-    with node_process(module, *args) as proc:
+    # a fatal signal makes Python print every thread's stack (faulthandler): a node that
+    # hangs on its way out says where
+    with node_process(module, *args, env={'PYTHONFAULTHANDLER': '1'}) as proc:
         assert _ready(observer, module), f'{module} never started: {proc.read_output()}'
         t0 = time.monotonic()
-        assert _stop(proc, observer, SIGNALS[case]), f'{module} did not exit on {case}'
+        if not _stop(proc, observer, SIGNALS[case]):
+            proc.send_signal(signal.SIGABRT)
+            observer.until(lambda: proc.poll() is not None, 10.0)
+            pytest.fail(f'{module} did not exit on {case}; where it was:\n'
+                        f'{proc.read_output()}')
     assert proc.returncode == 0, proc.output
     assert 'Traceback' not in proc.output, proc.output
     if module == 'mpc_node':          # the final zero, received after the signal
