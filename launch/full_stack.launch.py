@@ -117,15 +117,23 @@ def generate_launch_description():
         node('sim_node', {'world': LaunchConfiguration('world')},
              IfCondition(LaunchConfiguration('simulate'))),
         *both('a_star_node', {'odom_topic': PythonExpression([
-            "'planner/odom' if '", LaunchConfiguration('two_machines'),
-            "'.lower() in ('true', '1', 'yes') else 'odom'"])}),
+            "'planner/odom' if ", *_is_true(LaunchConfiguration('two_machines')),
+            " else 'odom'"])}),
         *both('mpc_node', {'mpc_mode': LaunchConfiguration('mode')}),
         OpaqueFunction(function=autostart),
     ])
 
 
+TRUE = ('true', '1', 'yes')     # how a launch argument says true
+
+
 def _true(context, name: str) -> bool:
-    return LaunchConfiguration(name).perform(context).lower() in ('true', '1', 'yes')
+    return LaunchConfiguration(name).perform(context).lower() in TRUE
+
+
+def _is_true(value) -> list:
+    """Return the PythonExpression pieces testing the substitution ``value`` for true."""
+    return ["'", value, f"'.lower() in {TRUE!r}"]
 
 
 def _all_true(*terms) -> IfCondition:
@@ -134,6 +142,6 @@ def _all_true(*terms) -> IfCondition:
     for term in terms:
         negate, value = (True, LaunchConfiguration(term[1])) if isinstance(term, tuple) else \
             (False, term if not isinstance(term, str) else LaunchConfiguration(term))
-        expression += [' and ' if expression else '', 'not ' if negate else '', "'", value,
-                       "'.lower() in ('true', '1', 'yes')"]
+        expression += [' and ' if expression else '', 'not ' if negate else '',
+                       *_is_true(value)]
     return IfCondition(PythonExpression(expression))
