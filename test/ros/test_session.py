@@ -3,21 +3,24 @@ A user's session, from start-up to Ctrl-C (issue 24), with the nodes as processe
 
 - Clean exits: every node exits 0 with no traceback on one SIGINT, two SIGINTs 50 ms apart
   (a terminal's Ctrl-C under ``ros2 launch``) and SIGTERM; mpc_node's zero command goes out.
-- One goal owner: a goal sent while a_star_node is still starting (a cold numba cache) is
-  acted on; a_star_node killed and restarted mid-run, the stack goes on to the goal.
+- One goal owner: a goal sent while a_star_node is still starting (held in its kernels'
+  compile) is acted on; a_star_node killed and restarted mid-run, the stack goes on to the goal.
 """
 
 import signal
+import threading
 import time
 
 from geometry_msgs.msg import PoseStamped, Twist
+from machine_speed import scaled
 from nav_msgs.msg import Odometry, Path
 import pytest
 import rclpy
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
-from ros_test_utils import node_process, ros_context, spin_until
+from ros_test_utils import DEFAULT_PARAMS, node_process, ros_context, spin_until
 from std_msgs.msg import Header, String
 
+from a_star_mpc_planner.ros.a_star_node import AStarNode
 from a_star_mpc_planner.ros.messages import quaternion_from_yaw
 
 pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
@@ -114,22 +117,40 @@ def test_every_node_exits_zero_without_a_traceback(observer, module, case):
         assert 'shut down: zero command sent' in proc.output
 
 
-def test_a_goal_sent_while_a_star_node_starts_is_acted_on(observer, tmp_path):
-    cold_cache = {'NUMBA_CACHE_DIR': str(tmp_path / 'numba')}    # it compiles its kernels
-    with node_process('sim_node', '-p', f'world:={WORLD}') as sim, \
-            node_process('a_star_node', env=cold_cache) as planner:
-        # the goal as soon as a_star_node's subscription exists (it is made before the
-        # kernels compile), not after sim_node's odometry: a fast machine may compile
-        # them in less time than sim_node takes to start
-        assert observer.until(lambda: observer.goal_pub.get_subscription_count() > 0,
-                              START_S), planner.read_output()
-        starting = 'a_star_node ready' not in planner.read_output()
-        observer.send_goal(*GOAL)             # once, reliable and volatile: `topic pub --once`
-        assert starting, 'a_star_node was ready before the goal: nothing tested'
+class _HeldAStarNode(AStarNode):
+    """a_star_node whose start-up (the kernels' compile) waits until the test releases it."""
+
+    def __init__(self, release: threading.Event, **kwargs):
+        self._release = release
+        super().__init__(**kwargs)
+
+    def configure_node(self):
+        self._release.wait(scaled(START_S))
+        super().configure_node()
+
+
+def test_a_goal_sent_while_a_star_node_starts_is_acted_on(observer):
+    # a_star_node is held in its start-up, where a cold numba cache keeps it for seconds,
+    # until the goal is out: no race between its compile and the test's discovery of it
+    release, built = threading.Event(), []
+    start = threading.Thread(target=lambda: built.append(_HeldAStarNode(
+        release, context=observer.node.context,
+        cli_args=['--ros-args', '--params-file', DEFAULT_PARAMS])))
+    with node_process('sim_node', '-p', f'world:={WORLD}') as sim:
+        start.start()
+        try:
+            assert observer.until(lambda: observer.goal_pub.get_subscription_count() > 0,
+                                  START_S), 'a_star_node never subscribed to goal_pose'
+            observer.send_goal(*GOAL)         # once, reliable and volatile: `topic pub --once`
+            assert start.is_alive() and not built, 'a_star_node ready before the goal'
+        finally:
+            release.set()
+            start.join()
+        assert built, 'a_star_node failed to start'
+        observer.executor.add_node(built[0])  # it spins from here on: "ready"
         assert observer.until(lambda: observer.odom, START_S), sim.read_output()
         assert observer.until(lambda: observer.accepted and observer.paths
-                              and len(observer.paths[-1].poses) > 1, START_S), \
-            planner.read_output()
+                              and len(observer.paths[-1].poses) > 1, START_S)
         end = observer.paths[-1].poses[-1].pose.position
         assert abs(end.x - GOAL[0]) < 0.35 and abs(end.y - GOAL[1]) < 0.35
         accepted = observer.accepted[-1]
