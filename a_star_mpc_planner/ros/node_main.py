@@ -8,9 +8,12 @@ both signals only set a flag, installed before the node is built, so one SIGINT,
 SIGINTs 50 ms apart (a terminal's Ctrl-C under ``ros2 launch`` reaches each node twice:
 once from the terminal, once from launch) and SIGTERM all end the same way: the spin loop
 returns, the node's ``stop()`` runs (mpc_node's zero command), the node is destroyed and
-the context shut down with ``try_shutdown``.
+the context shut down with ``try_shutdown``. A signal also arms a watchdog (once the node
+is built): a node still not gone ``TEARDOWN_S`` later prints every thread's stack and
+exits 1, rather than hang until ``ros2 launch`` kills it without a word.
 """
 
+import faulthandler
 import signal
 import sys
 import threading
@@ -26,6 +29,7 @@ from rclpy.timer import Timer
 from .parameter_registry import ParameterError
 
 SPIN_STEP_S = 0.05      # how often the spin loop looks at the stop flag [s]
+TEARDOWN_S = 10.0       # from the first signal to the process's end, at most [s]
 
 
 def run_node(name: str, make_node, args=None, expected_errors=()) -> None:
@@ -38,8 +42,15 @@ def run_node(name: str, make_node, args=None, expected_errors=()) -> None:
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
+    node = None
+
+    def on_signal(*_):
+        stop.set()
+        if node is not None:      # a signal during the build ends the run once it is built
+            faulthandler.dump_traceback_later(TEARDOWN_S, exit=True)
+
     for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+        signal.signal(signum, on_signal)
     try:
         node = make_node()
     except Exception as exc:                         # bad parameters, a solver build error
@@ -48,6 +59,8 @@ def run_node(name: str, make_node, args=None, expected_errors=()) -> None:
         rclpy.try_shutdown()
         _ignore_signals()
         sys.exit(1)
+    if stop.is_set():
+        faulthandler.dump_traceback_later(TEARDOWN_S, exit=True)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:

@@ -3,11 +3,14 @@ A user's session, from start-up to Ctrl-C (issue 24), with the nodes as processe
 
 - Clean exits: every node exits 0 with no traceback on one SIGINT, two SIGINTs 50 ms apart
   (a terminal's Ctrl-C under ``ros2 launch``) and SIGTERM; mpc_node's zero command goes out.
+  A node whose teardown hangs prints its stacks and exits 1 after ``TEARDOWN_S``.
 - One goal owner: a goal sent while a_star_node is still starting (held in its kernels'
   compile) is acted on; a_star_node killed and restarted mid-run, the stack goes on to the goal.
 """
 
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -22,6 +25,7 @@ from std_msgs.msg import Header, String
 
 from a_star_mpc_planner.ros.a_star_node import AStarNode
 from a_star_mpc_planner.ros.messages import quaternion_from_yaw
+from a_star_mpc_planner.ros.node_main import TEARDOWN_S
 
 pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
 
@@ -115,6 +119,44 @@ def test_every_node_exits_zero_without_a_traceback(observer, module, case):
         last = observer.cmds_since(t0)[-1]
         assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
         assert 'shut down: zero command sent' in proc.output
+
+
+STUCK_NODE = """
+import time
+from rclpy.node import Node
+from a_star_mpc_planner.ros.node_main import run_node
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck')
+        print('built', flush=True)
+
+    def destroy_node(self):
+        time.sleep(3600)           # a teardown that never ends
+
+run_node('stuck', Stuck)
+"""
+
+
+def test_a_node_whose_teardown_hangs_says_where_and_exits(tmp_path):
+    log = tmp_path / 'stuck.log'
+    with open(log, 'w') as out:
+        proc = subprocess.Popen([sys.executable, '-c', STUCK_NODE], stdout=out,
+                                stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + scaled(START_S)
+        while 'built' not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert 'built' in log.read_text(), log.read_text()
+        started = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        returncode = proc.wait(scaled(TEARDOWN_S + 10.0))
+    finally:
+        proc.kill()
+        proc.wait()
+    assert time.monotonic() - started >= TEARDOWN_S
+    assert returncode == 1
+    assert 'in destroy_node' in log.read_text(), log.read_text()    # the stuck thread's stack
 
 
 class _HeldAStarNode(AStarNode):
