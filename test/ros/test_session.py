@@ -187,8 +187,8 @@ def test_a_goal_sent_while_a_star_node_starts_is_acted_on(observer):
             assert start.is_alive() and not built, 'a_star_node ready before the goal'
         finally:
             release.set()
-            start.join()
-        assert built, 'a_star_node failed to start'
+            start.join(scaled(START_S))
+        assert built, 'a_star_node failed to start (or took over its start-up bound)'
         observer.executor.add_node(built[0])  # it spins from here on: "ready"
         assert observer.until(lambda: observer.odom, START_S), sim.read_output()
         assert observer.until(lambda: observer.accepted and observer.paths
