@@ -150,7 +150,9 @@ class CollisionMonitor:
 
     @staticmethod
     def _obstacles(x, points, discs, disc_dt, n, reach, groups=None):
-        """Points (M, 2), disc centres (n+1, K, 2), radii (n+1, K), groups (K,) in reach."""
+        """
+        Points (M, 2), disc centres (n+1, K, 2), radii (n+1, K) and groups (K,) within reach.
+        """
         t = STEP_S * np.arange(n + 1)
         pts = np.zeros((0, 2))
         if points is not None:

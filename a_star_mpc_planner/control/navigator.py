@@ -561,8 +561,9 @@ class Navigator:
                                                    NavState.YIELDING):
             return command
         discs, groups = people_discs(plan.people_points, plan.moving, limits.N, limits.dt)
-        verdict = self._monitor.check(command, plan.odom.state, plan.obstacles, discs, limits.dt,
-                                      plan.obstacle_age, limits.tau_v, limits.tau_w, groups)
+        verdict = self._monitor.check(command, plan.odom.state, plan.obstacles, discs,
+                                      limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w,
+                                      groups)
         plan.monitor = verdict
         if verdict.action not in ('ok', 'off'):
             self.counters['monitor_interventions'] += 1

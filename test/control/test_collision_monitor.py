@@ -13,8 +13,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from a_star_mpc_planner.control.collision_monitor import (
-    CollisionMonitor, monitor_values, people_discs)
+from a_star_mpc_planner.control.collision_monitor import (CollisionMonitor, monitor_values,
+                                                        people_discs)
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import NavState
 from a_star_mpc_planner.control.navigator import Navigator
