@@ -15,9 +15,7 @@ timeout), written here for a disc robot and the spec's lag model:
   obstacle point or of a person's predicted disc at that time. An obstacle that braking
   (a zero command) would not keep that far from (one already inside, a person walking
   at the robot) may come no closer over the rollout than braking would let it: a step
-  aside out of a person's way is kept, a step towards them is not. A person is one
-  obstacle: their predicted disc and the points of theirs inside it (``groups``), so a
-  step away from the person is not refused for coming nearer one edge point of theirs.
+  aside out of a person's way is kept, a step towards them is not.
 - **stop zone**: an obstacle within ``robot_radius + collision_monitor_stop_m`` now that
   the command comes closer to than braking would: no translation (a turn on the spot is
   kept).
@@ -43,7 +41,6 @@ SCALES = np.linspace(1.0, 0.0, 11)
 # The rollout's time step [s]: at 0.45 m/s, 1 mm of clearance lost between samples.
 STEP_S = 0.1
 MOVING_EPS = 1e-6             # a translation below this [m/s] is no motion
-POINT_IN_DISC_M = 0.1         # a person's point this far outside their disc is still theirs
 
 
 @dataclass
@@ -70,8 +67,8 @@ class CollisionMonitor:
         self.config = config
 
     def check(self, command, state, points=None, discs=None, disc_dt: float = 0.1,
-              data_age_s: float = 0.0, tau_v: float = 0.15, tau_w: float = 0.10,
-              groups=None) -> MonitorVerdict:
+              data_age_s: float = 0.0, tau_v: float = 0.15,
+              tau_w: float = 0.10) -> MonitorVerdict:
         """
         Return the verdict on ``command`` (vx, vy, wz) from ``state`` [px, py, yaw, vx, vy, wz].
 
@@ -79,8 +76,6 @@ class CollisionMonitor:
         [x, y, radius], stage k at ``k * disc_dt`` from now (stage 0: where they are);
         ``data_age_s``: the age of the newest obstacle data (inf: expected, never came;
         0: none expected). ``tau_v``, ``tau_w``: the lag model's time constants.
-        ``groups`` (P,): the person each disc belongs to (:func:`people_discs`); the discs
-        of one person count as one obstacle (default: every disc its own).
         """
         cfg = self.config
         cmd = np.asarray(command, dtype=float).reshape(3).copy()
@@ -98,24 +93,18 @@ class CollisionMonitor:
         n = max(1, int(math.ceil(cfg.collision_monitor_time_s / STEP_S)))
         reach = (cfg.robot_radius + cfg.collision_monitor_margin_m
                  + (math.hypot(x[3], x[4]) + math.hypot(cmd[0], cmd[1])) * n * STEP_S)
-        pts, centres, radii, labels = self._obstacles(x, points, discs, disc_dt, n, reach,
-                                                      groups)
+        pts, centres, radii = self._obstacles(x, points, discs, disc_dt, n, reach)
         if len(pts) + centres.shape[1] == 0:
             return MonitorVerdict(cmd, 'ok')
         bar = cfg.robot_radius + cfg.collision_monitor_margin_m
 
-        order = np.argsort(labels, kind='stable')           # one person's discs side by side
-        starts = np.flatnonzero(np.r_[True, np.diff(labels[order]) != 0]) if len(labels) else []
-
         def gaps(trials):                                   # (S, n+1, K) disc-edge gaps
             xy = hold_command_positions(x, trials, n, STEP_S, tau_v, tau_w)
             rel = xy[:, :, None, :] - pts[None, None]
-            people = (np.linalg.norm(xy[:, :, None, :] - centres[None], axis=3)
-                      - radii[None])[:, :, order]
-            if len(starts):                                 # a person's nearest disc
-                people = np.minimum.reduceat(people, starts, axis=2)
-            return np.concatenate([np.sqrt(np.einsum('stkd,stkd->stk', rel, rel)), people],
-                                  axis=2)
+            return np.concatenate([
+                np.sqrt(np.einsum('stkd,stkd->stk', rel, rel)),
+                np.linalg.norm(xy[:, :, None, :] - centres[None], axis=3) - radii[None]],
+                axis=2)
         gap = gaps(np.array([cmd, [0.0, 0.0, 0.0]]))        # the command, and braking
         now = gap[0, 0]
         closest = float(now.min())
@@ -149,10 +138,8 @@ class CollisionMonitor:
         return MonitorVerdict(cmd, action, scale, ttc, closest - cfg.robot_radius, reason)
 
     @staticmethod
-    def _obstacles(x, points, discs, disc_dt, n, reach, groups=None):
-        """
-        Points (M, 2), disc centres (n+1, K, 2), radii (n+1, K) and groups (K,) within reach.
-        """
+    def _obstacles(x, points, discs, disc_dt, n, reach):
+        """Points (M, 2), then disc centres (n+1, K, 2) and radii (n+1, K), within ``reach``."""
         t = STEP_S * np.arange(n + 1)
         pts = np.zeros((0, 2))
         if points is not None:
@@ -162,10 +149,7 @@ class CollisionMonitor:
         if discs is not None:
             d = np.asarray(discs, dtype=float)
             if d.ndim == 3 and d.shape[2] == 3 and d.shape[1] and len(d):
-                labels = (np.arange(len(d)) if groups is None
-                          else np.asarray(groups, dtype=int).reshape(len(d)))
-                finite = np.isfinite(d).all(axis=(1, 2))
-                d, labels = d[finite], labels[finite]
+                d = d[np.isfinite(d).all(axis=(1, 2))]
                 at = np.minimum(t / disc_dt, d.shape[1] - 1)     # stages, interpolated
                 lo = np.floor(at).astype(int)
                 hi = np.minimum(lo + 1, d.shape[1] - 1)
@@ -174,38 +158,28 @@ class CollisionMonitor:
                 near = (np.linalg.norm(d[:, :, :2] - x[:2], axis=2) - d[:, :, 2]
                         <= reach).any(axis=1)
                 d = d[near].transpose(1, 0, 2)
-                return pts, d[:, :, :2], d[:, :, 2], labels[near]
-        return pts, np.zeros((n + 1, 0, 2)), np.zeros((n + 1, 0)), np.zeros(0, dtype=int)
+                return pts, d[:, :, :2], d[:, :, 2]
+        return pts, np.zeros((n + 1, 0, 2)), np.zeros((n + 1, 0))
 
 
-def people_discs(points, discs, n_steps: int, dt: float):
+def people_discs(points, discs, n_steps: int, dt: float) -> np.ndarray:
     """
     People's points (K, 4) [x, y, vx, vy] as discs of radius 0 moving at their track's velocity.
 
-    Returns ``(discs, groups)``: the predicted ``discs`` (P, S, 3) (resampled to
-    ``n_steps + 1`` stages, stage k at ``k * dt``), then the points' (K, n_steps + 1, 3),
-    and which person each one is, for :meth:`CollisionMonitor.check`. The monitor sees a
-    person's points, not only the predicted disc, so a track the prediction drops (or
-    mispredicts) still stops the robot. A point within :data:`POINT_IN_DISC_M` of a
-    predicted disc now is that person's; any other point is an obstacle of its own.
+    Returns them (K, n_steps + 1, 3), stage k at ``k * dt``, after the predicted ``discs``
+    (P, S, 3) (resampled to as many stages), for :meth:`CollisionMonitor.check`: the monitor
+    sees a person's points, not only the predicted disc, so a track the prediction drops
+    (or mispredicts) still stops the robot.
     """
     t = dt * np.arange(n_steps + 1)
     pts = np.asarray(points, dtype=float).reshape(-1, 4)
     out = np.zeros((len(pts), n_steps + 1, 3))
     out[:, :, :2] = pts[:, None, :2] + t[None, :, None] * pts[:, None, 2:]
-    groups = len(discs) + np.arange(len(pts)) if discs is not None else np.arange(len(pts))
     if discs is not None and np.size(discs):
         d = np.asarray(discs, dtype=float)
         d = d[:, np.minimum(np.arange(n_steps + 1), d.shape[1] - 1)]
-        if len(pts):
-            outside = (np.linalg.norm(pts[:, None, :2] - d[None, :, 0, :2], axis=2)
-                       - d[None, :, 0, 2])                      # (K, P)
-            outside = np.where(np.isfinite(outside), outside, np.inf)
-            inside = outside.min(axis=1) <= POINT_IN_DISC_M
-            groups = np.where(inside, outside.argmin(axis=1), groups)
         out = np.concatenate([d, out])
-        groups = np.r_[np.arange(len(d)), groups]
-    return out, groups.astype(int)
+    return out
 
 
 def monitor_values(verdict: Optional[MonitorVerdict]) -> dict:

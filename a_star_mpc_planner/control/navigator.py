@@ -560,10 +560,9 @@ class Navigator:
         if plan.odom is None or plan.state not in (NavState.NAVIGATING, NavState.ALIGNING,
                                                    NavState.YIELDING):
             return command
-        discs, groups = people_discs(plan.people_points, plan.moving, limits.N, limits.dt)
+        discs = people_discs(plan.people_points, plan.moving, limits.N, limits.dt)
         verdict = self._monitor.check(command, plan.odom.state, plan.obstacles, discs,
-                                      limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w,
-                                      groups)
+                                      limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w)
         plan.monitor = verdict
         if verdict.action not in ('ok', 'off'):
             self.counters['monitor_interventions'] += 1

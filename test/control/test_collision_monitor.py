@@ -13,8 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from a_star_mpc_planner.control.collision_monitor import (CollisionMonitor, monitor_values,
-                                                        people_discs)
+from a_star_mpc_planner.control.collision_monitor import CollisionMonitor, monitor_values
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import NavState
 from a_star_mpc_planner.control.navigator import Navigator
@@ -235,36 +234,15 @@ def test_a_walkers_points_stay_in_the_proximity_stop_and_the_monitor():
 
 
 def test_people_points_reach_the_monitor_when_their_prediction_misses(monitor):
+    from a_star_mpc_planner.control.collision_monitor import people_discs
     points = np.array([[1.2, 0.0, -0.5, 0.0], [1.25, 0.05, -0.5, 0.0]])   # coming at it
     wrong = person([1.2, 3.0], [0.0, 0.0])[None]            # a prediction elsewhere
-    discs, groups = people_discs(points, wrong, 40, 0.1)
+    discs = people_discs(points, wrong, 40, 0.1)
     assert discs.shape == (3, 41, 3) and np.all(discs[1:, :, 2] == 0.0)
-    assert list(groups) == [0, 1, 2]                        # far from it: not that person's
     np.testing.assert_allclose(discs[1, 10, :2], [0.7, 0.0])
     assert monitor.check([0.45, 0.0, 0.0], CRUISE, None, wrong, 0.1).action == 'ok'
-    verdict = monitor.check([0.45, 0.0, 0.0], CRUISE, None, discs, 0.1, groups=groups)
+    verdict = monitor.check([0.45, 0.0, 0.0], CRUISE, None, discs, 0.1)
     assert verdict.action in ('approach', 'stop') and verdict.scale < 1.0
-
-
-def test_a_step_aside_from_a_person_overtaking_from_behind_is_kept(monitor):
-    # a person catching up along the robot's line: stepping left gets nearer the points on
-    # their left edge than braking would, but much farther from them; the step is kept
-    yaw = 0.2
-    moving = np.array([0.0, 0.0, yaw, 0.39 * np.cos(yaw) + 0.26 * np.sin(yaw),
-                       -0.39 * np.sin(yaw) + 0.26 * np.cos(yaw), 0.0])
-    walker = person([-1.65, -0.04], [1.3, 0.0])
-    edge = np.array([[-1.65 + 0.25 * np.cos(a), -0.04 + 0.25 * np.sin(a), 1.3, 0.0]
-                     for a in np.radians([-60.0, -30.0, 0.0, 30.0, 60.0, 90.0])])
-    discs, groups = people_discs(edge, walker[None], 40, 0.1)
-    assert list(groups) == [0] * 7                          # the points are the walker's
-    step = [0.2, 0.2, 1.0]                                  # forward-left, turning left
-    kept = monitor.check(step, moving, None, discs, 0.1, groups=groups)
-    assert kept.scale == 1.0, kept
-    assert monitor.check(step, moving, None, discs, 0.1).scale < 1.0   # point by point
-
-    def at(t):
-        return [(walker[min(40, round(t / 0.1)), :2], 0.25)]
-    assert least_gap(moving, step, at) > least_gap(moving, [0.0, 0.0, 0.0], at) + 0.2
 
 
 def test_a_step_out_of_the_way_of_a_person_walking_at_the_robot_is_kept(monitor):
