@@ -296,3 +296,20 @@ def test_twenty_people_none_hidden_by_the_solvers_slots():
     assert crosser_gap > 0.0, f'the crossing person was hit ({crosser_gap:.3f} m)'
     _, unmonitored = drive_among_twenty(replace(alone, collision_monitor=False))
     assert unmonitored < 0.0                    # without the monitor: driven into them
+
+
+def test_a_command_towards_a_person_walking_at_the_robot_is_refused_point_by_point(monitor):
+    # crowd_groups seed 3: a fast walker's disc overlaps the robot whatever it does, and a
+    # command forward-left into their way reaches their near points before braking would;
+    # it is refused (taking the person as one disc, "no worse than braking", let it pass)
+    state = np.array([0.0, 0.0, 0.91, 0.0, 0.0, 0.0])
+    velocity = np.array([-1.64, -0.70])
+    walker = person([0.71, 0.31], velocity, radius=0.35)
+    edge = np.array([[0.71 + 0.25 * np.cos(a), 0.31 + 0.25 * np.sin(a), *velocity]
+                     for a in np.radians(np.arange(-150.0, 151.0, 20.0))])
+    discs = np.concatenate([walker[None], np.stack(
+        [person(p[:2], velocity, radius=0.0) for p in edge])])
+    disc_only = monitor.check([0.45, 0.0, 0.0], state, None, walker[None], 0.1)
+    assert disc_only.scale == 1.0, disc_only    # the disc alone: no worse than braking
+    verdict = monitor.check([0.45, 0.0, 0.0], state, None, discs, 0.1)
+    assert verdict.scale < 1.0, verdict
