@@ -45,9 +45,9 @@ def run_node(name: str, make_node, args=None, expected_errors=()) -> None:
     node = None
 
     def on_signal(*_):
-        stop.set()
-        if node is not None:      # a signal during the build ends the run once it is built
+        if node is not None and not stop.is_set():    # armed once, at the first signal
             faulthandler.dump_traceback_later(TEARDOWN_S, exit=True)
+        stop.set()                # a signal during the build ends the run once it is built
 
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, on_signal)

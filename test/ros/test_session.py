@@ -150,11 +150,14 @@ def test_a_node_whose_teardown_hangs_says_where_and_exits(tmp_path):
         assert 'built' in log.read_text(), log.read_text()
         started = time.monotonic()
         proc.send_signal(signal.SIGINT)
+        time.sleep(0.8 * TEARDOWN_S)      # a later signal (launch's SIGTERM) does not re-arm it
+        proc.send_signal(signal.SIGTERM)
         returncode = proc.wait(scaled(TEARDOWN_S + 10.0))
     finally:
         proc.kill()
         proc.wait()
-    assert time.monotonic() - started >= TEARDOWN_S
+    took = time.monotonic() - started
+    assert TEARDOWN_S <= took < 1.7 * TEARDOWN_S, took     # re-armed: 1.8 x TEARDOWN_S
     assert returncode == 1
     assert 'in destroy_node' in log.read_text(), log.read_text()    # the stuck thread's stack
 
