@@ -12,7 +12,7 @@ person-at-fault, the least distance to a person (over the run and while the robo
 the seconds within 0.5 m of a person, the path irregularity and T/T0.
 
     python benchmarks/crowds.py [--worlds crowd_junction] [--modes tracking] [--seeds 0 1 2]
-                                [--json out.json]
+                                [--set node.yield_clearance_m=0.15] [--json out.json]
 """
 
 import argparse
@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from closed_loop import run, without_people  # noqa: E402
+from closed_loop import apply_override, run, without_people  # noqa: E402
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig  # noqa: E402
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
@@ -94,9 +94,16 @@ def main(argv=None):
     parser.add_argument('--baseline-timeout', type=float, default=120.0,
                         help='sim seconds for a run without people')
     parser.add_argument('--json', default='', help='also write the rows to this file')
+    parser.add_argument('--set', nargs='*', default=[], metavar='GROUP.FIELD=VALUE',
+                        help='override a config field, GROUP one of contouring, tracking, '
+                             'sim, node (e.g. node.yield_clearance_m=0.15)')
     args = parser.parse_args(argv)
-    configs = {'trackers': {'contouring': MPCCConfig(), 'tracking': MPCConfig()},
-               'node': MPCNodeConfig(), 'sim': SimConfig()}
+    groups = {'contouring': MPCCConfig(), 'tracking': MPCConfig(), 'node': MPCNodeConfig(),
+              'sim': SimConfig()}
+    for item in args.set:
+        groups = apply_override(groups, item, parser)
+    configs = {'trackers': {mode: groups[mode] for mode in ('contouring', 'tracking')},
+               'node': groups['node'], 'sim': groups['sim']}
     rows, baselines = [], {}
     for name, seed, world in worlds_of(args.worlds, args.seeds):
         for mode in args.modes:
