@@ -102,6 +102,8 @@ def main(argv=None):
               'sim': SimConfig()}
     for item in args.set:
         groups = apply_override(groups, item, parser)
+    if args.set:
+        print('overrides: ' + ' '.join(args.set), flush=True)
     configs = {'trackers': {mode: groups[mode] for mode in ('contouring', 'tracking')},
                'node': groups['node'], 'sim': groups['sim']}
     rows, baselines = [], {}
