@@ -114,6 +114,7 @@
     collision_monitor_stop_m: 0.02
     collision_monitor_slowdown_m: 0.06
     collision_monitor_slowdown_ratio: 0.5
+    collision_monitor_person_gap_m: 0.15
     collision_monitor_source_timeout_s: 1.0
     soft_hold_decay: 0.6
     soft_hold_cycles: 3

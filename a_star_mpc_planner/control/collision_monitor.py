@@ -22,6 +22,14 @@ timeout), written here for a disc robot and the spec's lag model:
 - **slow-down zone**: such an obstacle within ``robot_radius +
   collision_monitor_slowdown_m``: the translation is at most
   ``collision_monitor_slowdown_ratio`` of the command.
+- **people, passive safety**: while the robot moves, no person comes within
+  ``collision_monitor_person_gap_m`` of its edge. The command is rolled forward held, and
+  held for one control cycle and then braked; if in both a person's points (moving with
+  their track) come closer than that, or the robot enters a person's predicted disc
+  (whose margins are in its radius), while it still moves, the translation is braked
+  to zero (a person already that near: it stays at rest while they are). A person who
+  walks faster than the robot can step aside then meets a robot at rest, not one
+  moving (a turn on the spot is kept). 0 turns this off.
 - **source timeout**: obstacle data older than ``collision_monitor_source_timeout_s``
   while the command moves the robot: stop, and say so.
 
@@ -34,13 +42,14 @@ from typing import Optional
 
 import numpy as np
 
-from .mpc.lag_model import hold_command_positions
+from .mpc.lag_model import hold_command_positions, hold_command_states
 
 # The scales of the command's translation tried by the approach check, largest first.
 SCALES = np.linspace(1.0, 0.0, 11)
 # The rollout's time step [s]: at 0.45 m/s, 1 mm of clearance lost between samples.
 STEP_S = 0.1
 MOVING_EPS = 1e-6             # a translation below this [m/s] is no motion
+STILL_MPS = 0.02              # passive safety: a robot slower than this [m/s] is at rest
 
 
 @dataclass
@@ -48,7 +57,7 @@ class MonitorVerdict:
     """What the monitor did to one command."""
 
     command: np.ndarray       # (vx, vy, wz), the command to publish
-    action: str               # off, ok, approach, slowdown, stop, stale
+    action: str               # off, ok, approach, slowdown, stop, brake, stale
     scale: float = 1.0        # the factor applied to the translation
     time_to_collision_s: float = math.inf   # of the command as given (inf: none within)
     closest_m: float = math.inf             # robot disc edge to the nearest obstacle now
@@ -135,7 +144,39 @@ class CollisionMonitor:
                       f'robot edge, in the slow-down zone '
                       f'({cfg.collision_monitor_slowdown_m:.2f} m)')
         cmd[:2] *= scale
+        passive = cfg.collision_monitor_person_gap_m > 0.0 and centres.shape[1]
+        if (passive and scale > 0.0 and moving
+                and not self._stops_clear_of_people(x, cmd, centres, radii, n, tau_v, tau_w)):
+            cmd[:2] = 0.0
+            scale, action = 0.0, 'brake'
+            reason = (f'collision monitor: a person would come within '
+                      f'{cfg.collision_monitor_person_gap_m:.2f} m of the robot before it '
+                      'could stop: braking')
         return MonitorVerdict(cmd, action, scale, ttc, closest - cfg.robot_radius, reason)
+
+    def _stops_clear_of_people(self, x, cmd, centres, radii, n, tau_v, tau_w) -> bool:
+        """
+        Whether the robot under ``cmd`` keeps clear of people while it moves.
+
+        Clear, while it moves: ``collision_monitor_person_gap_m`` from each person's points
+        (``centres`` (n+1, K, 2) of radius 0, moving with their track) and out of their
+        predicted discs (``radii`` > 0, their margins in the radius), either with ``cmd``
+        held for the rollout (a step out of their way that makes it) or with ``cmd`` for one
+        cycle and then braking (at rest before they come).
+        """
+        cfg = self.config
+        bar = np.where(radii == 0.0, cfg.collision_monitor_person_gap_m, 0.0)[1:]
+        hold = min(n, max(1, int(round(1.0 / (cfg.mpc_rate_hz * STEP_S)))))
+        held = hold_command_states(x, [cmd], n, STEP_S, tau_v, tau_w)[0]
+        braked = hold_command_states(held[hold], [[0.0, 0.0, 0.0]], n - hold, STEP_S, tau_v,
+                                     tau_w)[0]
+        for states in (held, np.concatenate([held[:hold + 1], braked[1:]])):   # (n+1, 6)
+            gap = (np.linalg.norm(states[1:, None, :2] - centres[1:], axis=2) - radii[1:]
+                   - cfg.robot_radius)
+            moving = np.hypot(states[1:, 3], states[1:, 4]) > STILL_MPS
+            if not (gap[moving] < bar[moving] - 1e-9).any():
+                return True
+        return False
 
     @staticmethod
     def _obstacles(x, points, discs, disc_dt, n, reach):

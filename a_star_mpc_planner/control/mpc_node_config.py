@@ -111,6 +111,12 @@ class MPCNodeConfig(DelayConfig, PeopleConfig):
     collision_monitor_slowdown_ratio: float = param(0.5, 'collision monitor: the translation '
                                                     'factor in the slow-down zone', min=0.0,
                                                     max=1.0)
+    collision_monitor_person_gap_m: float = param(0.15, 'collision monitor, passive safety: '
+                                                  'a command after which the robot could '
+                                                  'not brake to rest before a person comes '
+                                                  'within this of its edge is braked (0: '
+                                                  'off) [m]',
+                                                  min=0.0, max=2.0)
     collision_monitor_source_timeout_s: float = param(1.0, 'collision monitor: obstacle data '
                                                       'older than this stops a moving command '
                                                       '(once any arrived, or always with '

@@ -9,7 +9,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 MARKER_RANGE_M = 100.0       # obstacle slots farther than this are solver sentinels
 # the collision monitor's zone marker: green ok, orange scaling down, red stopped
 MONITOR_COLOURS = {'approach': (1.0, 0.6, 0.0, 0.9), 'slowdown': (1.0, 0.8, 0.0, 0.9),
-                   'stop': (1.0, 0.1, 0.1, 0.9), 'stale': (1.0, 0.1, 0.1, 0.9)}
+                   'stop': (1.0, 0.1, 0.1, 0.9), 'brake': (1.0, 0.1, 0.1, 0.9),
+                   'stale': (1.0, 0.1, 0.1, 0.9)}
 MONITOR_OK_COLOUR = (0.2, 0.8, 0.2, 0.6)
 
 

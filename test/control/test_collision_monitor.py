@@ -13,7 +13,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from a_star_mpc_planner.control.collision_monitor import CollisionMonitor, monitor_values
+from a_star_mpc_planner.control.collision_monitor import (
+    CollisionMonitor, monitor_values, people_discs)
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import NavState
 from a_star_mpc_planner.control.navigator import Navigator
@@ -234,7 +235,6 @@ def test_a_walkers_points_stay_in_the_proximity_stop_and_the_monitor():
 
 
 def test_people_points_reach_the_monitor_when_their_prediction_misses(monitor):
-    from a_star_mpc_planner.control.collision_monitor import people_discs
     points = np.array([[1.2, 0.0, -0.5, 0.0], [1.25, 0.05, -0.5, 0.0]])   # coming at it
     wrong = person([1.2, 3.0], [0.0, 0.0])[None]            # a prediction elsewhere
     discs = people_discs(points, wrong, 40, 0.1)
@@ -309,7 +309,85 @@ def test_a_command_towards_a_person_walking_at_the_robot_is_refused_point_by_poi
                      for a in np.radians(np.arange(-150.0, 151.0, 20.0))])
     discs = np.concatenate([walker[None], np.stack(
         [person(p[:2], velocity, radius=0.0) for p in edge])])
-    disc_only = monitor.check([0.45, 0.0, 0.0], state, None, walker[None], 0.1)
+    approach_only = CollisionMonitor(replace(CFG, collision_monitor_person_gap_m=0.0))
+    disc_only = approach_only.check([0.45, 0.0, 0.0], state, None, walker[None], 0.1)
     assert disc_only.scale == 1.0, disc_only    # the disc alone: no worse than braking
     verdict = monitor.check([0.45, 0.0, 0.0], state, None, discs, 0.1)
     assert verdict.scale < 1.0, verdict
+
+
+def walker_seen(start, velocity, radius=0.25):
+    """Return a walker's predicted disc and lidar points (near half) as the navigator's."""
+    start, velocity = np.asarray(start, dtype=float), np.asarray(velocity, dtype=float)
+    angle = np.radians(np.arange(90.0, 271.0, 30.0))      # the side facing -x
+    points = start + radius * np.column_stack([np.cos(angle), np.sin(angle)])
+    return people_discs(np.column_stack([points, np.tile(velocity, (len(points), 1))]),
+                        person(start, velocity, radius)[None], 40, 0.1)
+
+
+def test_a_step_aside_too_slow_for_a_person_walking_at_the_robot_is_braked_to_rest(monitor):
+    # passive safety: a walker 0.5 m off at 1.2 m/s, 0.2 m beside the robot's line, passes
+    # within 0.15 m of it while a 0.2 m/s step aside is under way, and would even if it
+    # braked after this cycle: it brakes now, to be at rest when they pass. The step is
+    # away from them, so "no worse than braking" alone lets it through
+    stepping = np.array([0.0, 0.0, 0.0, 0.0, 0.2, 0.0])
+    walker = walker_seen([CFG.robot_radius + 0.25 + 0.5, -0.2], [-1.2, 0.0])
+    verdict = monitor.check([0.0, 0.2, 0.0], stepping, None, walker, 0.1)
+    assert verdict.action == 'brake' and verdict.scale == 0.0, verdict
+    np.testing.assert_array_equal(verdict.command, [0.0, 0.0, 0.0])
+    assert 'before it could stop' in verdict.reason
+    off = CollisionMonitor(replace(CFG, collision_monitor_person_gap_m=0.0))
+    assert off.check([0.0, 0.2, 0.0], stepping, None, walker, 0.1).action == 'ok'
+    # 0.7 m off, the robot can step one more cycle and still be at rest when they pass
+    later = walker_seen([CFG.robot_radius + 0.25 + 0.7, -0.2], [-1.2, 0.0])
+    assert monitor.check([0.0, 0.2, 0.0], stepping, None, later, 0.1).action == 'ok'
+    # a person walking away is no reason to brake
+    away = walker_seen([CFG.robot_radius + 0.25 + 0.12, -0.2], [1.2, 0.0])
+    assert monitor.check([0.0, 0.2, 0.0], stepping, None, away, 0.1).action == 'ok'
+
+
+def walker_points(centre, radius=0.25):
+    """Return 12 lidar points on a walker's circle around ``centre``."""
+    angle = np.radians(np.arange(0.0, 360.0, 30.0))
+    return np.asarray(centre) + radius * np.column_stack([np.cos(angle), np.sin(angle)])
+
+
+def meet_walker(config, start_x, lane_y, speed=1.5, steps=50):
+    """
+    Run the navigator (YIELD on) against a walker head-on from ``start_x`` in lane ``lane_y``.
+
+    Returns the least edge gap, the cycles (t, gap, speed) the robot moved within 0.10 m of
+    the walker, and the monitor's actions.
+    """
+    nav = Navigator(config, {'contouring': LIMITS, 'tracking': LIMITS},
+                    {'contouring': ThroughEverything, 'tracking': ThroughEverything})
+    x, near_moving, nearest, actions = np.zeros(6), [], math.inf, set()
+    for k in range(steps):
+        now = 0.1 * k
+        centre = np.array([start_x - speed * now, lane_y])
+        nav.on_odom(now, x, 'map', 'base_link')
+        nav.on_path(now, PATH, 'map')
+        if k == 0:
+            nav.on_goal(now, 4.0, 0.0, 0.0, 'map')
+        nav.on_obstacles(now, walker_points(centre), 'map')
+        out = nav.cycle(now)
+        actions.add(out.diagnostics.get('monitor_action'))
+        x = simulate_step(x, out.command, LIMITS)
+        centre = centre - [0.1 * speed, 0.0]
+        gap = float(np.linalg.norm(x[:2] - centre)) - 0.25 - CFG.robot_radius
+        nearest = min(nearest, gap)
+        if gap < 0.10 and math.hypot(x[3], x[4]) > 0.05:
+            near_moving.append((round(now, 1), round(gap, 3), round(math.hypot(x[3], x[4]), 3)))
+    return nearest, near_moving, actions
+
+
+def test_a_walker_too_fast_to_step_away_from_meets_the_robot_at_rest():
+    # seen 2.2 m off at 1.5 m/s, 0.1 m beside the robot's line: YIELD's step aside cannot
+    # clear them in time. Without passive safety the robot is still stepping when they pass
+    # within 0.10 m; with it, it has braked to rest first (they may walk into it)
+    nearest, near_moving, actions = meet_walker(CFG, 2.5, 0.1)
+    assert nearest < 0.10, 'the walker never came near: the scene tests nothing'
+    assert 'brake' in actions, actions
+    assert not near_moving, f'moving within 0.10 m of the walker (t, gap, speed): {near_moving}'
+    _, near_moving, _ = meet_walker(replace(CFG, collision_monitor_person_gap_m=0.0), 2.5, 0.1)
+    assert near_moving                          # the rule off: moving when they come near

@@ -92,6 +92,12 @@ def hold_command_positions(state, commands, n_steps: int, dt: float, tau_v: floa
     The numpy form of ``n_steps`` :func:`lag_step` calls for S commands (S, 3) at once
     (a zero command is braking). Row 0 is the state's position.
     """
+    return hold_command_states(state, commands, n_steps, dt, tau_v, tau_w)[:, :, :2]
+
+
+def hold_command_states(state, commands, n_steps: int, dt: float, tau_v: float,
+                        tau_w: float):
+    """States (S, n_steps + 1, 6) [px, py, yaw, vx, vy, wz], as :func:`hold_command_positions`."""
     x = np.asarray(state, dtype=float).reshape(-1)
     u = np.asarray(commands, dtype=float).reshape(-1, 3)
     a_v, a_w = 1.0 - lag_factor(dt, tau_v), 1.0 - lag_factor(dt, tau_w)
@@ -103,8 +109,9 @@ def hold_command_positions(state, commands, n_steps: int, dt: float, tau_v: floa
     yaw = x[2] + dt * np.cumsum(wz, axis=1)                    # yaw after steps 1..n
     yaw_before = np.concatenate([np.full((len(u), 1), x[2]), yaw[:, :-1]], axis=1)
     c, s = np.cos(yaw_before), np.sin(yaw_before)
-    out = np.empty((len(u), n_steps + 1, 2))
-    out[:, 0] = x[:2]
+    out = np.empty((len(u), n_steps + 1, 6))
+    out[:, 0] = x[:6]
     out[:, 1:, 0] = x[0] + dt * np.cumsum(vx * c - vy * s, axis=1)
     out[:, 1:, 1] = x[1] + dt * np.cumsum(vx * s + vy * c, axis=1)
+    out[:, 1:, 2], out[:, 1:, 3], out[:, 1:, 4], out[:, 1:, 5] = yaw, vx, vy, wz
     return out
