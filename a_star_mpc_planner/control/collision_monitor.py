@@ -25,11 +25,11 @@ timeout), written here for a disc robot and the spec's lag model:
 - **people, passive safety**: while the robot moves, no person comes within
   ``collision_monitor_person_gap_m`` of its edge. The command is rolled forward held, and
   held for one control cycle and then braked; if in both a person's points (moving with
-  their track) come closer than that, or the robot enters a person's predicted disc
-  (whose margins are in its radius), while it still moves, the translation is braked
-  to zero (a person already that near: it stays at rest while they are). A person who
-  walks faster than the robot can step aside then meets a robot at rest, not one
-  moving (a turn on the spot is kept). 0 turns this off.
+  their track) come closer than that, or the robot enters a person's predicted disc (at
+  its size now), while it still moves, the translation is braked to zero (a person
+  already that near: it stays at rest while they are). A person who walks faster than
+  the robot can step aside then meets a robot at rest, not one moving (a turn on the
+  spot is kept). 0 turns this off.
 - **source timeout**: obstacle data older than ``collision_monitor_source_timeout_s``
   while the command moves the robot: stop, and say so.
 
@@ -160,7 +160,8 @@ class CollisionMonitor:
 
         Clear, while it moves: ``collision_monitor_person_gap_m`` from each person's points
         (``centres`` (n+1, K, 2) of radius 0, moving with their track) and out of their
-        predicted discs (``radii`` > 0, their margins in the radius), either with ``cmd``
+        predicted discs (``radii`` > 0), each at its size now (the growth with the
+        prediction's uncertainty is for the approach check), either with ``cmd``
         held for the rollout (a step out of their way that makes it) or with ``cmd`` for one
         cycle and then braking (at rest before they come).
         """
@@ -171,7 +172,7 @@ class CollisionMonitor:
         braked = hold_command_states(held[hold], [[0.0, 0.0, 0.0]], n - hold, STEP_S, tau_v,
                                      tau_w)[0]
         for states in (held, np.concatenate([held[:hold + 1], braked[1:]])):   # (n+1, 6)
-            gap = (np.linalg.norm(states[1:, None, :2] - centres[1:], axis=2) - radii[1:]
+            gap = (np.linalg.norm(states[1:, None, :2] - centres[1:], axis=2) - radii[0]
                    - cfg.robot_radius)
             moving = np.hypot(states[1:, 3], states[1:, 4]) > STILL_MPS
             if not (gap[moving] < bar[moving] - 1e-9).any():
