@@ -21,12 +21,17 @@ Each scan (obstacle points in the fixed map/odom frame, plus a timestamp) goes t
    ``track_timeout_s`` is deleted; a track is confirmed after ``confirm_hits`` hits.
    Track ids are never reused.
 5. Classification: a confirmed track is moving when its speed, less
-   ``speed_confidence_sigma`` standard deviations, exceeds ``speed_threshold_mps``.
+   ``speed_confidence_sigma`` standard deviations, exceeds ``speed_threshold_mps``. A
+   track not moving that is unconfirmed, or whose speed exceeds the threshold without that
+   confidence, may be moving.
 
 :meth:`MovingObstacleTracks.update` returns the points that are not on a moving track
 (static structure and static clusters), for the existing point barrier; the points on a
 moving track, with its velocity, stay in :attr:`MovingObstacleTracks.moving_points` for
-the hard checks (the collision monitor, the proximity stop). A cluster that merges a walker
+the hard checks (the collision monitor, the proximity stop). The points on a track that
+may be moving (a new one, or one whose speed is not yet sure: a person walking out of
+the robot's disc starts such a track) are in
+:attr:`MovingObstacleTracks.maybe_moving_points` too, and stay among the static points. A cluster that merges a walker
 with an unmapped object next to it (within ``cluster_distance_m``) is split: only its
 points within the track's extent plus ``track_point_margin_m`` of the predicted centre
 are the walker's.
@@ -267,6 +272,7 @@ class Track:
     hits: int = 1
     confirmed: bool = False
     moving: bool = False
+    maybe_moving: bool = False   # not moving: unconfirmed, or faster than the threshold unsure
 
     @property
     def position(self) -> np.ndarray:
@@ -323,6 +329,7 @@ class MovingObstacleTracks:
         self.tracks: List[Track] = []
         self.stamp_s: Optional[float] = None
         self.moving_points = np.zeros((0, 4))   # last scan's points on moving tracks [x, y, v]
+        self.maybe_moving_points = np.zeros((0, 4))   # ... on tracks that may be moving
         self._ids = itertools.count()
 
     def set_static_map(self, occupied: np.ndarray, origin_xy: Sequence[float],
@@ -336,6 +343,7 @@ class MovingObstacleTracks:
         self.tracks = []
         self.stamp_s = None
         self.moving_points = np.zeros((0, 4))
+        self.maybe_moving_points = np.zeros((0, 4))
 
     def moving_tracks(self) -> List[Track]:
         """Return the confirmed tracks classified as moving."""
@@ -377,13 +385,20 @@ class MovingObstacleTracks:
         for track in self.tracks:
             self._classify(track)
         on_moving = np.zeros(len(points), dtype=bool)
+        maybe = np.zeros(len(points), dtype=bool)
         velocity = np.zeros((len(points), 2))
-        for track_index, cluster_index in matched:
-            track = self.tracks[track_index]
+        seen = [(self.tracks[t], c) for t, c in matched]
+        seen += [(self.tracks[len(self.tracks) - len(unmatched) + k], c)
+                 for k, c in enumerate(sorted(unmatched))]
+        for track, cluster_index in seen:
+            indices = clusters[cluster_index].indices
             if track.moving:
-                on_moving[clusters[cluster_index].indices] = True
-                velocity[clusters[cluster_index].indices] = track.velocity
+                on_moving[indices] = True
+            elif track.maybe_moving:
+                maybe[indices] = True
+            velocity[indices] = track.velocity
         self.moving_points = np.column_stack([points[on_moving], velocity[on_moving]])
+        self.maybe_moving_points = np.column_stack([points[maybe], velocity[maybe]])
         return points[~on_moving]
 
     def _walker_part(self, track: Track, cluster: Cluster, points: np.ndarray,
@@ -514,6 +529,8 @@ class MovingObstacleTracks:
         cfg = self.config
         confident_speed = track.speed - cfg.speed_confidence_sigma * track.speed_sigma
         track.moving = track.confirmed and confident_speed > cfg.speed_threshold_mps
+        track.maybe_moving = not track.moving and (
+            not track.confirmed or track.speed > cfg.speed_threshold_mps)
 
     def _points_off_moving_tracks(self, points: np.ndarray) -> np.ndarray:
         """Return the points not near a moving track (an ignored scan); keep the others."""

@@ -143,8 +143,9 @@ class PeopleMonitor:
         """
         Track one scan of fixed-frame points; return ``(static, people)``.
 
-        ``static``: the points not on moving tracks (M, 2); ``people``: those on them, with
-        their track's velocity (K, 4) [x, y, vx, vy], for the hard checks.
+        ``static``: the points not on moving tracks (M, 2); ``people``: those on them, and
+        those on tracks that may be moving (among ``static`` too), with their track's
+        velocity (K, 4) [x, y, vx, vy], for the hard checks.
         """
         if not self.config.predict_moving_obstacles:
             return points, np.zeros((0, 4))
@@ -154,7 +155,8 @@ class PeopleMonitor:
                 self._track_config, self._mask)
         static = obstacle_tracks.update(points, now, sensor_xy=sensor_xy)
         self._arrivals[source] = now
-        return static, obstacle_tracks.moving_points
+        return static, np.vstack([obstacle_tracks.moving_points,
+                                  obstacle_tracks.maybe_moving_points])
 
     def predictions(self, now: float, n_steps: int, dt: float,
                     max_age_s: float = math.inf):

@@ -273,6 +273,31 @@ def test_moving_track_points_are_kept_apart_with_the_track_velocity():
     assert abs(people[0, 3] - 0.8) < 0.2 and abs(people[0, 2]) < 0.2
 
 
+
+def test_a_new_track_and_one_unsure_of_its_speed_are_among_the_maybe_moving_points():
+    # a person walking out of the robot's disc starts a new track: while it is unconfirmed,
+    # or its speed is over the threshold but not yet sure, its points are for the hard
+    # checks too (and still static points); a standing one's leave them once confirmed
+    walker = ObstacleSpec(0.25, np.array([[4.0, 2.5], [4.0, 7.0]]), speed=0.8)
+    stander = ObstacleSpec(0.25, np.array([[6.0, 5.5], [6.0, 5.5]]), speed=0.0)
+    sim = simulated_world([walker, stander])
+    obstacle_tracks = MovingObstacleTracks(static_mask=mask_of(sim))
+
+    def near(points, k):
+        return int((np.hypot(*(points[:, :2] - sim.obstacles[k].xy).T) < 0.3).sum())
+    states = []
+
+    def record(static):
+        maybe = obstacle_tracks.maybe_moving_points
+        assert all(np.isclose(static, p).all(axis=1).any() for p in maybe[:, :2])
+        states.append((near(maybe, 0), near(obstacle_tracks.moving_points, 0), near(maybe, 1)))
+    run_scans(sim, obstacle_tracks, 2.0, every_scan=record)
+    walker_maybe, walker_moving, stander_maybe = zip(*states)
+    assert walker_maybe[0] >= 3 and stander_maybe[0] >= 3         # both new: either may move
+    first_moving = next(k for k, n in enumerate(walker_moving) if n)
+    assert all(walker_maybe[k] >= 3 for k in range(first_moving)), states    # no gap between
+    assert all(n == 0 for n in stander_maybe[5:]), states          # confirmed, standing
+
 def test_a_walker_passing_an_unmapped_object_never_hides_it():
     # An unmapped box 0.25 m beside the walker's line: each scan near it merges the walker
     # and the box into one cluster (gap < cluster_distance_m); the box must stay a point.
