@@ -31,10 +31,10 @@ moving track, with its velocity, stay in :attr:`MovingObstacleTracks.moving_poin
 the hard checks (the collision monitor, the proximity stop). The points on a track that
 may be moving (a new one, or one whose speed is not yet sure: a person walking out of
 the robot's disc starts such a track) are in
-:attr:`MovingObstacleTracks.maybe_moving_points` too, and stay among the static points. A cluster that merges a walker
-with an unmapped object next to it (within ``cluster_distance_m``) is split: only its
-points within the track's extent plus ``track_point_margin_m`` of the predicted centre
-are the walker's.
+:attr:`MovingObstacleTracks.maybe_moving_points` for them too, and stay among the static
+points. A cluster that merges a walker with an unmapped object next to it (within
+``cluster_distance_m``) is split: only its points within the track's extent plus
+``track_point_margin_m`` of the predicted centre are the walker's.
 :meth:`MovingObstacleTracks.predict` gives each moving track's positions over a horizon
 with a radius inflated by its position uncertainty, and :func:`pack_obstacle_slots` packs
 them into a fixed number of NLP parameter slots.

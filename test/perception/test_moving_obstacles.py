@@ -273,7 +273,6 @@ def test_moving_track_points_are_kept_apart_with_the_track_velocity():
     assert abs(people[0, 3] - 0.8) < 0.2 and abs(people[0, 2]) < 0.2
 
 
-
 def test_a_new_track_and_one_unsure_of_its_speed_are_among_the_maybe_moving_points():
     # a person walking out of the robot's disc starts a new track: while it is unconfirmed,
     # or its speed is over the threshold but not yet sure, its points are for the hard
@@ -297,6 +296,7 @@ def test_a_new_track_and_one_unsure_of_its_speed_are_among_the_maybe_moving_poin
     first_moving = next(k for k, n in enumerate(walker_moving) if n)
     assert all(walker_maybe[k] >= 3 for k in range(first_moving)), states    # no gap between
     assert all(n == 0 for n in stander_maybe[5:]), states          # confirmed, standing
+
 
 def test_a_walker_passing_an_unmapped_object_never_hides_it():
     # An unmapped box 0.25 m beside the walker's line: each scan near it merges the walker
