@@ -161,11 +161,12 @@ class ThroughEverything:
         return False
 
 
-def drive(config, steps=60, points=((1.5, 0.0),), watched=None):
+def drive(config, steps=60, points=((1.5, 0.0),), watched=None, on_step=None):
     """
     Run the navigator with :class:`ThroughEverything` on the lag plant; return the runs.
 
-    ``points``: the obstacle points, or a function of time giving them; returns the cycles'
+    ``points``: the obstacle points, or a function of time giving them; ``on_step(now, x,
+    out)`` sees each cycle's output and the plant's state after it. Returns the cycles'
     outputs and the least distance of the robot centre to the ``watched`` points (all).
     """
     nav = Navigator(config, {'contouring': LIMITS, 'tracking': LIMITS},
@@ -182,6 +183,8 @@ def drive(config, steps=60, points=((1.5, 0.0),), watched=None):
         out = nav.cycle(now)
         outs.append(out)
         x = simulate_step(x, out.command, LIMITS)
+        if on_step is not None:
+            on_step(now, x, out)
         seen = points_at(now + 0.1)
         seen = seen if watched is None else seen[watched]
         least = min(least, float(np.min(np.linalg.norm(seen - x[:2], axis=1))))
@@ -359,26 +362,19 @@ def meet_walker(config, start_x, lane_y, speed=1.5, steps=50):
     Returns the least edge gap, the cycles (t, gap, speed) the robot moved within 0.10 m of
     the walker, and the monitor's actions.
     """
-    nav = Navigator(config, {'contouring': LIMITS, 'tracking': LIMITS},
-                    {'contouring': ThroughEverything, 'tracking': ThroughEverything})
-    x, near_moving, nearest, actions = np.zeros(6), [], math.inf, set()
-    for k in range(steps):
-        now = 0.1 * k
-        centre = np.array([start_x - speed * now, lane_y])
-        nav.on_odom(now, x, 'map', 'base_link')
-        nav.on_path(now, PATH, 'map')
-        if k == 0:
-            nav.on_goal(now, 4.0, 0.0, 0.0, 'map')
-        nav.on_obstacles(now, walker_points(centre), 'map')
-        out = nav.cycle(now)
+    near_moving, nearest, actions = [], [math.inf], set()
+
+    def centre(t):
+        return np.array([start_x - speed * t, lane_y])
+
+    def on_step(now, x, out):
         actions.add(out.diagnostics.get('monitor_action'))
-        x = simulate_step(x, out.command, LIMITS)
-        centre = centre - [0.1 * speed, 0.0]
-        gap = float(np.linalg.norm(x[:2] - centre)) - 0.25 - CFG.robot_radius
-        nearest = min(nearest, gap)
+        gap = float(np.linalg.norm(x[:2] - centre(now + 0.1))) - 0.25 - CFG.robot_radius
+        nearest[0] = min(nearest[0], gap)
         if gap < 0.10 and math.hypot(x[3], x[4]) > 0.05:
             near_moving.append((round(now, 1), round(gap, 3), round(math.hypot(x[3], x[4]), 3)))
-    return nearest, near_moving, actions
+    drive(config, steps, points=lambda t: walker_points(centre(t)), on_step=on_step)
+    return nearest[0], near_moving, actions
 
 
 def test_a_walker_too_fast_to_step_away_from_meets_the_robot_at_rest():
