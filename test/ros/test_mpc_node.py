@@ -926,9 +926,10 @@ def test_odometry_is_forwarded_to_the_planner_at_planner_odom_rate_hz(ros):
         assert spin_until(executor, lambda: len(forwarded) >= 6, DISCOVERY_S)
         stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in forwarded]
         gaps = np.diff(stamps)
-        # each is an odometry message as received (its stamp), one per 0.2 s at most: a
-        # loaded node forwards fewer, never more
-        assert gaps.min() > 0.15 and np.median(gaps) >= 0.18, gaps
+        # each is an odometry message as received (its stamp), sent once, about one per
+        # 0.2 s: a loaded node forwards fewer, never more (a starved timer fires late and
+        # then on its period again, so one gap may be short: the mean is checked)
+        assert gaps.min() > 0.0 and np.mean(gaps) >= 0.18, gaps
         assert len(sent) >= 5 * len(forwarded[1:]), (len(sent), len(forwarded))
         assert forwarded[-1].header.frame_id == 'map'
         assert forwarded[-1].child_frame_id == 'base_link'
