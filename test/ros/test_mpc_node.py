@@ -567,7 +567,7 @@ def test_two_namespaced_nodes_without_crosstalk(ros):
     spin_for(executor, 1.0)
     assert robot2.last('state') == 'NAVIGATING'
     # robot2 drives on, never e-stopped: forward commands but for a starved machine's
-    # safety stops (r90 throttled: one zero among them)
+    # safety stops (a zero now and then)
     cmds2 = robot2.cmds_since(t0)
     assert not [d[2] for d in robot2.diags if d[0] > t0 and 'e-stop' in d[2]]
     assert all(c[0] > 0.1 or c == (0.0, 0.0, 0.0) for c in cmds2), cmds2
