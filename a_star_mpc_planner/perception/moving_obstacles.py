@@ -379,17 +379,16 @@ class MovingObstacleTracks:
                 clusters[cluster_index] = self._walker_part(
                     self.tracks[track_index], clusters[cluster_index], points, sensor_xy)
             self._correct(self.tracks[track_index], clusters[cluster_index], stamp)
+        seen = [(self.tracks[t], c) for t, c in matched]    # (track, cluster) of this scan
         unmatched = set(range(len(clusters))) - {c for _, c in matched}
         for cluster_index in sorted(unmatched):
             self.tracks.append(self._new_track(clusters[cluster_index], stamp))
+            seen.append((self.tracks[-1], cluster_index))
         for track in self.tracks:
             self._classify(track)
         on_moving = np.zeros(len(points), dtype=bool)
         maybe = np.zeros(len(points), dtype=bool)
         velocity = np.zeros((len(points), 2))
-        seen = [(self.tracks[t], c) for t, c in matched]
-        seen += [(self.tracks[len(self.tracks) - len(unmatched) + k], c)
-                 for k, c in enumerate(sorted(unmatched))]
         for track, cluster_index in seen:
             indices = clusters[cluster_index].indices
             if track.moving:
