@@ -32,9 +32,10 @@ the hard checks (the collision monitor, the proximity stop). The points on a tra
 may be moving (a new one, or one whose speed is not yet sure: a person walking out of
 the robot's disc starts such a track) are in
 :attr:`MovingObstacleTracks.maybe_moving_points` for them too, and stay among the static
-points. A cluster that merges a walker with an unmapped object next to it (within
-``cluster_distance_m``) is split: only its points within the track's extent plus
-``track_point_margin_m`` of the predicted centre are the walker's.
+points. A cluster that merges a walker with what it passes (a person, an unmapped object,
+within ``cluster_distance_m``) is split: only its points within the track's extent plus
+``track_point_margin_m`` of the predicted centre are the walker's; the rest is a cluster
+of its own, matched to the other tracks (or a new one).
 :meth:`MovingObstacleTracks.predict` gives each moving track's positions over a horizon
 with a radius inflated by its position uncertainty, and :func:`pack_obstacle_slots` packs
 them into a fixed number of NLP parameter slots.
@@ -128,8 +129,8 @@ class MovingObstacleConfig:
         'a person walking head-on down a 3 m corridor)', min=0.0, max=10.0)
     track_point_margin_m: float = param(
         0.1, 'A point of a moving track\'s cluster farther than the track\'s extent plus '
-        'this from its predicted centre is not the walker (an unmapped object it passes '
-        'next to): it stays a static point and does not move the track [m]',
+        'this from its predicted centre is not the walker (a person or an object it passes '
+        'next to): it does not move the track, and is a cluster of its own [m]',
         min=0.0, max=2.0)
 
 
@@ -373,11 +374,16 @@ class MovingObstacleTracks:
         self.tracks = [t for t in self.tracks
                        if stamp - t.last_seen_s <= self.config.track_timeout_s]
         clusters = self._clusters(points, sensor_xy)
-        matched = self._associate(clusters)
+        matched = self._associate(clusters, range(len(self.tracks)), range(len(clusters)))
+        first_rest = len(clusters)
         for track_index, cluster_index in matched:
             if self.tracks[track_index].moving:     # the walker's points only
-                clusters[cluster_index] = self._walker_part(
+                clusters[cluster_index], rest = self._walker_part(
                     self.tracks[track_index], clusters[cluster_index], points, sensor_xy)
+                clusters += rest
+        free = sorted(set(range(len(self.tracks))) - {t for t, _ in matched})
+        matched += self._associate(clusters, free, range(first_rest, len(clusters)))
+        for track_index, cluster_index in matched:
             self._correct(self.tracks[track_index], clusters[cluster_index], stamp)
         seen = [(self.tracks[t], c) for t, c in matched]    # (track, cluster) of this scan
         unmatched = set(range(len(clusters))) - {c for _, c in matched}
@@ -401,15 +407,25 @@ class MovingObstacleTracks:
         return points[~on_moving]
 
     def _walker_part(self, track: Track, cluster: Cluster, points: np.ndarray,
-                     sensor_xy) -> Cluster:
-        """Return the part of a moving track's cluster near its predicted centre (the walker's)."""
+                     sensor_xy) -> Tuple[Cluster, List[Cluster]]:
+        """
+        Split a moving track's cluster into the walker's part and the rest.
+
+        The walker's part is near the track's predicted centre; the rest (what the walker
+        passes: a standing or slower person, an unmapped object) is a cluster of its own,
+        which gets a track as any other cluster does.
+        """
         own = points[cluster.indices]
         near = (np.hypot(*(own - track.state[:2]).T)
                 <= track.radius + self.config.track_point_margin_m)
         if near.all() or not near.any():
-            return cluster
-        centre, radius = _disc_of(own[near], sensor_xy, self.config.near_side_offset)
-        return Cluster(centre, radius, cluster.indices[near], cluster.occluded)
+            return cluster, []
+        parts = []
+        for part in (near, ~near):
+            centre, radius = _disc_of(own[part], sensor_xy, self.config.near_side_offset)
+            parts.append(Cluster(centre, radius, cluster.indices[part], cluster.occluded))
+        rest = [parts[1]] if len(parts[1].indices) >= self.config.min_cluster_points else []
+        return parts[0], rest
 
     def predict(self, n_steps: int, dt: float, stamp_s: Optional[float] = None,
                 tracks: Optional[List[Track]] = None) -> np.ndarray:
@@ -481,22 +497,29 @@ class MovingObstacleTracks:
             track.state = f @ track.state
             track.covariance = f @ track.covariance @ f.T + q
 
-    def _associate(self, clusters: List[Cluster]) -> List[Tuple[int, int]]:
-        """Match tracks to clusters: (track, cluster) index pairs, least total distance in gate."""
-        if not self.tracks or not clusters:
+    def _associate(self, clusters: List[Cluster], track_indices,
+                   cluster_indices) -> List[Tuple[int, int]]:
+        """
+        Match tracks to clusters, least total distance in gate, among the given indices.
+
+        Return (track, cluster) index pairs into ``self.tracks`` and ``clusters``.
+        """
+        track_indices, cluster_indices = list(track_indices), list(cluster_indices)
+        if not track_indices or not cluster_indices:
             return []
-        predicted = np.array([t.state[:2] for t in self.tracks])
-        centres = np.array([c.centre for c in clusters])
+        tracks = [self.tracks[i] for i in track_indices]
+        predicted = np.array([t.state[:2] for t in tracks])
+        centres = np.array([clusters[i].centre for i in cluster_indices])
         distance = np.hypot(*(predicted[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
         cfg = self.config
         sigma = np.sqrt([max(float(np.linalg.eigvalsh(t.covariance[:2, :2])[-1]), 0.0)
-                         for t in self.tracks])
+                         for t in tracks])
         gate = np.minimum(cfg.gate_distance_m + cfg.gate_k_sigma * sigma,
                           cfg.max_gate_distance_m)[:, None]
         inside = distance <= gate
         rows, cols = linear_sum_assignment(np.where(inside, distance, 1e6))
         keep = inside[rows, cols]
-        return list(zip(rows[keep].tolist(), cols[keep].tolist()))
+        return [(track_indices[r], cluster_indices[c]) for r, c in zip(rows[keep], cols[keep])]
 
     def _correct(self, track: Track, cluster: Cluster, stamp: float) -> None:
         """Kalman-update ``track`` with the cluster centre (an occluded one keeps it alive)."""

@@ -320,6 +320,30 @@ def test_a_walker_passing_an_unmapped_object_never_hides_it():
     assert walker_track.moving and abs(walker_track.velocity[1] - 0.8) < 0.15
 
 
+def test_a_slower_person_a_walker_overtakes_stays_in_the_hard_checks_on_one_track():
+    # B walks at 0.3 m/s (a track that may be moving), A overtakes it at 0.8 m/s close
+    # enough that their points make one cluster, which A's track takes: the rest of it is
+    # B's, and must keep B's track and stay among the points the hard checks see.
+    sensor = np.array([6.0, 4.0])
+
+    def near_side(centre):
+        ahead = math.atan2(*(sensor - centre)[::-1]) + np.radians(np.linspace(-60, 60, 7))
+        return centre + 0.25 * np.column_stack([np.cos(ahead), np.sin(ahead)])
+    obstacle_tracks = MovingObstacleTracks()
+    b_tracks, overtaken = set(), 0
+    for k in range(50):
+        a, b = np.array([4.0, 1.0 + 0.08 * k]), np.array([4.45, 2.5 + 0.03 * k])
+        points_a, points_b = near_side(a), near_side(b)
+        obstacle_tracks.update(np.vstack([points_a, points_b]), 0.1 * k, sensor_xy=sensor)
+        checked = np.vstack([obstacle_tracks.moving_points, obstacle_tracks.maybe_moving_points])
+        assert all(np.min(np.hypot(*(checked[:, :2] - p).T)) < 1e-9 for p in points_b), k
+        b_tracks.add(nearest_track(obstacle_tracks, b).id)
+        walker = nearest_track(obstacle_tracks, a)
+        overtaken += bool(walker.moving and len(cluster_points(
+            np.vstack([points_a, points_b]), MovingObstacleConfig().cluster_distance_m)) == 1)
+    assert overtaken >= 3 and len(b_tracks) == 1
+
+
 def test_pack_slots_per_stage_keeps_the_person_the_robot_reaches_first():
     stages = 21
     t = 0.1 * np.arange(stages)[:, None]
