@@ -131,7 +131,7 @@ class ClosedLoop:
         self.navigator.on_goal(0.0, *world.goal, frame_id='map')
         self.last_scan = -math.inf
         self.last_hits = np.zeros((0, 2))
-        self.last_hits_on_people = np.zeros(0, dtype=bool)   # by the simulator's truth
+        self.last_hits_on_walkers = np.zeros(0, dtype=bool)   # by the simulator's truth
         self.replans = self.blocked_replans = 0
 
     def send_odometry(self, now, odometry):
@@ -156,7 +156,7 @@ class ClosedLoop:
         if now - self.last_scan >= self.LIDAR_PERIOD_S - 1e-9:
             self.last_scan = now
             self.send_scan(now, self.sim.scan().hits_xy)
-            self.last_hits_on_people = on_people(self.sim, self.last_hits)
+            self.last_hits_on_walkers = on_walkers(self.sim, self.last_hits)
         outcome = self.replanner.update(now)
         if outcome is not None and outcome.planned:
             self.replans += 1
@@ -191,10 +191,9 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
         if out.result is not None:
             solve_ms.append(out.result.solve_time_ms)
         if out.prediction is not None:      # an accepted plan: through what the lidar saw?
-            cfg = navigator.controller().config
             penetrations += np.array(accepted_penetration(
-                out, sim.state, loop.last_hits[~loop.last_hits_on_people], cfg,
-                people_ahead(sim, len(out.prediction), cfg.dt)))
+                out, sim.state, loop.last_hits[~loop.last_hits_on_walkers],
+                navigator.controller().config))
         if out.state == NavState.GOAL_REACHED:
             reached_at = now
             break
@@ -240,37 +239,28 @@ def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
     }
 
 
-def on_people(sim, hits, margin_m=0.05):
-    """Tell which lidar hits (M, 2) are on a person, by the simulator's truth."""
+def on_walkers(sim, hits, margin_m=0.05):
+    """Tell which lidar hits (M, 2) are on a person walking now, by the simulator's truth."""
     on = np.zeros(len(hits), dtype=bool)
     for person in (o for o in sim.obstacles if o.visible and o.spec.is_person):
-        on |= np.hypot(*(hits - person.xy).T) <= person.spec.radius + margin_m
+        ghost = copy.copy(person)                 # update() rebinds its xy and visible
+        ghost.update(sim.time_s + 0.1, sim.state[:2])
+        if not ghost.visible or np.hypot(*(ghost.xy - person.xy)) > 0.01:
+            on |= np.hypot(*(hits - person.xy).T) <= person.spec.radius + margin_m
     return on
 
 
-def people_ahead(sim, stages, dt):
-    """Where the people truly are over a plan's ``stages`` from now: (stages, P, 3) [x, y, r]."""
-    people = [o for o in sim.obstacles if o.visible and o.spec.is_person]
-    out = np.zeros((stages, len(people), 3))
-    for j, person in enumerate(people):
-        ghost = copy.copy(person)           # update() rebinds its xy, visible
-        for k in range(stages):
-            ghost.update(sim.time_s + k * dt, sim.state[:2])
-            out[k, j] = (*ghost.xy, person.spec.radius) if ghost.visible else (1e9, 1e9, 0.0)
-    return out
-
-
-def accepted_penetration(out, state, hits, cfg, people, near_s=1.5):
+def accepted_penetration(out, state, hits, cfg, near_s=1.5):
     """
-    Whether an accepted plan comes inside ``obs_r`` - 2 cm of an obstacle, or of a person.
+    Whether an accepted plan comes inside ``obs_r`` - 2 cm of the lidar's hits or discs.
 
     Returns (within its first ``near_s`` seconds, anywhere on its horizon), 0 or 1 each.
     Measured here, as :func:`~.obstacles.clearance_shortfall` does (an obstacle already
-    inside may only be moved away from), from the true state, against the discs predicted
-    for the solve, where the ``people`` (stages, P, 3) truly walk (:func:`people_ahead`),
-    and every lidar ``hits`` off the people within 6 m: the solver itself gets only
-    ``mpc_max_obs_constraints`` of them (the nearest per sector), so a plan may pass a far
-    hit it never had at the end of its horizon.
+    inside may only be moved away from), from the true state, against the people's
+    predicted discs of the solve and every hit within 6 m but those on a person walking
+    (:func:`on_walkers`: they move on, in the discs): the solver itself gets only
+    ``mpc_max_obs_constraints`` of the hits (the nearest per sector), so a plan may pass a
+    far hit it never had at the end of its horizon.
     """
     stages = len(out.prediction)
     brake = hold_command_positions(state, np.zeros((1, 3)), stages - 1, cfg.dt,
@@ -278,7 +268,6 @@ def accepted_penetration(out, state, hits, cfg, people, near_s=1.5):
     discs = out.moving_predictions
     discs = (np.zeros((stages, 0, 3)) if discs is None or not len(discs)
              else np.asarray(discs)[:, :stages].transpose(1, 0, 2))
-    discs = np.concatenate([discs, people], axis=1)
     hits = hits[np.hypot(*(hits - state[:2]).T) < 6.0] if len(hits) else hits
     near = int(round(near_s / cfg.dt)) + 1
     return tuple(int(clearance_shortfall(out.prediction[:k, :2], brake[:k], hits, discs[:k],
