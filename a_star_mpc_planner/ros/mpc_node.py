@@ -179,6 +179,24 @@ class MPCNodeCore:
             self.stop_robot()
             self.get_logger().info('shut down: zero command sent')
 
+    def emergency_stop(self, lock_timeout_s: float = 0.5):
+        """
+        From the teardown watchdog (another thread): one zero command, whatever holds what.
+
+        It takes the publish lock when it can, so that no cycle's output follows the zero;
+        a lock held past ``lock_timeout_s`` (a hung teardown) does not keep the zero back.
+        """
+        if self._timer is None:                 # never active, or deactivated: zero sent
+            return
+        locked = self._publish_lock.acquire(timeout=lock_timeout_s)
+        try:
+            self._halted = True
+            self.publish_command(np.zeros(3))
+        finally:
+            if locked:
+                self._publish_lock.release()
+        self.get_logger().error('emergency stop: zero command sent')
+
     # ------------------------------------------------------------------ inputs
     @_guarded
     def _on_odom(self, msg: Odometry):

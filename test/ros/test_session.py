@@ -2,12 +2,17 @@
 A user's session, from start-up to Ctrl-C (issue 24), with the nodes as processes over DDS.
 
 - Clean exits: every node exits 0 with no traceback on one SIGINT, two SIGINTs 50 ms apart
-  (a terminal's Ctrl-C under ``ros2 launch``) and SIGTERM; mpc_node's zero command goes out.
-  A node whose teardown hangs prints its stacks and exits 1 after ``TEARDOWN_S``.
+  (a terminal's Ctrl-C under ``ros2 launch``), SIGTERM, and a burst of both 0-2 ms apart;
+  mpc_node's zero command goes out. The signal handler runs inside itself at every one of
+  its bytecodes without blocking (issue 31: it took a lock a second signal then waited on).
+  A node whose teardown hangs prints its stacks and exits 1 after ``TEARDOWN_S``; mpc_node
+  sends its zero command first.
 - One goal owner: a goal sent while a_star_node is still starting (held in its kernels'
   compile) is acted on; a_star_node killed and restarted mid-run, the stack goes on to the goal.
 """
 
+import os
+import random
 import signal
 import subprocess
 import sys
@@ -39,7 +44,9 @@ SIGNALS = {
     'sigint': [signal.SIGINT],
     'two_sigints_50ms_apart': [signal.SIGINT, signal.SIGINT],
     'sigterm': [signal.SIGTERM],
+    'burst': [signal.SIGINT, signal.SIGTERM] * 10,
 }
+BURST_GAP_S = 0.002         # the burst's signals come 0 to this apart
 
 
 class _Observer:
@@ -90,8 +97,23 @@ def _ready(observer, module):
     return observer.until(seen, START_S)
 
 
-def _stop(proc, observer, signals):
-    for i, signum in enumerate(signals):
+def _send_burst(pid, signals, rng):
+    """Send ``signals`` to ``pid`` 0 to ``BURST_GAP_S`` apart (a process gone ends it)."""
+    for signum in signals:
+        try:
+            os.kill(pid, signum)
+        except ProcessLookupError:
+            return
+        time.sleep(rng.uniform(0.0, BURST_GAP_S))
+
+
+def _stop(proc, observer, case):
+    signals = SIGNALS[case]
+    if case == 'burst':
+        rng = random.Random()
+        time.sleep(rng.uniform(0.0, 0.2))             # at a random moment of the spin
+        _send_burst(proc.pid, signals, rng)
+    for i, signum in enumerate(signals if case != 'burst' else ()):
         if i:
             time.sleep(0.05)       # the second Ctrl-C of ros2 launch, 50 ms after the first
         proc.send_signal(signum)
@@ -107,7 +129,7 @@ def test_every_node_exits_zero_without_a_traceback(observer, module, case):
     with node_process(module, *args, env={'PYTHONFAULTHANDLER': '1'}) as proc:
         assert _ready(observer, module), f'{module} never started: {proc.read_output()}'
         t0 = time.monotonic()
-        if not _stop(proc, observer, SIGNALS[case]):
+        if not _stop(proc, observer, case):
             proc.send_signal(signal.SIGABRT)
             observer.until(lambda: proc.poll() is not None, 10.0)
             pytest.fail(f'{module} did not exit on {case}; where it was:\n'
@@ -160,6 +182,176 @@ def test_a_node_whose_teardown_hangs_says_where_and_exits(tmp_path):
     assert TEARDOWN_S <= took < 1.7 * TEARDOWN_S, took     # re-armed: 1.8 x TEARDOWN_S
     assert returncode == 1
     assert 'in destroy_node' in log.read_text(), log.read_text()    # the stuck thread's stack
+
+
+REENTRANT_PROBE = """
+import signal
+import sys
+from rclpy.node import Node
+from a_star_mpc_planner.ros.node_main import run_node
+
+
+class Probe(Node):
+    # A node whose first timer callback runs the installed SIGINT handler, nested.
+
+    def __init__(self):
+        super().__init__('reentrant_probe')
+        self.timer = self.create_timer(0.01, self.fire)
+
+    def fire(self):
+        # On the main thread, inside the spin, as a real signal's handler runs. While the
+        # handler runs, a second handler call at each of its bytecodes (and of what it
+        # calls): exactly where Python can run a signal that arrives then.
+        self.timer.cancel()
+        handler, nested = signal.getsignal(signal.SIGINT), []
+
+        def tracer(frame, event, arg):
+            frame.f_trace_opcodes = True
+            if event == 'opcode':
+                nested.append(frame.f_code.co_name)
+                handler(signal.SIGTERM, frame)
+            return tracer
+        sys.settrace(tracer)
+        try:
+            handler(signal.SIGINT, None)
+        finally:
+            sys.settrace(None)
+        print(f'handler re-entered at {len(nested)} bytecodes', flush=True)
+
+    def stop(self):
+        print('stop ran', flush=True)
+
+
+run_node('reentrant_probe', Probe)
+"""
+
+BUSY_PROBE = """
+from rclpy.node import Node
+from a_star_mpc_planner.ros.node_main import run_node
+
+
+class Busy(Node):
+    # Keeps the main thread in Python bytecode (a 1 kHz timer), where signals land.
+
+    def __init__(self):
+        super().__init__('busy_probe')
+        self.ticks = 0
+        self.create_timer(0.001, self.tick)
+
+    def tick(self):
+        self.ticks += 1
+        if self.ticks == 50:
+            print('spinning', flush=True)
+        sum(range(200))
+
+    def stop(self):
+        print('stop ran', flush=True)
+
+
+run_node('busy_probe', Busy)
+"""
+
+
+def _start_script(source, log, *argv):
+    with open(log, 'w') as out:
+        return subprocess.Popen([sys.executable, '-c', source, *argv], stdout=out,
+                                stderr=subprocess.STDOUT)
+
+
+def _wait_for_text(log, text, timeout_s):
+    deadline = time.monotonic() + scaled(timeout_s)
+    while text not in log.read_text() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return text in log.read_text()
+
+
+def test_the_signal_handler_runs_inside_itself_at_every_bytecode_without_blocking(tmp_path):
+    # the deadlock of issue 31: the handler took threading.Event's lock; a second signal
+    # between two of its bytecodes ran the handler again on the same thread, which waited
+    # for that lock forever (no zero command; the teardown watchdog's exit 1, 10 s later)
+    log = tmp_path / 'reentrant.log'
+    proc = _start_script(REENTRANT_PROBE, log)
+    try:
+        returncode = proc.wait(scaled(START_S))
+    except subprocess.TimeoutExpired:
+        returncode = None
+    finally:
+        proc.kill()
+        proc.wait()
+    output = log.read_text()
+    assert 'handler re-entered at' in output, output
+    assert int(output.split('handler re-entered at ')[1].split()[0]) > 0, output
+    assert returncode == 0, output
+    assert 'stop ran' in output, output
+
+
+def test_bursts_of_signals_at_random_moments_end_every_run_cleanly(tmp_path):
+    rng = random.Random()
+    for run in range(20):
+        log = tmp_path / f'burst_{run}.log'
+        proc = _start_script(BUSY_PROBE, log)
+        started = time.monotonic()
+        try:
+            assert _wait_for_text(log, 'spinning', START_S), log.read_text()
+            time.sleep(rng.uniform(0.0, 0.05))
+            started = time.monotonic()
+            _send_burst(proc.pid, SIGNALS['burst'], rng)
+            returncode = proc.wait(scaled(TEARDOWN_S + 5.0))
+        except subprocess.TimeoutExpired:
+            returncode = None
+        finally:
+            proc.kill()
+            proc.wait()
+        output = log.read_text()
+        assert returncode == 0, f'run {run}: exit {returncode}\n{output}'
+        assert 'stop ran' in output and 'Traceback' not in output, f'run {run}\n{output}'
+        assert time.monotonic() - started < scaled(TEARDOWN_S), f'run {run}\n{output}'
+
+
+HUNG_MPC_NODE = """
+import threading
+from a_star_mpc_planner.ros.mpc_node import MPCNode
+from a_star_mpc_planner.ros.node_main import run_node
+
+
+class Hung(MPCNode):
+    # mpc_node whose stop finds its publish lock held for good (a stuck thread)
+
+    def stop(self):
+        held = threading.Event()
+        threading.Thread(target=self._hold, args=(held,), daemon=True).start()
+        held.wait()
+        print('publish lock held', flush=True)
+        super().stop()
+
+    def _hold(self, held):
+        self._publish_lock.acquire()
+        held.set()
+
+
+run_node('mpc_node', Hung)
+"""
+
+
+def test_mpc_node_whose_teardown_hangs_still_sends_its_zero(observer, tmp_path):
+    log = tmp_path / 'hung_mpc.log'
+    proc = _start_script(HUNG_MPC_NODE, log, '--ros-args', '--params-file', DEFAULT_PARAMS)
+    try:
+        assert observer.until(lambda: observer.cmds, START_S), log.read_text()
+        proc.send_signal(signal.SIGINT)
+        assert observer.until(lambda: 'publish lock held' in log.read_text(), 20.0)
+        held_at = time.monotonic()       # no cycle can publish its output from here on
+        assert observer.until(lambda: proc.poll() is not None, TEARDOWN_S + 10.0), \
+            log.read_text()
+    finally:
+        proc.kill()
+        proc.wait()
+    output = log.read_text()
+    assert proc.returncode == 1, output
+    assert 'emergency stop: zero command sent' in output, output
+    assert observer.until(lambda: observer.cmds_since(held_at), 5.0), output
+    last = observer.cmds_since(held_at)[-1]
+    assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
 
 
 class _HeldAStarNode(AStarNode):
