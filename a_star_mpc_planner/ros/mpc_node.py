@@ -89,10 +89,13 @@ class MPCNodeCore:
             started = time.perf_counter()
             controller = self._nav.controller(mode)    # both cached: a mode switch is immediate
             summary = str(getattr(controller, 'solver_summary', '?'))
-            log = self.get_logger().warning if 'unavailable' in summary else \
-                self.get_logger().info             # the Fatrop fallback for acados
-            log(f'{mode} controller built in {time.perf_counter() - started:.1f} s, solver '
-                + summary)
+            built = f'{mode} controller built in {time.perf_counter() - started:.1f} s, ' \
+                f'solver {summary}'
+            # one call site per severity: rclpy refuses a call site that changes severity
+            if 'unavailable' in summary:             # the Fatrop fallback for acados
+                self.get_logger().warning(built)
+            else:
+                self.get_logger().info(built)
         self._tf = OdomFrameTransforms(self, cfg.use_tf2)
 
         twist_type = TwistStamped if cfg.use_twist_stamped else Twist

@@ -950,3 +950,18 @@ def test_odometry_is_forwarded_to_the_planner_at_planner_odom_rate_hz(ros):
     finally:
         robot.destroy_subscription(sub)
         robot.destroy_subscription(counter)
+
+
+def test_one_controller_on_the_fatrop_fallback_does_not_stop_the_start_up(monkeypatch):
+    # the acados build of one mode failed (its make killed by a Ctrl-C, a compile error),
+    # the other's did not: one WARN and one INFO line from the same place, which rclpy
+    # refused ('Logger severity cannot be changed between calls'): mpc_node did not start
+    from a_star_mpc_planner.control.mpc.tracking import MPCTracker
+    from a_star_mpc_planner.ros.mpc_node import MPCNode
+    monkeypatch.setattr(MPCTracker, 'solver_summary', property(
+        lambda self: 'fatrop sx (jit off) [acados unavailable: make killed]'))
+    with ros_context() as (context, executor):
+        params = os.path.join(PACKAGE_DIR, 'config', 'planner_params_default.yaml')
+        node = MPCNode(context=context, cli_args=['--ros-args', '--params-file', params])
+        executor.add_node(node)         # it started: both controllers built and logged
+        node.stop()
