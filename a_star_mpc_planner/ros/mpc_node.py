@@ -89,10 +89,13 @@ class MPCNodeCore:
             started = time.perf_counter()
             controller = self._nav.controller(mode)    # both cached: a mode switch is immediate
             summary = str(getattr(controller, 'solver_summary', '?'))
-            log = self.get_logger().warning if 'unavailable' in summary else \
-                self.get_logger().info             # the Fatrop fallback for acados
-            log(f'{mode} controller built in {time.perf_counter() - started:.1f} s, solver '
-                + summary)
+            built = f'{mode} controller built in {time.perf_counter() - started:.1f} s, ' \
+                f'solver {summary}'
+            # one call site per severity: rclpy refuses a call site that changes severity
+            if 'unavailable' in summary:             # the Fatrop fallback for acados
+                self.get_logger().warning(built)
+            else:
+                self.get_logger().info(built)
         self._tf = OdomFrameTransforms(self, cfg.use_tf2)
 
         twist_type = TwistStamped if cfg.use_twist_stamped else Twist
@@ -178,6 +181,24 @@ class MPCNodeCore:
         if self._timer is not None:
             self.stop_robot()
             self.get_logger().info('shut down: zero command sent')
+
+    def emergency_stop(self, lock_timeout_s: float = 0.5):
+        """
+        From the teardown watchdog (another thread): one zero command, whatever holds what.
+
+        It takes the publish lock when it can, so that no cycle's output follows the zero;
+        a lock held past ``lock_timeout_s`` (a hung teardown) does not keep the zero back.
+        """
+        if self._timer is None:                 # never active, or deactivated: zero sent
+            return
+        locked = self._publish_lock.acquire(timeout=lock_timeout_s)
+        try:
+            self._halted = True
+            self.publish_command(np.zeros(3))
+        finally:
+            if locked:
+                self._publish_lock.release()
+        self.get_logger().error('emergency stop: zero command sent')
 
     # ------------------------------------------------------------------ inputs
     @_guarded
