@@ -22,6 +22,7 @@ import numpy as np
 
 from ...common.geometry import wrap_angle
 from .backends.factory import build_ocp_solver
+from .backends.interface import ColdRetry
 from .config import (SHARED_STRUCTURAL_FIELDS, structural_key,  # noqa: F401 (re-exported)
                      ControllerConfig)
 from .lag_model import hold_command_positions, lag_factor, lag_step
@@ -178,8 +179,10 @@ class ControllerBase:
         robot's guessed position then (the last plan shifted, or coasting) fill the
         ``max_moving_obstacles`` slots (:func:`~.obstacles.pack_obstacle_slots`), stages
         past S repeat the last.
-        ``budget_s`` (wall time [s], None = unbounded): a failed warm solve is retried
-        cold only while the time spent so far leaves room for a second solve.
+        ``budget_s`` (wall time [s], None = unbounded): the solve's deadline (acados
+        starts no stage after it), and a failed warm solve is retried cold (the
+        backend's retry ladder, :meth:`.backends.interface.SolverBase.solve`) only
+        while the time spent so far leaves room for a second solve.
         """
         start = time.perf_counter()
         try:
@@ -344,27 +347,46 @@ class ControllerBase:
         warm = self._warm if cfg.warm_start else None
         if warm is not None:
             x, u = self._rebase(*shift_trajectory(warm.x, warm.u), inputs)
+            x[0] = x0
         else:
-            x, u = self._cold_guess(inputs)
-        x[0] = x0
+            x, u = self._cold_start(inputs, x0)
         problem = OcpInstance(x0, params, *self._bounds(inputs), x, u)
         deadline = None if budget_s is None else start + budget_s
-        sol = self._checked(self._nlp.solve(problem, warm, deadline=deadline), inputs)
-        spent = time.perf_counter() - start
-        if not sol.success and warm is not None and budget_s is not None \
-                and budget_s - spent < spent:        # no room for a second solve
-            sol = replace(sol, status=sol.status + ' (no cold retry: solve budget spent)')
-        elif not sol.success and warm is not None:   # retry once from the cold guess
-            x, u = self._cold_guess(inputs)
-            x[0] = x0
-            sol = self._checked(self._nlp.solve(replace(problem, x_guess=x, u_guess=u),
-                                                deadline=deadline), inputs)
+        retry = None if warm is None else ColdRetry(lambda: self._cold_start(inputs, x0),
+                                                    start)
+        sol = self._climb(problem, warm, deadline, retry, inputs)
         if not sol.success:
             self._warm = None
             return self._failure(inputs.state, f'solver_failed: {sol.status}', start,
                                  sol.iterations, inputs)
         self._warm = sol
         return self._result(inputs, sol, params, (time.perf_counter() - start) * 1e3)
+
+    def _climb(self, problem: OcpInstance, warm, deadline, retry, inputs: SolveInputs):
+        """
+        One solve call: the backend's whole retry ladder, each answer held to :meth:`_checked`.
+
+        An answer the backend returns as a success without the check having accepted it
+        (a backend that skips ``check``) is checked here: the check holds whatever the
+        backend does, and an answer is never checked twice.
+        """
+        accepted = []
+
+        def check(answer: OcpSolution) -> OcpSolution:
+            answer = self._checked(answer, inputs)
+            if answer.success:
+                accepted.append(answer)
+            return answer
+        sol = self._nlp.solve(problem, warm, deadline, check=check, retry=retry)
+        if sol.success and not any(sol is answer for answer in accepted):
+            sol = self._checked(sol, inputs)
+        return sol
+
+    def _cold_start(self, inputs: SolveInputs, x0: np.ndarray):
+        """Return the cold guess (:meth:`_cold_guess`) starting at the initial state ``x0``."""
+        x, u = self._cold_guess(inputs)
+        x[0] = x0
+        return x, u
 
     def _checked(self, sol: OcpSolution, inputs: SolveInputs) -> OcpSolution:
         """

@@ -73,13 +73,18 @@ def test_clearance_shortfall_bars_the_radius_and_lets_an_inside_obstacle_be_left
 
 
 class ThroughTheObstacle:
-    """A backend that claims success for a plan driven straight through the path's point."""
+    """
+    A backend that claims success for a plan driven straight through the path's point.
+
+    It ignores the controller's ``check`` too: the controller checks the answer itself.
+    """
 
     def __init__(self, nlp):
         self.nlp = nlp
         self.variant, self.backend, self.origin = nlp.variant, nlp.backend, {}
+        self.rungs, self.fallback_reason = nlp.rungs, ''
 
-    def solve(self, problem, warm=None, deadline=None):
+    def solve(self, problem, warm=None, deadline=None, check=None, retry=None):
         sol = self.nlp.solve(problem, warm, deadline)
         x = sol.x.copy()
         x[:, 0] = problem.x0[0] + 0.45 * 0.1 * np.arange(len(x))    # full speed along +x

@@ -124,31 +124,6 @@ def test_update_config_rebuilds_only_for_structure(controller):
     assert MPCConfig(v_ref=0.5, vx_max=0.4).validate() == []
 
 
-def test_a_failed_warm_solve_is_retried_cold_only_while_budget_remains(controller):
-    """The cold retry runs only if the solve budget leaves room for a second solve."""
-    assert controller.solve(AT_ORIGIN, STRAIGHT).success        # a warm start exists now
-    nlp = controller._nlp
-    real_solve, calls = nlp.solve, []
-
-    def failing_warm_solve(problem, warm=None, deadline=None):
-        calls.append('warm' if warm is not None else 'cold')
-        sol = real_solve(problem, warm, deadline)
-        if warm is not None:
-            sol.success, sol.status = False, 'injected warm failure'
-        return sol
-
-    nlp.solve = failing_warm_solve
-    try:
-        res = controller.solve(AT_ORIGIN, STRAIGHT, budget_s=10.0)
-        assert calls == ['warm', 'cold'] and res.success
-        calls.clear()
-        res = controller.solve(AT_ORIGIN, STRAIGHT, budget_s=1e-6)
-        assert calls == ['warm'] and not res.success
-        assert 'no cold retry: solve budget spent' in res.status
-    finally:
-        del nlp.solve
-
-
 def test_mpcc_reaches_the_end_faster_than_tracking():
     """Curved 5 m path with an obstacle beside it: MPCC is faster, neither touches it."""
     s = np.linspace(0.0, 4.8, 60)

@@ -9,8 +9,10 @@ than the guess's); an unusable step falls back, in the same call, to SQP with a 
 line search from the same guess. A cold solve (no previous solution) is that SQP from
 the given guess, run until it converges (rounds of ``sqp_max_iter`` iterations, while
 the deadline allows); where it does not, full RTI steps from the guess, checked alike.
-A failed answer is a normal solve failure: the controller then retries from its cold guess
-(:meth:`~.base.ControllerBase._solve`).
+These are the rungs of the one retry ladder (:meth:`.interface.SolverBase.solve`): an
+answer from the warm rungs that the caller's check refuses (its plan too close to an
+obstacle, say) is retried from the caller's cold guess on the cold rungs; a failed answer
+from those is a normal solve failure.
 
 "The cost of the guess" is the cost of the guess's controls rolled out from x0 through
 the dynamics: a feasible plan the answer must not be worse than. A full RTI step from
@@ -33,6 +35,7 @@ from typing import List, Optional
 import numpy as np
 
 from .acados_build import ACADOS_INF, AcadosOptions, ensure_built, model_name, SOLVER_TYPES
+from .interface import SolverBase
 from ..ocp import OcpDefinition, OcpInstance, OcpSolution
 
 
@@ -159,20 +162,23 @@ class _Solver:
                            params.shape[1], params.ctypes.data)
 
 
-class AcadosStagewise:
+class AcadosStagewise(SolverBase):
     """
     The acados solvers of one :class:`~.ocp.OcpDefinition`: SQP-RTI and the SQP safety net.
 
     Built from the on-disk cache (or compiled into it, ``allow_build``); raises
     :class:`~.acados_build.AcadosUnavailable` when acados or a compiler is missing.
+    The ladder's rungs: 'rti' then 'sqp_warm' from the shifted previous solution,
+    'sqp_cold' (and its further rounds, 'sqp_cold+') then 'rti_cold' from a cold guess.
     """
 
     backend = 'acados'
     variant = 'rti'
-    fallback_reason = ''
+    rungs = ('rti', 'sqp_warm', 'sqp_cold', 'sqp_cold+', 'rti_cold')
 
     def __init__(self, ocp: OcpDefinition, name: str,
                  options: AcadosOptions = AcadosOptions(), allow_build: bool = True):
+        super().__init__()
         self.ocp = ocp
         started = time.perf_counter()
         self.directory, origin = ensure_built(ocp, options, name, allow_build)
@@ -198,8 +204,8 @@ class AcadosStagewise:
                         np.empty((N, nu)))
         self._pointers = tuple(a.ctypes.data for a in self._inputs)
 
-    def solve(self, problem: OcpInstance, warm: Optional[OcpSolution] = None,
-              deadline: Optional[float] = None) -> OcpSolution:
+    def _solve_from_guess(self, problem: OcpInstance, warm: Optional[OcpSolution],
+                          deadline: Optional[float]) -> OcpSolution:
         """
         Solve ``problem`` from its guess (clipped to the bounds); never raises on bad numbers.
 
@@ -207,7 +213,9 @@ class AcadosStagewise:
         unusable; without it: SQP until converged (:data:`COLD_SQP_ROUNDS`), then
         :data:`COLD_RTI_STEPS` RTI steps. ``deadline`` (a
         ``time.perf_counter()`` value): no further stage starts after it (the answer is
-        then a failure, its attempts ending in ':deadline').
+        then a failure, its attempts ending in ':deadline'). The first answer that
+        passes :meth:`_check` is the answer; the caller's check comes after it
+        (:meth:`.interface.SolverBase.solve`).
         """
         ocp = self.ocp
         x0 = self._numbers(problem)

@@ -16,6 +16,7 @@ from typing import Dict, Optional, Sequence
 import casadi as ca
 import numpy as np
 
+from .interface import SolverBase
 from ..ocp import OcpDefinition, OcpInstance, OcpSolution
 
 # Cache of compiled solver code (jit); keyed by a hash of the NLP and solver options.
@@ -69,7 +70,7 @@ def horizon_nlp(ocp: OcpDefinition, sym) -> dict:
             'ubg': np.concatenate(upper), 'equality': equality}
 
 
-class StagewiseNlp:
+class StagewiseNlp(SolverBase):
     """
     The solvers of one :class:`~.ocp.OcpDefinition`: 'cold' and 'warm' (warm-start options).
 
@@ -77,12 +78,18 @@ class StagewiseNlp:
     the solvers for casadi's VM on the expanded SX graph. 'on' loads compiled solvers
     from :data:`CACHE_DIR`, compiling the missing ones, from the MX graph; 'cached' loads
     them only, raising :class:`SolverNotCached` before building anything when one is
-    missing or unreadable.
+    missing or unreadable. ``fallback_reason``: why this stands in for acados ('' when
+    it does not).
+
+    The ladder's rungs: 'warm' (the warm options, from the shifted previous solution),
+    then 'cold' (the cold options, from the caller's cold guess).
     """
 
-    fallback_reason = ''      # set by the factory when this stands in for acados
+    rungs = ('warm', 'cold')
 
-    def __init__(self, ocp: OcpDefinition, config, name: str, compiled=False):
+    def __init__(self, ocp: OcpDefinition, config, name: str, compiled=False,
+                 fallback_reason: str = ''):
+        super().__init__(fallback_reason)
         self.nx, self.nu, self.N, self.n_h = ocp.nx, ocp.nu, ocp.N, ocp.n_h
         nlp = horizon_nlp(ocp, ca.MX if compiled else ca.SX)
         self._lbg, self._ubg = nlp.pop('lbg'), nlp.pop('ubg')
@@ -151,13 +158,13 @@ class StagewiseNlp:
         body = np.hstack([x[:self.N], u]).reshape(-1)
         return np.concatenate([body, x[self.N]])
 
-    def solve(self, problem: OcpInstance, warm: Optional[OcpSolution] = None,
-              deadline: Optional[float] = None) -> OcpSolution:
+    def _solve_from_guess(self, problem: OcpInstance, warm: Optional[OcpSolution],
+                          deadline: Optional[float]) -> OcpSolution:
         """
-        Solve ``problem`` from its guess (clipped to the bounds).
+        Solve ``problem`` from its guess (clipped to the bounds): one rung, 'warm' or 'cold'.
 
-        ``deadline`` is accepted for the backends' common signature and not used: a casadi
-        solve cannot be stopped from outside (IPOPT's own max_wall_time is the guard).
+        ``deadline`` is not used: a casadi solve cannot be stopped from outside (IPOPT's
+        own max_wall_time is the guard); the ladder still reads it for the cold retry.
 
         ``warm``: the previous solution, whose multipliers, shifted one stage, warm-start
         IPOPT (Fatrop has no dual warm start; both then use the 'warm' options).
@@ -262,7 +269,8 @@ def _compile_to_cache(name: str, plugin: str, nlp: dict, opts: dict, path: str):
     return solver
 
 
-def build_stagewise_nlp(config, ocp: OcpDefinition, name: str) -> StagewiseNlp:
+def build_stagewise_nlp(config, ocp: OcpDefinition, name: str,
+                        fallback_reason: str = '') -> StagewiseNlp:
     """
     Build the solvers of ``ocp`` in the variant ``config.jit`` asks for.
 
@@ -272,15 +280,17 @@ def build_stagewise_nlp(config, ocp: OcpDefinition, name: str) -> StagewiseNlp:
     * 'auto': the compiled solvers when the cache has them, else the SX graph at once
       (the cache key is computed from the MX graph; nothing is compiled).
 
-    The result's ``variant`` says which one was built ('jit' or 'sx').
+    The result's ``variant`` says which one was built ('jit' or 'sx');
+    ``fallback_reason``: why it stands in for acados ('' when it does not).
     """
     if config.jit in ('on', 'auto'):
         try:
             return StagewiseNlp(ocp, config, name,
-                                compiled='on' if config.jit == 'on' else 'cached')
+                                compiled='on' if config.jit == 'on' else 'cached',
+                                fallback_reason=fallback_reason)
         except SolverNotCached:
             pass
-    return StagewiseNlp(ocp, config, name)
+    return StagewiseNlp(ocp, config, name, fallback_reason=fallback_reason)
 
 
 def shift_stagewise(values: np.ndarray, block_sizes: Sequence[int]) -> np.ndarray:

@@ -22,6 +22,5 @@ def build_ocp_solver(config, ocp: OcpDefinition, name: str) -> OcpSolver:
     try:
         return AcadosStagewise(ocp, name)
     except (AcadosUnavailable, OSError, RuntimeError, ValueError) as exc:
-        fallback = build_stagewise_nlp(replace(config, backend='fatrop'), ocp, name)
-        fallback.fallback_reason = str(exc).splitlines()[0][:200]
-        return fallback
+        return build_stagewise_nlp(replace(config, backend='fatrop'), ocp, name,
+                                   fallback_reason=str(exc).splitlines()[0][:200])
