@@ -15,13 +15,14 @@ from .mpc.registry import MODES
 from .odom_delay import DelayConfig
 from .safety import COMMAND_RULES
 from ..perception.moving_obstacles import MovingObstacleConfig
-from ..perception.yielding import PeopleConfig
+from ..perception.people import PeopleTracksConfig
+from .yielding import YieldConfig
 
 MOVING_OBSTACLE_PREFIX = 'moving_'   # ROS names of the MovingObstacleConfig fields
 
 
 @dataclass
-class MPCNodeConfig(DelayConfig, PeopleConfig):
+class MPCNodeConfig(DelayConfig, YieldConfig, PeopleTracksConfig):
     """Parameters of mpc_node itself (the field name is the ROS name; the bases' first)."""
 
     mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '

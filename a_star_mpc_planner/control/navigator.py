@@ -1,18 +1,17 @@
 """
 The mpc_node's state machine, in plain Python (no rclpy).
 
-:class:`Navigator` takes inputs as numpy arrays with their arrival times,
-runs one control cycle per call of :meth:`Navigator.cycle` (picking the
-state, calling the active controller, applying soft-hold, adaptive limits and
-the final clamp) and reports what to publish. The ROS node only converts
-messages and parameters. Inputs may arrive on other threads than the cycle;
-a lock guards them and the controller solve runs outside it.
+:class:`Navigator` takes inputs as numpy arrays with their arrival times, runs one control
+cycle per call of :meth:`Navigator.cycle` (picking the state, calling the active controller,
+applying soft-hold, adaptive limits and the final clamp) and reports what to publish. The
+ROS node only converts messages and parameters. Inputs may arrive on other threads than the
+cycle; a lock guards them and the controller solve runs outside it.
 
 States: IDLE (no goal) -> NAVIGATING -> ALIGNING (only with
 ``require_goal_heading``) -> GOAL_REACHED (holds zero until a goal, the same one
 too); STOPPED holds zero and carries the reason; NO_PROGRESS (the progress checker,
 :mod:`.progress`) holds zero until a goal, a new path or the way ahead clears;
-YIELDING (:mod:`..perception.yielding`): a moving obstacle's predicted crossing could not be passed
+YIELDING (:mod:`.yielding`): a moving obstacle's predicted crossing could not be passed
 safely, so the robot waits out of its way or steps aside, then navigates again.
 The goal reached is the path's last pose when the path ends away from the goal.
 """
@@ -38,7 +37,8 @@ from .progress import (goal_heading_weight, goal_shift_text, reachable_goal,
                        StallMonitor)
 from .safety import AdaptiveVxLimit, clamp_command, command_of, SoftHold
 from .static_map_worker import StaticMapWorker
-from ..perception.yielding import PeopleMonitor
+from .yielding import YieldBehaviour
+from ..perception.people import PeopleTracks
 
 # ALIGNING falls back to NAVIGATING only beyond this multiple of the position tolerance.
 ALIGN_EXIT_FACTOR = 1.5
@@ -63,7 +63,7 @@ class Navigator:
         self._adaptive = self._new_adaptive(config, controller_configs[config.mpc_mode])
         self._solve_times = SolveTimes(config.diagnostics_window)
         self._mode = config.mpc_mode
-        self._people = PeopleMonitor(config)    # moving-obstacle prediction and YIELD
+        self._people, self._yield = PeopleTracks(config), YieldBehaviour(config)  # tracks, YIELD
         self._delay = DelayCompensator(config)  # odometry delay compensation
         self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
                          'deadline_misses': 0, 'clamped_commands': 0, 'dropped_inputs': 0,
@@ -221,7 +221,7 @@ class Navigator:
     def _apply_config(self) -> None:
         cfg = self._config
         self._stall.configure(cfg)
-        self._people.config = self._delay.config = self._monitor.config = cfg
+        self._people.config = self._yield.config = self._delay.config = self._monitor.config = cfg
         self._soft_hold.decay, self._soft_hold.max_cycles = (cfg.soft_hold_decay,
                                                              cfg.soft_hold_cycles)
         if cfg.diagnostics_window != self._solve_times.window:
@@ -314,7 +314,7 @@ class Navigator:
             self._was_driving = False
             self._soft_hold.clear()
             self._aligning = False
-            self._people.stop_yielding()
+            self._yield.stop_yielding()
             return self._finish(plan, np.zeros(3))
         if plan.state is NavState.ALIGNING:
             self._was_driving = False
@@ -335,10 +335,10 @@ class Navigator:
         limits = self._bank.config(self._mode)
         scene = (plan.moving, plan.moving_ids, cfg.robot_radius, (self._adaptive.value,
                  limits.vy_max, limits.dt, limits.omega_max), plan.obstacles)
-        step = self._people.keep_yielding(now, plan.odom.state, plan.path, *scene)
+        step = self._yield.keep_yielding(now, plan.odom.state, plan.path, *scene)
         if step is None:
             command = self._solve(plan, cfg, period_s, now)
-            step = self._people.check(now, plan.odom.state, plan.path, plan.result, *scene)
+            step = self._yield.check(now, plan.odom.state, plan.path, plan.result, *scene)
         if step is None:
             return command
         self._was_driving = False                   # the controller restarts cold afterwards
@@ -596,5 +596,5 @@ class Navigator:
             values['v_ref_eff'] = num(controller_cfg.cruise_speed())
         values.update({k: str(v) for k, v in self.counters.items()})
         values.update(monitor_values(plan.monitor), static_map=self._maps.status)
-        values.update(self._people.diagnostics(plan.moving_ids))
+        values.update(self._people.diagnostics(plan.moving_ids), **self._yield.diagnostics())
         return values

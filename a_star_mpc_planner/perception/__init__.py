@@ -1,7 +1,9 @@
 """
-Moving obstacles (people): their tracks and mpc_node's behaviour among them; no ROS.
+What mpc_node sees of the moving obstacles (people): tracks and predictions; no ROS.
 
-- ``moving_obstacles``: clustering and Kalman tracks of moving obstacle points, and their
-  predictions per horizon stage.
-- ``yielding``: the tracks' predictions for the solve, and YIELD (wait or step aside).
+- ``moving_obstacles``: clustering and Kalman tracks of moving obstacle points, the static
+  map's mask, and the tracks' predictions per horizon stage.
+- ``people``: the tracks of each obstacle source and their predictions for the solve.
+
+What the robot does among them (YIELD) is in ``control.yielding``.
 """

@@ -37,8 +37,8 @@ within ``cluster_distance_m``) is split: only its points within the track's exte
 ``track_point_margin_m`` of the predicted centre are the walker's; the rest is a cluster
 of its own, matched to the other tracks (or a new one).
 :meth:`MovingObstacleTracks.predict` gives each moving track's positions over a horizon
-with a radius inflated by its position uncertainty, and :func:`pack_obstacle_slots` packs
-them into a fixed number of NLP parameter slots.
+with a radius inflated by its position uncertainty; the controllers pack them into a fixed
+number of NLP parameter slots (``control.mpc.obstacles.pack_obstacle_slots``).
 
 Bad input never raises: non-finite points are dropped, an empty scan only ages the tracks,
 a scan with a non-finite timestamp or the same timestamp as the last is ignored, a
@@ -62,7 +62,6 @@ from scipy.spatial import cKDTree
 
 from ..common.geometry import wrap_angle
 from ..common.param_fields import param
-from ..control.mpc.obstacles import pack_obstacle_slots, SENTINEL_DISTANCE_M  # noqa: F401 (API)
 
 
 StaticMask = Callable[[np.ndarray], np.ndarray]

@@ -3,9 +3,9 @@
 import math
 
 from a_star_mpc_planner.simulation.worlds import ObstacleSpec, occupancy_from_rectangles, World
+from a_star_mpc_planner.control.mpc.obstacles import pack_obstacle_slots, SENTINEL_DISTANCE_M
 from a_star_mpc_planner.perception.moving_obstacles import (
-    cluster_points, MovingObstacleConfig, MovingObstacleTracks, pack_obstacle_slots,
-    SENTINEL_DISTANCE_M, StaticMapMask)
+    cluster_points, MovingObstacleConfig, MovingObstacleTracks, StaticMapMask)
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
 from hypothesis import given, settings, strategies as st
 import numpy as np

@@ -1,17 +1,15 @@
 """
-Motion among people for mpc_node, in plain Python (no rclpy): prediction feed and YIELD.
+YIELD, mpc_node's behaviour among people, in plain Python (no rclpy).
 
-:class:`PeopleMonitor` sits between the obstacle inputs and the MPC solve:
+:class:`YieldBehaviour` decides, from the moving tracks' predicted discs
+(:class:`~a_star_mpc_planner.perception.people.PeopleTracks`), when the robot yields and
+what it does then:
 
-* every obstacle scan goes through a :class:`~.moving_obstacles.MovingObstacleTracks`
-  (one per source); the points on moving tracks leave the static point barrier, and
-  :meth:`PeopleMonitor.predictions` gives the controllers each moving track's predicted
-  disc per stage (the ``moving_barrier`` term);
-* YIELD: after each solve, :meth:`PeopleMonitor.check` looks at every moving track whose
+* after each solve, :meth:`YieldBehaviour.check` looks at every moving track whose
   predicted disc comes onto the path ahead within the horizon (a *crossing*), nearest
   first; when one does and the solve cannot pass it safely (the solve failed, its plan overlaps the
-  predicted (inflated) disc, or its progress collapsed), the robot
-  yields. While yielding (:meth:`PeopleMonitor.keep_yielding`, no solve) it holds its
+  predicted (inflated) disc, or its progress collapsed), the robot yields;
+* while yielding (:meth:`YieldBehaviour.keep_yielding`, no solve) it holds its
   place when that place stays out of every predicted disc, else goes to the best of the
   spots round it, up to ``yield_search_m`` away (:mod:`.wait_spots`), scored by their
   predicted clearance to the people along the way there and to the static points. It goes on once
@@ -20,24 +18,20 @@ Motion among people for mpc_node, in plain Python (no rclpy): prediction feed an
 
 from dataclasses import dataclass
 import math
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional
 
 import numpy as np
 
 from ..common.geometry import (arc_lengths, distance_to_polyline, points_at_arc_length,
                                wrap_angle)
 from ..common.param_fields import param
-from .moving_obstacles import MovingObstacleConfig, MovingObstacleTracks, StaticMapMask
 from .wait_spots import candidate_spots, spot_scores, transit
 
 
 @dataclass
-class PeopleConfig:
-    """Moving-obstacle prediction and the YIELD behaviour (mpc_node parameters)."""
+class YieldConfig:
+    """The YIELD behaviour (mpc_node parameters)."""
 
-    predict_moving_obstacles: bool = param(
-        True, 'track moving obstacles in the obstacle points and give the controllers their '
-        'predicted discs per stage (off: every point is a static barrier point)')
     yield_to_moving_obstacles: bool = param(
         True, 'YIELD: when a predicted crossing of the path ahead cannot be passed safely, '
         'wait out of the predicted way or step aside, and go on once it is clear')
@@ -79,17 +73,11 @@ class YieldStep:
     track_id: int
 
 
-class PeopleMonitor:
-    """Feed the moving-obstacle tracks, predict for the solve, and decide YIELD."""
+class YieldBehaviour:
+    """The YIELD state: whether the robot yields, to which track, why, and where it waits."""
 
-    def __init__(self, config: Optional[PeopleConfig] = None,
-                 track_config: Optional[MovingObstacleConfig] = None):
-        self.config = config or PeopleConfig()
-        self._track_config = track_config or MovingObstacleConfig()
-        self._tracks_by_source: Dict[str, MovingObstacleTracks] = {}
-        self._arrivals: Dict[str, float] = {}   # source -> time of its last scan
-        self._mask: Optional[StaticMapMask] = None
-        self._static_map = None                 # (occupied, origin_xy, resolution)
+    def __init__(self, config: Optional[YieldConfig] = None):
+        self.config = config or YieldConfig()
         self._static = np.zeros((0, 2))
         self.yielding = False
         self._since = self._last_crossing = -math.inf
@@ -99,87 +87,6 @@ class PeopleMonitor:
         self._dt = 0.1
         self.reason = ''
 
-    # -- inputs ----------------------------------------------------------------------
-    def set_static_map(self, occupied, origin_xy: Sequence[float], resolution: float) -> None:
-        """Use a bool (H, W) occupancy grid (row 0 at the bottom) as the static structure."""
-        self.install_static_mask(StaticMapMask(occupied, origin_xy, resolution,
-                                               self._track_config.static_margin_m),
-                                 (occupied, origin_xy, resolution))
-
-    def install_static_mask(self, mask: StaticMapMask, static_map) -> None:
-        """Use a mask built elsewhere (a worker thread) of ``static_map`` (grid, origin, res)."""
-        self._static_map, self._mask = static_map, mask
-        for obstacle_tracks in self._tracks_by_source.values():
-            obstacle_tracks.static_mask = mask
-
-    @property
-    def static_map(self):
-        """Return the static map in use, ``(occupied, origin_xy, resolution)``, or None."""
-        return self._static_map
-
-    @property
-    def static_margin_m(self) -> float:
-        """Return the margin [m] round occupied cells that the static mask must have."""
-        return self._track_config.static_margin_m
-
-    def set_track_config(self, config: MovingObstacleConfig, rebuild: bool = True) -> bool:
-        """
-        Give every moving-obstacle tracks ``config`` (their tracks are kept).
-
-        Return whether the static mask must be rebuilt (its margin changed); with
-        ``rebuild`` it is, here.
-        """
-        margin_changed = config.static_margin_m != self._track_config.static_margin_m
-        self._track_config = config
-        for obstacle_tracks in self._tracks_by_source.values():
-            obstacle_tracks.config = config
-        stale = margin_changed and self._static_map is not None
-        if stale and rebuild:
-            self.set_static_map(*self._static_map)
-        return stale
-
-    def on_points(self, source: str, now: float, points: np.ndarray,
-                  sensor_xy: Sequence[float]):
-        """
-        Track one scan of fixed-frame points; return ``(static, people)``.
-
-        ``static``: the points not on moving tracks (M, 2); ``people``: those on them, and
-        those on tracks that may be moving (among ``static`` too), with their track's
-        velocity (K, 4) [x, y, vx, vy], for the hard checks.
-        """
-        if not self.config.predict_moving_obstacles:
-            return points, np.zeros((0, 4))
-        obstacle_tracks = self._tracks_by_source.get(source)
-        if obstacle_tracks is None:
-            obstacle_tracks = self._tracks_by_source[source] = MovingObstacleTracks(
-                self._track_config, self._mask)
-        static = obstacle_tracks.update(points, now, sensor_xy=sensor_xy)
-        self._arrivals[source] = now
-        return static, np.vstack([obstacle_tracks.moving_points,
-                                  obstacle_tracks.maybe_moving_points])
-
-    def predictions(self, now: float, n_steps: int, dt: float,
-                    max_age_s: float = math.inf):
-        """
-        Return ``(ids, discs)``: moving track ids and their (n, N+1, 3) predictions.
-
-        One snapshot: each source's moving tracks are read once, so ids and discs agree
-        (call it under the lock the scans come in under). A source whose last scan
-        arrived more than ``max_age_s`` before ``now`` (its sensor stopped) predicts
-        nothing, and its tracks are dropped: no phantom people extrapolated ever further.
-        """
-        ids, discs = [], [np.zeros((0, n_steps + 1, 3))]
-        if self.config.predict_moving_obstacles:
-            for source, obstacle_tracks in sorted(self._tracks_by_source.items()):
-                if now - self._arrivals.get(source, -math.inf) > max_age_s:
-                    obstacle_tracks.reset()
-                    continue
-                moving = obstacle_tracks.moving_tracks()
-                ids += [f'{source}/{t.id}' for t in moving]
-                discs.append(obstacle_tracks.predict(n_steps, dt, stamp_s=now, tracks=moving))
-        return ids, np.concatenate(discs)
-
-    # -- YIELD -----------------------------------------------------------------------
     def check(self, now: float, state, path, result, discs, ids, robot_radius: float,
               limits, static_points) -> Optional[YieldStep]:
         """After a solve: start yielding (and return the first step) when crossing is unsafe."""
@@ -223,11 +130,10 @@ class PeopleMonitor:
         """Leave YIELDING (a new goal, a stop, or the way is clear)."""
         self.yielding, self._target, self.reason = False, None, ''
 
-    def diagnostics(self, ids: List[str]) -> Dict[str, str]:
-        """Return the people-related diagnostics values."""
+    def diagnostics(self) -> Dict[str, str]:
+        """Return the YIELD diagnostics values: yielding or not, why, and to which track."""
         track = self._track_name if self.yielding else ''
-        return {'moving_obstacles': str(len(ids)),
-                'yielding': 'true' if self.yielding else 'false',
+        return {'yielding': 'true' if self.yielding else 'false',
                 'yield_reason': self.reason if self.yielding else '',
                 'yield_track': track}
 

@@ -5,7 +5,7 @@ Where YIELD waits: the spots round the robot and their predicted gap over the tr
 ``yield_step_m`` (eight directions) and rings of spots to the sides further out, every
 ``yield_step_m`` from twice it up to ``yield_search_m``. :func:`transit` rolls out, stage
 by stage, where the robot is while it goes straight to each spot the way
-:meth:`~.yielding.PeopleMonitor._command_to` drives it there (proportional, within the
+:meth:`~.yielding.YieldBehaviour._command_to` drives it there (proportional, within the
 speed its body direction allows: forward faster than sideways, backwards at
 ``yield_reverse_mps``; turning to face the spot at the turn-rate limit while more than a
 half step away, never backwards) and then waits there. :func:`spot_scores` scores each
