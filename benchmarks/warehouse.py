@@ -25,8 +25,9 @@ import time
 import numpy as np
 
 from a_star_mpc_planner.planning.a_star import path_is_collision_free, plan_path, PlannerConfig
+from a_star_mpc_planner.planning.a_star_node_config import AStarNodeConfig
 from a_star_mpc_planner.planning.costmap import Costmap, CostmapConfig, LiveCostmap
-from a_star_mpc_planner.planning.replanner import AStarNodeConfig, Replanner
+from a_star_mpc_planner.planning.replanner import Replanner
 
 RES = 0.05
 ROWS, COLS = 1006, 1674

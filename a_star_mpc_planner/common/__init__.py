@@ -6,4 +6,6 @@ What every layer shares; plain Python (numpy), no ROS.
 - ``param_fields``: ``param()`` (a dataclass field that is a ROS parameter: default,
   description, range), the params-file / ``--ros-args`` readers and the yaml checks.
 - ``log_throttle``: a log throttled per kind of problem (the nodes' warnings).
+- ``occupancy``: the occupancy grid's cell values (occupied, free, unknown).
+- ``source_tree``: the files of the source tree (the repository root is the package).
 """

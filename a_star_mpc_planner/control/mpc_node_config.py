@@ -14,9 +14,9 @@ from .mpc import registry
 from .mpc.registry import MODES
 from .odom_delay import DelayConfig
 from .safety import COMMAND_RULES
+from .yielding import YieldConfig
 from ..perception.moving_obstacles import MovingObstacleConfig
 from ..perception.people import PeopleTracksConfig
-from .yielding import YieldConfig
 
 MOVING_OBSTACLE_PREFIX = 'moving_'   # ROS names of the MovingObstacleConfig fields
 

@@ -19,7 +19,7 @@ obstacle that blocks the current path, a requested replan, and the periodic
   stays admissible and consistent.
 - **People are not walls.** With ``ignore_moving_obstacles``, every scan goes through a
   :class:`~a_star_mpc_planner.perception.moving_obstacles.MovingObstacleTracks` (the one
-  mpc_node's people monitor uses) and the points of confirmed moving tracks are left out:
+  mpc_node's people tracks use) and the points of confirmed moving tracks are left out:
   the controller avoids people by their predicted motion, so the path does not route
   round where a person was.
 
@@ -34,79 +34,16 @@ from typing import Optional
 
 import numpy as np
 
-from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
 from ..perception.moving_obstacles import MovingObstacleTracks
 from .a_star import path_is_collision_free, plan_path, PlannerConfig, PlanResult
+from .a_star_node_config import AStarNodeConfig
 from .cost_to_go import CostToGoCache
-from .costmap import Costmap, CostmapConfig, LiveCostmap
+from .costmap import Costmap, LiveCostmap
 
 # The periodic replan is due once a period has passed, to within this much [s].
 _DUE_SLACK_S = 1e-9
 # Longest gap between two checks of the periodic replan in a node's timer [s].
 _MAX_POLL_S = 0.1
-
-
-@dataclass(frozen=True)
-class AStarNodeConfig:
-    """Topics and timing of ``a_star_node``."""
-
-    map_topic: str = param('map', 'OccupancyGrid input (transient-local)', read_only=True)
-    odom_topic: str = param('odom', 'Odometry input: the start of each plan', read_only=True)
-    goal_topic: str = param('goal_pose', 'PoseStamped goal requests input (the goal owner)',
-                            read_only=True)
-    accepted_goal_topic: str = param('a_star/goal', 'PoseStamped output (latched): the goal '
-                                     'accepted, pose used, stamp of the request; no frame_id '
-                                     'once cancelled. mpc_node follows it', read_only=True)
-    followed_goal_topic: str = param('navigation/goal', 'PoseStamped input (latched): the goal '
-                                     'mpc_node follows; taken back after a restart, and its '
-                                     'cancel', read_only=True)
-    obstacles_topic: str = param(
-        'obstacles', 'PointCloud2 live obstacles (odometry frame or its child frame)',
-        read_only=True)
-    path_topic: str = param('a_star/path', 'nav_msgs/Path output (empty on failure)',
-                            read_only=True)
-    costmap_topic: str = param('a_star/costmap', 'Inflated OccupancyGrid output '
-                               '(transient-local)', read_only=True)
-    state_topic: str = param('a_star/state', 'std_msgs/String planner state output',
-                             read_only=True)
-    diagnostics_topic: str = param('a_star/diagnostics', 'DiagnosticArray output',
-                                   read_only=True)
-    diagnostics_aggregator_period_s: float = diagnostics_aggregator_period_param()
-    replan_rate_hz: float = param(
-        1.0, 'Periodic replanning rate [Hz]; goal, map and blocking-obstacle changes '
-        'replan at once. The path is published at least at this rate (a skipped replan '
-        'republishes it): keep mpc_node\'s path_timeout above 2 periods', min=0.05, max=50.0)
-    goal_confirm_timeout_s: float = param(
-        5.0, 'An accepted goal that mpc_node has not echoed on followed_goal_topic for this '
-        'long is a diagnostics WARN and a log line: mpc_node is not running, or the goal '
-        'did not reach it [s]', min=0.1, max=3600.0)
-    costmap_publish_period_s: float = param(
-        5.0, 'The costmap is published only when its cells changed: at once for a new map, '
-        'at most every this many seconds for live obstacle updates [s]', min=0.0, max=600.0)
-    obstacle_timeout: float = param(
-        1.0, 'Live obstacle points older than this are forgotten [s]', min=0.0, max=60.0)
-    skip_valid_replans: bool = param(
-        True, 'Skip a periodic replan while the path is collision-free on the live costmap, '
-        'the goal is the same, the robot is within max_path_deviation of the path and no '
-        'obstacle cell has been freed since the plan')
-    max_path_deviation: float = param(
-        0.5, 'A periodic replan is not skipped once the robot is farther than this from the '
-        'path [m]', min=0.0, max=10.0)
-    reuse_cost_to_go: bool = param(
-        True, 'Replans to the same goal use its cost-to-go on the map (one backward Dijkstra '
-        'per map and goal, off the planning thread) as the A* heuristic')
-    ignore_moving_obstacles: bool = param(
-        True, 'Leave the points of confirmed moving tracks (people) out of the live costmap; '
-        'mpc_node avoids them by their predicted motion')
-
-
-def a_star_node_parameter_groups() -> dict:
-    """``{key: (config, specs)}`` of every parameter a_star_node declares (no prefixes)."""
-    return {
-        'costmap': (CostmapConfig(), param_specs(CostmapConfig)),
-        'planner': (PlannerConfig(), param_specs(PlannerConfig)),
-        'node': (AStarNodeConfig(), param_specs(AStarNodeConfig)),
-    }
 
 
 @dataclass(frozen=True)

@@ -37,9 +37,10 @@ from std_msgs.msg import Header, String
 from ..common.frames import points_to_fixed_frame
 from ..common.log_throttle import KeyedThrottle
 from ..planning.a_star import plan_path
+from ..planning.a_star_node_config import a_star_node_parameter_groups
 from ..planning.costmap import Costmap
 from ..planning.plan_loop import CostmapSendGate, PlanLoop
-from ..planning.replanner import a_star_node_parameter_groups, PlanOutcome, Replanner
+from ..planning.replanner import PlanOutcome, Replanner
 from .diagnostics_publisher import NodeDiagnostics
 from .messages import (array_to_path, occupancy_grid, occupancy_grid_cells, pointcloud2_to_xy,
                        yaw_from_quaternion)

@@ -29,6 +29,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..common.log_throttle import KeyedThrottle
+from ..common.occupancy import OCCUPIED
 from ..control.monitors import CycleWatchdog
 from ..control.mpc.registry import MODES
 from ..control.mpc_node_config import mpc_node_parameter_groups
@@ -41,7 +42,6 @@ from .node_main import destroy_entities, run_node
 from .parameter_registry import ParameterRegistry
 from .qos import CANCEL_QOS, ESTOP_VOLATILE_QOS, LATCHED_QOS, PATH_QOS
 from .transforms import OdomFrameTransforms
-from ..simulation.worlds import OCCUPIED
 
 WARN_PERIOD_S = 5.0          # throttle for repeated warnings
 

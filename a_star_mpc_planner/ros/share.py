@@ -4,7 +4,7 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 
-from ..simulation.worlds import source_path
+from ..common.source_tree import source_path
 
 PACKAGE = 'a_star_mpc_planner'
 

@@ -34,12 +34,9 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
-# The repository root (which is the ROS package): three levels above this file.
-SOURCE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from ..common.occupancy import FREE, OCCUPIED, UNKNOWN
+from ..common.source_tree import source_path
 
-OCCUPIED = 100
-FREE = 0
-UNKNOWN = -1
 WORLD_SUFFIX = '.world.yaml'
 
 
@@ -294,11 +291,6 @@ def load_world(world_path: str) -> World:
     return World(name=str(meta.get('name', name)), map=load_map(map_path), start=start,
                  goal=goal, obstacles=obstacles, description=str(meta.get('description', '')),
                  map_yaml_path=map_path)
-
-
-def source_path(*parts: str) -> str:
-    """Return a file or folder of the source tree (the repository root is the package)."""
-    return os.path.join(SOURCE_ROOT, *parts)
 
 
 def worlds_dir() -> str:

@@ -4,8 +4,9 @@ import subprocess
 import sys
 
 from a_star_mpc_planner.planning.a_star import path_is_collision_free
+from a_star_mpc_planner.planning.a_star_node_config import AStarNodeConfig
 from a_star_mpc_planner.planning.costmap import Costmap
-from a_star_mpc_planner.planning.replanner import AStarNodeConfig, Replanner
+from a_star_mpc_planner.planning.replanner import Replanner
 import numpy as np
 import pytest
 

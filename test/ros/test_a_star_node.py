@@ -6,7 +6,7 @@ import time
 from a_star_mpc_planner.planning.a_star import path_is_collision_free
 from a_star_mpc_planner.common.param_fields import load_node_params, yaml_mismatches
 from a_star_mpc_planner.planning.costmap import Costmap, CostmapConfig
-from a_star_mpc_planner.planning.replanner import a_star_node_parameter_groups
+from a_star_mpc_planner.planning.a_star_node_config import a_star_node_parameter_groups
 from a_star_mpc_planner.ros.messages import path_to_array, quaternion_from_yaw, xy_to_pointcloud2
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
