@@ -1,5 +1,6 @@
 """
-The package's shape: the ROS boundary, no import cycle, no module over 600 lines.
+The package's shape: the ROS boundary, the subpackages' dependencies, no import cycle, no
+module over 600 lines.
 
 Imports are read from the source (module and function level, ``try`` blocks too), so
 an import that only runs in one branch is seen as well.
@@ -20,6 +21,25 @@ ROS_PACKAGES = {'rclpy', 'ament_index_python', 'rcl_interfaces', 'builtin_interf
                 'launch', 'launch_ros', 'rosidl_runtime_py', 'std_srvs', 'message_filters'}
 SUBPACKAGES = ('common', 'planning', 'control', 'control.mpc', 'control.mpc.backends',
                'perception', 'simulation', 'ros')
+ROOT = '(root)'      # the top-level modules: mpcc_tracker.py, mpc_tracker.py (public names)
+# The subpackages each top-level subpackage may import (module or function level), besides
+# itself. perception only sees (tracks, prediction); control decides and drives; planning
+# leaves people's points out of the costmap with their tracks; the simulator runs the
+# controllers' plant model; the ROS layer wraps them all (sim_node and demo the simulator).
+ALLOWED_DEPENDENCIES = {
+    'common': set(),
+    'perception': {'common'},
+    'planning': {'common', 'perception'},
+    'control': {'common', 'perception'},
+    'simulation': {'common', 'control'},
+    'ros': {'common', 'perception', 'planning', 'control', 'simulation'},
+    ROOT: {'common', 'control'},
+}
+# The nodes that run on the robot: they, and every module they import, never import the
+# simulator.
+ROBOT_NODES = ('ros.mpc_node', 'ros.mpc_lifecycle_node', 'ros.a_star_node',
+               'ros.a_star_lifecycle_node')
+SIMULATOR = 'a_star_mpc_planner.simulation'
 
 
 def module_name(path):
@@ -83,6 +103,60 @@ def find_cycle(graph):
 def import_graph():
     modules = package_modules()
     return {name: imported_modules(path, name, modules) for name, path in modules.items()}
+
+
+def subpackage(name):
+    """The top-level subpackage of module ``name`` (``ROOT`` for a top-level module)."""
+    parts = name.split('.')
+    if len(parts) > 1 and os.path.isfile(os.path.join(PACKAGE_DIR, parts[1], '__init__.py')):
+        return parts[1]
+    return ROOT
+
+
+def import_chain(graph, start, wanted):
+    """Shortest import chain from ``start`` to a module ``wanted(name)`` holds for, or None."""
+    trail, frontier = {start: [start]}, [start]
+    while frontier:
+        reached = []
+        for name in frontier:
+            for nxt in sorted(graph[name]):
+                if nxt not in trail:
+                    trail[nxt] = trail[name] + [nxt]
+                    if wanted(nxt):
+                        return trail[nxt]
+                    reached.append(nxt)
+        frontier = reached
+    return None
+
+
+def test_every_subpackage_declares_its_dependencies():
+    subpackages = {subpackage(name) for name in package_modules()}
+    assert subpackages == set(ALLOWED_DEPENDENCIES), 'declare it in ALLOWED_DEPENDENCIES'
+
+
+def test_subpackages_import_only_their_declared_dependencies():
+    offences = []
+    for name, imported in sorted(import_graph().items()):
+        mine = subpackage(name)
+        offences += [f'{name} -> {dep}' for dep in sorted(imported)
+                     if subpackage(dep) not in ALLOWED_DEPENDENCIES[mine] | {mine}]
+    assert not offences, 'not in ALLOWED_DEPENDENCIES: ' + '; '.join(offences)
+
+
+def test_the_robot_nodes_never_import_the_simulator():
+    graph = import_graph()
+    for node in ROBOT_NODES:
+        start = f'a_star_mpc_planner.{node}'
+        assert start in graph, start
+        chain = import_chain(graph, start, lambda m: m == SIMULATOR
+                             or m.startswith(SIMULATOR + '.'))
+        assert chain is None, ' -> '.join(chain)
+
+
+def test_the_import_chain_is_transitive_and_shortest():
+    graph = {'a': {'b', 'c'}, 'b': {'d'}, 'c': {'b'}, 'd': {'e'}, 'e': set()}
+    assert import_chain(graph, 'a', lambda m: m == 'e') == ['a', 'b', 'd', 'e']
+    assert import_chain(graph, 'c', lambda m: m == 'a') is None
 
 
 def test_no_import_cycle_in_the_package():
