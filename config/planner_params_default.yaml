@@ -8,7 +8,7 @@
     # controller: which controller runs, and how often
     mpc_mode: contouring
     mpc_rate_hz: 10.0
-    # motion among people (perception/yielding.py): moving-obstacle prediction and YIELD
+    # motion among people: moving-obstacle prediction (perception/people.py) and YIELD (control/yielding.py)
     predict_moving_obstacles: true
     yield_to_moving_obstacles: true
     yield_horizon_s: 2.0
