@@ -1,6 +1,5 @@
 """
-The package's shape: the ROS boundary, the subpackages' dependencies, no import cycle, no
-module over 600 lines.
+The package's shape: the ROS boundary, one-way subpackages, no cycle, no module over 600 lines.
 
 Imports are read from the source (module and function level, ``try`` blocks too), so
 an import that only runs in one branch is seen as well.
@@ -106,7 +105,7 @@ def import_graph():
 
 
 def subpackage(name):
-    """The top-level subpackage of module ``name`` (``ROOT`` for a top-level module)."""
+    """Return the top-level subpackage of module ``name`` (``ROOT`` for a top-level one)."""
     parts = name.split('.')
     if len(parts) > 1 and os.path.isfile(os.path.join(PACKAGE_DIR, parts[1], '__init__.py')):
         return parts[1]
