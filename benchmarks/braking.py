@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from a_star_mpc_planner.control.mpc import registry  # noqa: E402
-from a_star_mpc_planner.control.safety import command_of  # noqa: E402
+from a_star_mpc_planner.control.command_sources import command_of  # noqa: E402
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator  # noqa: E402
 
 SPEED = 0.45

@@ -37,7 +37,7 @@ from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig  # noqa: E4
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
 from a_star_mpc_planner.control.navigator import NavState  # noqa: E402
-from a_star_mpc_planner.control.monitors import CycleWatchdog  # noqa: E402
+from a_star_mpc_planner.control.cycle_timing import CycleWatchdog  # noqa: E402
 from a_star_mpc_planner.simulation.simulator import SimConfig  # noqa: E402
 from closed_loop import ClosedLoop  # noqa: E402
 

@@ -13,7 +13,7 @@ from ..common.param_fields import diagnostics_aggregator_period_param, param, pa
 from .mpc import registry
 from .mpc.registry import MODES
 from .odom_delay import DelayConfig
-from .safety import COMMAND_RULES
+from .command_sources import COMMAND_RULES
 from .yielding import YieldConfig
 from ..perception.moving_obstacles import MovingObstacleConfig
 from ..perception.people import PeopleTracksConfig

@@ -54,7 +54,6 @@ class NavigatorInputs:
         self.goal_frame = ''
         self.goal_time = -math.inf
         self.obstacles = ObstacleInputs()
-        self.estop = False
 
     def _dropped(self) -> None:
         self._counters['dropped_inputs'] += 1
@@ -152,11 +151,6 @@ class NavigatorInputs:
         if dropped:
             return f'{source}: dropped {dropped} point(s) with NaN/inf'
         return None
-
-    def on_estop(self, active: bool) -> bool:
-        """E-stop: True stops the robot, False releases. Return whether it changed."""
-        changed, self.estop = self.estop != bool(active), bool(active)
-        return changed
 
     def ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
         """Return the inputs' ages as diagnostics (:func:`.diagnostic_values.input_ages`)."""

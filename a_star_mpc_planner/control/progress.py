@@ -130,7 +130,7 @@ def path_change(old: Optional[np.ndarray], new: Optional[np.ndarray]) -> float:
     return max(directed_hausdorff(a, b)[0], directed_hausdorff(b, a)[0])
 
 
-class StallMonitor:
+class StallDetector:
     """
     The NO_PROGRESS state of mpc_node: when it starts, and when it ends by itself.
 

@@ -30,7 +30,7 @@ from visualization_msgs.msg import MarkerArray
 
 from ..common.log_throttle import KeyedThrottle
 from ..common.occupancy import OCCUPIED
-from ..control.monitors import CycleWatchdog
+from ..control.cycle_timing import CycleWatchdog
 from ..control.mpc.registry import MODES
 from ..control.mpc_node_config import mpc_node_parameter_groups
 from ..control.navigator import Navigator, NavState, WARN

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from ..control.mpc.lag_model import lag_factor, lag_step
-from ..control.safety import command_of
+from ..control.command_sources import command_of
 
 
 def simulate_step(state: np.ndarray, command: np.ndarray, config) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
-from a_star_mpc_planner.control.safety import command_of
+from a_star_mpc_planner.control.command_sources import command_of
 from a_star_mpc_planner.mpc_tracker import MPCConfig, MPCTracker
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
 

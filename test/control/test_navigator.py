@@ -11,7 +11,8 @@ from a_star_mpc_planner.common.param_fields import load_node_params, yaml_mismat
 from a_star_mpc_planner.common.geometry import wrap_angle
 from a_star_mpc_planner.control.mpc_node_config import mpc_node_parameter_groups, MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import ERROR, NavState, OK, WARN
-from a_star_mpc_planner.control.navigator import goal_heading_weight, Navigator
+from a_star_mpc_planner.control.navigator import Navigator
+from a_star_mpc_planner.control.progress import goal_heading_weight
 import numpy as np
 import pytest
 from limits_doubles import LimitsConfig, TrackingLimitsConfig

@@ -1,9 +1,9 @@
-"""The progress checker (Nav2's, on a counted clock) and the NO_PROGRESS stall monitor."""
+"""The progress checker (Nav2's, on a counted clock) and the NO_PROGRESS stall detector."""
 
 from types import SimpleNamespace
 
 from a_star_mpc_planner.control.progress import (path_change, ProgressChecker,
-                                                 reachable_goal, StallMonitor)
+                                                 reachable_goal, StallDetector)
 import numpy as np
 
 CFG = SimpleNamespace(required_movement_radius=0.5, movement_time_allowance=2.0,
@@ -52,40 +52,40 @@ def test_path_change_is_the_symmetric_hausdorff_distance():
     assert path_change(None, STRAIGHT) == float('inf')
 
 
-def _stall(monitor, path, blocking):
-    """Drive ``monitor`` to NO_PROGRESS: counted cycles at one spot past the allowance."""
-    monitor.configure(CFG)
+def _stall(stall, path, blocking):
+    """Drive ``stall`` to NO_PROGRESS: counted cycles at one spot past the allowance."""
+    stall.configure(CFG)
     for k in range(4):
-        stalled = monitor.observe(1.0 * k, (1.0, 0.0), True, path, blocking)
+        stalled = stall.observe(1.0 * k, (1.0, 0.0), True, path, blocking)
     return stalled
 
 
-def test_stall_monitor_stalls_and_names_the_obstacle_ahead():
-    monitor = StallMonitor()
-    blocking, _ = monitor.update(STRAIGHT, (1.0, 0.0), np.array([[1.5, 0.05]]), CFG, 0.3)
+def test_stall_detector_stalls_and_names_the_obstacle_ahead():
+    stall = StallDetector()
+    blocking, _ = stall.update(STRAIGHT, (1.0, 0.0), np.array([[1.5, 0.05]]), CFG, 0.3)
     assert len(blocking) == 1
-    assert _stall(monitor, STRAIGHT, blocking) and monitor.stalled
-    assert 'no progress' in monitor.reason and '1 obstacle point(s)' in monitor.reason
+    assert _stall(stall, STRAIGHT, blocking) and stall.stalled
+    assert 'no progress' in stall.reason and '1 obstacle point(s)' in stall.reason
     # still blocked, same path: holds
-    _, released = monitor.update(STRAIGHT, (1.0, 0.0), np.array([[1.5, 0.05]]), CFG, 0.3)
-    assert released == '' and monitor.stalled
+    _, released = stall.update(STRAIGHT, (1.0, 0.0), np.array([[1.5, 0.05]]), CFG, 0.3)
+    assert released == '' and stall.stalled
     # the obstacle leaves the path ahead: released
-    _, released = monitor.update(STRAIGHT, (1.0, 0.0), None, CFG, 0.3)
-    assert 'obstacle on the path ahead is gone' in released and not monitor.stalled
+    _, released = stall.update(STRAIGHT, (1.0, 0.0), None, CFG, 0.3)
+    assert 'obstacle on the path ahead is gone' in released and not stall.stalled
 
 
-def test_stall_monitor_is_released_by_a_different_path_only():
-    monitor = StallMonitor()
-    assert _stall(monitor, STRAIGHT, None)
-    _, released = monitor.update(STRAIGHT + [0.0, 0.1], (1.0, 0.0), None, CFG, 0.3)
-    assert released == '' and monitor.stalled          # 0.1 m < progress_path_change
-    _, released = monitor.update(STRAIGHT + [0.0, 0.5], (1.0, 0.0), None, CFG, 0.3)
-    assert 'a new path' in released and not monitor.stalled
+def test_stall_detector_is_released_by_a_different_path_only():
+    stall = StallDetector()
+    assert _stall(stall, STRAIGHT, None)
+    _, released = stall.update(STRAIGHT + [0.0, 0.1], (1.0, 0.0), None, CFG, 0.3)
+    assert released == '' and stall.stalled          # 0.1 m < progress_path_change
+    _, released = stall.update(STRAIGHT + [0.0, 0.5], (1.0, 0.0), None, CFG, 0.3)
+    assert 'a new path' in released and not stall.stalled
 
 
 def test_uncounted_cycles_never_stall():
-    monitor = StallMonitor()
-    monitor.configure(CFG)
-    assert not any(monitor.observe(float(k), (1.0, 0.0), False, STRAIGHT, None)
+    stall = StallDetector()
+    stall.configure(CFG)
+    assert not any(stall.observe(float(k), (1.0, 0.0), False, STRAIGHT, None)
                    for k in range(10))
-    assert not monitor.stalled
+    assert not stall.stalled

@@ -4,7 +4,7 @@ import math
 
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
 from a_star_mpc_planner.control.navigator import Navigator, NavState
-from a_star_mpc_planner.control.safety import clamp_command
+from a_star_mpc_planner.control.filters import clamp_command
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
 from a_star_mpc_planner.simulation.time_optimal import (solve_time_optimal, straight_line_time,
                                                         TimeOptimalConfig)

@@ -2,8 +2,8 @@
 
 import math
 
-from a_star_mpc_planner.control.monitors import CycleWatchdog, SolveTimes
-from a_star_mpc_planner.control.safety import AdaptiveVxLimit, clamp_command, SoftHold
+from a_star_mpc_planner.control.cycle_timing import CycleWatchdog, SolveTimes
+from a_star_mpc_planner.control.filters import AdaptiveVxLimit, clamp_command, SoftHold
 import numpy as np
 import pytest
 

@@ -1,0 +1,187 @@
+"""
+The command sources of the control cycle: one per state that moves the robot.
+
+Each source proposes this cycle's command (:class:`Proposal`); the filters
+(:mod:`.filters`) then make it safe. NAVIGATING: :class:`MpcSource`, the active MPC
+controller (contouring or tracking). YIELDING: :class:`YieldSource`, the YIELD
+behaviour (:mod:`.yielding`). ALIGNING: :class:`AlignSource`, the in-place turn onto the
+goal heading. Every other state proposes zero (:meth:`Proposal.hold`).
+"""
+
+from dataclasses import dataclass
+import time
+from typing import Dict, Optional
+
+import numpy as np
+
+from ..common.geometry import wrap_angle
+from .cycle_output import ERROR, NavState, WARN
+from .cycle_timing import SolveTimes
+from .odom_delay import DelayCompensator
+from .progress import goal_heading_weight
+from .yielding import YieldBehaviour, YieldStep
+
+# How a plan becomes the published command (MPCNodeConfig.command_rule; docs/MPCC.md).
+COMMAND_RULES = ('post_lag', 'u0')
+
+# The sources' names, as the proposals and the filters' diagnostics carry them.
+MPC, YIELD, ALIGN, HOLD = 'mpc', 'yield', 'align', 'hold'
+
+
+def command_of(result, rule: str = 'u0') -> np.ndarray:
+    """
+    Return the command of a successful solve's plan under ``rule`` (:data:`COMMAND_RULES`).
+
+    ``post_lag``: ``x_pred[1, 3:6]``, the predicted velocity after one lag step;
+    ``u0``: ``u_opt[0, :3]``, the command the model gives the lagged base at stage 0.
+    """
+    if rule == 'u0':
+        return np.asarray(result.u_opt, dtype=float)[0, :3].copy()
+    return np.asarray(result.x_pred, dtype=float)[1, 3:6].copy()
+
+
+@dataclass
+class Proposal:
+    """
+    One source's command for this cycle, before the filters.
+
+    ``solved``: the outcome of this cycle's solve (None: no solve counted), which the
+    adaptive limit learns from; ``failed``: the solve gave no usable command, so the
+    soft-hold filter bridges it. An MPC proposal with neither (the controller could not
+    be had) leaves the soft-hold as it is.
+    """
+
+    command: np.ndarray           # (vx, vy, wz) body frame
+    source: str                   # MPC, YIELD, ALIGN or HOLD
+    solved: Optional[bool] = None
+    failed: bool = False
+
+    @classmethod
+    def hold(cls, solved: Optional[bool] = None) -> 'Proposal':
+        """Return the zero command of a state that does not move the robot."""
+        return cls(np.zeros(3), HOLD, solved)
+
+
+class MpcSource:
+    """
+    NAVIGATING: the active controller's solve, from the delay-compensated state.
+
+    It keeps the warm start while the robot drives and starts cold after any stop, a
+    mode switch or a rebuild (:meth:`restart_cold`). It counts solves, failures,
+    deadline misses and stale commands in the navigator's ``counters``.
+    """
+
+    def __init__(self, bank, delay: DelayCompensator, solve_window: int,
+                 counters: Dict[str, int]):
+        self._bank, self._delay, self._counters = bank, delay, counters
+        self.solve_times = SolveTimes(solve_window)
+        self._was_driving = False
+
+    def configure(self, cfg) -> None:
+        """Take the node config (the delay compensation's and the solve-time window)."""
+        self._delay.config = cfg
+        if cfg.diagnostics_window != self.solve_times.window:
+            self.solve_times = SolveTimes(cfg.diagnostics_window)
+
+    def restart_cold(self) -> None:
+        """Drop the warm start at the next solve (the robot stopped, or the NLP changed)."""
+        self._was_driving = False
+
+    def propose(self, plan, cfg, mode: str, vx_max: float, period_s: Optional[float],
+                now: float) -> Proposal:
+        """Solve with ``plan``'s inputs; the plan gets the result, its prediction and why."""
+        goal_yaw, goal_yaw_weight = None, 0.0
+        if cfg.require_goal_heading:
+            goal_yaw = float(plan.goal[2])
+            goal_yaw_weight = goal_heading_weight(
+                plan.distance_to_goal, cfg.goal_align_start_dist,
+                float(getattr(self._bank.config(mode), 'Q_goal_yaw', 0.0)))
+        counters = self._counters
+        try:
+            controller = self._bank.get(mode)
+        except Exception as exc:            # e.g. a config the controller refuses
+            plan.reason, plan.level = f'{mode} controller unavailable: {exc}', ERROR
+            counters['solve_failures'] += 1
+            return Proposal(np.zeros(3), MPC)
+        plan.reason, result, ok = '', None, False
+        budget_s = cfg.solve_budget_fraction * period_s if period_s is not None else None
+        started = time.perf_counter()
+        try:                                # a controller must not raise; never let it stop us
+            if not self._was_driving:
+                controller.reset()             # stale warm start after a stop or a switch
+                self._was_driving = True
+            controller.update_velocity_limits(vx_max=vx_max)
+            state = self._delay.predict(plan.odom.state, plan.odom.measured_at, now,
+                                        1e-3 * self.solve_times.percentiles((50,))[0],
+                                        controller.config.tau_v, controller.config.tau_w)
+            result = controller.solve(state, plan.path, plan.obstacles,
+                                      goal_yaw=goal_yaw, goal_yaw_weight=goal_yaw_weight,
+                                      moving_obstacles=plan.moving, budget_s=budget_s)
+            x_pred = np.asarray(result.x_pred, dtype=float)
+            ok = bool(result.success) and x_pred.ndim == 2 and x_pred.shape[0] >= 2 \
+                and x_pred.shape[1] >= 6 and bool(np.isfinite(x_pred).all())
+            if ok:                              # the plan's command (its rule checked too)
+                raw = command_of(result, cfg.command_rule)
+                ok = raw.shape == (3,) and bool(np.isfinite(raw).all())
+            self.solve_times.add(float(result.solve_time_ms))
+        except Exception as exc:
+            plan.reason = f'controller raised {type(exc).__name__}: {exc}'
+        solve_s = time.perf_counter() - started
+        if period_s is not None and solve_s > period_s:
+            counters['deadline_misses'] += 1
+        counters['solves'] += 1
+        plan.result = result
+        # the odometry's age when the command is ready (a rebuild in this cycle counts)
+        odom_age = plan.time - plan.odom.time + time.perf_counter() - plan.started
+        if odom_age > cfg.odom_timeout:
+            counters['stale_commands'] += 1
+            self._was_driving = False
+            plan.state, plan.level = NavState.STOPPED, WARN
+            plan.reason = (f'command not published: its odometry was {odom_age:.2f} s old '
+                           f'when it was ready (> odom_timeout {cfg.odom_timeout:.2f} s)')
+            return Proposal.hold(solved=ok)
+        if ok:
+            counters['consecutive_failures'] = 0
+            plan.prediction = x_pred
+            return Proposal(raw, MPC, solved=True)
+        counters['solve_failures'] += 1
+        counters['consecutive_failures'] += 1
+        if not plan.reason:
+            plan.reason = f'solve failed ({getattr(result, "status", "?")})'
+        plan.level = WARN
+        return Proposal(np.zeros(3), MPC, solved=False, failed=True)
+
+
+class YieldSource:
+    """
+    YIELDING: the YIELD behaviour's step, when a predicted crossing cannot be passed.
+
+    A cycle that starts YIELDING goes on with :meth:`resume` (no solve); a NAVIGATING
+    cycle hands over with :meth:`after_solve` when the solve cannot pass a crossing.
+    """
+
+    def __init__(self, behaviour: YieldBehaviour):
+        self.behaviour = behaviour
+
+    def resume(self, now: float, plan, scene) -> Optional[YieldStep]:
+        """While yielding: the next step, or None once the way is clear."""
+        return self.behaviour.keep_yielding(now, plan.odom.state, plan.path, *scene)
+
+    def after_solve(self, now: float, plan, scene) -> Optional[YieldStep]:
+        """After a solve: the first step when its plan cannot pass a crossing, else None."""
+        return self.behaviour.check(now, plan.odom.state, plan.path, plan.result, *scene)
+
+    def stop(self) -> None:
+        """Leave YIELDING (any state that does not drive)."""
+        self.behaviour.stop_yielding()
+
+
+class AlignSource:
+    """ALIGNING: turn in place onto the goal heading (``align_yaw_gain``, capped)."""
+
+    @staticmethod
+    def propose(plan, cfg, omega_max: float) -> Proposal:
+        """Return the in-place turn towards the goal yaw."""
+        yaw_error = wrap_angle(plan.goal[2] - plan.odom.state[2])
+        wz = min(omega_max, max(-omega_max, cfg.align_yaw_gain * yaw_error))
+        return Proposal(np.array([0.0, 0.0, wz]), ALIGN)

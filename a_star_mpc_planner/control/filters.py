@@ -1,0 +1,255 @@
+"""
+The command filters of the control cycle, in their declared order (:data:`FILTER_ORDER`).
+
+A source's proposal (:mod:`.command_sources`) passes every filter in turn; each one can
+only make the command safer (smaller, or zero) and says what it did (:attr:`Filter.last`,
+the ``filter_<name>`` diagnostics, ``pass`` when it left the command as it was):
+
+1. :class:`SoftHoldFilter`: a failed solve is bridged by the decayed last good command
+   for ``soft_hold_cycles`` cycles, then zero;
+2. :class:`LimitFilter`: the clamp to the velocity limits, with ``vx_max`` lowered while
+   solves fail often (:class:`AdaptiveVxLimit`); non-finite commands become zero;
+3. :class:`MonitorFilter`: the collision monitor (:mod:`.collision_monitor`), the
+   independent check of every command that moves the robot;
+4. :class:`EStopFilter`: zero while the e-stop is active, read at the end of the cycle.
+"""
+
+from collections import deque
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from .collision_monitor import CollisionMonitor, people_discs
+from .command_sources import MPC, Proposal
+from .cycle_output import NavState, WARN
+from .mpc.lag_model import clamp_planar_velocity
+
+FILTER_ORDER = ('soft_hold', 'limits', 'collision_monitor', 'estop')
+PASS = 'pass'
+# The states in which the collision monitor checks the command (the robot may move).
+MONITORED_STATES = (NavState.NAVIGATING, NavState.ALIGNING, NavState.YIELDING)
+
+
+def clamp_command(command: Sequence[float], vx_max: float, vy_max: float, omega_max: float,
+                  vx_min: float = 0.0, shape: str = 'box') -> Tuple[np.ndarray, bool]:
+    """
+    Clip ``(vx, vy, wz)`` to the limits; zero it if anything is non-finite.
+
+    ``shape`` 'ellipse' also scales (vx, vy) onto (vx/vx_max)^2 + (vy/vy_max)^2 <= 1.
+    Returns the safe command and whether it differs from the input.
+    """
+    cmd = np.asarray(command, dtype=float).reshape(3)
+    if not np.isfinite(cmd).all():
+        return np.zeros(3), True
+    vx, vy = clamp_planar_velocity(cmd[0], cmd[1], vx_max, vy_max, shape, vx_min)
+    safe = np.array([vx, vy, min(max(cmd[2], -omega_max), omega_max)])
+    return safe, bool(np.any(safe != cmd))
+
+
+class SoftHold:
+    """Bridge a few failed solves with the decayed last good command, then zero."""
+
+    def __init__(self, decay: float, max_cycles: int):
+        self.decay, self.max_cycles = decay, max_cycles
+        self._last_good: Optional[np.ndarray] = None
+        self._held = 0
+
+    @property
+    def held(self) -> int:
+        """Return how many failed solves in a row the last good command has bridged."""
+        return self._held
+
+    def good(self, command: np.ndarray) -> np.ndarray:
+        """Record a successful command and return it."""
+        self._last_good, self._held = np.array(command, dtype=float), 0
+        return self._last_good.copy()
+
+    def failed(self) -> np.ndarray:
+        """Return the command for a failed solve: last good x decay^k, zero after max_cycles."""
+        if self._last_good is None or self._held >= self.max_cycles:
+            self._last_good = None
+            return np.zeros(3)
+        self._held += 1
+        return self._last_good * self.decay ** self._held
+
+    def clear(self) -> None:
+        """Forget the last good command (after a stop)."""
+        self._last_good, self._held = None, 0
+
+
+class AdaptiveVxLimit:
+    """
+    Scale vx_max from the recent solve failure rate.
+
+    Over the last ``window`` solves (once that many exist): a failure rate above
+    ``high`` multiplies the effective limit by ``shrink`` (not below
+    ``floor_ratio * ceiling``); a rate below ``low`` multiplies it by ``grow``
+    (not above ``ceiling``, the configured mpc_vx_max).
+    """
+
+    def __init__(self, ceiling: float, window: int, high: float, low: float,
+                 shrink: float, grow: float, floor_ratio: float):
+        self.high, self.low, self.shrink, self.grow = high, low, shrink, grow
+        self.floor_ratio = floor_ratio
+        self._outcomes = deque(maxlen=window)
+        self.ceiling = self.value = float(ceiling)
+
+    @property
+    def window(self) -> int:
+        """Return the number of solves the failure rate is taken over."""
+        return self._outcomes.maxlen
+
+    @property
+    def failure_rate(self) -> float:
+        """Failure fraction in the window (0 when empty)."""
+        return (1.0 - sum(self._outcomes) / len(self._outcomes)) if self._outcomes else 0.0
+
+    def record(self, success: bool) -> bool:
+        """Record one solve outcome; return True when the effective limit changed."""
+        self._outcomes.append(bool(success))
+        if len(self._outcomes) < self._outcomes.maxlen:
+            return False
+        old = self.value
+        rate = self.failure_rate
+        if rate > self.high:
+            self.value = max(self.floor_ratio * self.ceiling, self.value * self.shrink)
+        elif rate < self.low:
+            self.value = min(self.ceiling, self.value * self.grow)
+        return self.value != old
+
+
+class Filter:
+    """One stage after the command source: :meth:`apply` returns a command no less safe."""
+
+    name = ''
+
+    def __init__(self):
+        self.last = PASS                 # what it did in the last cycle
+
+    def apply(self, command: np.ndarray, proposal: Proposal, plan, limits) -> np.ndarray:
+        """Return the filtered ``command`` (``proposal`` is the source's, unfiltered)."""
+        raise NotImplementedError
+
+
+class SoftHoldFilter(Filter):
+    """Bridge a failed solve with the decayed last good command; forget it after a stop."""
+
+    name = 'soft_hold'
+
+    def __init__(self, cfg):
+        super().__init__()
+        self.hold = SoftHold(cfg.soft_hold_decay, cfg.soft_hold_cycles)
+
+    def configure(self, cfg) -> None:
+        """Take ``soft_hold_decay`` and ``soft_hold_cycles``."""
+        self.hold.decay, self.hold.max_cycles = cfg.soft_hold_decay, cfg.soft_hold_cycles
+
+    def apply(self, command, proposal, plan, limits):
+        """Record a good solve's command; bridge a failed one; clear on any other source."""
+        self.last = PASS
+        if proposal.source != MPC:
+            self.hold.clear()
+            return command
+        if proposal.failed:
+            command = self.hold.failed()
+            self.last = f'held ({self.hold.held} of {self.hold.max_cycles})' \
+                if np.any(command) else 'zero'
+        elif proposal.solved:
+            command = self.hold.good(command)
+        return command
+
+
+class LimitFilter(Filter):
+    """The clamp to the velocity limits, with the adaptive ``vx_max``."""
+
+    name = 'limits'
+
+    def __init__(self, cfg, limits, counters):
+        super().__init__()
+        self._counters = counters
+        self.adaptive = self._new_adaptive(cfg, limits)
+        self._yield_reverse_mps = cfg.yield_reverse_mps
+
+    @staticmethod
+    def _new_adaptive(cfg, limits) -> AdaptiveVxLimit:
+        return AdaptiveVxLimit(limits.vx_max, cfg.adaptive_window,
+                               cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
+                               cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow,
+                               cfg.adaptive_vx_floor_ratio)
+
+    def configure(self, cfg, limits, mode_changed: bool) -> None:
+        """Take the node config and the active controller's limits (a new one resets)."""
+        self._yield_reverse_mps = cfg.yield_reverse_mps
+        a = self.adaptive
+        if (mode_changed or limits.vx_max != a.ceiling or cfg.adaptive_window != a.window
+                or (a.high, a.low, a.shrink, a.grow, a.floor_ratio) != (
+                    cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
+                    cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow, cfg.adaptive_vx_floor_ratio)):
+            self.adaptive = self._new_adaptive(cfg, limits)
+
+    @property
+    def vx_max(self) -> float:
+        """Return the effective limit on vx (the adaptive one)."""
+        return self.adaptive.value
+
+    def apply(self, command, proposal, plan, limits):
+        """Learn from this cycle's solve, then clamp (YIELDING may step back)."""
+        if proposal.solved is not None:
+            self.adaptive.record(proposal.solved)
+        reverse = self._yield_reverse_mps if plan.state is NavState.YIELDING else 0.0
+        safe, clamped = clamp_command(command, self.adaptive.value, limits.vy_max,
+                                      limits.omega_max, vx_min=-reverse,
+                                      shape=getattr(limits, 'velocity_limits', 'box'))
+        self.last = 'clamped' if clamped else PASS
+        if clamped:
+            self._counters['clamped_commands'] += 1
+        return safe
+
+
+class MonitorFilter(Filter):
+    """The collision monitor on every command of a state in which the robot may move."""
+
+    name = 'collision_monitor'
+
+    def __init__(self, cfg, counters):
+        super().__init__()
+        self.monitor = CollisionMonitor(cfg)
+        self._counters = counters
+
+    def configure(self, cfg) -> None:
+        """Take ``robot_radius`` and the ``collision_monitor_*`` fields."""
+        self.monitor.config = cfg
+
+    def apply(self, command, proposal, plan, limits):
+        """Return the monitor's command; its verdict goes on ``plan.monitor``."""
+        self.last = PASS
+        if plan.odom is None or plan.state not in MONITORED_STATES:
+            return command
+        discs = people_discs(plan.people_points, plan.moving, limits.N, limits.dt)
+        verdict = self.monitor.check(command, plan.odom.state, plan.obstacles, discs,
+                                     limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w)
+        plan.monitor = verdict
+        if verdict.action not in ('ok', 'off'):
+            self.last = verdict.action
+            self._counters['monitor_interventions'] += 1
+            plan.reason = f'{plan.reason}; {verdict.reason}' if plan.reason else verdict.reason
+            plan.level = max(plan.level, WARN)
+        return verdict.command
+
+
+class EStopFilter(Filter):
+    """Zero while the e-stop is active: the last word, read as the cycle ends."""
+
+    name = 'estop'
+
+    def __init__(self, stops):
+        super().__init__()
+        self._stops = stops
+
+    def apply(self, command, proposal, plan, limits):
+        """Return zero while the e-stop (:class:`.stops.StopLatch`) is active."""
+        self.last = PASS
+        if self._stops.estop:
+            self.last = 'active'
+            return np.zeros(3)
+        return command
