@@ -72,12 +72,13 @@ class ScriptedTracker:
 STRAIGHT_PATH = np.column_stack([np.linspace(0.0, 3.0, 31), np.zeros(31), np.zeros(31)])
 
 
-def make_navigator(script=((0.4, 0.0, 0.0),), tracking=None, **node_overrides):
+def make_navigator(script=((0.4, 0.0, 0.0),), tracking=None, tracker=ScriptedTracker,
+                   **node_overrides):
     built = {}
 
     def factory(mode):
         def build(cfg):
-            built[mode] = ScriptedTracker(cfg, script)
+            built[mode] = tracker(cfg, script)
             return built[mode]
         return build
 
