@@ -26,7 +26,7 @@ setup(
         share('launch', '*.launch.py'),
         share('rviz', '*.rviz'),
         share('worlds'),
-        share('worlds/tracks'),
+        share('worlds/trajectories'),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -2,14 +2,15 @@
 """
 Crowd benchmark: every crowd world x both modes x several seeds, in process.
 
-The loop is ``benchmarks/closed_loop.py``'s (mpc_node's Navigator, a_star_node's Replanner,
+The loop is ``benchmarks/world_runs.py``'s (mpc_node's Navigator, a_star_node's Replanner,
 the simulator; simulated time, no DDS). The crowd worlds are generated per seed
 (:mod:`simulation.crowd_worlds`; seed 0 is the built-in world file); ``replay_synthetic``
-(timed tracks replayed from a rows file) has one seed. Each world is first driven without
-its people, for T0; a run among people gets 3 x T0 to reach the goal. Per run it prints
-the figures of :mod:`simulation.crowd_metrics`: goal reached, collisions robot-at-fault and
-person-at-fault, the least distance to a person (over the run and while the robot moves),
-the seconds within 0.5 m of a person, the path irregularity and T/T0.
+(pedestrian trajectories replayed from a rows file) has one seed. Each world is first
+driven without its people, for T0; a run among people gets 3 x T0 to reach the goal. Per
+run it prints the figures of :mod:`simulation.crowd_metrics`: goal reached, collisions
+robot-at-fault and person-at-fault, the least distance to a person (over the run and
+while the robot moves), the seconds within 0.5 m of a person, the path irregularity and
+T/T0.
 
     python benchmarks/crowds.py [--worlds crowd_junction] [--modes tracking] [--seeds 0 1 2]
                                 [--set node.yield_clearance_m=0.15] [--json out.json]
@@ -27,7 +28,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from closed_loop import apply_override, run, without_people  # noqa: E402
+from world_runs import apply_override, run, without_people  # noqa: E402
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig  # noqa: E402
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402

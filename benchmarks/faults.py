@@ -2,7 +2,7 @@
 """
 Fault-injection benchmark: the simulated stack driven through injected faults, in process.
 
-The loop is closed_loop's (:class:`closed_loop.ClosedLoop`: mpc_node's Navigator,
+The loop is ``benchmarks/world_runs.py``'s (:class:`world_runs.ClosedLoop`: mpc_node's Navigator,
 a_star_node's Replanner and the Simulator, simulated time), with the inputs run at
 ``SUBSTEP_S`` so that events between two control cycles happen between them. A fault
 starts ``FAULT_AT_S`` after the start, on the open-room world. Per fault it prints the
@@ -39,7 +39,7 @@ from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
 from a_star_mpc_planner.control.navigator import NavState  # noqa: E402
 from a_star_mpc_planner.control.monitors import CycleWatchdog  # noqa: E402
 from a_star_mpc_planner.simulation.simulator import SimConfig  # noqa: E402
-from closed_loop import ClosedLoop  # noqa: E402
+from world_runs import ClosedLoop  # noqa: E402
 
 SUBSTEP_S = 0.025           # input events run at 40 Hz, the control cycle at mpc_rate_hz
 FAULT_AT_S = 4.0            # the robot is driving by then

@@ -7,4 +7,7 @@ Simulation and evaluation without ROS: the plant, the worlds and the closed loop
 - ``time_optimal``: T*, the free-final-time OCP along a path (the time-optimality certificate).
 - ``closed_loop``: a controller in closed loop on its own plant model (tests, benchmarks).
 - ``random_scenes``: seeded random obstacle and people scenes (tests, benchmarks).
+- ``crowd_worlds``: the crowd world generators (people walking straight lines, standing).
+- ``crowd_metrics``: the crowd benchmark's figures (collisions by fault, distances, T/T0).
+- ``pedestrian_trajectories``: recorded pedestrian trajectories (ETH/UCY rows) to a world file.
 """

@@ -5,7 +5,7 @@ A scene: a 5 m straight or arc local path, 1-3 obstacle points 0.5-2 m ahead of 
 robot (on the path or beside it), a start speed of 0 to vx_max, and 1-8 people walking
 across the path at constant velocity (their predictions, :func:`predictions`, are exact).
 The generator is the scene test's (``test/control/mpc/test_random_scenes.py``) and the
-safety benchmark's (``benchmarks/safety.py``).
+safety benchmark's (``benchmarks/safety_table.py``).
 """
 
 import math

@@ -12,7 +12,7 @@ tracking) and the collision monitor on, then off:
   checks it against the points and every person's predicted disc, and the lag plant
   moves; up to ``--scene-seconds`` per scene.
 - **the built-in people worlds** (``people_crossing``, ``person_head_on``; ``--worlds``
-  for others): ``benchmarks/closed_loop.py``'s loop (Navigator, Replanner, Simulator).
+  for others): ``benchmarks/world_runs.py``'s loop (Navigator, Replanner, Simulator).
 
 Per row: accepted penetrations (accepted plans inside ``mpc_obs_r`` − 2 cm of an obstacle
 point or a person's disc, beyond what braking would: measured here, independently of the
@@ -25,7 +25,7 @@ it off. Most random scenes put a point on the path, which the robot stops short 
 row gives the summed progress along the paths in ``--scene-seconds`` instead, and the
 ratio off / on (above 1: the monitor held the robot back).
 
-    python benchmarks/safety.py [--scenes 8] [--backends acados fatrop]
+    python benchmarks/safety_table.py [--scenes 8] [--backends acados fatrop]
                                 [--modes contouring tracking] [--worlds ...]
 """
 
@@ -52,7 +52,7 @@ from a_star_mpc_planner.simulation.closed_loop import node_command, simulate_ste
 from a_star_mpc_planner.simulation.random_scenes import make_scene, predictions  # noqa
 from a_star_mpc_planner.simulation.simulator import SimConfig  # noqa: E402
 from a_star_mpc_planner.simulation.worlds import load_world, resolve_world  # noqa: E402
-import closed_loop  # noqa: E402 (benchmarks/closed_loop.py)
+import world_runs  # noqa: E402 (benchmarks/world_runs.py)
 
 
 def scene_run(controller, node_cfg, scene, seconds):
@@ -115,12 +115,12 @@ def summary(on, off):
 
 
 def world_row(name, backend, mode, timeout):
-    """Run the world with the monitor on, then off, in benchmarks/closed_loop.py's loop."""
+    """Run the world with the monitor on, then off, in benchmarks/world_runs.py's loop."""
     world = load_world(resolve_world(name))
     controllers = {m: dataclasses.replace(c, backend=backend)
                    for m, (c, _) in registry.parameter_groups().items()}
-    runs = [closed_loop.run(world, mode, controllers, MPCNodeConfig(collision_monitor=monitor),
-                            SimConfig(), CostmapConfig(), timeout) for monitor in (True, False)]
+    runs = [world_runs.run(world, mode, controllers, MPCNodeConfig(collision_monitor=monitor),
+                           SimConfig(), CostmapConfig(), timeout) for monitor in (True, False)]
     on, off = runs
 
     def least(run):

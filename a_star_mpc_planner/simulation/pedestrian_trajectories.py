@@ -1,15 +1,17 @@
 r"""
-Recorded pedestrian tracks to a world file (plain Python).
+Recorded pedestrian trajectories to a world file (plain Python).
 
 The input is the text format of the ETH and UCY pedestrian data sets: one row per
 sample, ``frame person_id x y`` separated by blanks or tabs (``#`` starts a comment).
 A sample's time is ``frame * time_step_s - time_offset_s``; its position is moved by
-``offset_xy`` and kept only inside the crop window ``(x0, y0, x1, y1)``. Each person
-becomes one timed track (:class:`~.worlds.ObstacleSpec` ``track``); a person who leaves
-the window and comes back, or who has a gap of more than ``max_gap_s``, becomes one track
-per piece, and pieces of a single sample are dropped (they would blink in and out).
+``offset_xy`` and kept only inside the crop window ``(x0, y0, x1, y1)``. Each person's
+samples are one trajectory, ``[t, x, y]`` rows, written as a timed obstacle of the world
+file (its ``track`` key, :class:`~.worlds.ObstacleSpec` ``track``); a person who leaves
+the window and comes back, or who has a gap of more than ``max_gap_s``, becomes one
+trajectory per piece, and pieces of a single sample are dropped (they would blink in and
+out).
 
-    python -m a_star_mpc_planner.simulation.pedestrian_tracks rows.txt out.world.yaml \\
+    python -m a_star_mpc_planner.simulation.pedestrian_trajectories rows.txt out.world.yaml \\
         --map hall.yaml --start 1 3 0 --goal 11 3 0 --time-step 0.4 \\
         [--offset DX DY] [--time-offset S] [--crop X0 Y0 X1 Y1] [--radius 0.25]
 
@@ -42,12 +44,12 @@ def read_rows(text: str) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, 4)
 
 
-def tracks_from_rows(rows: np.ndarray, time_step_s: float,
-                     offset_xy: Sequence[float] = (0.0, 0.0), time_offset_s: float = 0.0,
-                     crop: Optional[Sequence[float]] = None,
-                     max_gap_s: Optional[float] = None) -> List[np.ndarray]:
+def trajectories_from_rows(rows: np.ndarray, time_step_s: float,
+                           offset_xy: Sequence[float] = (0.0, 0.0), time_offset_s: float = 0.0,
+                           crop: Optional[Sequence[float]] = None,
+                           max_gap_s: Optional[float] = None) -> List[np.ndarray]:
     """
-    Cut the rows into timed tracks, (K, 3) ``[t, x, y]`` each, sorted by their first time.
+    Cut the rows into trajectories, (K, 3) ``[t, x, y]`` each, sorted by their first time.
 
     ``max_gap_s`` (default 1.5 time steps of the data, ``1.5 * time_step_s * frame step``)
     splits a person's samples where they are further apart in time.
@@ -66,7 +68,7 @@ def tracks_from_rows(rows: np.ndarray, time_step_s: float,
         frames = np.unique(rows[:, 0])
         step = float(np.min(np.diff(frames))) if len(frames) > 1 else 1.0
         max_gap_s = 1.5 * step * time_step_s
-    tracks = []
+    pieces = []
     for person in np.unique(rows[:, 1]):
         mine = np.flatnonzero(rows[:, 1] == person)
         mine = mine[np.argsort(t[mine], kind='stable')]
@@ -75,24 +77,25 @@ def tracks_from_rows(rows: np.ndarray, time_step_s: float,
         for k, index in enumerate(mine):
             gap = k > 0 and t[index] - t[mine[k - 1]] > max_gap_s + 1e-9
             if piece and (gap or not keep[k]):
-                tracks.append(piece)
+                pieces.append(piece)
                 piece = []
             if keep[k] and (not piece or t[index] > t[piece[-1]]):
                 piece.append(index)
-        tracks.append(piece)
-    out = [np.column_stack([t[p], xy[p]]) for p in tracks if len(p) >= 2]
-    return sorted(out, key=lambda track: (track[0, 0], track[0, 1], track[0, 2]))
+        pieces.append(piece)
+    out = [np.column_stack([t[p], xy[p]]) for p in pieces if len(p) >= 2]
+    return sorted(out, key=lambda trajectory: tuple(trajectory[0]))
 
 
-def world_dict(tracks: Sequence[np.ndarray], map_yaml: str, start: Sequence[float],
+def world_dict(trajectories: Sequence[np.ndarray], map_yaml: str, start: Sequence[float],
                goal: Sequence[float], radius: float = 0.25, description: str = '') -> Dict:
-    """Return a world file's content (a dict for YAML) with one timed track per person."""
+    """Return a world file's content (a dict for YAML): one timed obstacle per trajectory."""
     def numbers(values):
         return [round(float(v), 3) for v in values]
     return {'description': description, 'map': map_yaml, 'start': numbers(start),
             'goal': numbers(goal),
-            'obstacles': [{'radius': float(radius), 'track': [numbers(row) for row in track]}
-                          for track in tracks]}
+            'obstacles': [{'radius': float(radius),
+                           'track': [numbers(row) for row in trajectory]}
+                          for trajectory in trajectories]}
 
 
 def write_world(path: str, world: Dict, header: str = '') -> None:
@@ -132,11 +135,12 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     with open(args.rows) as f:
         rows = read_rows(f.read())
-    tracks = tracks_from_rows(rows, args.time_step, args.offset, args.time_offset, args.crop)
-    description = f'{len(tracks)} tracks replayed from {os.path.basename(args.rows)}'
-    write_world(args.world, world_dict(tracks, args.map, args.start, args.goal, args.radius,
-                                       description))
-    print(f'{args.world}: {len(tracks)} tracks from {len(rows)} rows')
+    trajectories = trajectories_from_rows(rows, args.time_step, args.offset, args.time_offset,
+                                          args.crop)
+    description = f'{len(trajectories)} trajectories replayed from {os.path.basename(args.rows)}'
+    write_world(args.world, world_dict(trajectories, args.map, args.start, args.goal,
+                                       args.radius, description))
+    print(f'{args.world}: {len(trajectories)} trajectories from {len(rows)} rows')
     return 0
 
 

@@ -16,9 +16,9 @@ Solve times are wall-clock, quoted with the tracking MPC's p50 as the in-run bas
 Worlds with moving discs (people) also report the least clearance to a person, the run
 of the same world without its people (``T/T0``: time against that run) and how long the
 robot was YIELDING. ``--prediction off`` turns the moving-obstacle tracking (and so the
-YIELD behaviour) off: every lidar point is a static barrier point, as before issue 13.
+YIELD behaviour) off: every lidar point is a static barrier point.
 
-    python benchmarks/closed_loop.py [--worlds office u_turn] [--modes contouring]
+    python benchmarks/world_runs.py [--worlds office u_turn] [--modes contouring]
                                      [--backend acados] [--prediction on off]
 """
 

@@ -1,9 +1,10 @@
-"""Recorded pedestrian rows to timed tracks and world files; the crowd world generators."""
+"""Recorded pedestrian rows to trajectories and world files; the crowd world generators."""
 
 import os
 
 from a_star_mpc_planner.simulation.crowd_worlds import crowd_world, CROWDS, PERSON_RADIUS
-from a_star_mpc_planner.simulation.pedestrian_tracks import (main, read_rows, tracks_from_rows)
+from a_star_mpc_planner.simulation.pedestrian_trajectories import (
+    main, read_rows, trajectories_from_rows)
 from a_star_mpc_planner.simulation.worlds import FREE, load_world, resolve_world
 import numpy as np
 import pytest
@@ -21,18 +22,19 @@ ROWS = """# frame id x y
 """
 
 
-def test_rows_become_timed_tracks_with_offset_time_step_and_crop():
+def test_rows_become_trajectories_with_offset_time_step_and_crop():
     rows = read_rows(ROWS)
     assert rows.shape == (8, 4)
-    tracks = tracks_from_rows(rows, 0.04, offset_xy=(1.0, 0.0), time_offset_s=0.4,
-                              crop=(0.0, -1.0, 1.0, 1.0))
+    trajectories = trajectories_from_rows(rows, 0.04, offset_xy=(1.0, 0.0), time_offset_s=0.4,
+                                          crop=(0.0, -1.0, 1.0, 1.0))
     # person 1: x + 1 = 0, 0.4, 0.8, 1.2; the last is outside the crop; times 10 * 0.04 - 0.4
-    assert len(tracks) == 1
-    np.testing.assert_allclose(tracks[0], [[-0.4, 0.0, 0.0], [0.0, 0.4, 0.0], [0.4, 0.8, 0.0]])
+    assert len(trajectories) == 1
+    np.testing.assert_allclose(trajectories[0],
+                               [[-0.4, 0.0, 0.0], [0.0, 0.4, 0.0], [0.4, 0.8, 0.0]])
     # person 2 has a gap (frames 10 to 40): two pieces; without a crop person 1 is whole
-    tracks = tracks_from_rows(rows, 0.04)
-    assert [len(t) for t in tracks] == [4, 2, 2]
-    np.testing.assert_allclose(tracks[2][:, 0], [1.6, 2.0])
+    trajectories = trajectories_from_rows(rows, 0.04)
+    assert [len(t) for t in trajectories] == [4, 2, 2]
+    np.testing.assert_allclose(trajectories[2][:, 0], [1.6, 2.0])
 
 
 def test_bad_rows_name_their_line():
@@ -41,7 +43,7 @@ def test_bad_rows_name_their_line():
     with pytest.raises(ValueError, match='line 1'):
         read_rows('0 1 0.0\n')
     with pytest.raises(ValueError, match='time_step_s'):
-        tracks_from_rows(read_rows(ROWS), 0.0)
+        trajectories_from_rows(read_rows(ROWS), 0.0)
 
 
 def test_converter_writes_a_world_the_simulator_loads(tmp_path):
@@ -62,12 +64,13 @@ def test_converter_writes_a_world_the_simulator_loads(tmp_path):
 
 def test_shipped_replay_world_is_the_synthetic_rows_converted():
     world = load_world(resolve_world('replay_synthetic', WORLDS_DIR))
-    with open(os.path.join(WORLDS_DIR, 'tracks', 'synthetic_walkers.txt')) as f:
+    with open(os.path.join(WORLDS_DIR, 'trajectories', 'synthetic_walkers.txt')) as f:
         rows = read_rows(f.read())
-    tracks = tracks_from_rows(rows, 0.04, offset_xy=(6.0, 3.0), crop=(0.3, 0.3, 11.7, 5.7))
-    assert len(world.obstacles) == len(tracks) >= 5
-    for spec, track in zip(world.obstacles, tracks):
-        np.testing.assert_allclose(spec.track, track, atol=1e-3)
+    trajectories = trajectories_from_rows(rows, 0.04, offset_xy=(6.0, 3.0),
+                                          crop=(0.3, 0.3, 11.7, 5.7))
+    assert len(world.obstacles) == len(trajectories) >= 5
+    for spec, trajectory in zip(world.obstacles, trajectories):
+        np.testing.assert_allclose(spec.track, trajectory, atol=1e-3)
 
 
 @pytest.mark.parametrize('name', sorted(CROWDS))
