@@ -145,7 +145,8 @@ def test_every_module_the_scripts_launch_and_config_files_name_exists(path):
 def test_the_check_catches_a_stale_module_a_missing_name_and_a_missing_file():
     text = ('`python -m a_star_mpc_planner.controllers.precompile`, '
             '`control.mpc.precompile.no_such_function`, `people.PeopleMonitor` '
-            '(`perception.yielding.PeopleMonitor`), `stagewise_nlp.py:shift_stagewise`, '
+            '(`perception.yielding.PeopleMonitor`, `perception.people.PeopleTracks`), '
+            '`stagewise_nlp.py:shift_stagewise`, '
             '`casadi_nlp.py:shift_stagewise`, `simulation/no_such_module.py`, '
             '`control/mpc/precompile.py`, `stagewise_nlp.py`')
     names = sorted(set(cited_dotted_names(text)))
@@ -153,7 +154,9 @@ def test_the_check_catches_a_stale_module_a_missing_name_and_a_missing_file():
         'a_star_mpc_planner.controllers.precompile': 'no such module',
         'a_star_mpc_planner.control.mpc.precompile.no_such_function':
             'no_such_function is not defined in a_star_mpc_planner/control/mpc/precompile.py',
-        'a_star_mpc_planner.perception.yielding.PeopleMonitor': None}
+        'a_star_mpc_planner.perception.people.PeopleTracks': None,
+        'a_star_mpc_planner.perception.yielding.PeopleMonitor':
+            'yielding.PeopleMonitor is not defined in a_star_mpc_planner/perception/__init__.py'}
     assert sorted(set(file_problems(text))) == [
         ('simulation/no_such_module.py', 'no such file'),
         ('stagewise_nlp.py', 'no Python file of that name'),
