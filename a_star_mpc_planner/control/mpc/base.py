@@ -460,7 +460,7 @@ class ControllerBase:
     def _result(self, inputs: SolveInputs, sol: OcpSolution, params: np.ndarray,
                 solve_ms: float):
         fit, x, u = inputs.fit, sol.x, sol.u
-        pos, tan = self._reference_track(inputs, x)
+        pos, tan = self._reference_points(inputs, x)
         e_c, e_l = path_errors(x[:, 0], x[:, 1], pos[:, 0], pos[:, 1], tan[:, 0], tan[:, 1])
         return self.RESULT_CLS(
             True, x[:, :self.nx_result].copy(), u.copy(), sol.cost, solve_ms, sol.iterations,
@@ -524,7 +524,7 @@ class ControllerBase:
         """Adapt the shifted previous solution to this solve's path fit."""
         return x, u
 
-    def _reference_track(self, inputs: SolveInputs, x) -> Tuple[np.ndarray, np.ndarray]:
+    def _reference_points(self, inputs: SolveInputs, x) -> Tuple[np.ndarray, np.ndarray]:
         """Return the reference points and unit tangents (N+1, 2) of the solution ``x``."""
         raise NotImplementedError
 

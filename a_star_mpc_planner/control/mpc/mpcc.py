@@ -142,7 +142,7 @@ class MPCCTracker(ControllerBase):
         x[:, THETA] = np.minimum(np.maximum(x[:, THETA] - x[0, THETA], 0.0), inputs.fit.s_max)
         return x, u
 
-    def _reference_track(self, inputs: SolveInputs, x):
+    def _reference_points(self, inputs: SolveInputs, x):
         theta = x[:, THETA]
         return inputs.fit.point(theta), inputs.fit.tangent(theta)
 

@@ -114,7 +114,7 @@ class MPCTracker(ControllerBase):
             ref[:, 2:] = [math.cos(inputs.state[2]), math.sin(inputs.state[2])]
         return {'Q_pos': cfg.Q_pos, 'Q_pos_T': cfg.Q_pos_terminal, 'ref': ref}
 
-    def _reference_track(self, inputs: SolveInputs, x):
+    def _reference_points(self, inputs: SolveInputs, x):
         s = self._reference_arclength(inputs)
         return inputs.fit.point(s), inputs.fit.tangent(s)
 
