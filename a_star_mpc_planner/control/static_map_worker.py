@@ -2,7 +2,7 @@
 The static map's processing off the control path: a worker thread builds the mask.
 
 A new ``/map`` (a SLAM node may republish a 4000 x 4000 grid every few seconds) needs a
-distance transform (:class:`~..perception.moving_obstacles.StaticMapMask`): about a
+distance transform (:class:`~..perception.static_mask.StaticMapMask`): about a
 second for 16 M cells. Run in the map callback under the navigator's lock, it held up
 the executor thread (the watchdog, the e-stop, the inputs) and the control thread's next
 cycle. :class:`StaticMapWorker` takes the grid at once and builds the mask on its own
@@ -19,7 +19,7 @@ from typing import Callable, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..perception.moving_obstacles import StaticMapMask
+from ..perception.static_mask import StaticMapMask
 
 # (occupied grid, origin_xy, resolution, margin_m): one request
 Request = Tuple[np.ndarray, Tuple[float, float], float, float]

@@ -4,10 +4,10 @@ Moving-obstacle tracks: lidar points to tracked, predicted discs (plain numpy/sc
 Each scan (obstacle points in the fixed map/odom frame, plus a timestamp) goes through:
 
 1. Cleaning: non-finite rows are dropped; points on static map structure (a
-   :class:`StaticMapMask` or any callable ``points (M, 2) -> bool (M,)``) are kept for the
-   barrier but never tracked, so walls never become moving obstacles.
-2. Clustering: points closer than ``cluster_distance_m`` are connected (``cKDTree`` pairs
-   and connected components); clusters with fewer than ``min_cluster_points`` or wider than
+   :class:`~.static_mask.StaticMapMask` or any callable ``points (M, 2) -> bool (M,)``)
+   are kept for the barrier but never tracked, so walls never become moving obstacles.
+2. Clustering (:mod:`.clustering`): points closer than ``cluster_distance_m`` are
+   connected; clusters with fewer than ``min_cluster_points`` or wider than
    ``max_cluster_radius_m`` are not tracked. A cluster gives a centre and an extent radius;
    with the sensor position known, the centre is moved away from the sensor because a lidar
    sees only the near side of a disc.
@@ -54,14 +54,11 @@ import math
 from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
-from scipy import ndimage
 from scipy.optimize import linear_sum_assignment
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
-from ..common.geometry import wrap_angle
 from ..common.param_fields import param
+from .clustering import Cluster, cluster_points, disc_of, occluded_clusters
+from .static_mask import StaticMapMask
 
 
 StaticMask = Callable[[np.ndarray], np.ndarray]
@@ -131,132 +128,6 @@ class MovingObstacleConfig:
         'this from its predicted centre is not the walker (a person or an object it passes '
         'next to): it does not move the track, and is a cluster of its own [m]',
         min=0.0, max=2.0)
-
-
-class StaticMapMask:
-    """
-    Tell whether points lie on static map structure (within a margin of an occupied cell).
-
-    ``occupied`` is a bool (H, W) grid with row 0 at the bottom (the OccupancyGrid
-    convention); cell ``(row, col)`` spans ``origin + (col, row) * resolution`` onwards.
-    A point is static when its cell's centre is within ``margin_m`` of an occupied cell's
-    centre. Points off the grid or non-finite are not static.
-    """
-
-    def __init__(self, occupied: np.ndarray, origin_xy: Sequence[float], resolution: float,
-                 margin_m: float = 0.15):
-        occupied = np.asarray(occupied, dtype=bool)
-        if occupied.ndim != 2:
-            raise ValueError(f'occupied grid must be 2-D (H, W), got shape {occupied.shape}')
-        if not (math.isfinite(resolution) and resolution > 0.0):
-            raise ValueError(f'resolution must be finite and > 0, got {resolution!r}')
-        self.origin_xy = (float(origin_xy[0]), float(origin_xy[1]))
-        self.resolution = float(resolution)
-        if occupied.size == 0 or not occupied.any():
-            self.static = np.zeros(occupied.shape, dtype=bool)
-        else:
-            distance = ndimage.distance_transform_edt(~occupied, sampling=self.resolution)
-            self.static = distance <= margin_m
-
-    @classmethod
-    def from_occupancy(cls, data, origin_xy: Sequence[float], resolution: float,
-                       margin_m: float = 0.15, occupied_threshold: int = 65) -> 'StaticMapMask':
-        """Build the mask of an OccupancyGrid's (H, W) data (values >= threshold occupied)."""
-        grid = np.asarray(data)
-        return cls(grid >= occupied_threshold, origin_xy, resolution, margin_m)
-
-    def __call__(self, points_xy) -> np.ndarray:
-        """Tell for each point (M, 2) whether it lies on static structure."""
-        p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
-        with np.errstate(invalid='ignore'):
-            cols = np.floor((p[:, 0] - self.origin_xy[0]) / self.resolution)
-            rows = np.floor((p[:, 1] - self.origin_xy[1]) / self.resolution)
-        height, width = self.static.shape
-        on_grid = (np.isfinite(cols) & np.isfinite(rows) & (cols >= 0) & (cols < width)
-                   & (rows >= 0) & (rows < height))
-        out = np.zeros(len(p), dtype=bool)
-        out[on_grid] = self.static[rows[on_grid].astype(np.int64),
-                                   cols[on_grid].astype(np.int64)]
-        return out
-
-
-@dataclass
-class Cluster:
-    """A group of nearby points: estimated centre, extent radius and the point indices."""
-
-    centre: np.ndarray        # (2,)
-    radius: float
-    indices: np.ndarray       # (K,) into the points given to cluster_points
-    occluded: bool = False    # partly hidden behind a nearer point (see occluded_clusters)
-
-
-def cluster_points(points_xy: np.ndarray, distance_m: float, min_points: int = 1,
-                   sensor_xy: Optional[Sequence[float]] = None,
-                   near_side_offset: float = 0.0) -> List[Cluster]:
-    """
-    Group finite points (M, 2) into clusters of points linked by gaps below ``distance_m``.
-
-    Clusters with fewer than ``min_points`` are dropped. With ``sensor_xy``, a cluster's
-    centre is its centroid moved away from the sensor by ``near_side_offset`` times its half
-    width across the line of sight; its radius is the largest distance from that centre.
-    """
-    points = np.asarray(points_xy, dtype=float).reshape(-1, 2)
-    n = len(points)
-    if n == 0:
-        return []
-    pairs = cKDTree(points).query_pairs(distance_m, output_type='ndarray')
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    order = np.argsort(labels, kind='stable')
-    starts = np.flatnonzero(np.diff(labels[order], prepend=-1))
-    clusters = []
-    for indices in np.split(order, starts[1:]):
-        if len(indices) >= min_points:
-            centre, radius = _disc_of(points[indices], sensor_xy, near_side_offset)
-            clusters.append(Cluster(centre, radius, indices))
-    return clusters
-
-
-def occluded_clusters(clusters: Sequence[Cluster], points_xy: np.ndarray,
-                      sensor_xy: Sequence[float], gap_rad: float) -> np.ndarray:
-    """
-    Flag the clusters that nearer points may partly hide from the sensor.
-
-    A cluster's bearing span from ``sensor_xy`` is widened by ``gap_rad`` on each side; a
-    point in that span closer than the cluster's farthest point may hide part of it, so
-    its centre is unreliable. ``indices`` of the clusters refer to ``points_xy``; returns
-    a bool per cluster.
-    """
-    out = np.zeros(len(clusters), dtype=bool)
-    if not clusters:
-        return out
-    offset = np.asarray(points_xy, dtype=float) - np.asarray(sensor_xy, dtype=float)[:2]
-    ranges = np.hypot(offset[:, 0], offset[:, 1])
-    bearings = np.arctan2(offset[:, 1], offset[:, 0])
-    for i, cluster in enumerate(clusters):
-        mid = math.atan2(*(cluster.centre - np.asarray(sensor_xy, dtype=float)[:2])[::-1])
-        relative = wrap_angle(bearings - mid)
-        own = relative[cluster.indices]
-        candidates = ((relative >= own.min() - gap_rad) & (relative <= own.max() + gap_rad)
-                      & (ranges < ranges[cluster.indices].max()))
-        candidates[cluster.indices] = False
-        out[i] = bool(candidates.any())
-    return out
-
-
-def _disc_of(points: np.ndarray, sensor_xy, near_side_offset: float) -> Tuple[np.ndarray, float]:
-    """Estimate the centre and radius of a cluster seen from ``sensor_xy`` (None: centroid)."""
-    centre = points.mean(axis=0)
-    if sensor_xy is not None and near_side_offset > 0.0:
-        sight = centre - np.asarray(sensor_xy, dtype=float)[:2]
-        length = math.hypot(sight[0], sight[1])
-        if math.isfinite(length) and length > 1e-9:
-            sight /= length
-            across = (points - centre) @ np.array([-sight[1], sight[0]])
-            half_width = 0.5 * float(across.max() - across.min())
-            centre = centre + near_side_offset * half_width * sight
-    radius = float(np.sqrt(((points - centre) ** 2).sum(axis=1).max()))
-    return centre, radius
 
 
 @dataclass
@@ -421,7 +292,7 @@ class MovingObstacleTracks:
             return cluster, []
         parts = []
         for part in (near, ~near):
-            centre, radius = _disc_of(own[part], sensor_xy, self.config.near_side_offset)
+            centre, radius = disc_of(own[part], sensor_xy, self.config.near_side_offset)
             parts.append(Cluster(centre, radius, cluster.indices[part], cluster.occluded))
         rest = [parts[1]] if len(parts[1].indices) >= self.config.min_cluster_points else []
         return parts[0], rest

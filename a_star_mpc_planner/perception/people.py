@@ -6,7 +6,7 @@ scan goes through a :class:`~.moving_obstacles.MovingObstacleTracks` (one per so
 the points on moving tracks leave the static point barrier, and
 :meth:`PeopleTracks.predictions` gives the controllers each moving track's predicted disc
 per stage (the ``moving_barrier`` term) and YIELD its crossings. The static map's mask
-(:class:`~.moving_obstacles.StaticMapMask`) keeps the walls off the tracks.
+(:class:`~.static_mask.StaticMapMask`) keeps the walls off the tracks.
 """
 
 from dataclasses import dataclass
@@ -16,7 +16,8 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from ..common.param_fields import param
-from .moving_obstacles import MovingObstacleConfig, MovingObstacleTracks, StaticMapMask
+from .moving_obstacles import MovingObstacleConfig, MovingObstacleTracks
+from .static_mask import StaticMapMask
 
 
 @dataclass

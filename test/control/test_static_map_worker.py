@@ -12,7 +12,8 @@ import pytest
 
 from a_star_mpc_planner.control import static_map_worker
 from a_star_mpc_planner.control.static_map_worker import StaticMapWorker
-from a_star_mpc_planner.perception.moving_obstacles import MovingObstacleConfig, StaticMapMask
+from a_star_mpc_planner.perception.moving_obstacles import MovingObstacleConfig
+from a_star_mpc_planner.perception.static_mask import StaticMapMask
 
 from test_navigator import feed, make_navigator     # noqa: F401 (the controller double)
 
