@@ -5,8 +5,8 @@ import math
 from a_star_mpc_planner.simulation.worlds import ObstacleSpec, occupancy_from_rectangles, World
 from a_star_mpc_planner.control.mpc.obstacles import pack_obstacle_slots, SENTINEL_DISTANCE_M
 from a_star_mpc_planner.perception.clustering import cluster_points
-from a_star_mpc_planner.perception.moving_obstacles import (MovingObstacleConfig,
-                                                          MovingObstacleTracks)
+from a_star_mpc_planner.perception.moving_obstacles import (
+    MovingObstacleConfig, MovingObstacleTracks)
 from a_star_mpc_planner.perception.static_mask import StaticMapMask
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
 from hypothesis import given, settings, strategies as st
