@@ -38,7 +38,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)     # the package, from source
 
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker  # noqa: E402
-from a_star_mpc_planner.control.mpc.base import cold_guess_states, SolveInputs  # noqa: E402
+from a_star_mpc_planner.control.mpc.base import SolveInputs  # noqa: E402
+from a_star_mpc_planner.control.mpc.guesses import cold_guess_states  # noqa: E402
 from a_star_mpc_planner.control.mpc.lag_model import lag_factor  # noqa: E402
 from a_star_mpc_planner.control.mpc.obstacles import (select_obstacles,  # noqa: E402
                                                       stop_short_distance)
