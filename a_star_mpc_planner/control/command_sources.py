@@ -95,7 +95,7 @@ class MpcSource:
             goal_yaw = float(plan.goal[2])
             goal_yaw_weight = goal_heading_weight(
                 plan.distance_to_goal, cfg.goal_align_start_dist,
-                float(getattr(self._bank.config(mode), 'Q_goal_yaw', 0.0)))
+                float(self._bank.config(mode).Q_goal_yaw))   # both controllers declare it
         counters = self._counters
         try:
             controller = self._bank.get(mode)
