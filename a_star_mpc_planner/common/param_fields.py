@@ -5,9 +5,14 @@ Every tunable lives once, as a dataclass field declared with :func:`param`:
 its default, a one-line description and its valid range. The ROS layer
 (:mod:`a_star_mpc_planner.ros.parameter_registry`) declares ROS parameters from these
 fields, so names, defaults and ranges are never repeated elsewhere.
+
+A stage's config is a dataclass beside its stage; a node's config holds it as a field
+declared with :func:`group`, with the stage's ROS prefix. The ROS name of a nested
+field is the prefixes down to it plus its field name (or its explicit ``name=``);
+:attr:`ParamSpec.field_name` is its dotted path (``collision_monitor.time_s``).
 """
 
-from dataclasses import dataclass, field, fields, is_dataclass, MISSING
+from dataclasses import dataclass, field, fields, is_dataclass, MISSING, replace
 import difflib
 import fnmatch
 import math
@@ -16,14 +21,27 @@ from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
 
 def param(default: Any, description: str, *, min: Optional[float] = None,
           max: Optional[float] = None, choices: Optional[Sequence[Any]] = None,
-          read_only: bool = False):
-    """Declare a dataclass field that is also a ROS parameter."""
+          read_only: bool = False, name: Optional[str] = None):
+    """
+    Declare a dataclass field that is also a ROS parameter.
+
+    ``name``: its ROS name, in place of its group's prefix plus the field name (a stage's
+    on/off flag named by the bare prefix, e.g. ``collision_monitor``).
+    """
     return field(default=default, metadata={
         'description': description,
         'min': min, 'max': max,
         'choices': tuple(choices) if choices is not None else None,
         'read_only': read_only,
+        'name': name,
     })
+
+
+def group(config_cls, prefix: str = ''):
+    """Declare a dataclass field holding a stage's config (its ROS names: ``prefix`` + field)."""
+    if not is_dataclass(config_cls):
+        raise TypeError(f'{config_cls!r} is not a dataclass')
+    return field(default_factory=config_cls, metadata={'group': config_cls, 'prefix': prefix})
 
 
 @dataclass(frozen=True)
@@ -31,7 +49,7 @@ class ParamSpec:
     """One ROS parameter bound to one dataclass field."""
 
     name: str            # ROS parameter name, e.g. 'mpcc_w_contour'
-    field_name: str      # dataclass field, e.g. 'w_contour'
+    field_name: str      # dataclass field, e.g. 'w_contour'; nested: 'collision_monitor.time_s'
     default: Any
     description: str
     min: Optional[float] = None
@@ -83,24 +101,58 @@ def diagnostics_aggregator_period_param():
 
 def param_specs(config_cls, prefix: str = '', exclude=None) -> Tuple[ParamSpec, ...]:
     """
-    Build the specs of the :func:`param` fields of ``config_cls``.
+    Build the specs of the :func:`param` fields of ``config_cls``, its groups' flattened.
 
-    ``prefix`` is prepended to each field name to form the ROS name.
-    Fields that also exist on the dataclass ``exclude`` (typically a shared
-    base class declared under another prefix) are skipped.
+    ``prefix`` is prepended to each field name to form the ROS name; a :func:`group`
+    field's parameters are named ``prefix`` + its prefix + their field names (or
+    ``prefix`` + their explicit ``name``), in the order of the fields. Fields that also
+    exist on the dataclass ``exclude`` (typically a shared base class declared under
+    another prefix) are skipped.
     """
     if not is_dataclass(config_cls):
         raise TypeError(f'{config_cls!r} is not a dataclass')
     skip = {f.name for f in fields(exclude)} if exclude is not None else set()
+    return tuple(_specs(config_cls, '', prefix, '', skip))
+
+
+def _specs(config_cls, outer: str, prefix: str, path: str, skip=frozenset()) -> list:
+    """Specs of ``config_cls`` under the enclosing prefixes ``outer`` and its own ``prefix``."""
     specs = []
     for f in fields(config_cls):
-        if f.name in skip or 'description' not in f.metadata:
+        m = f.metadata
+        if f.name in skip:
+            continue
+        if 'group' in m:
+            specs += _specs(m['group'], outer + prefix, m['prefix'], path + f.name + '.')
+            continue
+        if 'description' not in m:
             continue
         default = f.default if f.default is not MISSING else f.default_factory()
-        m = f.metadata
-        specs.append(ParamSpec(prefix + f.name, f.name, default, m['description'],
+        name = outer + (m['name'] if m.get('name') else prefix + f.name)
+        specs.append(ParamSpec(name, path + f.name, default, m['description'],
                                m['min'], m['max'], m['choices'], m['read_only']))
-    return tuple(specs)
+    return specs
+
+
+def field_value(config, path: str) -> Any:
+    """Return the field of ``config`` at the dotted ``path`` (a :attr:`ParamSpec.field_name`)."""
+    for part in path.split('.'):
+        config = getattr(config, part)
+    return config
+
+
+def replace_fields(config, changes: Dict[str, Any]):
+    """Return a copy of ``config`` with the fields at the dotted paths of ``changes`` set."""
+    own, nested = {}, {}
+    for path, value in changes.items():
+        head, _, rest = path.partition('.')
+        if rest:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            own[head] = value
+    for head, inner in nested.items():
+        own[head] = replace_fields(getattr(config, head), inner)
+    return replace(config, **own) if own else config
 
 
 def apply_params(config, specs: Sequence[ParamSpec], values: dict):
@@ -108,9 +160,9 @@ def apply_params(config, specs: Sequence[ParamSpec], values: dict):
     Return a copy of ``config`` with the fields named by ``specs`` set from ``values``.
 
     ``values`` maps ROS names to values; names not in ``values`` keep their
-    current value. Ints given for float fields are converted.
+    current value. Ints given for float fields are converted. A nested field (a
+    dotted ``field_name``) is set by replacing each level down to it.
     """
-    from dataclasses import replace
     changes = {}
     for spec in specs:
         if spec.name in values:
@@ -118,7 +170,7 @@ def apply_params(config, specs: Sequence[ParamSpec], values: dict):
             if isinstance(spec.default, float) and isinstance(value, int):
                 value = float(value)
             changes[spec.field_name] = value
-    return replace(config, **changes) if changes else config
+    return replace_fields(config, changes) if changes else config
 
 
 def load_node_params(yaml_path: str, node_name: str) -> dict:

@@ -5,8 +5,9 @@ from dataclasses import dataclass
 import os
 import signal
 
-from a_star_mpc_planner.common.param_fields import (apply_params, node_sections, param,
-                                                    param_specs, params_files_in_args,
+from a_star_mpc_planner.common.param_fields import (apply_params, field_value, group,
+                                                    node_sections, param, param_specs,
+                                                    params_files_in_args,
                                                     unknown_parameter_warnings,
                                                     unmatched_section_warnings, yaml_mismatches)
 from a_star_mpc_planner.ros.parameter_registry import (PACKAGE_NODE_NAMES, ParameterError,
@@ -50,6 +51,34 @@ def _groups():
 def test_specs_use_prefixes_and_skip_base_fields():
     names = [s.name for s in _groups()['child'][1]]
     assert names == ['mpcc_w_contour', 'mpcc_mode', 'mpc_N', 'mpc_vx_max']
+
+
+@dataclass(frozen=True)
+class _Stage:
+    enabled: bool = param(True, 'stage on', name='stage')
+    gain: float = param(1.5, 'gain', min=0.0)
+
+
+@dataclass
+class _Node:
+    rate_hz: float = param(10.0, 'rate', min=1.0)
+    stage: _Stage = group(_Stage, 'stage_')
+    inner: _Child = group(_Child, 'in_')
+
+
+def test_groups_are_flattened_with_their_prefixes_and_set_by_their_paths():
+    specs = param_specs(_Node, 'n_')
+    assert [(s.name, s.field_name) for s in specs] == [
+        ('n_rate_hz', 'rate_hz'), ('n_stage', 'stage.enabled'), ('n_stage_gain', 'stage.gain'),
+        ('n_in_N', 'inner.N'), ('n_in_vx_max', 'inner.vx_max'),
+        ('n_in_w_contour', 'inner.w_contour'), ('n_in_mode', 'inner.mode')]
+    assert [s.name for s in param_specs(_Stage, 'stage_')] == ['stage', 'stage_gain']
+    config = _Node(stage=_Stage(gain=2.0))
+    new = apply_params(config, specs, {'n_stage': False, 'n_in_vx_max': 1, 'n_rate_hz': 5.0})
+    assert new == _Node(5.0, _Stage(False, 2.0), _Child(vx_max=1.0))
+    assert isinstance(new.inner.vx_max, float) and field_value(new, 'stage.enabled') is False
+    assert config == _Node(stage=_Stage(gain=2.0))            # the original is untouched
+    assert apply_params(config, specs, {'other': 1}) is config
 
 
 def test_spec_validation_reasons():
