@@ -58,7 +58,9 @@ def main(argv=None):
     base = median_s(warm, max(30, args.repeat // 10))
     print(f'baseline: warm MPCC solve ({controller.solver_summary}), N={controller.config.N}, '
           f'360 points: {base * 1e3:.2f} ms median')
-    monitor = CollisionMonitor(MPCNodeConfig())
+    node_cfg = MPCNodeConfig()
+    monitor = CollisionMonitor(node_cfg.collision_monitor, node_cfg.robot_radius,
+                               node_cfg.mpc_rate_hz)
     print(f'{"points":>7} {"people":>7} {"monitor ms":>11} {"/ warm solve":>13}')
     for n_points in (360, 1440):
         pts = ring(n_points, rng)

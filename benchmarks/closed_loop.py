@@ -38,8 +38,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from a_star_mpc_planner.planning.a_star import plan_path, PlannerConfig  # noqa: E402
 from a_star_mpc_planner.planning.costmap import Costmap, CostmapConfig  # noqa: E402
 from a_star_mpc_planner.common.geometry import distance_to_polyline  # noqa: E402
+from a_star_mpc_planner.common.param_fields import (  # noqa: E402
+    field_value, param_specs, replace_fields)
 from a_star_mpc_planner.simulation.worlds import builtin_world_names, load_world, resolve_world  # noqa
-from a_star_mpc_planner.perception.moving_obstacles import MovingObstacleConfig  # noqa: E402
 from a_star_mpc_planner.mpc_tracker import MPCConfig  # noqa: E402
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig  # noqa: E402
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig  # noqa: E402
@@ -110,14 +111,12 @@ class ClosedLoop:
 
     LIDAR_PERIOD_S = 0.1
 
-    def __init__(self, world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg,
-                 moving_cfg=None):
+    def __init__(self, world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg):
         # the simulator waits for each solve: the delay to compensate is the odometry's age
-        self.navigator = Navigator(dataclasses.replace(
-            node_cfg, mpc_mode=mode, delay_includes_solve_time=False), tracker_cfgs)
+        self.navigator = Navigator(replace_fields(
+            node_cfg, {'mpc_mode': mode, 'delay.delay_includes_solve_time': False}),
+            tracker_cfgs)
         self.navigator.controller()    # built before the loop, as mpc_node does at start-up
-        if moving_cfg is not None:
-            self.navigator.set_moving_obstacle_config(moving_cfg)
         self.navigator.on_static_map(world.map.occupied_mask(), world.map.origin_xy,
                                      world.map.resolution)
         self.navigator.wait_static_map(60.0)     # as a map latched before the start
@@ -172,13 +171,13 @@ class ClosedLoop:
 
 
 def run(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, timeout_s,
-        moving_cfg=None, observe=None):
+        observe=None):
     """
     One closed-loop run; returns its figures and trajectory.
 
     ``observe(sim, path)``, when given, is called after every control period's step.
     """
-    loop = ClosedLoop(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg, moving_cfg)
+    loop = ClosedLoop(world, mode, tracker_cfgs, node_cfg, sim_cfg, costmap_cfg)
     sim, navigator = loop.sim, loop.navigator
     people = {f'obstacle {i}' for i, spec in enumerate(world.obstacles) if is_person(spec)}
     people_clearance, yielding_s, penetrations = math.inf, 0.0, np.zeros(2, dtype=int)
@@ -284,8 +283,8 @@ def main(argv=None):
     parser.add_argument('--json', default='', help='also write the rows to this file')
     parser.add_argument('--set', nargs='*', default=[], metavar='GROUP.FIELD=VALUE',
                         help='override a config field, GROUP one of contouring, tracking, '
-                             'sim, node, moving (e.g. contouring.Q_yaw_align=0, '
-                             'moving.max_inflation_m=0.5)')
+                             'sim, node; FIELD a field or a parameter name (e.g. '
+                             'contouring.Q_yaw_align=0, node.moving_max_inflation_m=0.5)')
     parser.add_argument('--no-certificate', action='store_true', help='skip T*')
     parser.add_argument('--backend', default='', choices=('',) + SOLVER_BACKENDS,
                         help='both controllers\' mpc_backend (default: the dataclass default)')
@@ -294,7 +293,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     worlds = args.worlds or builtin_world_names()
     configs = {'contouring': MPCCConfig(), 'tracking': MPCConfig(), 'sim': SimConfig(),
-               'node': MPCNodeConfig(), 'moving': MovingObstacleConfig()}
+               'node': MPCNodeConfig()}
     for item in args.set:
         configs = apply_override(configs, item, parser)
     if args.backend:
@@ -330,10 +329,10 @@ def main(argv=None):
             t0 = time.perf_counter()
             if has_people and prediction == args.prediction[0]:
                 alone = run(without_people(world), mode, tracker_cfgs, node_cfg, sim_cfg,
-                            costmap_cfg, args.timeout, configs['moving'])
-            cfg = dataclasses.replace(node_cfg, predict_moving_obstacles=prediction == 'on')
-            row = run(world, mode, tracker_cfgs, cfg, sim_cfg, costmap_cfg, args.timeout,
-                      configs['moving'])
+                            costmap_cfg, args.timeout)
+            cfg = replace_fields(node_cfg,
+                                 {'people.predict_moving_obstacles': prediction == 'on'})
+            row = run(world, mode, tracker_cfgs, cfg, sim_cfg, costmap_cfg, args.timeout)
             row['prediction'] = prediction
             row['t_no_people_s'] = alone['time_to_goal_s'] if has_people else float('nan')
             row['t_star_s'] = t_star
@@ -355,16 +354,25 @@ def main(argv=None):
 
 
 def apply_override(configs, item, parser):
-    """Return ``configs`` with one ``GROUP.FIELD=VALUE`` override applied (typed as the field)."""
+    """
+    Return ``configs`` with one ``GROUP.FIELD=VALUE`` override applied (typed as the field).
+
+    FIELD is a field of the group's config (dotted into a stage's: ``node.yielding.gain``)
+    or a parameter's ROS name without the controllers' prefix: ``node.yield_clearance_m``
+    sets ``yielding.clearance_m``, ``contouring.Q_yaw_align`` the field of that name.
+    """
     try:
         key, text = item.split('=', 1)
         group, name = key.split('.', 1)
-        current = getattr(configs[group], name)
+        config = configs[group]
+        by_name = {spec.name: spec.field_name for spec in param_specs(type(config))}
+        path = by_name.get(name, name)
+        current = field_value(config, path)
     except (ValueError, KeyError, AttributeError):
         parser.error(f'--set {item!r}: expected GROUP.FIELD=VALUE with a known group and field')
     kind = type(current)
     value = (text.lower() in ('1', 'true', 'yes')) if kind is bool else kind(text)
-    return {**configs, group: dataclasses.replace(configs[group], **{name: value})}
+    return {**configs, group: replace_fields(config, {path: value})}
 
 
 def print_table(rows):

@@ -41,7 +41,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 
-from a_star_mpc_planner.control.collision_monitor import CollisionMonitor  # noqa: E402
+from a_star_mpc_planner.control.collision_monitor import (  # noqa: E402
+    CollisionMonitor, CollisionMonitorConfig)
 from a_star_mpc_planner.control.mpc import registry  # noqa: E402
 from a_star_mpc_planner.control.mpc.lag_model import hold_command_positions  # noqa: E402
 from a_star_mpc_planner.control.mpc.obstacles import (  # noqa: E402
@@ -59,11 +60,12 @@ def scene_run(controller, node_cfg, scene, seconds):
     """One random scene in closed loop; return its figures."""
     cfg = controller.config
     state, path, points, walkers, radii = scene
-    monitor = CollisionMonitor(node_cfg)
+    monitor = CollisionMonitor(node_cfg.collision_monitor, node_cfg.robot_radius,
+                               node_cfg.mpc_rate_hz)
     controller.reset()
     x = state.copy()
     penetrations, interventions = [0, 0], 0
-    near = int(round(node_cfg.collision_monitor_time_s / cfg.dt)) + 1
+    near = int(round(node_cfg.collision_monitor.time_s / cfg.dt)) + 1
     least = math.inf
     for k in range(int(round(seconds / cfg.dt))):
         discs = predictions(walkers, radii, k * cfg.dt, cfg.N + 1, cfg.dt)
@@ -95,7 +97,7 @@ def random_rows(backend, mode, scenes, seconds):
     controller = registry.make_controller(mode, config)
     out = []
     for monitor in (True, False):
-        node_cfg = MPCNodeConfig(collision_monitor=monitor)
+        node_cfg = MPCNodeConfig(collision_monitor=CollisionMonitorConfig(enabled=monitor))
         rng = np.random.default_rng(2026)
         out.append([scene_run(controller, node_cfg, make_scene(rng, config.vx_max), seconds)
                     for _ in range(scenes)])
@@ -119,8 +121,9 @@ def world_row(name, backend, mode, timeout):
     world = load_world(resolve_world(name))
     controllers = {m: dataclasses.replace(c, backend=backend)
                    for m, (c, _) in registry.parameter_groups().items()}
-    runs = [closed_loop.run(world, mode, controllers, MPCNodeConfig(collision_monitor=monitor),
-                            SimConfig(), CostmapConfig(), timeout) for monitor in (True, False)]
+    runs = [closed_loop.run(world, mode, controllers,
+                            MPCNodeConfig(collision_monitor=CollisionMonitorConfig(enabled=on)),
+                            SimConfig(), CostmapConfig(), timeout) for on in (True, False)]
     on, off = runs
 
     def least(run):

@@ -42,6 +42,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..common.param_fields import param
 from .mpc.lag_model import hold_command_positions, hold_command_states
 
 # The scales of the command's translation tried by the approach check, largest first.
@@ -50,6 +51,41 @@ SCALES = np.linspace(1.0, 0.0, 11)
 STEP_S = 0.1
 MOVING_EPS = 1e-6             # a translation below this [m/s] is no motion
 STILL_MPS = 0.02              # passive safety: a robot slower than this [m/s] is at rest
+
+
+@dataclass
+class CollisionMonitorConfig:
+    """The collision monitor: mpc_node's ``collision_monitor`` and ``collision_monitor_*``."""
+
+    enabled: bool = param(True, 'check every command against the obstacle points '
+                          'and people\'s predictions, independently of the solver '
+                          '(collision_monitor.py)', name='collision_monitor')
+    time_s: float = param(1.5, 'collision monitor: the command is rolled '
+                          'forward this long with the lag model [s]',
+                          min=0.1, max=10.0)
+    margin_m: float = param(0.05, 'collision monitor: the rollout keeps '
+                            'robot_radius + this from every obstacle [m]',
+                            min=0.0, max=2.0)
+    stop_m: float = param(0.02, 'collision monitor stop zone: an obstacle '
+                          'within robot_radius + this stops the translation '
+                          '[m]', min=0.0, max=2.0)
+    slowdown_m: float = param(0.06, 'collision monitor slow-down zone: an '
+                              'obstacle within robot_radius + this limits '
+                              'the translation [m]', min=0.0, max=5.0)
+    slowdown_ratio: float = param(0.5, 'collision monitor: the translation '
+                                  'factor in the slow-down zone', min=0.0,
+                                  max=1.0)
+    person_gap_m: float = param(0.15, 'collision monitor, passive safety: '
+                                'a command after which the robot could '
+                                'not brake to rest before a person comes '
+                                'within this of its edge is braked (0: '
+                                'off) [m]',
+                                min=0.0, max=2.0)
+    source_timeout_s: float = param(1.0, 'collision monitor: obstacle data '
+                                    'older than this stops a moving command '
+                                    '(once any arrived, or always with '
+                                    'require_obstacle_data) [s]', min=0.01,
+                                    max=60.0)
 
 
 @dataclass
@@ -68,12 +104,14 @@ class CollisionMonitor:
     """
     Approach, stop and slow-down checks of a command (see the module docstring).
 
-    ``config`` carries ``robot_radius`` and the ``collision_monitor_*`` fields of
-    :class:`~.mpc_node_config.MPCNodeConfig`.
+    ``config``: its :class:`CollisionMonitorConfig`; ``robot_radius`` [m]: the robot's
+    disc; ``rate_hz``: the control rate (a command is held for one cycle before braking).
     """
 
-    def __init__(self, config):
+    def __init__(self, config: CollisionMonitorConfig, robot_radius: float, rate_hz: float):
         self.config = config
+        self.robot_radius = robot_radius
+        self.rate_hz = rate_hz
 
     def check(self, command, state, points=None, discs=None, disc_dt: float = 0.1,
               data_age_s: float = 0.0, tau_v: float = 0.15,
@@ -88,24 +126,24 @@ class CollisionMonitor:
         """
         cfg = self.config
         cmd = np.asarray(command, dtype=float).reshape(3).copy()
-        if not cfg.collision_monitor:
+        if not cfg.enabled:
             return MonitorVerdict(cmd, 'off')
         x = np.asarray(state, dtype=float).reshape(-1)[:6]
         if not (np.isfinite(cmd).all() and np.isfinite(x).all()):
             return MonitorVerdict(np.zeros(3), 'stop', 0.0, reason='non-finite command or state')
         moving = math.hypot(cmd[0], cmd[1]) > MOVING_EPS
-        if moving and data_age_s > cfg.collision_monitor_source_timeout_s:
+        if moving and data_age_s > cfg.source_timeout_s:
             return MonitorVerdict(np.array([0.0, 0.0, 0.0]), 'stale', 0.0, reason=(
                 f'collision monitor: obstacle data {data_age_s:.2f} s old (> '
-                f'collision_monitor_source_timeout_s {cfg.collision_monitor_source_timeout_s:.2f}'
+                f'collision_monitor_source_timeout_s {cfg.source_timeout_s:.2f}'
                 ' s): stopped'))
-        n = max(1, int(math.ceil(cfg.collision_monitor_time_s / STEP_S)))
-        reach = (cfg.robot_radius + cfg.collision_monitor_margin_m
+        n = max(1, int(math.ceil(cfg.time_s / STEP_S)))
+        reach = (self.robot_radius + cfg.margin_m
                  + (math.hypot(x[3], x[4]) + math.hypot(cmd[0], cmd[1])) * n * STEP_S)
         pts, centres, radii = self._obstacles(x, points, discs, disc_dt, n, reach)
         if len(pts) + centres.shape[1] == 0:
             return MonitorVerdict(cmd, 'ok')
-        bar = cfg.robot_radius + cfg.collision_monitor_margin_m
+        bar = self.robot_radius + cfg.margin_m
 
         def gaps(trials):                                   # (S, n+1, K) disc-edge gaps
             xy = hold_command_positions(x, trials, n, STEP_S, tau_v, tau_w)
@@ -133,26 +171,26 @@ class CollisionMonitor:
         # (one may be left; a person walking at a braking robot is not the command's doing)
         approached = gap[0].min(axis=0) < np.minimum(now, gap[-1].min(axis=0)) - 1e-9
         near = float(now[approached].min()) if approached.any() else math.inf
-        if near < cfg.robot_radius + cfg.collision_monitor_stop_m and moving:
+        if near < self.robot_radius + cfg.stop_m and moving:
             scale, action = 0.0, 'stop'
-            reason = (f'collision monitor: obstacle {near - cfg.robot_radius:.2f} m from the '
-                      f'robot edge, inside the stop zone ({cfg.collision_monitor_stop_m:.2f} m)')
-        elif (near < cfg.robot_radius + cfg.collision_monitor_slowdown_m and moving
-              and scale > cfg.collision_monitor_slowdown_ratio):
-            scale, action = cfg.collision_monitor_slowdown_ratio, 'slowdown'
-            reason = (f'collision monitor: obstacle {near - cfg.robot_radius:.2f} m from the '
+            reason = (f'collision monitor: obstacle {near - self.robot_radius:.2f} m from the '
+                      f'robot edge, inside the stop zone ({cfg.stop_m:.2f} m)')
+        elif (near < self.robot_radius + cfg.slowdown_m and moving
+              and scale > cfg.slowdown_ratio):
+            scale, action = cfg.slowdown_ratio, 'slowdown'
+            reason = (f'collision monitor: obstacle {near - self.robot_radius:.2f} m from the '
                       f'robot edge, in the slow-down zone '
-                      f'({cfg.collision_monitor_slowdown_m:.2f} m)')
+                      f'({cfg.slowdown_m:.2f} m)')
         cmd[:2] *= scale
-        passive = cfg.collision_monitor_person_gap_m > 0.0 and centres.shape[1]
+        passive = cfg.person_gap_m > 0.0 and centres.shape[1]
         if (passive and scale > 0.0 and moving
                 and not self._stops_clear_of_people(x, cmd, centres, radii, n, tau_v, tau_w)):
             cmd[:2] = 0.0
             scale, action = 0.0, 'brake'
             reason = (f'collision monitor: a person would come within '
-                      f'{cfg.collision_monitor_person_gap_m:.2f} m of the robot before it '
+                      f'{cfg.person_gap_m:.2f} m of the robot before it '
                       'could stop: braking')
-        return MonitorVerdict(cmd, action, scale, ttc, closest - cfg.robot_radius, reason)
+        return MonitorVerdict(cmd, action, scale, ttc, closest - self.robot_radius, reason)
 
     def _stops_clear_of_people(self, x, cmd, centres, radii, n, tau_v, tau_w) -> bool:
         """
@@ -166,14 +204,14 @@ class CollisionMonitor:
         cycle and then braking (at rest before they come).
         """
         cfg = self.config
-        bar = np.where(radii == 0.0, cfg.collision_monitor_person_gap_m, 0.0)[1:]
-        hold = min(n, max(1, int(round(1.0 / (cfg.mpc_rate_hz * STEP_S)))))
+        bar = np.where(radii == 0.0, cfg.person_gap_m, 0.0)[1:]
+        hold = min(n, max(1, int(round(1.0 / (self.rate_hz * STEP_S)))))
         held = hold_command_states(x, [cmd], n, STEP_S, tau_v, tau_w)[0]
         braked = hold_command_states(held[hold], [[0.0, 0.0, 0.0]], n - hold, STEP_S, tau_v,
                                      tau_w)[0]
         for states in (held, np.concatenate([held[:hold + 1], braked[1:]])):   # (n+1, 6)
             gap = (np.linalg.norm(states[1:, None, :2] - centres[1:], axis=2) - radii[0]
-                   - cfg.robot_radius)
+                   - self.robot_radius)
             moving = np.hypot(states[1:, 3], states[1:, 4]) > STILL_MPS
             if not (gap[moving] < bar[moving] - 1e-9).any():
                 return True

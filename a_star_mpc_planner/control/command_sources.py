@@ -79,7 +79,7 @@ class MpcSource:
 
     def configure(self, cfg) -> None:
         """Take the node config (the delay compensation's and the solve-time window)."""
-        self._delay.config = cfg
+        self._delay.config = cfg.delay
         if cfg.diagnostics_window != self.solve_times.window:
             self.solve_times = SolveTimes(cfg.diagnostics_window)
 

@@ -15,11 +15,13 @@ the ``filter_<name>`` diagnostics, ``pass`` when it left the command as it was):
 """
 
 from collections import deque
-from typing import Optional, Sequence, Tuple
+from dataclasses import dataclass
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .collision_monitor import CollisionMonitor, people_discs
+from ..common.param_fields import param
+from .collision_monitor import CollisionMonitor, CollisionMonitorConfig, people_discs
 from .command_sources import MPC, Proposal
 from .cycle_output import NavState, WARN
 from .mpc.lag_model import clamp_planar_velocity
@@ -28,6 +30,40 @@ FILTER_ORDER = ('soft_hold', 'limits', 'collision_monitor', 'estop')
 PASS = 'pass'
 # The states in which the collision monitor checks the command (the robot may move).
 MONITORED_STATES = (NavState.NAVIGATING, NavState.ALIGNING, NavState.YIELDING)
+
+
+@dataclass
+class SoftHoldConfig:
+    """The soft-hold of failed solves (mpc_node parameters ``soft_hold_*``)."""
+
+    decay: float = param(0.6, 'failed solve: last good command times this per cycle',
+                         min=0.0, max=1.0)
+    cycles: int = param(3, 'failed solves bridged by the decayed command before zero',
+                        min=0, max=100)
+
+
+@dataclass
+class AdaptiveLimitConfig:
+    """The adaptive vx_max (mpc_node parameters ``adaptive_*``)."""
+
+    window: int = param(20, 'solves in the failure-rate window for adaptive vx_max',
+                        min=1, max=1000)
+    fail_rate_high: float = param(0.30, 'failure rate above which vx_max shrinks',
+                                  min=0.0, max=1.0)
+    fail_rate_low: float = param(0.05, 'failure rate below which vx_max recovers',
+                                 min=0.0, max=1.0)
+    vx_shrink: float = param(0.9, 'vx_max factor per cycle at a high failure rate',
+                             min=0.1, max=1.0)
+    vx_grow: float = param(1.05, 'vx_max factor per cycle at a low failure rate, up '
+                           'to the configured mpc_vx_max', min=1.0, max=2.0)
+    vx_floor_ratio: float = param(0.3, 'adaptive vx_max never drops below this fraction '
+                                  'of the configured mpc_vx_max', min=0.01, max=1.0)
+
+    def validate(self) -> List[str]:
+        """Cross-field problems (empty list when consistent)."""
+        if self.fail_rate_low >= self.fail_rate_high:
+            return ['adaptive_fail_rate_low must be < adaptive_fail_rate_high']
+        return []
 
 
 def clamp_command(command: Sequence[float], vx_max: float, vy_max: float, omega_max: float,
@@ -136,13 +172,13 @@ class SoftHoldFilter(Filter):
 
     name = 'soft_hold'
 
-    def __init__(self, cfg):
+    def __init__(self, cfg: SoftHoldConfig):
         super().__init__()
-        self.hold = SoftHold(cfg.soft_hold_decay, cfg.soft_hold_cycles)
+        self.hold = SoftHold(cfg.decay, cfg.cycles)
 
-    def configure(self, cfg) -> None:
-        """Take ``soft_hold_decay`` and ``soft_hold_cycles``."""
-        self.hold.decay, self.hold.max_cycles = cfg.soft_hold_decay, cfg.soft_hold_cycles
+    def configure(self, cfg: SoftHoldConfig) -> None:
+        """Take a new config (the command held so far is kept)."""
+        self.hold.decay, self.hold.max_cycles = cfg.decay, cfg.cycles
 
     def apply(self, command, proposal, plan, limits):
         """Record a good solve's command; bridge a failed one; clear on any other source."""
@@ -164,27 +200,26 @@ class LimitFilter(Filter):
 
     name = 'limits'
 
-    def __init__(self, cfg, limits, counters):
+    def __init__(self, cfg: AdaptiveLimitConfig, limits, yield_reverse_mps: float, counters):
         super().__init__()
         self._counters = counters
         self.adaptive = self._new_adaptive(cfg, limits)
-        self._yield_reverse_mps = cfg.yield_reverse_mps
+        self._yield_reverse_mps = yield_reverse_mps
 
     @staticmethod
-    def _new_adaptive(cfg, limits) -> AdaptiveVxLimit:
-        return AdaptiveVxLimit(limits.vx_max, cfg.adaptive_window,
-                               cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
-                               cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow,
-                               cfg.adaptive_vx_floor_ratio)
+    def _new_adaptive(cfg: AdaptiveLimitConfig, limits) -> AdaptiveVxLimit:
+        return AdaptiveVxLimit(limits.vx_max, cfg.window, cfg.fail_rate_high, cfg.fail_rate_low,
+                               cfg.vx_shrink, cfg.vx_grow, cfg.vx_floor_ratio)
 
-    def configure(self, cfg, limits, mode_changed: bool) -> None:
-        """Take the node config and the active controller's limits (a new one resets)."""
-        self._yield_reverse_mps = cfg.yield_reverse_mps
+    def configure(self, cfg: AdaptiveLimitConfig, limits, yield_reverse_mps: float,
+                  mode_changed: bool) -> None:
+        """Take the adaptive limit's config, the active controller's limits (a new one resets)."""
+        self._yield_reverse_mps = yield_reverse_mps
         a = self.adaptive
-        if (mode_changed or limits.vx_max != a.ceiling or cfg.adaptive_window != a.window
+        if (mode_changed or limits.vx_max != a.ceiling or cfg.window != a.window
                 or (a.high, a.low, a.shrink, a.grow, a.floor_ratio) != (
-                    cfg.adaptive_fail_rate_high, cfg.adaptive_fail_rate_low,
-                    cfg.adaptive_vx_shrink, cfg.adaptive_vx_grow, cfg.adaptive_vx_floor_ratio)):
+                    cfg.fail_rate_high, cfg.fail_rate_low, cfg.vx_shrink, cfg.vx_grow,
+                    cfg.vx_floor_ratio)):
             self.adaptive = self._new_adaptive(cfg, limits)
 
     @property
@@ -211,14 +246,17 @@ class MonitorFilter(Filter):
 
     name = 'collision_monitor'
 
-    def __init__(self, cfg, counters):
+    def __init__(self, cfg: CollisionMonitorConfig, robot_radius: float, rate_hz: float,
+                 counters):
         super().__init__()
-        self.monitor = CollisionMonitor(cfg)
+        self.monitor = CollisionMonitor(cfg, robot_radius, rate_hz)
         self._counters = counters
 
-    def configure(self, cfg) -> None:
-        """Take ``robot_radius`` and the ``collision_monitor_*`` fields."""
-        self.monitor.config = cfg
+    def configure(self, cfg: CollisionMonitorConfig, robot_radius: float,
+                  rate_hz: float) -> None:
+        """Take the monitor's config, the robot's radius and the control rate."""
+        m = self.monitor
+        m.config, m.robot_radius, m.rate_hz = cfg, robot_radius, rate_hz
 
     def apply(self, command, proposal, plan, limits):
         """Return the monitor's command; its verdict goes on ``plan.monitor``."""

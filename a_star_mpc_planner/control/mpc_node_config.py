@@ -1,30 +1,42 @@
 """
 The parameters of mpc_node: its own :class:`MPCNodeConfig` and the parameter groups.
 
+Each stage of the control cycle has its config beside it, held here as a :func:`group`
+field with its ROS prefix (``collision_monitor_time_s`` is ``collision_monitor.time_s``);
 :func:`mpc_node_parameter_groups` is what the node hands to
 :class:`~a_star_mpc_planner.ros.parameter_registry.ParameterRegistry`.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 import math
 from typing import Dict, List
 
-from ..common.param_fields import diagnostics_aggregator_period_param, param, param_specs
+from ..common.param_fields import (diagnostics_aggregator_period_param, group, param,
+                                   param_specs)
+from .collision_monitor import CollisionMonitorConfig
+from .command_sources import COMMAND_RULES
+from .filters import AdaptiveLimitConfig, SoftHoldConfig
 from .mpc import registry
 from .mpc.registry import MODES
 from .odom_delay import DelayConfig
-from .command_sources import COMMAND_RULES
+from .progress import ProgressConfig
 from .yielding import YieldConfig
 from ..perception.moving_obstacles import MovingObstacleConfig
 from ..perception.people import PeopleTracksConfig
 
-MOVING_OBSTACLE_PREFIX = 'moving_'   # ROS names of the MovingObstacleConfig fields
-
 
 @dataclass
-class MPCNodeConfig(DelayConfig, YieldConfig, PeopleTracksConfig):
-    """Parameters of mpc_node itself (the field name is the ROS name; the bases' first)."""
+class MPCNodeConfig:
+    """
+    Parameters of mpc_node: its own (the field name is the ROS name) and its stages' groups.
 
+    A group's parameters are named by its prefix plus their field names, or by their
+    explicit names (see each stage's config).
+    """
+
+    people: PeopleTracksConfig = group(PeopleTracksConfig)
+    yielding: YieldConfig = group(YieldConfig, 'yield_')
+    delay: DelayConfig = group(DelayConfig)
     mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '
                           'tracking = reference-tracking MPC (fall-back)', choices=MODES)
     mpc_rate_hz: float = param(10.0, 'control loop rate [Hz]', min=1.0, max=100.0,
@@ -43,15 +55,7 @@ class MPCNodeConfig(DelayConfig, YieldConfig, PeopleTracksConfig):
                                            'within this distance of the goal ends the run: '
                                            'its last pose is the goal reached [m]',
                                            min=0.0, max=50.0)
-    # progress checker (Nav2's SimpleProgressChecker; only time NAVIGATING counts)
-    required_movement_radius: float = param(0.5, 'NO_PROGRESS unless the robot moves this far '
-                                            'within movement_time_allowance [m]',
-                                            min=0.01, max=50.0)
-    movement_time_allowance: float = param(10.0, 'seconds of NAVIGATING allowed to move '
-                                           'required_movement_radius [s]', min=0.5, max=3600.0)
-    progress_path_change: float = param(0.25, 'NO_PROGRESS ends when the path moves this far '
-                                        '(Hausdorff) from the one the robot stalled on [m]',
-                                        min=0.01, max=50.0)
+    progress: ProgressConfig = group(ProgressConfig)
     align_yaw_gain: float = param(1.5, 'ALIGNING: in-place turn rate per radian of heading '
                                   'error [1/s], capped at mpc_omega_max', min=0.05, max=20.0)
     # input timeouts (STOPPED when exceeded)
@@ -94,51 +98,10 @@ class MPCNodeConfig(DelayConfig, YieldConfig, PeopleTracksConfig):
                               '3:6], the predicted velocity after one lag step (the spec\'s '
                               'rule, which stops later than planned: docs/MPCC.md, "Braking as '
                               'planned")', choices=COMMAND_RULES)
-    collision_monitor: bool = param(True, 'check every command against the obstacle points '
-                                    'and people\'s predictions, independently of the solver '
-                                    '(collision_monitor.py)')
-    collision_monitor_time_s: float = param(1.5, 'collision monitor: the command is rolled '
-                                            'forward this long with the lag model [s]',
-                                            min=0.1, max=10.0)
-    collision_monitor_margin_m: float = param(0.05, 'collision monitor: the rollout keeps '
-                                              'robot_radius + this from every obstacle [m]',
-                                              min=0.0, max=2.0)
-    collision_monitor_stop_m: float = param(0.02, 'collision monitor stop zone: an obstacle '
-                                            'within robot_radius + this stops the translation '
-                                            '[m]', min=0.0, max=2.0)
-    collision_monitor_slowdown_m: float = param(0.06, 'collision monitor slow-down zone: an '
-                                                'obstacle within robot_radius + this limits '
-                                                'the translation [m]', min=0.0, max=5.0)
-    collision_monitor_slowdown_ratio: float = param(0.5, 'collision monitor: the translation '
-                                                    'factor in the slow-down zone', min=0.0,
-                                                    max=1.0)
-    collision_monitor_person_gap_m: float = param(0.15, 'collision monitor, passive safety: '
-                                                  'a command after which the robot could '
-                                                  'not brake to rest before a person comes '
-                                                  'within this of its edge is braked (0: '
-                                                  'off) [m]',
-                                                  min=0.0, max=2.0)
-    collision_monitor_source_timeout_s: float = param(1.0, 'collision monitor: obstacle data '
-                                                      'older than this stops a moving command '
-                                                      '(once any arrived, or always with '
-                                                      'require_obstacle_data) [s]', min=0.01,
-                                                      max=60.0)
-    soft_hold_decay: float = param(0.6, 'failed solve: last good command times this per cycle',
-                                   min=0.0, max=1.0)
-    soft_hold_cycles: int = param(3, 'failed solves bridged by the decayed command before zero',
-                                  min=0, max=100)
-    adaptive_window: int = param(20, 'solves in the failure-rate window for adaptive vx_max',
-                                 min=1, max=1000)
-    adaptive_fail_rate_high: float = param(0.30, 'failure rate above which vx_max shrinks',
-                                           min=0.0, max=1.0)
-    adaptive_fail_rate_low: float = param(0.05, 'failure rate below which vx_max recovers',
-                                          min=0.0, max=1.0)
-    adaptive_vx_shrink: float = param(0.9, 'vx_max factor per cycle at a high failure rate',
-                                      min=0.1, max=1.0)
-    adaptive_vx_grow: float = param(1.05, 'vx_max factor per cycle at a low failure rate, up '
-                                    'to the configured mpc_vx_max', min=1.0, max=2.0)
-    adaptive_vx_floor_ratio: float = param(0.3, 'adaptive vx_max never drops below this fraction '
-                                           'of the configured mpc_vx_max', min=0.01, max=1.0)
+    collision_monitor: CollisionMonitorConfig = group(CollisionMonitorConfig,
+                                                      'collision_monitor_')
+    soft_hold: SoftHoldConfig = group(SoftHoldConfig, 'soft_hold_')
+    adaptive: AdaptiveLimitConfig = group(AdaptiveLimitConfig, 'adaptive_')
     # watchdog and solve budget
     watchdog_periods: int = param(3, 'a control cycle unfinished after this many periods: zero '
                                   'command and ERROR, published from the executor thread',
@@ -186,14 +149,17 @@ class MPCNodeConfig(DelayConfig, YieldConfig, PeopleTracksConfig):
                            'occupied cells are static structure, never moving obstacles '
                            '(empty = off)', read_only=True)
     diagnostics_aggregator_period_s: float = diagnostics_aggregator_period_param()
+    moving: MovingObstacleConfig = group(MovingObstacleConfig, 'moving_')
 
     def validate(self) -> List[str]:
         """Cross-field problems (empty list when consistent)."""
         problems = []
         if self.obstacle_z_min >= self.obstacle_z_max:
             problems.append('obstacle_z_min must be < obstacle_z_max')
-        if self.adaptive_fail_rate_low >= self.adaptive_fail_rate_high:
-            problems.append('adaptive_fail_rate_low must be < adaptive_fail_rate_high')
+        for f in fields(self):                  # the groups' own checks
+            validate = getattr(getattr(self, f.name), 'validate', None)
+            if 'group' in f.metadata and validate is not None:
+                problems.extend(validate())
         for f in ('odom_topic', 'path_topic', 'obstacles_topic', 'goal_topic',
                   'followed_goal_topic', 'estop_topic',
                   'cancel_topic', 'cmd_vel_topic', 'predicted_path_topic', 'markers_topic',
@@ -207,11 +173,9 @@ def mpc_node_parameter_groups() -> Dict[str, tuple]:
     """
     Return the mpc_node parameter groups ``{key: (config, specs)}``.
 
-    ``'node'`` is :class:`MPCNodeConfig`; ``'moving'`` the moving-obstacle controller's
-    :class:`~.moving_obstacles.MovingObstacleConfig` (``moving_*``); ``'contouring'`` and
-    ``'tracking'`` are the two controllers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
+    ``'node'`` is :class:`MPCNodeConfig` with its stages' groups (the moving-obstacle
+    tracks' ``moving_*`` among them); ``'contouring'`` and ``'tracking'`` are the two
+    controllers' configs with their ``mpc_*``/``mpcc_*`` ROS names.
     """
     return {'node': (MPCNodeConfig(), param_specs(MPCNodeConfig)),
-            'moving': (MovingObstacleConfig(),
-                       param_specs(MovingObstacleConfig, MOVING_OBSTACLE_PREFIX)),
             **registry.parameter_groups()}

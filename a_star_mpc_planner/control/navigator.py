@@ -76,20 +76,22 @@ class Navigator:
                          'monitor_interventions': 0}
         self._bank = ControllerBank(controller_factories or registry.controller_factories(),
                                     controller_configs)
-        self._people = PeopleTracks(config)     # perception: the tracks and their predictions
+        self._people = PeopleTracks(config.people, config.moving)   # the tracks, predictions
         self._maps = StaticMapWorker(self._install_map)   # /map processing, off this thread
         self._inputs = NavigatorInputs(self.counters)
         self._states = StateSelector()
         # the command sources
-        self._delay = DelayCompensator(config)  # odometry delay compensation
+        self._delay = DelayCompensator(config.delay)    # odometry delay compensation
         self._mpc = MpcSource(self._bank, self._delay, config.diagnostics_window,
                               self.counters)
-        self._yield = YieldSource(YieldBehaviour(config))
+        self._yield = YieldSource(YieldBehaviour(config.yielding))
         self._align = AlignSource()
         # the filters, in FILTER_ORDER
-        self._limits = LimitFilter(config, controller_configs[config.mpc_mode], self.counters)
-        self._monitor = MonitorFilter(config, self.counters)
-        self._filters = (SoftHoldFilter(config), self._limits, self._monitor,
+        self._limits = LimitFilter(config.adaptive, controller_configs[config.mpc_mode],
+                                   config.yielding.reverse_mps, self.counters)
+        self._monitor = MonitorFilter(config.collision_monitor, config.robot_radius,
+                                      config.mpc_rate_hz, self.counters)
+        self._filters = (SoftHoldFilter(config.soft_hold), self._limits, self._monitor,
                          EStopFilter(self._stops))
         assert tuple(f.name for f in self._filters) == FILTER_ORDER
         self._rebuild_announced = False
@@ -172,14 +174,6 @@ class Navigator:
         """Block until the static maps given so far are in use; return whether they are."""
         return self._maps.wait(timeout_s)
 
-    def set_moving_obstacle_config(self, config) -> None:
-        """Take a new :class:`~.moving_obstacles.MovingObstacleConfig` for the people tracks."""
-        with self._lock:
-            rebuild = self._people.set_track_config(config, rebuild=False)
-            static_map = self._people.static_map
-        if rebuild:                           # a new static margin: off the caller's thread
-            self._maps.submit(*static_map, config.static_margin_m)
-
     def on_estop(self, active: bool) -> bool:
         """
         E-stop: True stops the robot, False releases. Return whether it changed.
@@ -211,9 +205,21 @@ class Navigator:
         return self._bank.get(mode or self._mode)
 
     def set_node_config(self, config: MPCNodeConfig) -> None:
-        """Take a new node config; the mode and the limits change on the next cycle."""
+        """
+        Take a new node config; the mode and the limits change on the next cycle.
+
+        A new ``moving`` (:class:`~..perception.moving_obstacles.MovingObstacleConfig`)
+        reaches the existing tracks at once; a new static margin rebuilds the static map's
+        mask on its worker, off the caller's thread.
+        """
+        rebuild = False
         with self._lock:
+            if config.moving != self._config.moving:
+                rebuild = self._people.set_track_config(config.moving, rebuild=False)
             self._config = config
+            static_map = self._people.static_map
+        if rebuild:
+            self._maps.submit(*static_map, config.moving.static_margin_m)
 
     def set_controller_config(self, mode: str, config) -> None:
         """Take a new controller config for ``mode`` (applied on the next cycle)."""
@@ -223,12 +229,13 @@ class Navigator:
         """Hand the node config to every stage (the cycle, under the input lock)."""
         cfg = self._config
         self._states.configure(cfg)
-        self._people.config = self._yield.behaviour.config = cfg
+        self._people.config, self._yield.behaviour.config = cfg.people, cfg.yielding
         self._mpc.configure(cfg)
-        self._monitor.configure(cfg)
-        self._filters[0].configure(cfg)
+        self._monitor.configure(cfg.collision_monitor, cfg.robot_radius, cfg.mpc_rate_hz)
+        self._filters[0].configure(cfg.soft_hold)
         mode_changed = cfg.mpc_mode != self._mode
-        self._limits.configure(cfg, self._bank.config(cfg.mpc_mode), mode_changed)
+        self._limits.configure(cfg.adaptive, self._bank.config(cfg.mpc_mode),
+                               cfg.yielding.reverse_mps, mode_changed)
         if mode_changed:
             self._mode = cfg.mpc_mode
             self._mpc.restart_cold()            # the new controller starts cold

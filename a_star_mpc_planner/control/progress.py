@@ -14,11 +14,28 @@ the path's last pose; so does mpc_node when the path ends away from the goal.
 possible again after a stall (the obstacle ahead gone, a different path).
 """
 
+from dataclasses import dataclass
 import math
 from typing import Optional, Tuple
 
 import numpy as np
 from scipy.spatial.distance import directed_hausdorff
+
+from ..common.param_fields import param
+
+
+@dataclass
+class ProgressConfig:
+    """The progress checker (Nav2's SimpleProgressChecker; only time NAVIGATING counts)."""
+
+    required_movement_radius: float = param(0.5, 'NO_PROGRESS unless the robot moves this far '
+                                            'within movement_time_allowance [m]',
+                                            min=0.01, max=50.0)
+    movement_time_allowance: float = param(10.0, 'seconds of NAVIGATING allowed to move '
+                                           'required_movement_radius [s]', min=0.5, max=3600.0)
+    progress_path_change: float = param(0.25, 'NO_PROGRESS ends when the path moves this far '
+                                        '(Hausdorff) from the one the robot stalled on [m]',
+                                        min=0.01, max=50.0)
 
 
 def goal_heading_weight(distance_to_goal: float, align_start_dist: float,
@@ -152,8 +169,8 @@ class StallDetector:
         """Return whether the robot is in NO_PROGRESS."""
         return bool(self.reason)
 
-    def configure(self, cfg) -> None:
-        """Take the checker's parameters from mpc_node's config."""
+    def configure(self, cfg: ProgressConfig) -> None:
+        """Take the checker's parameters."""
         self.checker.required_movement_radius = cfg.required_movement_radius
         self.checker.movement_time_allowance = cfg.movement_time_allowance
 
@@ -162,8 +179,8 @@ class StallDetector:
         self.checker.reset()
         self.reason, self._path, self._blocked = '', None, False
 
-    def update(self, path: np.ndarray, robot_xy, obstacles: Optional[np.ndarray], cfg,
-               barrier_radius: float) -> Tuple[np.ndarray, str]:
+    def update(self, path: np.ndarray, robot_xy, obstacles: Optional[np.ndarray],
+               cfg: ProgressConfig, barrier_radius: float) -> Tuple[np.ndarray, str]:
         """
         Return the obstacle points on the path ahead, and why NO_PROGRESS just ended.
 

@@ -37,8 +37,8 @@ class StateSelector:
         self._aligning = False
 
     def configure(self, cfg) -> None:
-        """Take the progress checker's parameters."""
-        self.stall.configure(cfg)
+        """Take the progress checker's parameters from mpc_node's config."""
+        self.stall.configure(cfg.progress)
 
     @property
     def driving_to_goal(self) -> bool:
@@ -120,8 +120,8 @@ class StateSelector:
             if nearest < cfg.robot_radius:
                 return stop(f'obstacle {nearest:.2f} m from the robot centre, inside '
                             f'robot_radius {cfg.robot_radius:.2f} m', ERROR)
-        plan.blocking, released = self.stall.update(path, odom.state[:2], plan.obstacles, cfg,
-                                                    barrier_radius)
+        plan.blocking, released = self.stall.update(path, odom.state[:2], plan.obstacles,
+                                                    cfg.progress, barrier_radius)
         if self.stall.stalled:
             plan.state, plan.reason, plan.level = NavState.NO_PROGRESS, self.stall.reason, ERROR
             return plan

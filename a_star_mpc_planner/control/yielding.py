@@ -30,35 +30,36 @@ from .wait_spots import candidate_spots, spot_scores, transit
 
 @dataclass
 class YieldConfig:
-    """The YIELD behaviour (mpc_node parameters)."""
+    """The YIELD behaviour (mpc_node parameters ``yield_to_moving_obstacles``, ``yield_*``)."""
 
-    yield_to_moving_obstacles: bool = param(
+    enabled: bool = param(
         True, 'YIELD: when a predicted crossing of the path ahead cannot be passed safely, '
-        'wait out of the predicted way or step aside, and go on once it is clear')
-    yield_horizon_s: float = param(
+        'wait out of the predicted way or step aside, and go on once it is clear',
+        name='yield_to_moving_obstacles')
+    horizon_s: float = param(
         2.0, 'how far ahead the predictions count for YIELD (crossing, planned gap, where '
         'to wait) [s], at least the time a full sidestep takes plus yield_clear_s (so that '
         'the robot is out of the way before a person arrives)', min=0.1, max=20.0)
-    yield_lookahead_m: float = param(1.5, 'path ahead checked for predicted crossings [m]',
-                                     min=0.1, max=50.0)
-    yield_clearance_m: float = param(
+    lookahead_m: float = param(1.5, 'path ahead checked for predicted crossings [m]',
+                               min=0.1, max=50.0)
+    clearance_m: float = param(
         0.10, 'margin round a predicted disc: for a crossing of the path ahead, and the '
         'least gap where the robot waits [m]', min=0.0, max=2.0)
-    yield_min_progress_m: float = param(
+    min_progress_m: float = param(
         0.4, 'planned progress over the horizon below this, with a crossing ahead, is a '
         'collapse [m]', min=0.0, max=50.0)
-    yield_clear_s: float = param(0.6, 'no crossing for this long before going on [s]',
-                                 min=0.0, max=30.0)
-    yield_timeout_s: float = param(20.0, 'stop yielding after this long (navigate again) [s]',
-                                   min=0.5, max=600.0)
-    yield_step_m: float = param(
+    clear_s: float = param(0.6, 'no crossing for this long before going on [s]',
+                           min=0.0, max=30.0)
+    timeout_s: float = param(20.0, 'stop yielding after this long (navigate again) [s]',
+                             min=0.5, max=600.0)
+    step_m: float = param(
         0.75, 'length of a full sidestep [m] (half steps are tried too); a person\'s disc '
         'walking at the robot is passed at this centre distance', min=0.05, max=3.0)
-    yield_gain: float = param(1.5, 'sidestep position gain [1/s]', min=0.05, max=20.0)
-    yield_reverse_mps: float = param(
+    gain: float = param(1.5, 'sidestep position gain [1/s]', min=0.05, max=20.0)
+    reverse_mps: float = param(
         0.15, 'YIELDING only: the robot may step back this fast (out of a crossing person\'s '
         'way) [m/s]; 0 = never reverse', min=0.0, max=2.0)
-    yield_search_m: float = param(
+    search_m: float = param(
         2.25, 'farthest spot YIELD looks at to wait in [m]: rings every yield_step_m from '
         'twice it out to this, each scored along the way there at the robot\'s speed limits '
         '(below 2 x yield_step_m: the sidesteps only)', min=0.0, max=10.0)
@@ -91,7 +92,7 @@ class YieldBehaviour:
               limits, static_points) -> Optional[YieldStep]:
         """After a solve: start yielding (and return the first step) when crossing is unsafe."""
         cfg = self.config
-        if not cfg.yield_to_moving_obstacles or len(discs) == 0:
+        if not cfg.enabled or len(discs) == 0:
             return None
         self._set_static(static_points)
         discs, self._dt = self._near_term(discs, limits)
@@ -120,8 +121,8 @@ class YieldBehaviour:
         if crossing is not None:
             self._last_crossing, self._track_id, self._track_name = now, crossing, ids[crossing]
             self.reason = f'yielding to moving obstacle {ids[crossing]}: predicted crossing'
-        if (now - self._last_crossing >= cfg.yield_clear_s
-                or now - self._since >= cfg.yield_timeout_s or not cfg.yield_to_moving_obstacles):
+        if (now - self._last_crossing >= cfg.clear_s or now - self._since >= cfg.timeout_s
+                or not cfg.enabled):
             self.stop_yielding()
             return None
         return self._step(state, discs, robot_radius, limits)
@@ -147,8 +148,7 @@ class YieldBehaviour:
         """
         cfg = self.config
         slowest = max(min(limits[0], limits[1]), 1e-3)
-        return max(cfg.yield_horizon_s,
-                   cfg.yield_step_m / slowest + 1.0 / cfg.yield_gain + cfg.yield_clear_s)
+        return max(cfg.horizon_s, cfg.step_m / slowest + 1.0 / cfg.gain + cfg.clear_s)
 
     def _near_term(self, discs, limits):
         """Return the predicted stages within :meth:`horizon_s`, and the stage step [s]."""
@@ -161,10 +161,10 @@ class YieldBehaviour:
 
     def _crossings(self, state, path, discs, robot_radius: float) -> List[int]:
         """Return every track whose predicted disc comes onto the path ahead, nearest first."""
-        ahead = path_ahead(path, state[:2], self.config.yield_lookahead_m)
+        ahead = path_ahead(path, state[:2], self.config.lookahead_m)
         if len(ahead) == 0 or len(discs) == 0:
             return []
-        band = discs[..., 2] + robot_radius + self.config.yield_clearance_m
+        band = discs[..., 2] + robot_radius + self.config.clearance_m
         gap = (distance_to_polyline(discs[..., :2].reshape(-1, 2), ahead).reshape(band.shape)
                - band).min(axis=1)
         order = np.argsort(gap, kind='stable')
@@ -182,20 +182,20 @@ class YieldBehaviour:
         if gap < 0.0:
             return f'the plan overlaps its predicted disc ({gap:.2f} m)'
         progress = float(getattr(result, 'progress_m', 0.0))
-        if progress < cfg.yield_min_progress_m:
+        if progress < cfg.min_progress_m:
             return f'progress collapsed ({progress:.2f} m planned)'
         return ''
 
     def _step(self, state, discs, robot_radius: float, limits) -> YieldStep:
         """Hold where the predicted discs stay clear, else go to the best spot (wait_spots)."""
         cfg = self.config
-        spots = candidate_spots(state, cfg.yield_step_m, cfg.yield_search_m)
+        spots = candidate_spots(state, cfg.step_m, cfg.search_m)
         if self._target is not None:
             spots = np.vstack([spots, self._target])
         score = self._spot_scores(state, spots, discs, robot_radius, limits)
-        if score[0] >= cfg.yield_clearance_m:
+        if score[0] >= cfg.clearance_m:
             choice = 0                            # out of the predicted way: wait here
-        elif self._target is not None and score[-1] >= cfg.yield_clearance_m:
+        elif self._target is not None and score[-1] >= cfg.clearance_m:
             choice = len(spots) - 1               # keep going to the chosen spot
         else:
             choice = int(np.argmax(score))
@@ -206,17 +206,17 @@ class YieldBehaviour:
     def _spot_scores(self, state, spots, discs, robot_radius: float, limits) -> np.ndarray:
         """Least predicted gap to the people on the way to each spot and there (wait_spots)."""
         cfg = self.config
-        path = transit(state, spots, max(2, discs.shape[1]), self._dt, limits, cfg.yield_gain,
-                       cfg.yield_reverse_mps, 0.5 * cfg.yield_step_m)
-        return spot_scores(path, discs, self._static, robot_radius, cfg.yield_clearance_m)
+        path = transit(state, spots, max(2, discs.shape[1]), self._dt, limits, cfg.gain,
+                       cfg.reverse_mps, 0.5 * cfg.step_m)
+        return spot_scores(path, discs, self._static, robot_radius, cfg.clearance_m)
 
     def _body_velocity(self, state, delta, limits) -> np.ndarray:
         """Body-frame (vx, vy) towards world offsets ``delta`` (S, 2), within the limits."""
         c, s = math.cos(state[2]), math.sin(state[2])
-        body = self.config.yield_gain * np.column_stack([c * delta[:, 0] + s * delta[:, 1],
-                                                         -s * delta[:, 0] + c * delta[:, 1]])
+        body = self.config.gain * np.column_stack([c * delta[:, 0] + s * delta[:, 1],
+                                                   -s * delta[:, 0] + c * delta[:, 1]])
         vx_max, vy_max = limits[0], limits[1]
-        reverse = self.config.yield_reverse_mps
+        reverse = self.config.reverse_mps
         scale = np.maximum.reduce([np.ones(len(body)),
                                    np.maximum(body[:, 0], 0.0) / max(vx_max, 1e-9),
                                    np.maximum(-body[:, 0], 0.0) / max(reverse, 1e-9),
@@ -233,10 +233,10 @@ class YieldBehaviour:
         """
         delta = np.asarray(target, dtype=float).reshape(1, 2) - np.asarray(state[:2])
         turn = 0.0
-        if float(np.hypot(*delta[0])) > 0.5 * self.config.yield_step_m:
+        if float(np.hypot(*delta[0])) > 0.5 * self.config.step_m:
             bearing = wrap_angle(math.atan2(delta[0, 1], delta[0, 0]) - state[2])
             if abs(bearing) <= 0.5 * math.pi + 1e-6:
-                turn = self.config.yield_gain * bearing
+                turn = self.config.gain * bearing
         return np.r_[self._body_velocity(state, delta, limits)[0], turn]
 
 

@@ -84,7 +84,6 @@ class MPCNodeCore:
         """Build the controllers (solvers), publishers, subscriptions and the cancel service."""
         cfg = self._params.config('node')
         self._nav = Navigator(cfg, {m: self._params.config(m) for m in MODES})
-        self._nav.set_moving_obstacle_config(self._params.config('moving'))
         for mode in (cfg.mpc_mode,) + tuple(m for m in MODES if m != cfg.mpc_mode):
             started = time.perf_counter()
             controller = self._nav.controller(mode)    # both cached: a mode switch is immediate
@@ -315,9 +314,7 @@ class MPCNodeCore:
     def _on_params(self, changed: set):
         if self._nav is None:                   # not configured: read at configure
             return
-        if 'moving' in changed:
-            self._nav.set_moving_obstacle_config(self._params.config('moving'))
-        if 'node' in changed:
+        if 'node' in changed:                   # the moving-obstacle tracks' config among it
             self._nav.set_node_config(self._params.config('node'))
             self._watchdog.periods = self._params.config('node').watchdog_periods
         for mode in MODES:
@@ -420,7 +417,7 @@ class MPCNodeCore:
         cfg = self._nav.config                  # the monitor's bar around the robot
         self._marker_pub.publish(prediction_markers(
             header, x_pred, result, obs_r, moving, monitor_action,
-            cfg.robot_radius + cfg.collision_monitor_margin_m))
+            cfg.robot_radius + cfg.collision_monitor.margin_m))
 
 
 class MPCNode(MPCNodeCore, Node):

@@ -23,9 +23,19 @@ from a_star_mpc_planner.simulation.closed_loop import simulate_step
 from limits_doubles import LimitsConfig
 
 CFG = MPCNodeConfig()
-BAR = CFG.robot_radius + CFG.collision_monitor_margin_m
+BAR = CFG.robot_radius + CFG.collision_monitor.margin_m
 PATH = np.column_stack([np.linspace(0.0, 4.0, 41), np.zeros(41), np.zeros(41)])
 CRUISE = np.array([0.0, 0.0, 0.0, 0.45, 0.0, 0.0])        # at x = 0, at speed, along +x
+
+
+def with_monitor(cfg=CFG, **changes):
+    """Return the node config ``cfg`` with its collision monitor's fields ``changes``."""
+    return replace(cfg, collision_monitor=replace(cfg.collision_monitor, **changes))
+
+
+def monitor_of(cfg=CFG):
+    """Return the collision monitor of the node config ``cfg``, as the navigator builds it."""
+    return CollisionMonitor(cfg.collision_monitor, cfg.robot_radius, cfg.mpc_rate_hz)
 
 
 def person(start, velocity, radius=0.25, stages=41, dt=0.1):
@@ -35,7 +45,7 @@ def person(start, velocity, radius=0.25, stages=41, dt=0.1):
                             np.full(stages, radius)])
 
 
-def least_gap(state, command, centres_at, seconds=CFG.collision_monitor_time_s):
+def least_gap(state, command, centres_at, seconds=CFG.collision_monitor.time_s):
     """Least disc-edge gap along the lag rollout of ``command`` ([(t, xy, r)] obstacles)."""
     n = int(round(seconds / 0.01))
     xy = hold_command_positions(state, [command], n, 0.01, 0.15, 0.10)[0]
@@ -45,7 +55,7 @@ def least_gap(state, command, centres_at, seconds=CFG.collision_monitor_time_s):
 
 @pytest.fixture
 def monitor():
-    return CollisionMonitor(CFG)
+    return monitor_of(CFG)
 
 
 def test_a_clear_way_passes_the_command_unchanged(monitor):
@@ -59,7 +69,7 @@ def test_a_point_ahead_scales_the_command_down_so_the_disc_keeps_the_margin(moni
     point = np.array([[0.8, 0.0]])
     verdict = monitor.check([0.45, 0.0, 0.0], CRUISE, point)
     assert verdict.action == 'approach' and 0.0 <= verdict.scale < 1.0
-    assert verdict.time_to_collision_s < CFG.collision_monitor_time_s
+    assert verdict.time_to_collision_s < CFG.collision_monitor.time_s
     kept = least_gap(CRUISE, verdict.command, lambda t: [(point[0], 0.0)])
     unchecked = least_gap(CRUISE, [0.45, 0.0, 0.0], lambda t: [(point[0], 0.0)])
     assert unchecked < BAR - 0.05 and kept >= BAR - 0.01, (unchecked, kept)
@@ -100,8 +110,7 @@ def test_a_silent_sensor_stops_a_moving_command_and_says_so(monitor):
 
 
 def test_the_slowdown_zone_limits_the_translation_towards_an_obstacle():
-    wide = CollisionMonitor(replace(CFG, collision_monitor_slowdown_m=0.3,
-                                    collision_monitor_slowdown_ratio=0.4))
+    wide = monitor_of(with_monitor(slowdown_m=0.3, slowdown_ratio=0.4))
     ahead_aside = np.array([[0.3, 0.35]])      # 0.46 m away, passed 0.35 m aside
     verdict = wide.check([0.4, 0.0, 0.0], CRUISE, ahead_aside)
     assert verdict.action == 'slowdown' and verdict.scale == pytest.approx(0.4)
@@ -120,7 +129,7 @@ def test_an_obstacle_inside_the_bar_may_only_be_left(monitor):
 
 
 def test_diagnostics_values_name_the_action():
-    verdict = CollisionMonitor(CFG).check([0.45, 0.0, 0.0], CRUISE, np.array([[0.8, 0.0]]))
+    verdict = monitor_of(CFG).check([0.45, 0.0, 0.0], CRUISE, np.array([[0.8, 0.0]]))
     values = monitor_values(verdict)
     assert values['monitor_action'] == 'approach'
     assert float(values['monitor_scale']) < 1.0
@@ -198,7 +207,7 @@ def test_a_controller_claiming_success_through_an_obstacle_is_stopped_before_it(
     assert any(o.diagnostics['monitor_action'] in ('approach', 'stop') for o in outs)
     assert int(outs[-1].diagnostics['monitor_interventions']) > 0
     assert 'collision monitor' in outs[-1].reason
-    _, unmonitored = drive(replace(CFG, collision_monitor=False))
+    _, unmonitored = drive(with_monitor(enabled=False))
     assert unmonitored < CFG.robot_radius                # without it: a collision
 
 
@@ -292,12 +301,12 @@ def test_twenty_people_none_hidden_by_the_solvers_slots():
     slots = MPCCConfig().max_moving_obstacles                # the real controller's slots
     nearest = np.argsort(np.linalg.norm(twenty_people_at(0.0), axis=1))
     assert 19 not in nearest[:slots] and slots < 20
-    alone = replace(CFG, yield_to_moving_obstacles=False)      # the monitor alone
+    alone = replace(CFG, yielding=replace(CFG.yielding, enabled=False))   # the monitor alone
     outs, crosser_gap = drive_among_twenty(alone)
     assert max(int(o.diagnostics.get('moving_obstacles', 0)) for o in outs) == 20
     assert any(o.diagnostics['monitor_action'] in ('approach', 'stop') for o in outs)
     assert crosser_gap > 0.0, f'the crossing person was hit ({crosser_gap:.3f} m)'
-    _, unmonitored = drive_among_twenty(replace(alone, collision_monitor=False))
+    _, unmonitored = drive_among_twenty(with_monitor(alone, enabled=False))
     assert unmonitored < 0.0                    # without the monitor: driven into them
 
 
@@ -312,7 +321,7 @@ def test_a_command_towards_a_person_walking_at_the_robot_is_refused_point_by_poi
                      for a in np.radians(np.arange(-150.0, 151.0, 20.0))])
     discs = np.concatenate([walker[None], np.stack(
         [person(p[:2], velocity, radius=0.0) for p in edge])])
-    approach_only = CollisionMonitor(replace(CFG, collision_monitor_person_gap_m=0.0))
+    approach_only = monitor_of(with_monitor(person_gap_m=0.0))
     disc_only = approach_only.check([0.45, 0.0, 0.0], state, None, walker[None], 0.1)
     assert disc_only.scale == 1.0, disc_only    # the disc alone: no worse than braking
     verdict = monitor.check([0.45, 0.0, 0.0], state, None, discs, 0.1)
@@ -339,7 +348,7 @@ def test_a_step_aside_too_slow_for_a_person_walking_at_the_robot_is_braked_to_re
     assert verdict.action == 'brake' and verdict.scale == 0.0, verdict
     np.testing.assert_array_equal(verdict.command, [0.0, 0.0, 0.0])
     assert 'before it could stop' in verdict.reason
-    off = CollisionMonitor(replace(CFG, collision_monitor_person_gap_m=0.0))
+    off = monitor_of(with_monitor(person_gap_m=0.0))
     assert off.check([0.0, 0.2, 0.0], stepping, None, walker, 0.1).action == 'ok'
     # 0.7 m off, the robot can step one more cycle and still be at rest when they pass
     later = walker_seen([CFG.robot_radius + 0.25 + 0.7, -0.2], [-1.2, 0.0])
@@ -385,5 +394,5 @@ def test_a_walker_too_fast_to_step_away_from_meets_the_robot_at_rest():
     assert nearest < 0.10, 'the walker never came near: the scene tests nothing'
     assert 'brake' in actions, actions
     assert not near_moving, f'moving within 0.10 m of the walker (t, gap, speed): {near_moving}'
-    _, near_moving, _ = meet_walker(replace(CFG, collision_monitor_person_gap_m=0.0), 2.5, 0.1)
+    _, near_moving, _ = meet_walker(with_monitor(person_gap_m=0.0), 2.5, 0.1)
     assert near_moving                          # the rule off: moving when they come near

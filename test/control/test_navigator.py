@@ -12,7 +12,8 @@ from a_star_mpc_planner.common.geometry import wrap_angle
 from a_star_mpc_planner.control.mpc_node_config import mpc_node_parameter_groups, MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import ERROR, NavState, OK, WARN
 from a_star_mpc_planner.control.navigator import Navigator
-from a_star_mpc_planner.control.progress import goal_heading_weight
+from a_star_mpc_planner.control.filters import AdaptiveLimitConfig, SoftHoldConfig
+from a_star_mpc_planner.control.progress import goal_heading_weight, ProgressConfig
 import numpy as np
 import pytest
 from limits_doubles import LimitsConfig, TrackingLimitsConfig
@@ -286,7 +287,8 @@ def run_still(nav, t0, t1, dt=0.1, pose=(0.0, 0.0, 0.0), goal=None, path=STRAIGH
 
 
 def test_progress_checker_no_progress_is_an_error_that_holds_zero_until_a_goal():
-    nav, _ = make_navigator(movement_time_allowance=10.0, required_movement_radius=0.5)
+    nav, _ = make_navigator(progress=ProgressConfig(movement_time_allowance=10.0,
+                                                    required_movement_radius=0.5))
     feed(nav, 0.0)
     outs = run_still(nav, 0.0, 9.95)                 # commands, but the robot does not move
     assert {o.state for o in outs} == {NavState.NAVIGATING}
@@ -303,7 +305,7 @@ def test_progress_checker_no_progress_is_an_error_that_holds_zero_until_a_goal()
 
 def test_only_time_navigating_counts_and_moving_resets_the_baseline():
     nav, _ = make_navigator(script=[(0.4, 0.0, 0.0)] * 60 + [None] * 200 + [(0.4, 0.0, 0.0)],
-                            soft_hold_cycles=3)
+                            soft_hold=SoftHoldConfig(cycles=3))
     feed(nav, 0.0)
     assert {o.state for o in run_still(nav, 0.0, 6.0)} == {NavState.NAVIGATING}
     failed = run_still(nav, 6.0, 26.0)               # 20 s of failed solves (soft-hold)
@@ -486,8 +488,10 @@ def test_deadline_misses_are_counted():
 
 def test_node_config_defaults_are_valid_and_cross_checked():
     assert MPCNodeConfig().validate() == []
-    bad = MPCNodeConfig(adaptive_fail_rate_low=0.5, adaptive_fail_rate_high=0.3, odom_topic='')
-    assert len(bad.validate()) == 2
+    bad = MPCNodeConfig(adaptive=AdaptiveLimitConfig(fail_rate_low=0.5, fail_rate_high=0.3),
+                        odom_topic='')
+    assert bad.validate() == ['adaptive_fail_rate_low must be < adaptive_fail_rate_high',
+                              'odom_topic must not be empty']
 
 
 def test_core_does_not_import_rclpy():
@@ -629,7 +633,8 @@ def test_stale_obstacle_points_are_dropped_and_reported():
     # the collision monitor's source timeout: a sensor that went silent stops the robot
     assert not out.command[:2].any() and out.diagnostics['monitor_action'] == 'stale'
     assert 'obstacle data 1.50 s old' in out.reason
-    nav.set_node_config(replace(nav.config, collision_monitor=False))
+    nav.set_node_config(replace(nav.config, collision_monitor=replace(
+        nav.config.collision_monitor, enabled=False)))
     feed(nav, 1.6)
     assert nav.cycle(1.6).command[0] > 0.0                       # monitor off: drives on
 

@@ -1,13 +1,11 @@
 """The progress checker (Nav2's, on a counted clock) and the NO_PROGRESS stall detector."""
 
-from types import SimpleNamespace
-
-from a_star_mpc_planner.control.progress import (path_change, ProgressChecker,
+from a_star_mpc_planner.control.progress import (path_change, ProgressChecker, ProgressConfig,
                                                  reachable_goal, StallDetector)
 import numpy as np
 
-CFG = SimpleNamespace(required_movement_radius=0.5, movement_time_allowance=2.0,
-                      progress_path_change=0.3)
+CFG = ProgressConfig(required_movement_radius=0.5, movement_time_allowance=2.0,
+                     progress_path_change=0.3)
 STRAIGHT = np.column_stack([np.linspace(0.0, 4.0, 41), np.zeros(41)])
 
 

@@ -5,6 +5,7 @@ A map callback returns before its mask is built, the cycle runs while the build 
 the newest grid wins, a margin change rebuilds it, and a failed build is reported.
 """
 
+from dataclasses import replace
 import threading
 
 import numpy as np
@@ -97,6 +98,6 @@ def test_a_new_static_margin_rebuilds_the_mask_off_the_caller_thread():
     nav.on_static_map(wall_grid(), (0.0, 0.0), 0.05)
     assert nav.wait_static_map(30.0)
     assert not nav._people._mask(np.array([[1.0, 1.25]]))[0]
-    nav.set_moving_obstacle_config(MovingObstacleConfig(static_margin_m=0.3))
+    nav.set_node_config(replace(nav.config, moving=MovingObstacleConfig(static_margin_m=0.3)))
     assert nav.wait_static_map(30.0)
     assert nav._people._mask(np.array([[1.0, 1.25]]))[0]

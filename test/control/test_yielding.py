@@ -6,7 +6,7 @@ import pytest
 from a_star_mpc_planner.simulation.worlds import ObstacleSpec, occupancy_from_rectangles, World
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
 from a_star_mpc_planner.control.navigator import Navigator, NavState
-from a_star_mpc_planner.control.yielding import path_ahead, YieldBehaviour
+from a_star_mpc_planner.control.yielding import path_ahead, YieldBehaviour, YieldConfig
 from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
 from a_star_mpc_planner.control.mpc.registry import parameter_groups
 
@@ -87,7 +87,7 @@ def test_path_ahead_starts_at_the_nearest_point():
 
 def test_yield_checks_every_crossing_track_not_only_the_nearest():
     from types import SimpleNamespace
-    behaviour = YieldBehaviour(MPCNodeConfig())
+    behaviour = YieldBehaviour(YieldConfig())
     stages, dt = 41, 0.1
     t = dt * np.arange(stages)[:, None]
     path = np.column_stack([np.linspace(0.0, 5.0, 51), np.zeros(51)])
@@ -102,8 +102,8 @@ def test_yield_checks_every_crossing_track_not_only_the_nearest():
                            (0.45, 0.45, dt), None)
     assert step is not None and 'scan/1' in step.reason, 'the crossing walker was missed'
     assert 'overlaps' in step.reason
-    alone = YieldBehaviour(MPCNodeConfig()).check(0.0, state, path, plan, discs[:1],
-                                                  ['scan/0'], 0.2, (0.45, 0.45, dt), None)
+    alone = YieldBehaviour(YieldConfig()).check(0.0, state, path, plan, discs[:1],
+                                                ['scan/0'], 0.2, (0.45, 0.45, dt), None)
     assert alone is None                        # the plan passes the standing one safely
 
 
@@ -124,7 +124,7 @@ def lanes_scene(stages=51, dt=0.1):
 
 
 def test_yield_waits_beyond_one_step_when_it_gets_there_between_the_people():
-    behaviour = YieldBehaviour(MPCNodeConfig())
+    behaviour = YieldBehaviour(YieldConfig())
     path = np.column_stack([np.linspace(0.0, 5.0, 51), np.zeros(51)])
     discs = lanes_scene()
     limits = (0.45, 0.2, 0.1, 1.0)
@@ -134,7 +134,7 @@ def test_yield_waits_beyond_one_step_when_it_gets_there_between_the_people():
     target = behaviour._target
     assert target is not None and target[1] > 1.0, f'stayed within one step: {target}'
     score = behaviour._spot_scores(np.zeros(6), target[None], discs, 0.2, limits)
-    assert score[0] >= MPCNodeConfig().yield_clearance_m     # clear all the way there
+    assert score[0] >= YieldConfig().clearance_m     # clear all the way there
     assert step.command[1] > 0.0 and step.command[2] > 0.0   # goes left, turning to it
 
 

@@ -1,5 +1,6 @@
 """The people's tracks per source, alone and as the navigator feeds and reads them."""
 
+from dataclasses import replace
 import sys
 import threading
 
@@ -8,13 +9,13 @@ import numpy as np
 from a_star_mpc_planner.perception.moving_obstacles import MovingObstacleConfig
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
 from a_star_mpc_planner.control.navigator import Navigator
-from a_star_mpc_planner.perception.people import PeopleTracks
+from a_star_mpc_planner.perception.people import PeopleTracks, PeopleTracksConfig
 from a_star_mpc_planner.control.mpc.registry import parameter_groups
 from machine_speed import scaled
 
 
 def test_tracks_off_pass_every_point_through():
-    tracks = PeopleTracks(MPCNodeConfig(predict_moving_obstacles=False))
+    tracks = PeopleTracks(PeopleTracksConfig(predict_moving_obstacles=False))
     points = np.array([[1.0, 1.0], [1.1, 1.0], [1.2, 1.0]])
     for k in range(10):
         static, people = tracks.on_points('scan', 0.1 * k, points + [0.08 * k, 0.0],
@@ -38,7 +39,8 @@ def test_live_track_config_reaches_the_existing_tracks():
     walk_a_disc(tracks)
     assert len(tracks.predictions(1.0, 5, 0.1)[0]) == 1
     # a higher speed threshold: from the next scan on, the same track is no longer moving
-    navigator.set_moving_obstacle_config(MovingObstacleConfig(speed_threshold_mps=2.0))
+    navigator.set_node_config(replace(navigator.config,
+                                      moving=MovingObstacleConfig(speed_threshold_mps=2.0)))
     walk_a_disc(tracks, t0=1.0, scans=1)
     assert len(tracks.predictions(1.1, 5, 0.1)[0]) == 0
     # a static margin change rebuilds the map mask with it
@@ -88,7 +90,7 @@ def deleting_scan(feed):
 
 
 def test_one_snapshot_of_the_tracks_per_prediction():
-    tracks = PeopleTracks(MPCNodeConfig())
+    tracks = PeopleTracks(PeopleTracksConfig())
     walk_a_disc(tracks)
     # a scan 2 s later with nothing in it deletes the track, between the read of the
     # moving tracks and their prediction
@@ -125,7 +127,7 @@ def test_the_cycle_reads_the_tracks_under_the_navigator_lock():
 
 
 def test_tracks_expire_once_their_data_is_older_than_the_obstacle_timeout():
-    tracks = PeopleTracks(MPCNodeConfig())
+    tracks = PeopleTracks(PeopleTracksConfig())
     walk_a_disc(tracks)                            # scans until t = 0.9 s
     ids, discs = tracks.predictions(1.5, 5, 0.1, max_age_s=1.0)
     assert len(ids) == len(discs) == 1
