@@ -258,6 +258,17 @@ def _start_script(source, log, *argv):
                                 stderr=subprocess.STDOUT)
 
 
+def _exit_code(proc, timeout_s):
+    """Wait up to ``timeout_s`` (scaled) for ``proc``; its exit code, None if it hung (killed)."""
+    try:
+        return proc.wait(scaled(timeout_s))
+    except subprocess.TimeoutExpired:
+        return None
+    finally:
+        proc.kill()
+        proc.wait()
+
+
 def _wait_for_text(log, text, timeout_s):
     deadline = time.monotonic() + scaled(timeout_s)
     while text not in log.read_text() and time.monotonic() < deadline:
@@ -270,14 +281,7 @@ def test_the_signal_handler_runs_inside_itself_at_every_bytecode_without_blockin
     # between two of its bytecodes ran the handler again on the same thread, which waited
     # for that lock forever (no zero command; the teardown watchdog's exit 1, 10 s later)
     log = tmp_path / 'reentrant.log'
-    proc = _start_script(REENTRANT_PROBE, log)
-    try:
-        returncode = proc.wait(scaled(START_S))
-    except subprocess.TimeoutExpired:
-        returncode = None
-    finally:
-        proc.kill()
-        proc.wait()
+    returncode = _exit_code(_start_script(REENTRANT_PROBE, log), START_S)
     output = log.read_text()
     assert 'handler re-entered at' in output, output
     assert int(output.split('handler re-entered at ')[1].split()[0]) > 0, output
@@ -290,18 +294,13 @@ def test_bursts_of_signals_at_random_moments_end_every_run_cleanly(tmp_path):
     for run in range(20):
         log = tmp_path / f'burst_{run}.log'
         proc = _start_script(BUSY_PROBE, log)
+        if not _wait_for_text(log, 'spinning', START_S):
+            _exit_code(proc, 0.0)
+            pytest.fail(f'run {run}: the probe never spun\n{log.read_text()}')
+        time.sleep(rng.uniform(0.0, 0.05))
         started = time.monotonic()
-        try:
-            assert _wait_for_text(log, 'spinning', START_S), log.read_text()
-            time.sleep(rng.uniform(0.0, 0.05))
-            started = time.monotonic()
-            _send_burst(proc.pid, SIGNALS['burst'], rng)
-            returncode = proc.wait(scaled(TEARDOWN_S + 5.0))
-        except subprocess.TimeoutExpired:
-            returncode = None
-        finally:
-            proc.kill()
-            proc.wait()
+        _send_burst(proc.pid, SIGNALS['burst'], rng)
+        returncode = _exit_code(proc, TEARDOWN_S + 5.0)
         output = log.read_text()
         assert returncode == 0, f'run {run}: exit {returncode}\n{output}'
         assert 'stop ran' in output and 'Traceback' not in output, f'run {run}\n{output}'
