@@ -15,10 +15,12 @@ parameters. A cycle is:
 
 Threads and locks (docs/DEVELOPING.md draws them):
 
-- ``_lock`` (the input lock) guards the inputs, the tracks of people
-  (:class:`~..perception.people.PeopleTracks`) and the state selector. The input
-  methods hold it while they take an input in (``on_obstacles``: the tracks' update);
-  the cycle holds it while it chooses the state and snapshots the predictions.
+- ``_lock`` (the input lock) guards the inputs and the state selector, held for a few
+  assignments by the input methods and while the cycle chooses the state. A scan is
+  placed and tracked outside it (``_take_in``: on the perception thread in mpc_node,
+  :mod:`.perception_worker`), under the perception lock, which only scans take; the
+  cycle reads the copy of the tracks that each scan publishes
+  (:class:`~..perception.people.PeopleTracks`), so no input and no cycle waits on a scan.
 - The stop latch (:class:`~.stops.StopLatch`) has its own lock, held for a few
   assignments only: :meth:`on_estop`, :meth:`cancel_goal`'s new generation and
   :meth:`stall_output` (the watchdog's) take no other lock, so they never wait on
@@ -27,7 +29,8 @@ Threads and locks (docs/DEVELOPING.md draws them):
   configs) are solved and rebuilt on the cycle thread, outside every lock.
 - The static map's mask is built on its worker thread (:mod:`.static_map_worker`), which
   takes the input lock only to install it.
-- Lock order: the input lock, then the stop latch's; never the other way.
+- Lock order: the input lock, then the stop latch's, never the other way; the perception
+  lock is never held with another.
 """
 
 import threading
@@ -46,6 +49,7 @@ from .mpc import registry
 from .mpc_node_config import MPCNodeConfig
 from .navigator_inputs import NavigatorInputs
 from .odom_delay import DelayCompensator
+from .perception_worker import PerceptionWorker
 from .states import StateSelector
 from .static_map_worker import StaticMapWorker
 from .stops import StopLatch
@@ -65,8 +69,11 @@ class Navigator:
     """
 
     def __init__(self, config: MPCNodeConfig, controller_configs: Dict[str, object],
-                 controller_factories: Optional[Dict[str, Callable]] = None):
+                 controller_factories: Optional[Dict[str, Callable]] = None,
+                 perception_thread: bool = False,
+                 on_perception_warning: Optional[Callable[[str, str], None]] = None):
         self._lock = threading.Lock()             # the input lock (see the module docstring)
+        self._perception_lock = threading.Lock()  # the tracks' update, one scan at a time
         self._stops = StopLatch()
         self._config = config
         self._mode = config.mpc_mode
@@ -95,6 +102,8 @@ class Navigator:
                          EStopFilter(self._stops))
         assert tuple(f.name for f in self._filters) == FILTER_ORDER
         self._rebuild_announced = False
+        self._perception = (PerceptionWorker(self._take_in, on_perception_warning)
+                            if perception_thread else None)
 
     # ------------------------------------------------------------------ inputs (any thread)
     def on_odom(self, now: float, state6: Sequence[float], frame_id: str = '',
@@ -150,12 +159,43 @@ class Navigator:
         the current pose) and ``sensor_frame`` (through its mounting offset) are
         accepted; 3-D points outside the z band are dropped. Another frame is refused:
         the warning text is returned the first time, the diagnostics say it each cycle.
+        With the perception thread, the scan is only handed over: its warnings go to
+        ``on_perception_warning``.
         """
-        def keep(pts, odom):                    # (static points, people's points)
-            return self._people.on_points(source, now, pts, odom.state[:2])
         with self._lock:
-            return self._inputs.on_obstacles(now, points, frame_id, source, dropped, stamp_s,
-                                             self._config, keep)
+            odom, cfg = self._inputs.odom, self._config
+            if dropped:
+                self._inputs.count_dropped()
+        if odom is None:
+            return f'{source}: no odometry yet, cannot place obstacle points'
+        job = (now, points, frame_id, source, dropped, stamp_s, odom, cfg)
+        if self._perception is None:
+            return self._take_in(*job)
+        self._perception.submit(source, job)
+        return None
+
+    def _take_in(self, now, points, frame_id, source, dropped, stamp_s, odom, cfg):
+        """Place, track and store one scan (on the perception thread, or the caller's)."""
+        obstacles = self._inputs.obstacles
+        fixed, reason = obstacles.place(points, frame_id, odom.frame_id, odom.child_frame_id,
+                                        odom.state[:3], cfg)
+        if fixed is None:
+            with self._lock:
+                return obstacles.refuse(source, frame_id, reason)
+        with self._perception_lock:             # the tracks: one scan at a time
+            static, people = self._people.on_points(source, now, fixed, odom.state[:2])
+        with self._lock:
+            obstacles.store(now, source, static, people, stamp_s)
+        return f'{source}: dropped {dropped} point(s) with NaN/inf' if dropped else None
+
+    def close(self) -> None:
+        """Stop the perception thread (scans still waiting are dropped)."""
+        if self._perception is not None:
+            self._perception.stop()
+
+    def wait_perception(self, timeout_s: Optional[float] = None) -> bool:
+        """Block until the scans given so far are taken in (at once without the thread)."""
+        return self._perception is None or self._perception.wait_idle(timeout_s)
 
     def on_static_map(self, occupied: np.ndarray, origin_xy: Sequence[float],
                       resolution: float) -> None:
@@ -296,10 +336,10 @@ class Navigator:
             plan = self._states.select(self._inputs, now, cfg, self._stops.estop,
                                        self._bank.config(self._mode).obs_r)
             plan.generation = self._stops.generation
-            if plan.state in DRIVING:           # one snapshot of the predictions
-                limits = self._bank.config(self._mode)
-                plan.moving_ids, plan.moving = self._people.predictions(
-                    now, limits.N, limits.dt, cfg.obstacle_timeout)
+        if plan.state in DRIVING:       # the tracks' last published copy: no lock needed
+            limits = self._bank.config(self._mode)
+            plan.moving_ids, plan.moving = self._people.predictions(
+                now, limits.N, limits.dt, cfg.obstacle_timeout)
         plan.started = started
         out = self._finish(plan, self._propose(plan, cfg, now, period_s))
         self._delay.record(now, out.command)        # for the odometry delay compensation
@@ -436,4 +476,6 @@ class Navigator:
         values.update(self._people.diagnostics(plan.moving_ids),
                       **self._yield.behaviour.diagnostics())
         values.update({f'filter_{stage.name}': stage.last for stage in self._filters})
+        if self._perception is not None:
+            values.update(self._perception.diagnostics())
         return values

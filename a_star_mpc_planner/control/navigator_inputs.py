@@ -55,7 +55,7 @@ class NavigatorInputs:
         self.goal_time = -math.inf
         self.obstacles = ObstacleInputs()
 
-    def _dropped(self) -> None:
+    def count_dropped(self) -> None:
         self._counters['dropped_inputs'] += 1
 
     def on_odom(self, now: float, state6: Sequence[float], frame_id: str,
@@ -65,7 +65,7 @@ class NavigatorInputs:
         state = np.asarray(state6, dtype=float).reshape(6)
         if not np.isfinite(state).all():
             self.odom_invalid = True
-            self._dropped()
+            self.count_dropped()
             return 'odometry contains NaN/inf: dropped, holding zero'
         self.odom_invalid = False
         self.odom = Odom(now, state, frame_id, child_frame_id, stamp_s,
@@ -80,7 +80,7 @@ class NavigatorInputs:
         path = path[np.isfinite(path).all(axis=1)] if path.size else path
         self.path, self.path_time, self.path_frame = path, now, frame_id
         if dropped:
-            self._dropped()
+            self.count_dropped()
             return f'path: dropped {dropped} pose(s) with NaN/inf'
         return None
 
@@ -94,7 +94,7 @@ class NavigatorInputs:
         """
         goal = np.asarray(goal, dtype=float)
         if not np.isfinite(goal).all():
-            self._dropped()
+            self.count_dropped()
             return 'goal contains NaN/inf: dropped', False
         if (self.goal is not None and frame_id == self.goal_frame and driving_to_it
                 and math.hypot(*(goal[:2] - self.goal[:2])) < SAME_GOAL_EPS
@@ -128,29 +128,6 @@ class NavigatorInputs:
         """Forget the goal; return whether one was set."""
         had_goal, self.goal = self.goal is not None, None
         return had_goal
-
-    def on_obstacles(self, now: float, points: np.ndarray, frame_id: str, source: str,
-                     dropped: int, stamp_s: Optional[float], config,
-                     keep) -> Optional[str]:
-        """
-        Take obstacle points from ``source`` (see :meth:`.navigator.Navigator.on_obstacles`).
-
-        ``config``: the node config (frames, z band); ``keep(points, odom)`` returns the
-        points that stay static obstacles (the moving ones leave for the people tracks).
-        """
-        odom = self.odom
-        if dropped:
-            self._dropped()
-        if odom is None:
-            return f'{source}: no odometry yet, cannot place obstacle points'
-        refused = self.obstacles.add(
-            now, source, points, frame_id, odom.frame_id, odom.child_frame_id,
-            odom.state[:3], config, stamp_s, keep=lambda pts: keep(pts, odom))
-        if refused is not None:
-            return refused
-        if dropped:
-            return f'{source}: dropped {dropped} point(s) with NaN/inf'
-        return None
 
     def ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
         """Return the inputs' ages as diagnostics (:func:`.diagnostic_values.input_ages`)."""

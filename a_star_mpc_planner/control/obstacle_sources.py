@@ -31,12 +31,29 @@ class ObstacleInputs:
         """
         Take (M, 2) or (M, 3) ``points`` in ``frame_id``; return a warning text if refused.
 
-        ``stamp_s`` is the header stamp on the ROS clock (None: unstamped).
+        :meth:`place`, then ``keep``, then :meth:`store`, in one call. ``keep``
+        (optional) maps the placed (M, 2) points to the static ones to store, or to
+        ``(static, people)`` with people's points (K, 4) [x, y, vx, vy] kept apart.
+        """
+        fixed, reason = self.place(points, frame_id, fixed_frame, robot_frame, robot_pose, cfg)
+        if fixed is None:
+            return self.refuse(source, frame_id, reason)
+        kept = fixed if keep is None else keep(fixed)
+        people = np.zeros((0, 4))
+        if isinstance(kept, tuple):
+            kept, people = kept
+        self.store(now, source, kept, people, stamp_s)
+        return None
+
+    @staticmethod
+    def place(points, frame_id: str, fixed_frame: str, robot_frame: str,
+              robot_pose: Sequence[float], cfg) -> Tuple[Optional[np.ndarray], str]:
+        """
+        Return (M, 2) ``points`` in ``frame_id`` placed in the fixed frame, or (None, why).
+
         3-D points outside ``[cfg.obstacle_z_min, cfg.obstacle_z_max]`` are dropped
         first. The frame rule is :func:`frames.points_to_fixed_frame` with the sensor
-        mounting of ``cfg``. A refusal is returned once per source and frame.
-        ``keep`` (optional) maps the placed (M, 2) points to the static ones to store, or to
-        ``(static, people)`` with people's points (K, 4) [x, y, vx, vy] kept apart.
+        mounting of ``cfg``. It keeps no state: any thread may call it.
         """
         pts = np.asarray(points, dtype=float)
         pts = pts.reshape(-1, pts.shape[-1] if pts.ndim == 2 else 2)
@@ -44,23 +61,24 @@ class ObstacleInputs:
             pts = pts[(pts[:, 2] >= cfg.obstacle_z_min) & (pts[:, 2] <= cfg.obstacle_z_max)]
         pts = pts[:, :2]
         pts = pts[np.isfinite(pts).all(axis=1)]
-        fixed, reason = points_to_fixed_frame(
+        return points_to_fixed_frame(
             pts, frame_id, fixed_frame, robot_frame, robot_pose, cfg.sensor_frame,
             (cfg.sensor_x, cfg.sensor_y, cfg.sensor_yaw))
-        if fixed is None:
-            self._refused[source] = f'{source}: {reason}: ignored'
-            if (source, frame_id) in self._warned:
-                return None
-            self._warned.add((source, frame_id))
-            return self._refused[source] + ' (warned once)'
+
+    def refuse(self, source: str, frame_id: str, reason: str) -> Optional[str]:
+        """Record that ``source``'s last message was refused; the text once per frame."""
+        self._refused[source] = f'{source}: {reason}: ignored'
+        if (source, frame_id) in self._warned:
+            return None
+        self._warned.add((source, frame_id))
+        return self._refused[source] + ' (warned once)'
+
+    def store(self, now: float, source: str, static: np.ndarray, people: np.ndarray,
+              stamp_s: Optional[float] = None) -> None:
+        """Keep ``source``'s newest static points and people's points (K, 4)."""
         self._refused.pop(source, None)
-        kept = fixed if keep is None else keep(fixed)
-        people = np.zeros((0, 4))
-        if isinstance(kept, tuple):
-            kept, people = kept
-        self._points[source] = (now, kept, stamp_s)
+        self._points[source] = (now, static, stamp_s)
         self._people[source] = np.asarray(people, dtype=float).reshape(-1, 4)
-        return None
 
     def refusals(self) -> List[str]:
         """Return why the sources whose last message was refused (a frame) were refused."""

@@ -7,11 +7,18 @@ the points on moving tracks leave the static point barrier, and
 :meth:`PeopleTracks.predictions` gives the controllers each moving track's predicted disc
 per stage (the ``moving_barrier`` term) and YIELD its crossings. The static map's mask
 (:class:`~.static_mask.StaticMapMask`) keeps the walls off the tracks.
+
+The tracks change only in :meth:`PeopleTracks.on_points`, on one thread at a time (the
+perception thread, or the caller's). Every other method, on any thread, only swaps
+references: a new track config or static mask waits there for the next scan, and
+:meth:`PeopleTracks.predictions` reads the copy of the moving tracks that each scan
+published, so the control cycle never waits on a scan being tracked.
 """
 
+import copy
 from dataclasses import dataclass
 import math
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
@@ -36,10 +43,13 @@ class PeopleTracks:
                  track_config: Optional[MovingObstacleConfig] = None):
         self.config = config or PeopleTracksConfig()
         self._track_config = track_config or MovingObstacleConfig()
-        self._tracks_by_source: Dict[str, MovingObstacleTracks] = {}
+        self._tracks_by_source: Dict[str, MovingObstacleTracks] = {}   # on_points' own
         self._arrivals: Dict[str, float] = {}   # source -> time of its last scan
         self._mask: Optional[StaticMapMask] = None
         self._static_map = None                 # (occupied, origin_xy, resolution)
+        # source -> (the tracks as of its last scan, their moving tracks): for predictions
+        self._published: Dict[str, Tuple[MovingObstacleTracks, list]] = {}
+        self._stale: Set[str] = set()           # sources to reset at their next scan
 
     def set_static_map(self, occupied, origin_xy: Sequence[float], resolution: float) -> None:
         """Use a bool (H, W) occupancy grid (row 0 at the bottom) as the static structure."""
@@ -48,10 +58,8 @@ class PeopleTracks:
                                  (occupied, origin_xy, resolution))
 
     def install_static_mask(self, mask: StaticMapMask, static_map) -> None:
-        """Use a mask built elsewhere (a worker thread) of ``static_map`` (grid, origin, res)."""
+        """Use a mask built elsewhere (a worker thread) of ``static_map`` (from the next scan)."""
         self._static_map, self._mask = static_map, mask
-        for obstacle_tracks in self._tracks_by_source.values():
-            obstacle_tracks.static_mask = mask
 
     @property
     def static_map(self):
@@ -71,9 +79,7 @@ class PeopleTracks:
         ``rebuild`` it is, here.
         """
         margin_changed = config.static_margin_m != self._track_config.static_margin_m
-        self._track_config = config
-        for obstacle_tracks in self._tracks_by_source.values():
-            obstacle_tracks.config = config
+        self._track_config = config           # the tracks take it at their next scan
         stale = margin_changed and self._static_map is not None
         if stale and rebuild:
             self.set_static_map(*self._static_map)
@@ -94,8 +100,14 @@ class PeopleTracks:
         if obstacle_tracks is None:
             obstacle_tracks = self._tracks_by_source[source] = MovingObstacleTracks(
                 self._track_config, self._mask)
+        if source in self._stale:             # its sensor was silent: start afresh
+            self._stale.discard(source)
+            obstacle_tracks.reset()
+        obstacle_tracks.config, obstacle_tracks.static_mask = self._track_config, self._mask
         static = obstacle_tracks.update(points, now, sensor_xy=sensor_xy)
         self._arrivals[source] = now
+        self._published[source] = (copy.copy(obstacle_tracks),
+                                   copy.deepcopy(obstacle_tracks.moving_tracks()))
         return static, np.vstack([obstacle_tracks.moving_points,
                                   obstacle_tracks.maybe_moving_points])
 
@@ -104,20 +116,24 @@ class PeopleTracks:
         """
         Return ``(ids, discs)``: moving track ids and their (n, N+1, 3) predictions.
 
-        One snapshot: each source's moving tracks are read once, so ids and discs agree
-        (call it under the lock the scans come in under). A source whose last scan
+        One snapshot: each source's moving tracks as its last scan left them, so ids and
+        discs agree; it never waits on a scan being tracked. A source whose last scan
         arrived more than ``max_age_s`` before ``now`` (its sensor stopped) predicts
-        nothing, and its tracks are dropped: no phantom people extrapolated ever further.
+        nothing, and its tracks are dropped at its next scan: no phantom people
+        extrapolated ever further.
         """
         ids, discs = [], [np.zeros((0, n_steps + 1, 3))]
         if self.config.predict_moving_obstacles:
-            for source, obstacle_tracks in sorted(self._tracks_by_source.items()):
+            for source, entry in sorted(dict(self._published).items()):
                 if now - self._arrivals.get(source, -math.inf) > max_age_s:
-                    obstacle_tracks.reset()
+                    self._stale.add(source)
+                    if self._published.get(source) is entry:   # not a newer scan's
+                        self._published.pop(source, None)
                     continue
-                moving = obstacle_tracks.moving_tracks()
+                tracks, moving = entry
+                tracks.config = self._track_config
                 ids += [f'{source}/{t.id}' for t in moving]
-                discs.append(obstacle_tracks.predict(n_steps, dt, stamp_s=now, tracks=moving))
+                discs.append(tracks.predict(n_steps, dt, stamp_s=now, tracks=moving))
         return ids, np.concatenate(discs)
 
     @staticmethod

@@ -83,7 +83,10 @@ class MPCNodeCore:
     def configure_node(self):
         """Build the controllers (solvers), publishers, subscriptions and the cancel service."""
         cfg = self._params.config('node')
-        self._nav = Navigator(cfg, {m: self._params.config(m) for m in MODES})
+        self._nav = Navigator(cfg, {m: self._params.config(m) for m in MODES},
+                              perception_thread=True,    # scans never hold up a callback
+                              on_perception_warning=lambda source, text: self._warn(
+                                  ('obstacles', source), text))
         for mode in (cfg.mpc_mode,) + tuple(m for m in MODES if m != cfg.mpc_mode):
             started = time.perf_counter()
             controller = self._nav.controller(mode)    # both cached: a mode switch is immediate
@@ -173,6 +176,7 @@ class MPCNodeCore:
         """Destroy what :meth:`configure_node` made (the parameters stay)."""
         self.deactivate_node()
         destroy_entities(self, self._entities)
+        self._nav.close()
         self._entities, self._nav = [], None
 
     def stop(self):

@@ -74,7 +74,7 @@ STRAIGHT_PATH = np.column_stack([np.linspace(0.0, 3.0, 31), np.zeros(31), np.zer
 
 
 def make_navigator(script=((0.4, 0.0, 0.0),), tracking=None, tracker=ScriptedTracker,
-                   **node_overrides):
+                   perception_thread=False, **node_overrides):
     built = {}
 
     def factory(mode):
@@ -86,7 +86,8 @@ def make_navigator(script=((0.4, 0.0, 0.0),), tracking=None, tracker=ScriptedTra
     nav = Navigator(MPCNodeConfig(**node_overrides),
                     {'contouring': LimitsConfig(),
                      'tracking': tracking or LimitsConfig(vx_max=0.3)},
-                    {'contouring': factory('contouring'), 'tracking': factory('tracking')})
+                    {'contouring': factory('contouring'), 'tracking': factory('tracking')},
+                    perception_thread=perception_thread)
     return nav, built
 
 

@@ -124,3 +124,36 @@ def test_the_watchdog_never_waits_on_a_rebuild_and_names_it():
     finally:
         gate.release.set()
         cycle.join(scaled(PROMPT_S))
+
+
+def test_with_the_perception_thread_nothing_waits_on_a_scan(monkeypatch):
+    gate = _Held()
+    taken_in = PeopleTracks.on_points
+
+    def slow_on_points(self, *args, **kwargs):        # a dense cloud's clustering
+        gate.wait()
+        return taken_in(self, *args, **kwargs)
+    monkeypatch.setattr(PeopleTracks, 'on_points', slow_on_points)
+    nav, _ = make_navigator(perception_thread=True)
+    feed(nav, 0.0)
+    try:
+        done, warning = _returns_promptly(
+            lambda: nav.on_obstacles(0.05, np.array([[2.0, 1.0]]), 'map'))
+        assert done and warning is None, 'the scan was taken in on the caller\'s thread'
+        assert gate.entered.wait(scaled(PROMPT_S)), 'the perception thread never took it'
+        for name, call in (('odometry', lambda: feed(nav, 0.1)),
+                           ('cycle', lambda: nav.cycle(0.1)),
+                           ('ages', lambda: nav.input_ages(0.1, 0.0, 0.0)),
+                           ('another scan', lambda: nav.on_obstacles(
+                               0.15, np.array([[2.0, 1.1]]), 'map')),
+                           ('a third scan', lambda: nav.on_obstacles(
+                               0.2, np.array([[2.0, 1.2]]), 'map')),
+                           ('e-stop', lambda: nav.on_estop(True)),
+                           ('watchdog', lambda: nav.stall_output('watchdog: late'))):
+            assert _returns_promptly(call)[0], f'{name} waited on the scan being tracked'
+    finally:
+        gate.release.set()
+    assert nav.wait_perception(scaled(PROMPT_S))
+    diagnostics = nav.cycle(0.3).diagnostics
+    assert diagnostics['perception_replaced'] == '1'     # the second scan never waited in vain
+    assert diagnostics['perception_waiting'] == '0'

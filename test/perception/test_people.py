@@ -92,19 +92,19 @@ def deleting_scan(feed):
 def test_one_snapshot_of_the_tracks_per_prediction():
     tracks = PeopleTracks(PeopleTracksConfig())
     walk_a_disc(tracks)
-    # a scan 2 s later with nothing in it deletes the track, between the read of the
-    # moving tracks and their prediction
-    done = when_returning('moving_tracks', deleting_scan(
+    # a scan 2 s later with nothing in it deletes the track, while the prediction reads
+    done = when_returning('predict', deleting_scan(
         lambda: tracks.on_points('scan', 3.0, np.zeros((0, 2)), (0.0, 0.0))))
     try:
         ids, discs = tracks.predictions(1.0, 5, 0.1)
     finally:
         sys.settrace(None)
-    assert done and done[0][1]                      # the scan came in between
+    assert done and done[0][1]                      # the scan came in meanwhile, unhindered
     assert len(ids) == len(discs) == 1              # ids and discs of the same tracks
+    assert tracks.predictions(3.0, 5, 0.1)[0] == []     # the next one sees the scan
 
 
-def test_the_cycle_reads_the_tracks_under_the_navigator_lock():
+def test_the_cycle_never_waits_for_a_scan_and_reads_one_snapshot():
     controllers = {mode: config for mode, (config, _) in parameter_groups().items()}
     navigator = Navigator(MPCNodeConfig(), controllers)
     path = np.column_stack([np.linspace(0.0, 5.0, 30), np.full(30, -2.0)])
@@ -114,15 +114,14 @@ def test_the_cycle_reads_the_tracks_under_the_navigator_lock():
         navigator.on_odom(t, [0.0, -2.0, 0.0, 0.0, 0.0, 0.0], 'map', 'base_link')
         navigator.on_path(t, path, 'map')
         navigator.on_obstacles(t, points + [0.8 * t, 0.0], 'map')
-    done = when_returning('moving_tracks', deleting_scan(
+    done = when_returning('predict', deleting_scan(
         lambda: navigator.on_obstacles(3.0, np.zeros((0, 2)), 'map')))
     try:
         out = navigator.cycle(0.95)
     finally:
         sys.settrace(None)
-    assert done, 'the cycle did not read the tracks'
-    assert not done[0][1], 'a scan changed the tracks while the cycle was reading them'
-    done[0][0].join()
+    assert done, 'the cycle did not predict the tracks'
+    assert done[0][1], 'a scan waited for the cycle (the cycle held what the scan needs)'
     assert out.diagnostics['moving_obstacles'] == '1' and len(out.moving_predictions) == 1
 
 

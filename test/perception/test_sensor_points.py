@@ -12,7 +12,7 @@ HEAD = Mounting(x=0.05, z=1.2)          # a 3-D lidar on a humanoid's head
 
 
 def corridor_cloud(n=20000, seed=0):
-    """A head lidar's view of a 2 m corridor: 60 % floor returns, the rest the walls."""
+    """Return a head lidar's view of a 2 m corridor: 60 % floor returns, the rest walls."""
     rng = np.random.default_rng(seed)
     n_floor = int(0.6 * n)
     floor = np.column_stack([rng.uniform(0.5, 8.0, n_floor), rng.uniform(-1.0, 1.0, n_floor),
