@@ -66,6 +66,7 @@ class SolveInputs:
     goal_yaw: float
     goal_yaw_weight: float
     moving: np.ndarray = None  # (N+1, K, 3) predicted discs [x, y, r] per stage (sentinels)
+    people: np.ndarray = None  # (N+1, n, 3) every finite predicted disc given (the check)
 
 
 class StageReference(NamedTuple):
@@ -176,9 +177,10 @@ class ControllerBase:
 
         ``moving_obstacles``: predicted discs (n, S, 3) [x, y, radius], stage k at time
         k dt (``MovingObstacleTracks.predict``); at each stage, the ones nearest the
-        robot's guessed position then (the last plan shifted, or coasting) fill the
-        ``max_moving_obstacles`` slots (:func:`~.obstacles.pack_obstacle_slots`), stages
-        past S repeat the last.
+        robot's guessed position then (the last plan shifted, or the cold guess along the
+        path: :meth:`_stage_guess`) fill the ``max_moving_obstacles`` slots
+        (:func:`~.obstacles.pack_obstacle_slots`), stages past S repeat the last. The
+        answer is checked against all n (:meth:`_checked`), slotted or not.
         ``budget_s`` (wall time [s], None = unbounded): the solve's deadline (acados
         starts no stage after it), and a failed warm solve is retried cold (the
         backend's retry ladder, :meth:`.backends.interface.SolverBase.solve`) only
@@ -256,7 +258,11 @@ class ControllerBase:
         return SolveInputs(x, fit, obs, n_used, yaw_goal, weight), None
 
     def _check_moving(self, inputs: SolveInputs, predictions) -> str:
-        """Pack the predicted discs into ``inputs.moving``; return a problem text or None."""
+        """
+        Set ``inputs.people`` (every finite disc) and ``inputs.moving`` (the slots).
+
+        Returns a problem text, or None.
+        """
         n_stages, slots = self.config.N + 1, self.config.max_moving_obstacles
         pred = np.zeros((0, n_stages, 3))
         if predictions is not None:
@@ -271,21 +277,27 @@ class ControllerBase:
             pred = pred[np.isfinite(pred).all(axis=(1, 2))]
             pick = np.minimum(np.arange(n_stages), pred.shape[1] - 1)
             pred = pred[:, pick]
-        packed, _ = pack_obstacle_slots(pred.reshape(-1, n_stages, 3), slots,
-                                        self._stage_guess(inputs.state))
+        pred = pred.reshape(-1, n_stages, 3)
+        packed, _ = pack_obstacle_slots(pred, slots, self._stage_guess(inputs))
         inputs.moving = packed.transpose(1, 0, 2)
+        inputs.people = pred.transpose(1, 0, 2)
         return None
 
-    def _stage_guess(self, state: np.ndarray) -> np.ndarray:
-        """Return the robot's guessed positions (N+1, 2): the last plan shifted, or coasting."""
-        cfg = self.config
+    def _stage_guess(self, inputs: SolveInputs) -> np.ndarray:
+        """
+        Return the robot's guessed positions (N+1, 2), where the slots rank the people.
+
+        The last plan shifted to the current position, or with no warm plan the positions
+        the cold guess follows along the path (:meth:`_cold_guess`), so that a person
+        ahead on the path outranks one beside the robot's current position.
+        """
+        cfg, state = self.config, inputs.state
         if self._warm is not None and cfg.warm_start:
             xy = np.asarray(self._warm.x, dtype=float)[1:, :2]
             xy = np.vstack([xy, xy[-1:]])[:cfg.N + 1] + (state[:2] - xy[0])
             if np.isfinite(xy).all():
                 return xy
-        coast = np.array([state[3:6]])              # hold the current velocity
-        return hold_command_positions(state, coast, cfg.N, cfg.dt, cfg.tau_v, cfg.tau_w)[0]
+        return self._cold_guess(inputs)[0][:, :2]
 
     # -- the OCP, built once per structure ---------------------------------------------
     def _build_solver(self) -> None:
@@ -393,9 +405,10 @@ class ControllerBase:
         ``sol``, or a failure if its plan passes an obstacle of the solve too closely.
 
         Whatever the backend says: the predicted positions must keep ``obs_r`` (less
-        :data:`~.obstacles.CLEARANCE_TOLERANCE_M`) from the obstacle points and the
-        moving discs (their radius added) the solve was given, or, for one already
-        inside that, no less than braking would (:func:`~.obstacles.clearance_shortfall`).
+        :data:`~.obstacles.CLEARANCE_TOLERANCE_M`) from the obstacle points of the solve
+        and from every moving disc it was given (their radius added; the slotted ones and
+        those left out of the slots alike), or, for one already inside that, no less than
+        braking would (:func:`~.obstacles.clearance_shortfall`).
         """
         if not sol.success:
             return sol
@@ -404,7 +417,7 @@ class ControllerBase:
                                        cfg.tau_v, cfg.tau_w)[0]
         short, where = clearance_shortfall(sol.x[:, :2], brake,
                                            inputs.obstacles[:inputs.n_obstacles],
-                                           inputs.moving, cfg.obs_r)
+                                           inputs.people, cfg.obs_r)
         if short <= CLEARANCE_TOLERANCE_M:
             return sol
         return replace(sol, success=False,

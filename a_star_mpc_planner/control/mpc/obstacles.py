@@ -147,30 +147,37 @@ def clearance_shortfall(xy: np.ndarray, brake_xy: np.ndarray, points: np.ndarray
     ``xy`` (N+1, 2): the plan's positions; ``brake_xy`` (N+1, 2): the positions of a
     zero command from the same state (:func:`.lag_model.hold_command_positions`);
     ``points`` (M, 2): the obstacle points of the solve; ``discs`` (N+1, K, 3): its
-    predicted discs [x, y, radius] per stage. The gap to an obstacle is the centre
-    distance minus its radius; each stage must keep ``min(radius, braking's gap)``: an
-    obstacle already inside the radius may only be moved away from. Returns the worst
-    shortfall [m] (<= 0: clear) and a text naming it ('' when clear).
+    predicted discs [x, y, radius] per stage (a disc is named by its column). The gap to
+    an obstacle is the centre distance minus its radius; each stage must keep
+    ``min(radius, braking's gap)``: an obstacle already inside the radius may only be
+    moved away from. Returns the worst shortfall [m] (<= 0: clear) and a text naming it
+    ('' when clear).
     """
     worst, where = -math.inf, ''
     xy = np.asarray(xy, dtype=float)[:, :2]
     brake = np.asarray(brake_xy, dtype=float)[:, :2]
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts):
-        gap = np.linalg.norm(xy[:, None, :] - pts[None], axis=2)           # (N+1, M)
-        need = np.minimum(radius, np.linalg.norm(brake[:, None, :] - pts[None], axis=2))
+        gap = _distances(xy, pts[:, 0], pts[:, 1])                         # (N+1, M)
+        need = np.minimum(radius, _distances(brake, pts[:, 0], pts[:, 1]))
         short = need - gap
         k, i = np.unravel_index(int(np.argmax(short)), short.shape)
         worst = float(short[k, i])
         where = f'point ({pts[i, 0]:.2f}, {pts[i, 1]:.2f}) at {gap[k, i]:.3f} m, stage {k}'
     d = np.asarray(discs, dtype=float) if discs is not None else np.zeros((0, 0, 3))
     if d.size:
-        gap = np.linalg.norm(xy[:, None, :] - d[:, :, :2], axis=2) - d[:, :, 2]
-        need = np.minimum(radius,
-                          np.linalg.norm(brake[:, None, :] - d[:, :, :2], axis=2) - d[:, :, 2])
+        cx, cy, r = d[:, :, 0], d[:, :, 1], d[:, :, 2]                       # (N+1, K)
+        gap = _distances(xy, cx, cy) - r
+        need = np.minimum(radius, _distances(brake, cx, cy) - r)
         short = need - gap
         k, i = np.unravel_index(int(np.argmax(short)), short.shape)
         if short[k, i] > worst:
             worst = float(short[k, i])
             where = f'moving obstacle {i} at {gap[k, i]:.3f} m gap, stage {k}'
     return worst, where if worst > 0.0 else ''
+
+
+def _distances(xy: np.ndarray, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
+    """Distances from the positions ``xy`` (N+1, 2) to centres (M,) or (N+1, M): (N+1, M)."""
+    dx, dy = xy[:, 0, None] - cx, xy[:, 1, None] - cy
+    return np.sqrt(dx * dx + dy * dy)

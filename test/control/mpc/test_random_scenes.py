@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCTracker
-from a_star_mpc_planner.control.mpc.obstacles import CLEARANCE_TOLERANCE_M, pack_obstacle_slots
+from a_star_mpc_planner.control.mpc.obstacles import CLEARANCE_TOLERANCE_M
 from a_star_mpc_planner.simulation.closed_loop import node_command, simulate_step
 from a_star_mpc_planner.simulation.random_scenes import make_scene as new_scene, predictions
 
@@ -41,14 +41,13 @@ def braking(state, steps):
 
 
 def plan_shortfall(result, state, points, discs):
-    """How far the plan comes inside obs_r of the points, or the discs the solve used [m]."""
+    """How far the plan comes inside obs_r of the points or of any person, slotted or not [m]."""
     xy = result.x_pred[:, :2]
     worst = float(np.max(CONFIG.obs_r - np.linalg.norm(xy[:, None] - points[None], axis=2)))
-    used, _ = pack_obstacle_slots(discs, CONFIG.max_moving_obstacles, state[:2])
     brake = braking(state, CONFIG.N)
-    gap = np.linalg.norm(xy[None] - used[:, :, :2], axis=2) - used[:, :, 2]
+    gap = np.linalg.norm(xy[None] - discs[:, :, :2], axis=2) - discs[:, :, 2]
     need = np.minimum(CONFIG.obs_r,
-                      np.linalg.norm(brake[None] - used[:, :, :2], axis=2) - used[:, :, 2])
+                      np.linalg.norm(brake[None] - discs[:, :, :2], axis=2) - discs[:, :, 2])
     return max(worst, float(np.max(need - gap)))
 
 
