@@ -33,9 +33,13 @@ may be moving (a new one, or one whose speed is not yet sure: a person walking o
 the robot's disc starts such a track) are in
 :attr:`MovingObstacleTracks.maybe_moving_points` for them too, and stay among the static
 points. A cluster that merges a walker with what it passes (a person, an unmapped object,
-within ``cluster_distance_m``) is split: only its points within the track's extent plus
-``track_point_margin_m`` of the predicted centre are the walker's; the rest is a cluster
-of its own, matched to the other tracks (or a new one).
+within ``cluster_distance_m``) is split, whichever of their tracks it matched: a point
+belongs to the track (the matched one, or a confirmed one left unmatched) whose extent
+round its predicted centre it is least outside, by at most ``track_point_margin_m``; each
+track takes its part, and the points no track takes are a cluster of their own, matched
+to the free tracks (or a new one). So an object never takes a walker's velocity, and its
+points stay static (or may be moving through its own track only). Tracks that all may be
+moving (none sure of its class) are not cut apart: the matched one takes the cluster.
 :meth:`MovingObstacleTracks.predict` gives each moving track's positions over a horizon
 with a radius inflated by its position uncertainty; the controllers pack them into a fixed
 number of NLP parameter slots (``control.mpc.obstacles.pack_obstacle_slots``).
@@ -124,9 +128,10 @@ class MovingObstacleConfig:
         'replans at its rate, so the far stages need not bar a whole corridor; 0.5 blocks '
         'a person walking head-on down a 3 m corridor)', min=0.0, max=10.0)
     track_point_margin_m: float = param(
-        0.1, 'A point of a moving track\'s cluster farther than the track\'s extent plus '
-        'this from its predicted centre is not the walker (a person or an object it passes '
-        'next to): it does not move the track, and is a cluster of its own [m]',
+        0.1, 'A point farther than a track\'s extent plus this from its predicted centre '
+        'is not the track\'s: a cluster holding a walker and what it passes (a person, an '
+        'object) is split, each point to the track whose extent it is least outside, the '
+        'rest a cluster of its own [m]',
         min=0.0, max=2.0)
 
 
@@ -245,14 +250,9 @@ class MovingObstacleTracks:
                        if stamp - t.last_seen_s <= self.config.track_timeout_s]
         clusters = self._clusters(points, sensor_xy)
         matched = self._associate(clusters, range(len(self.tracks)), range(len(clusters)))
-        first_rest = len(clusters)
-        for track_index, cluster_index in matched:
-            if self.tracks[track_index].moving:     # the walker's points only
-                clusters[cluster_index], rest = self._walker_part(
-                    self.tracks[track_index], clusters[cluster_index], points, sensor_xy)
-                clusters += rest
+        matched, rest = self._split_merged(clusters, matched, points, sensor_xy)
         free = sorted(set(range(len(self.tracks))) - {t for t, _ in matched})
-        matched += self._associate(clusters, free, range(first_rest, len(clusters)))
+        matched += self._associate(clusters, free, rest)
         for track_index, cluster_index in matched:
             self._correct(self.tracks[track_index], clusters[cluster_index], stamp)
         seen = [(self.tracks[t], c) for t, c in matched]    # (track, cluster) of this scan
@@ -276,26 +276,111 @@ class MovingObstacleTracks:
         self.maybe_moving_points = np.column_stack([points[maybe], velocity[maybe]])
         return points[~on_moving]
 
-    def _walker_part(self, track: Track, cluster: Cluster, points: np.ndarray,
-                     sensor_xy) -> Tuple[Cluster, List[Cluster]]:
+    def _split_merged(self, clusters: List[Cluster], matched: List[Tuple[int, int]],
+                      points: np.ndarray, sensor_xy) -> Tuple[List[Tuple[int, int]], List[int]]:
         """
-        Split a moving track's cluster into the walker's part and the rest.
+        Split each matched cluster into the parts of the tracks whose points it holds.
 
-        The walker's part is near the track's predicted centre; the rest (what the walker
-        passes: a standing or slower person, an unmapped object) is a cluster of its own,
-        which gets a track as any other cluster does.
+        A cluster may merge a walker with what it passes (a person, an unmapped object),
+        and either's track may have won it; the other's may be left unmatched. Each track
+        takes its share of the cluster (:meth:`_shares`); a part too small to measure
+        (under ``min_cluster_points``) keeps its track alive without updating it. The
+        points no track takes are a cluster of their own, matched to the free tracks (or
+        a new one).
+
+        The parts are written into ``clusters`` (the first in the matched cluster's place).
+        Return the (track, cluster) pairs and the indices of the rest's clusters.
         """
-        own = points[cluster.indices]
-        near = (np.hypot(*(own - track.state[:2]).T)
-                <= track.radius + self.config.track_point_margin_m)
-        if near.all() or not near.any():
-            return cluster, []
-        parts = []
-        for part in (near, ~near):
-            centre, radius = disc_of(own[part], sensor_xy, self.config.near_side_offset)
-            parts.append(Cluster(centre, radius, cluster.indices[part], cluster.occluded))
-        rest = [parts[1]] if len(parts[1].indices) >= self.config.min_cluster_points else []
-        return parts[0], rest
+        min_points = self.config.min_cluster_points
+        taken = {t for t, _ in matched}
+        claimants = [i for i, t in enumerate(self.tracks) if t.confirmed and i not in taken]
+        pairs, rest = [], []
+        for (track_index, cluster_index), close in zip(
+                matched, self._within_reach(clusters, matched, claimants)):
+            others = [claimants[j] for j in np.flatnonzero(close) if claimants[j] not in taken]
+            if not others and not self.tracks[track_index].moving:
+                pairs.append((track_index, cluster_index))      # the matched track's, whole
+                continue
+            candidates = [track_index] + others
+            cluster = clusters[cluster_index]
+            owner = self._shares(points[cluster.indices], candidates)
+            pieces = [(candidates[k], owner == k) for k in sorted(set(owner.tolist()) - {-1})]
+            if (owner < 0).sum() >= min_points:
+                pieces.append((None, owner < 0))
+            for n, (track, part) in enumerate(pieces):
+                piece = self._part(cluster, part, points, sensor_xy,
+                                   track is not None and part.sum() < min_points)
+                if n:
+                    clusters.append(piece)
+                    index = len(clusters) - 1
+                else:
+                    clusters[cluster_index], index = piece, cluster_index
+                if track is None:
+                    rest.append(index)
+                else:
+                    pairs.append((track, index))
+                    taken.add(track)
+        return pairs, rest
+
+    def _within_reach(self, clusters: List[Cluster], matched: List[Tuple[int, int]],
+                      claimants: List[int]) -> np.ndarray:
+        """Tell for each matched cluster which claimants may own some of its points."""
+        if not matched or not claimants:
+            return np.zeros((len(matched), 0), dtype=bool)
+        reach = np.array([[*self.tracks[i].state[:2], self.tracks[i].radius] for i in claimants])
+        discs = np.array([[*clusters[c].centre, clusters[c].radius] for _, c in matched])
+        gap = np.hypot(*(discs[:, None, :2] - reach[None, :, :2]).transpose(2, 0, 1))
+        return gap <= discs[:, None, 2] + reach[None, :, 2] + self.config.track_point_margin_m
+
+    def _shares(self, points: np.ndarray, candidates: List[int]) -> np.ndarray:
+        """
+        Return each point's share: its track's index in ``candidates``, -1 for the rest.
+
+        ``candidates[0]`` is the matched track, the others the confirmed tracks left
+        unmatched. When another candidate owns points (:meth:`_owners`), each point goes
+        to its owner; not when every track involved may be moving: none is sure of its
+        class, and a track that coasted through an occlusion may trail its person by more
+        than the gap to the next, so the matched track takes all. With no other owner, a
+        moving matched track takes its own points (the rest is what it passes) and any
+        other track all.
+        """
+        owner = self._owners(points, [self.tracks[i] for i in candidates])
+        owned = set(owner.tolist()) - {-1}
+        involved = [self.tracks[candidates[k]] for k in owned | {0}]
+        if owned - {0} and not all(t.maybe_moving for t in involved):
+            return owner
+        if 0 in owned and self.tracks[candidates[0]].moving:
+            return owner
+        return np.zeros_like(owner)
+
+    def _owners(self, points: np.ndarray, tracks: List[Track]) -> np.ndarray:
+        """
+        Return for each point the index in ``tracks`` of the track it belongs to, or -1.
+
+        A point belongs to the track whose extent round its predicted centre it is least
+        outside, if by at most ``track_point_margin_m``.
+        """
+        if not tracks:
+            return np.full(len(points), -1)
+        centres = np.array([t.state[:2] for t in tracks])
+        radii = np.array([t.radius for t in tracks])
+        outside = np.hypot(*(points[None, :, :] - centres[:, None, :]).transpose(2, 0, 1))
+        outside -= radii[:, None]
+        nearest = np.argmin(outside, axis=0)
+        least = outside[nearest, np.arange(len(points))]
+        return np.where(least <= self.config.track_point_margin_m, nearest, -1)
+
+    def _part(self, cluster: Cluster, part: np.ndarray, points: np.ndarray, sensor_xy,
+              unmeasured: bool = False) -> Cluster:
+        """Return the cluster of ``cluster``'s points in ``part`` (unmeasured: occluded)."""
+        if part.all():
+            if not unmeasured:
+                return cluster
+            centre, radius = cluster.centre, cluster.radius
+        else:
+            centre, radius = disc_of(points[cluster.indices[part]], sensor_xy,
+                                     self.config.near_side_offset)
+        return Cluster(centre, radius, cluster.indices[part], cluster.occluded or unmeasured)
 
     def predict(self, n_steps: int, dt: float, stamp_s: Optional[float] = None,
                 tracks: Optional[List[Track]] = None) -> np.ndarray:
@@ -425,18 +510,16 @@ class MovingObstacleTracks:
             not track.confirmed or track.speed > cfg.speed_threshold_mps)
 
     def _points_off_moving_tracks(self, points: np.ndarray) -> np.ndarray:
-        """Return the points not near a moving track (an ignored scan); keep the others."""
+        """Return the points not on a moving track (an ignored scan); keep the others."""
         moving = self.moving_tracks()
         if not moving or len(points) == 0:
             self.moving_points = np.zeros((0, 4))
             return points
-        on_moving = np.zeros(len(points), dtype=bool)
-        velocity = np.zeros((len(points), 2))
-        for track in moving:
-            near = (np.hypot(*(points - track.state[:2]).T)
-                    <= track.radius + self.config.track_point_margin_m) & ~on_moving
-            on_moving |= near
-            velocity[near] = track.velocity
+        confirmed = [t for t in self.tracks if t.confirmed]
+        owner = self._owners(points, confirmed)
+        on_moving = owner >= 0
+        on_moving[on_moving] = [confirmed[k].moving for k in owner[on_moving]]
+        velocity = np.array([t.velocity for t in confirmed] + [np.zeros(2)])[owner]
         self.moving_points = np.column_stack([points[on_moving], velocity[on_moving]])
         return points[~on_moving]
 

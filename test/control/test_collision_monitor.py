@@ -19,7 +19,10 @@ from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import NavState
 from a_star_mpc_planner.control.navigator import Navigator
 from a_star_mpc_planner.control.mpc.lag_model import hold_command_positions
+from a_star_mpc_planner.perception.people import PeopleTracks
 from a_star_mpc_planner.simulation.closed_loop import simulate_step
+from a_star_mpc_planner.simulation.simulator import SimConfig, Simulator
+from a_star_mpc_planner.simulation.worlds import ObstacleSpec, occupancy_from_rectangles, World
 from limits_doubles import LimitsConfig
 
 CFG = MPCNodeConfig()
@@ -387,3 +390,31 @@ def test_a_walker_too_fast_to_step_away_from_meets_the_robot_at_rest():
     assert not near_moving, f'moving within 0.10 m of the walker (t, gap, speed): {near_moving}'
     _, near_moving, _ = meet_walker(replace(CFG, collision_monitor_person_gap_m=0.0), 2.5, 0.1)
     assert near_moving                          # the rule off: moving when they come near
+
+
+def test_an_unmapped_box_a_walker_passes_slows_the_robot_down_as_the_box_alone(monitor):
+    # the tracker's scans of test_moving_obstacles' walker passing 0.10 m from an unmapped
+    # box (1 m/s, 2 m off the lidar), through the tracks as the navigator has them; the
+    # robot 0.39 m from the box drives at it at 0.45 m/s. Had the box's points the walker's
+    # velocity, the monitor would pass the command; static, they scale it as the box alone
+    box = (3.85, 3.85, 4.15, 4.15)
+    walker = ObstacleSpec(0.25, np.array([[2.6, 4.5], [8.0, 4.5]]), speed=1.0)
+    world = World('box', occupancy_from_rectangles((10.0, 8.0), 0.05, [box]),
+                  (2.0, 4.0, 0.0), (2.0, 4.0, 0.0), obstacles=[walker])
+    sim = Simulator(SimConfig(physics_dt=0.01, lidar_noise=0.0), world=world)
+    people = PeopleTracks()
+    people.set_static_map(occupancy_from_rectangles((10.0, 8.0), 0.05, []).occupied_mask(),
+                          (0.0, 0.0), 0.05)
+    state = np.array([4.0, 3.3, math.pi / 2, 0.45, 0.0, 0.0])     # heading +y, at speed
+    for k in range(23):                                          # the walker at x 2.6 to 4.8
+        if k:
+            sim.step(0.1)
+        hits = sim.scan().hits_xy
+        static, points = people.on_points('scan', sim.time_s, hits, sim.state[:2])
+        _, discs = people.predictions(sim.time_s, 40, 0.1)
+        verdict = monitor.check([0.45, 0.0, 0.0], state, static,
+                                people_discs(points, discs, 40, 0.1), 0.1)
+        on_box = np.all((hits > np.subtract(box[:2], 0.01)) & (hits < np.add(box[2:], 0.01)),
+                        axis=1)
+        box_alone = monitor.check([0.45, 0.0, 0.0], state, hits[on_box])
+        assert verdict.scale <= box_alone.scale < 1.0, (k, verdict, box_alone)

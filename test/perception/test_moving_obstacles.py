@@ -346,6 +346,47 @@ def test_a_slower_person_a_walker_overtakes_stays_in_the_hard_checks_on_one_trac
     assert overtaken >= 3 and len(b_tracks) == 1
 
 
+def on(points, among):
+    """Tell whether each of ``points`` (K, 2) is one of ``among`` (M, >=2)."""
+    if len(among) == 0:
+        return np.zeros(len(points), dtype=bool)
+    return np.hypot(*(points[:, None, :] - among[None, :, :2]).transpose(2, 0, 1)).min(
+        axis=1) < 1e-9
+
+
+def test_an_unmapped_box_a_walker_passes_keeps_its_static_track_and_points():
+    # A walker at 1 m/s passes 0.10 m from an unmapped 0.3 m box 2 m ahead of the lidar
+    # (8 to 9 points). Near x = 4 their points make one cluster, which the box's own static
+    # track wins at first: its part stays the box's, the rest the walker's.
+    x0, y0, x1, y1 = 3.85, 3.85, 4.15, 4.15
+    walker = ObstacleSpec(0.25, np.array([[2.6, 4.5], [8.0, 4.5]]), speed=1.0)
+    sim = simulated_world([walker], rectangles=[(x0, y0, x1, y1)])
+    empty_room = occupancy_from_rectangles((10.0, 8.0), 0.05, [])
+    obstacle_tracks = MovingObstacleTracks(
+        static_mask=StaticMapMask(empty_room.occupied_mask(), (0.0, 0.0), 0.05))
+    box_speeds, walker_ids, merged = [], set(), 0
+
+    def check(static):
+        nonlocal merged
+        hits, k = sim.scan().hits_xy, round(sim.time_s / SCAN_DT)
+        on_box = ((hits[:, 0] > x0 - 0.01) & (hits[:, 0] < x1 + 0.01)
+                  & (hits[:, 1] > y0 - 0.01) & (hits[:, 1] < y1 + 0.01))
+        assert on_box.sum() >= 8
+        assert on(hits[on_box], static).all(), k
+        assert not on(hits[on_box], obstacle_tracks.moving_points).any(), k
+        box_speeds.append(nearest_track(obstacle_tracks, (4.0, 4.0)).speed)
+        walker_track = nearest_track(obstacle_tracks, sim.obstacles[0].xy)
+        if walker_track.moving:
+            walker_ids.add(walker_track.id)
+        on_walker = np.hypot(*(hits - sim.obstacles[0].xy).T) < 0.3
+        merged += len(cluster_points(hits[on_box | on_walker],
+                                     MovingObstacleConfig().cluster_distance_m)) == 1
+    run_scans(sim, obstacle_tracks, 2.2, every_scan=check)
+    assert merged >= 5, merged
+    assert max(box_speeds) < obstacle_tracks.config.speed_threshold_mps, box_speeds
+    assert len(walker_ids) == 1, walker_ids
+
+
 def test_pack_slots_per_stage_keeps_the_person_the_robot_reaches_first():
     stages = 21
     t = 0.1 * np.arange(stages)[:, None]
