@@ -141,7 +141,14 @@
     planner_odom_rate_hz: 5.0
     goal_topic: a_star/goal          # the accepted goal, from a_star_node (latched)
     followed_goal_topic: navigation/goal
-    estop_topic: mpc/estop
+    estop_topic: mpc/estop           # std_msgs/Bool, true stops; each publisher latches
+    # More e-stop inputs (std_msgs/Bool, as estop_topic), comma-separated, each
+    # name:topic or name:topic:timeout_s. The e-stop holds while any of them holds it. With
+    # a timeout the source is a heartbeat (dead man's switch): never heard, or silent longer
+    # than timeout_s, is a stop, e.g.
+    #   estop_sources: 'ui_heartbeat:ui/estop_heartbeat:0.5, bumper:safety/bumper_estop'
+    estop_sources: ''
+    estop_reset_topic: mpc/estop_reset   # Trigger: clear latches of publishers gone
     cancel_topic: mpc/cancel
     cmd_vel_topic: mpc/cmd_vel
     predicted_path_topic: mpc/predicted_path

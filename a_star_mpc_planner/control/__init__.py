@@ -4,6 +4,8 @@ mpc_node's core: what the robot does, around the MPC controllers; no ROS.
 - ``navigator``: the state machine of one control cycle; ``navigator_inputs`` its inputs
   (odometry, path, goal, obstacle points, e-stop); ``cycle_output`` what a cycle decides.
 - ``mpc_node_config``: mpc_node's parameters; ``diagnostic_values`` the diagnostics' values.
+- ``stops``: the stop latch: the e-stop sources (per-publisher latches, heartbeats), the
+  stop generation.
 - ``controller_bank``: the MPC controllers by mode, built once, configs queued.
 - ``yielding``: YIELD, waiting or stepping aside when a person's predicted crossing cannot
   be passed safely; ``wait_spots`` where it waits.

@@ -71,3 +71,4 @@ class CyclePlan:
     people_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # x, y, v
     obstacle_age: float = 0.0                 # newest obstacle data's age (inf: none yet)
     monitor: object = None                    # the collision monitor's verdict
+    estop_holders: List[str] = field(default_factory=list)   # what holds the e-stop

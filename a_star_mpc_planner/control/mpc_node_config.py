@@ -13,6 +13,7 @@ from ..common.param_fields import diagnostics_aggregator_period_param, param, pa
 from .mpc import registry
 from .mpc.registry import MODES
 from .odom_delay import DelayConfig
+from .stops import stop_source_problems, StopSourcesConfig
 from .command_sources import COMMAND_RULES
 from .yielding import YieldConfig
 from ..perception.moving_obstacles import MovingObstacleConfig
@@ -22,7 +23,7 @@ MOVING_OBSTACLE_PREFIX = 'moving_'   # ROS names of the MovingObstacleConfig fie
 
 
 @dataclass
-class MPCNodeConfig(DelayConfig, YieldConfig, PeopleTracksConfig):
+class MPCNodeConfig(DelayConfig, YieldConfig, PeopleTracksConfig, StopSourcesConfig):
     """Parameters of mpc_node itself (the field name is the ROS name; the bases' first)."""
 
     mpc_mode: str = param('contouring', 'controller: contouring = time-optimal MPCC, '
@@ -200,7 +201,7 @@ class MPCNodeConfig(DelayConfig, YieldConfig, PeopleTracksConfig):
                   'diagnostics_topic', 'state_topic'):
             if not getattr(self, f):
                 problems.append(f'{f} must not be empty')
-        return problems
+        return problems + stop_source_problems(self)
 
 
 def mpc_node_parameter_groups() -> Dict[str, tuple]:

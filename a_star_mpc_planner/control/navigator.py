@@ -19,8 +19,9 @@ Threads and locks (docs/DEVELOPING.md draws them):
   (:class:`~..perception.people.PeopleTracks`) and the state selector. The input
   methods hold it while they take an input in (``on_obstacles``: the tracks' update);
   the cycle holds it while it chooses the state and snapshots the predictions.
-- The stop latch (:class:`~.stops.StopLatch`) has its own lock, held for a few
-  assignments only: :meth:`on_estop`, :meth:`cancel_goal`'s new generation and
+- The stop latch (:class:`~.stops.StopLatch`: the e-stop sources, their latches and
+  heartbeats) has its own lock, held for a few assignments only: :meth:`on_estop`,
+  :meth:`check_stops`, :meth:`reset_estop`, :meth:`cancel_goal`'s new generation and
   :meth:`stall_output` (the watchdog's) take no other lock, so they never wait on
   perception, a solve or a controller rebuild.
 - The controllers (:class:`~.controller_bank.ControllerBank`, its own lock for queued
@@ -32,7 +33,7 @@ Threads and locks (docs/DEVELOPING.md draws them):
 
 import threading
 import time
-from typing import Callable, Dict, List, Optional, Sequence
+from typing import Callable, Collection, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -48,7 +49,7 @@ from .navigator_inputs import NavigatorInputs
 from .odom_delay import DelayCompensator
 from .states import StateSelector
 from .static_map_worker import StaticMapWorker
-from .stops import StopLatch
+from .stops import LONE_PUBLISHER, parse_stop_sources, StopLatch, StopSource
 from .yielding import YieldBehaviour
 from ..perception.people import PeopleTracks
 
@@ -67,7 +68,7 @@ class Navigator:
     def __init__(self, config: MPCNodeConfig, controller_configs: Dict[str, object],
                  controller_factories: Optional[Dict[str, Callable]] = None):
         self._lock = threading.Lock()             # the input lock (see the module docstring)
-        self._stops = StopLatch()
+        self._stops = StopLatch(parse_stop_sources(config.estop_sources, config.estop_topic))
         self._config = config
         self._mode = config.mpc_mode
         self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
@@ -180,15 +181,38 @@ class Navigator:
         if rebuild:                           # a new static margin: off the caller's thread
             self._maps.submit(*static_map, config.static_margin_m)
 
-    def on_estop(self, active: bool) -> bool:
-        """
-        E-stop: True stops the robot, False releases. Return whether it changed.
+    @property
+    def stop_sources(self) -> Tuple[StopSource, ...]:
+        """Return the e-stop sources: ``estop_topic`` first, then ``estop_sources``."""
+        return self._stops.sources
 
+    def on_estop(self, active: bool, now: Optional[float] = None,
+                 source: Optional[str] = None,
+                 publishers: Collection[str] = (LONE_PUBLISHER,)) -> bool:
+        """
+        E-stop message of ``source`` (default ``estop_topic``): True stops, False releases.
+
+        ``publishers``: those it may come from (one when the node knows the sender); it
+        came at ``now`` (which a heartbeat source needs). Return whether the e-stop
+        changed (:class:`~.stops.StopLatch`: it holds while any source or publisher holds).
         True also starts a new stop :attr:`generation`, so that a cycle planned before
         it is not published after it. It takes only the stop latch's lock: it never waits
         on perception (the input lock) or on a solve.
         """
-        return self._stops.set_estop(active)
+        return self._stops.on_message(source or self._stops.sources[0].name, active, now,
+                                      publishers)
+
+    def check_stops(self, now: float) -> bool:
+        """Check the heartbeat sources; return True when a silence stops the robot now."""
+        return self._stops.check(now)
+
+    def estop_holders(self, now: float) -> List[str]:
+        """Name what holds the e-stop (empty when released)."""
+        return self._stops.holders(now)
+
+    def reset_estop(self, present: Mapping[str, Collection[str]]) -> List[str]:
+        """Clear the latches of publishers gone or not told apart (:meth:`.StopLatch.reset`)."""
+        return self._stops.reset(present)
 
     def input_ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
         """Return the inputs' ages as diagnostics (:func:`.diagnostic_values.input_ages`)."""
@@ -283,12 +307,15 @@ class Navigator:
         wall time exceeds the period counts as a miss.
         """
         started = time.perf_counter()
+        self._stops.check(now)                  # the heartbeats
         with self._lock:
             self._apply_config()
             cfg = self._config
-            plan = self._states.select(self._inputs, now, cfg, self._stops.estop,
+            holders = self._stops.holders(now)
+            estop = 'e-stop active: ' + ', '.join(holders) if holders else ''
+            plan = self._states.select(self._inputs, now, cfg, estop,
                                        self._bank.config(self._mode).obs_r)
-            plan.generation = self._stops.generation
+            plan.generation, plan.estop_holders = self._stops.generation, holders
             if plan.state in DRIVING:           # one snapshot of the predictions
                 limits = self._bank.config(self._mode)
                 plan.moving_ids, plan.moving = self._people.predictions(
@@ -420,6 +447,7 @@ class Navigator:
             'no_progress_s': num(self._states.stall.checker.elapsed_s, '.1f'),
             'rebuild_s': num(self._bank.rebuild_s, '.2f'),
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
+            'estop_held_by': ', '.join(plan.estop_holders),
         }
         controller_cfg = self._bank.config(self._mode)
         if controller_cfg.cruise_speed() is not None:      # tracking: min(v_ref, vx_max)

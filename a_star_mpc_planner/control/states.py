@@ -54,9 +54,14 @@ class StateSelector:
         """Forget ALIGNING (a cycle that does not drive)."""
         self._aligning = False
 
-    def select(self, inputs: NavigatorInputs, now: float, cfg, estop: bool,
+    def select(self, inputs: NavigatorInputs, now: float, cfg, estop_reason: str,
                barrier_radius: float) -> CyclePlan:
-        """Return this cycle's plan: its state, the inputs it uses and why."""
+        """
+        Return this cycle's plan: its state, the inputs it uses and why.
+
+        ``estop_reason`` is the e-stop's reason while it holds (STOPPED in every state),
+        empty when it is released.
+        """
         odom, goal, path = inputs.odom, inputs.goal, inputs.path
         plan = CyclePlan(NavState.IDLE, odom=odom, goal=goal, path=path, time=now)
         plan.frame_errors = inputs.obstacles.refusals()
@@ -70,8 +75,8 @@ class StateSelector:
             plan.state, plan.reason, plan.level = NavState.STOPPED, reason, level
             return plan
 
-        if estop:
-            return stop('e-stop active')
+        if estop_reason:
+            return stop(estop_reason)
         if goal is None:
             return plan
         if self._goal_reached:

@@ -8,6 +8,7 @@ The ROS layer: the only subpackage that imports rclpy, message packages, ament_i
 - ``messages``: messages <-> numpy; ``qos``: the QoS profiles; ``parameter_registry``: the
   one place nodes declare parameters; ``diagnostics_publisher``: a node's status on its own
   topic and on /diagnostics; ``markers``: mpc_node's RViz markers; ``transforms``: tf2.
+- ``estop_publishers``: which publisher sent an e-stop message (gid, or the ROS graph).
 - ``share``: the installed files (config, worlds) through the ament index.
 - ``node_process``: a node as a child process; ``domains``: ROS domains held while in use.
 

@@ -34,7 +34,9 @@ from ..control.cycle_timing import CycleWatchdog
 from ..control.mpc.registry import MODES
 from ..control.mpc_node_config import mpc_node_parameter_groups
 from ..control.navigator import Navigator, NavState, WARN
+from ..control.stops import publishers_text
 from .diagnostics_publisher import NodeDiagnostics
+from .estop_publishers import graph_publishers, message_publishers
 from .markers import prediction_markers
 from .messages import (array_to_path, laserscan_to_xy, occupancy_grid_cells, path_to_array,
                        pointcloud2_to_xy, stamp_seconds, yaw_from_quaternion)
@@ -115,14 +117,20 @@ class MPCNodeCore:
             self.create_subscription(PoseStamped, cfg.goal_topic, self._on_goal, LATCHED_QOS),
             self.create_subscription(PointCloud2, cfg.obstacles_topic, self._on_obstacles,
                                      qos_profile_sensor_data),
-            self.create_subscription(Bool, cfg.estop_topic, self._on_estop,
-                                     ESTOP_VOLATILE_QOS),
-            self.create_subscription(   # a volatile publisher is no error for this one
-                Bool, cfg.estop_topic, self._on_estop, LATCHED_QOS,
-                event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda e: None)),
             self.create_subscription(Empty, cfg.cancel_topic, self._on_cancel, CANCEL_QOS),
         ]
+        self._estop_topics = {}                 # e-stop source -> its fully qualified topic
+        for source in self._nav.stop_sources:   # each twice: volatile and latched publishers
+            on_message = functools.partial(self._on_estop, source.name)  # (msg, message info)
+            volatile = self.create_subscription(Bool, source.topic, on_message,
+                                                ESTOP_VOLATILE_QOS)
+            self._inputs += [volatile, self.create_subscription(
+                Bool, source.topic, on_message, LATCHED_QOS,    # a volatile publisher: no error
+                event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda e: None))]
+            self._estop_topics[source.name] = volatile.topic_name
         self._cancel_srv = self.create_service(Trigger, cfg.cancel_topic, self._on_cancel_call)
+        self._estop_reset_srv = self.create_service(Trigger, cfg.estop_reset_topic,
+                                                    self._on_estop_reset)
         if cfg.scan_topic:
             self._inputs.append(self.create_subscription(
                 LaserScan, cfg.scan_topic, self._on_scan, qos_profile_sensor_data))
@@ -130,7 +138,8 @@ class MPCNodeCore:
             self._inputs.append(self.create_subscription(
                 OccupancyGrid, cfg.map_topic, self._on_map, LATCHED_QOS))
         self._entities = [self._cmd_pub, self._pred_pub, self._marker_pub, self._state_pub,
-                          self._followed_goal_pub, self._cancel_srv, *self._inputs,
+                          self._followed_goal_pub, self._cancel_srv, self._estop_reset_srv,
+                          *self._inputs,
                           *self._diagnostics.entities]
         self._odom_msg = self._planner_odom_timer = None    # the newest odometry, unsent
         if cfg.planner_odom_topic:      # odometry for a planner on another machine
@@ -283,13 +292,39 @@ class MPCNodeCore:
         return rows, frame
 
     @_guarded
-    def _on_estop(self, msg: Bool):
+    def _on_estop(self, source: str, msg: Bool, info):
+        """Take an e-stop source's message; ``info`` (rclpy's message info) tells who sent it."""
+        now = time.monotonic()
+        publishers = message_publishers(self, self._estop_topics[source], info)
         with self._publish_lock:              # zero at once; no older cycle's output after it
-            changed = self._nav.on_estop(msg.data)
+            changed = self._nav.on_estop(msg.data, now, source, publishers)
             if msg.data and not self._halted:
                 self.publish_command(np.zeros(3))
+        holders = self._nav.estop_holders(now)
         if changed:
-            self.get_logger().warning('e-stop ACTIVE' if msg.data else 'e-stop released')
+            self.get_logger().warning('e-stop ACTIVE: ' + ', '.join(holders) if holders
+                                      else 'e-stop released')
+        elif holders and not msg.data:        # another holds it, or the sender is not known
+            self._warn(('estop release', source), 'e-stop release from '
+                       f'{publishers_text(source, frozenset(publishers))}: still held by '
+                       + ', '.join(holders))
+
+    @_guarded
+    def _reset_estop(self) -> str:
+        """Clear the latches of publishers gone from their topic or not told apart; say what."""
+        cleared = self._nav.reset_estop({name: graph_publishers(self, topic)
+                                         for name, topic in self._estop_topics.items()})
+        holders = self._nav.estop_holders(time.monotonic())
+        message = ('cleared ' + ', '.join(cleared) if cleared else 'nothing to clear') \
+            + ('; e-stop held by ' + ', '.join(holders) if holders else '; e-stop released')
+        self.get_logger().info(f'e-stop reset: {message}')
+        return message
+
+    def _on_estop_reset(self, request, response):
+        message = self._reset_estop()
+        response.success = bool(message) and message.endswith('e-stop released')
+        response.message = message or 'e-stop reset failed (logged)'
+        return response
 
     @_guarded
     def _on_cancel(self, msg=None) -> bool:
@@ -329,9 +364,15 @@ class MPCNodeCore:
     # ------------------------------------------------------------------ control cycle
     @_guarded
     def _on_timer(self):
-        """Wake the control thread; zero and ERROR while its cycle is overdue (watchdog)."""
+        """Wake the control thread; zero on a heartbeat's silence; the watchdog's zero."""
         self._tick.set()
-        reason = self._watchdog.overdue(time.monotonic())
+        now = time.monotonic()
+        if self._nav.check_stops(now):          # a heartbeat source went silent: zero now
+            with self._publish_lock:
+                if not self._halted:
+                    self.publish_command(np.zeros(3))
+            self._warn('estop silent', 'e-stop ACTIVE: ' + ', '.join(self._nav.estop_holders(now)))
+        reason = self._watchdog.overdue(now)
         if reason is None:
             return
         out = self._nav.stall_output(reason)

@@ -57,6 +57,8 @@ def test_the_estop_and_the_watchdog_never_wait_on_perception(monkeypatch):
         assert done, 'reading the stop generation waited on perception'
         done, changed = _returns_promptly(lambda: nav.on_estop(True))
         assert done and changed, 'the e-stop waited on perception'
+        assert _returns_promptly(lambda: nav.check_stops(0.05))[0], \
+            'the heartbeat check waited on perception'
         done, out = _returns_promptly(lambda: nav.stall_output('watchdog: late'))
         assert done and not out.command.any(), 'the watchdog waited on perception'
         assert _returns_promptly(lambda: nav.generation)[1] > generation
@@ -64,7 +66,7 @@ def test_the_estop_and_the_watchdog_never_wait_on_perception(monkeypatch):
         gate.release.set()
         scan.join(scaled(PROMPT_S))
     out = nav.cycle(0.1)
-    assert out.reason == 'e-stop active' and not out.command.any()
+    assert out.reason == 'e-stop active: mpc/estop' and not out.command.any()
 
 
 class _SlowTracker(ScriptedTracker):
@@ -96,6 +98,7 @@ def test_inputs_the_estop_and_the_watchdog_never_wait_on_a_solve():
                            ('obstacles', lambda: nav.on_obstacles(0.05, np.zeros((0, 2)),
                                                                   'map')),
                            ('e-stop', lambda: nav.on_estop(True)),
+                           ('heartbeat check', lambda: nav.check_stops(0.05)),
                            ('watchdog', lambda: nav.stall_output('watchdog: late')),
                            ('cancel', nav.cancel_goal)):
             assert _returns_promptly(call)[0], f'{name} waited on the solve'

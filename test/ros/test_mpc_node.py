@@ -31,6 +31,7 @@ from std_msgs.msg import Bool, Empty, Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
+from a_star_mpc_planner.ros.estop_publishers import gid_text
 from a_star_mpc_planner.ros.messages import (array_to_path, occupancy_grid, quaternion_from_yaw,
                                              xy_to_pointcloud2)
 from machine_speed import scaled
@@ -48,9 +49,15 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 
 class FakeRobot(Node):
-    """Inputs for one mpc_node, and a kinematic robot driven by its cmd_vel."""
+    """
+    Inputs for one mpc_node, and a kinematic robot driven by its cmd_vel.
 
-    def __init__(self, context, namespace):
+    Its one e-stop publisher is latched (transient-local) or volatile (``ros2 topic pub``);
+    with ``heartbeat_topic`` it publishes a heartbeat (false) there at 10 Hz while
+    ``heartbeat_on``.
+    """
+
+    def __init__(self, context, namespace, estop_latched=True, heartbeat_topic=None):
         super().__init__('fake_robot', namespace=namespace, context=context)
         self.pose = [0.0, 0.0, 0.0]
         self.twist = [0.0, 0.0, 0.0]
@@ -65,8 +72,13 @@ class FakeRobot(Node):
         self._path_pub = self.create_publisher(Path, 'a_star/path', 10)
         # the accepted goal, as a_star_node (the goal owner) publishes it: latched
         self._goal_pub = self.create_publisher(PoseStamped, 'a_star/goal', LATCHED)
-        self._estop_pub = self.create_publisher(Bool, 'mpc/estop', LATCHED)
-        self._volatile_estop_pub = self.create_publisher(Bool, 'mpc/estop', 10)   # `topic pub`
+        self.estop_pub = self.create_publisher(Bool, 'mpc/estop',
+                                               LATCHED if estop_latched else 10)
+        self.heartbeat_on = False
+        if heartbeat_topic:
+            heartbeat = self.create_publisher(Bool, heartbeat_topic, 10)
+            self.create_timer(0.1, lambda: self.heartbeat_on and heartbeat.publish(
+                Bool(data=False)))
         self._cloud_pub = self.create_publisher(PointCloud2, 'obstacles', 10)
         self.cancel_pub = self.create_publisher(Empty, 'mpc/cancel', 10)     # default QoS
         self.cancel_client = self.create_client(Trigger, 'mpc/cancel')
@@ -148,13 +160,14 @@ class FakeRobot(Node):
         self.cloud_frame = frame_id
         self._publish_cloud()
 
-    def estop(self, active, latched=True):
-        (self._estop_pub if latched else self._volatile_estop_pub).publish(Bool(data=active))
+    def estop(self, active):
+        self.estop_pub.publish(Bool(data=active))
 
     def start(self, goal_x, path_end_x=None):
         """Put the robot at the origin, facing +x, with a straight path to (path_end_x, 0)."""
         self.pose, self.twist, self.odom_mode = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 'ok'
         self.held, self.sensor_on, self.resend_goal = False, True, True
+        self.heartbeat_on = True
         self.obstacles([], 'map')
         self.estop(False)
         self.set_path(np.column_stack([np.linspace(0.0, path_end_x or goal_x, 61),
@@ -320,6 +333,148 @@ def test_estop_stops_within_one_cycle_and_release_resumes(ros):
     t1 = time.monotonic()
     robot.estop(False)
     assert spin_until(executor, lambda: any(c[0] > 0.1 for c in robot.cmds_since(t1)), 3.0)
+
+
+ESTOPS = '/estops'            # an mpc_node with a heartbeat e-stop source; a volatile e-stop
+HEARTBEAT_TIMEOUT_S = 1.0    # that heartbeat's timeout on the reference machine [s]
+
+
+def start_estop_sources_node(ros):
+    """
+    Start the mpc_node of ESTOPS (once) and its robot; return the robot.
+
+    Its e-stop sources: ``mpc/estop``, which the robot publishes volatile, and the heartbeat
+    ``ui`` on ``ui/heartbeat``, which the robot sends while it drives. ``robot.diags[0]`` is
+    the node's first report, sent before any heartbeat.
+    """
+    executor, nodes, robots = ros
+    robot = robots.get(ESTOPS)
+    if robot is None:
+        robot = robots[ESTOPS] = FakeRobot(robots['/robot1'].context, ESTOPS,
+                                           estop_latched=False, heartbeat_topic='ui/heartbeat')
+        executor.add_node(robot)
+    timeout_s = scaled(HEARTBEAT_TIMEOUT_S)
+    proc = nodes.get(ESTOPS, '-p', f'estop_sources:=ui:ui/heartbeat:{timeout_s:.2f}')
+    assert spin_until(executor, lambda: robot.diags, DISCOVERY_S), \
+        f'no diagnostics from {ESTOPS}, process alive: {proc.poll() is None}'
+    return robot
+
+
+def publisher_gid(node, node_name):
+    """Return the gid of ``node_name``'s publisher on ESTOPS' mpc/estop, as the node names it."""
+    return next(gid_text(e.endpoint_gid)
+                for e in node.get_publishers_info_by_topic(f'{ESTOPS}/mpc/estop')
+                if e.node_name == node_name)
+
+
+def test_a_silent_heartbeat_source_stops_the_robot_and_the_reason_names_it(ros):
+    executor = ros[0]
+    robot = start_estop_sources_node(ros)
+    first = robot.diags[0]                   # a heartbeat never heard is a stop
+    assert first[3]['state'] == 'STOPPED' and first[2] == 'e-stop active: ui (never heard)'
+    assert first[3]['estop_held_by'] == 'ui (never heard)'
+    robot = drive(ros, ESTOPS)               # the heartbeat on: it drives
+    assert robot.last('estop_held_by') == ''
+    robot.heartbeat_on = False
+    t0 = time.monotonic()
+
+    def stopped():
+        """Return the first report of the silent heartbeat (None before)."""
+        return next((d for d in robot.diags if d[0] > t0 and 'ui (silent' in d[2]), None)
+    assert spin_until(executor, lambda: stopped() is not None, HEARTBEAT_TIMEOUT_S + 3.0), \
+        robot.diags[-1:]
+    report = stopped()
+    assert report[3]['state'] == 'STOPPED' and report[2].startswith('e-stop active: ui (silent')
+    silent_s = float(report[3]['estop_held_by'].split('(silent ')[1].split(' s)')[0])
+    assert silent_s >= scaled(HEARTBEAT_TIMEOUT_S) - 0.05, report     # past its timeout
+    spin_for(executor, 0.5)
+    first_zero, all_zero_after = first_zero_and_after(robot.cmds_since(t0))
+    assert all_zero_after and robot.cmds_since(report[0]), robot.cmds_since(t0)
+    t1 = time.monotonic()
+    robot.heartbeat_on = True                # its first message after the silence releases
+    assert spin_until(executor, lambda: any(c[0] > 0.1 for c in robot.cmds_since(t1))
+                      and robot.last('estop_held_by') == '', 5.0), robot.diags[-1:]
+
+
+def test_one_publisher_holds_the_stop_while_another_on_its_topic_publishes_false(ros):
+    executor = ros[0]
+    start_estop_sources_node(ros)
+    robot = drive(ros, ESTOPS)
+    panel = Node('ui_panel', namespace=ESTOPS, context=robot.context)   # a UI sending false
+    executor.add_node(panel)
+    timers = []
+    try:
+        t0 = time.monotonic()
+        robot.estop(True)                    # the robot's publisher asserts
+        assert spin_until(executor, lambda: robot.last('state') == 'STOPPED' and any(
+            d[0] > t0 and 'e-stop' in d[2] for d in robot.diags), 3.0), robot.diags[-1:]
+        holder = f'mpc/estop publisher {publisher_gid(robot, "fake_robot")}'
+        release = panel.create_publisher(Bool, 'mpc/estop', 10)
+        assert spin_until(executor, lambda: release.get_subscription_count() >= 1, DISCOVERY_S)
+        t1 = time.monotonic()
+        timers.append((panel, panel.create_timer(0.1, lambda: release.publish(Bool(data=False)))))
+        spin_for(executor, 1.5)              # the other publisher releases, again and again
+        cmds = robot.cmds_since(t1)
+        assert cmds and all(c == (0.0, 0.0, 0.0) for c in cmds), cmds
+        assert set(states_since(robot, t1)) == {'STOPPED'}, states_since(robot, t1)
+        assert robot.last('estop_held_by') == holder, robot.diags[-1]
+        assert robot.diags[-1][2] == f'e-stop active: {holder}'
+        panel.destroy_timer(timers.pop()[1])
+        panel.destroy_publisher(release)     # the UI goes; the asserting one releases, as
+        t2 = time.monotonic()                # an e-stop device republishes its state
+        timers.append((robot, robot.create_timer(0.2, lambda: robot.estop(False))))
+        assert spin_until(executor, lambda: any(c[0] > 0.1 for c in robot.cmds_since(t2))
+                          and robot.last('estop_held_by') == '', 5.0), robot.diags[-1:]
+    finally:
+        for node, timer in timers:
+            node.destroy_timer(timer)
+        executor.remove_node(panel)
+        panel.destroy_node()
+        robot.estop(False)
+
+
+def test_a_stop_of_a_publisher_gone_holds_until_the_reset_service(ros):
+    executor = ros[0]
+    start_estop_sources_node(ros)
+    robot = drive(ros, ESTOPS)
+    button = Node('estop_button', namespace=ESTOPS, context=robot.context)
+    executor.add_node(button)
+    reset = robot.create_client(Trigger, 'mpc/estop_reset')
+    try:
+        press = button.create_publisher(Bool, 'mpc/estop', 10)
+        assert spin_until(executor, lambda: press.get_subscription_count() >= 1, DISCOVERY_S)
+        t0 = time.monotonic()
+        press.publish(Bool(data=True))
+        assert spin_until(executor, lambda: robot.last('state') == 'STOPPED' and any(
+            d[0] > t0 and 'e-stop' in d[2] for d in robot.diags), 3.0), robot.diags[-1:]
+        gone = publisher_gid(robot, 'estop_button')
+        executor.remove_node(button)
+        button.destroy_node()                # the asserting publisher goes away
+        button = None
+        robot.estop(False)                   # another one's release releases its own only
+        t1 = time.monotonic()
+        spin_for(executor, 1.0)
+        assert set(states_since(robot, t1)) == {'STOPPED'}, states_since(robot, t1)
+        assert gone in robot.last('estop_held_by'), robot.diags[-1]
+        assert reset.wait_for_service(timeout_sec=scaled(10.0))
+
+        def reset_released():
+            """Call the reset; return whether it released (the node sees the button gone)."""
+            future = reset.call_async(Trigger.Request())
+            assert spin_until(executor, future.done, 10.0)
+            reset_released.response = future.result()
+            return future.result().success
+        assert spin_until(executor, reset_released, 10.0, step_s=0.2), \
+            reset_released.response.message
+        assert gone in reset_released.response.message
+        assert reset_released.response.message.endswith('e-stop released')
+        t2 = time.monotonic()
+        assert spin_until(executor, lambda: any(c[0] > 0.1 for c in robot.cmds_since(t2)), 5.0)
+    finally:
+        robot.destroy_client(reset)
+        if button is not None:
+            executor.remove_node(button)
+            button.destroy_node()
 
 
 def test_stale_odometry_gives_zero(ros):
@@ -716,9 +871,10 @@ def first_zero_and_after(cmds):
 
 def test_estop_from_a_volatile_publisher_stops_at_once_from_the_callback(ros):
     executor = ros[0]
-    robot = drive(ros)
+    start_estop_sources_node(ros)
+    robot = drive(ros, ESTOPS)
     t0 = time.monotonic()
-    robot.estop(True, latched=False)          # default QoS, as `ros2 topic pub` sends it
+    robot.estop(True)                         # default QoS, as `ros2 topic pub` sends it
     assert spin_until(executor, lambda: any(d[3]['state'] == 'STOPPED' and d[0] > t0
                                             for d in robot.diags), 3.0)
     spin_for(executor, 0.5)
@@ -731,7 +887,7 @@ def test_estop_from_a_volatile_publisher_stops_at_once_from_the_callback(ros):
     stopped_diag = next(d[0] for d in robot.diags if d[0] > t0 and d[3]['state'] == 'STOPPED')
     assert cmds[first][0] < stopped_diag        # the callback's zero, before any cycle's
     t1 = time.monotonic()
-    robot.estop(False, latched=False)
+    robot.estop(False)
     assert spin_until(executor, lambda: any(c[0] > 0.1 for c in robot.cmds_since(t1)), 3.0)
 
 
