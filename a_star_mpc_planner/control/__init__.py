@@ -13,7 +13,8 @@ filters in order.
 - ``filters``: soft-hold, the clamp with the adaptive vx_max, the collision monitor, the
   e-stop, in that order; ``collision_monitor``: the independent check of every command
   against the obstacle points and the people's discs.
-- ``stops``: the e-stop and the stop generation, under their own lock.
+- ``stops``: the e-stop sources (latched each on its own, heartbeats) and the stop
+  generation, under their own lock.
 - ``cycle_timing``: the solve-time stats and the cycle watchdog; ``progress``: the
   progress checker and the stall detector (NO_PROGRESS).
 - ``mpc_node_config``: mpc_node's parameters, one group per stage; ``diagnostic_values``

@@ -20,6 +20,7 @@ from .mpc import registry
 from .mpc.registry import MODES
 from .odom_delay import DelayConfig
 from .progress import ProgressConfig
+from .stops import stop_source_problems
 from .yielding import YieldConfig
 from ..perception.moving_obstacles import MovingObstacleConfig
 from ..perception.people import PeopleTracksConfig
@@ -135,6 +136,13 @@ class MPCNodeConfig:
                                      'a_star_node; no frame_id once cancelled', read_only=True)
     estop_topic: str = param('mpc/estop', 'std_msgs/Bool e-stop input (true stops)',
                              read_only=True)
+    estop_sources: str = param(
+        '', 'more std_msgs/Bool e-stop inputs, comma-separated, each name:topic or '
+        'name:topic:timeout_s; with a timeout it is a heartbeat, whose silence (or never '
+        'heard) stops the robot; empty = estop_topic only', read_only=True)
+    estop_reset_topic: str = param(
+        'mpc/estop_reset', 'std_srvs/Trigger service: clear the e-stop latches of publishers '
+        'gone from their topic or not told apart', read_only=True)
     cancel_topic: str = param('mpc/cancel', 'std_msgs/Empty input and std_srvs/Trigger service: '
                               'forget the goal, back to IDLE', read_only=True)
     cmd_vel_topic: str = param('mpc/cmd_vel', 'velocity command output', read_only=True)
@@ -166,7 +174,7 @@ class MPCNodeConfig:
                   'diagnostics_topic', 'state_topic'):
             if not getattr(self, f):
                 problems.append(f'{f} must not be empty')
-        return problems
+        return problems + stop_source_problems(self)
 
 
 def mpc_node_parameter_groups() -> Dict[str, tuple]:

@@ -21,8 +21,9 @@ Threads and locks (docs/DEVELOPING.md draws them):
   :mod:`.perception_worker`), under the perception lock, which only scans take; the
   cycle reads the copy of the tracks that each scan publishes
   (:class:`~..perception.people.PeopleTracks`), so no input and no cycle waits on a scan.
-- The stop latch (:class:`~.stops.StopLatch`) has its own lock, held for a few
-  assignments only: :meth:`on_estop`, :meth:`cancel_goal`'s new generation and
+- The stop latch (:class:`~.stops.StopLatch`: the e-stop sources, their latches and
+  heartbeats) has its own lock, held for a few assignments only: :meth:`on_estop`,
+  :meth:`check_stops`, :meth:`reset_estop`, :meth:`cancel_goal`'s new generation and
   :meth:`stall_output` (the watchdog's) take no other lock, so they never wait on
   perception, a solve or a controller rebuild.
 - The controllers (:class:`~.controller_bank.ControllerBank`, its own lock for queued
@@ -35,7 +36,7 @@ Threads and locks (docs/DEVELOPING.md draws them):
 
 import threading
 import time
-from typing import Callable, Dict, List, Optional, Sequence
+from typing import Callable, Collection, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -52,7 +53,7 @@ from .odom_delay import DelayCompensator
 from .perception_worker import PerceptionWorker
 from .states import StateSelector
 from .static_map_worker import StaticMapWorker
-from .stops import StopLatch
+from .stops import LONE_PUBLISHER, parse_stop_sources, StopLatch, StopSource
 from .yielding import YieldBehaviour
 from ..perception.people import PeopleTracks
 
@@ -74,7 +75,7 @@ class Navigator:
                  on_perception_warning: Optional[Callable[[str, str], None]] = None):
         self._lock = threading.Lock()             # the input lock (see the module docstring)
         self._perception_lock = threading.Lock()  # the tracks' update, one scan at a time
-        self._stops = StopLatch()
+        self._stops = StopLatch(parse_stop_sources(config.estop_sources, config.estop_topic))
         self._config = config
         self._mode = config.mpc_mode
         self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
@@ -214,15 +215,38 @@ class Navigator:
         """Block until the static maps given so far are in use; return whether they are."""
         return self._maps.wait(timeout_s)
 
-    def on_estop(self, active: bool) -> bool:
-        """
-        E-stop: True stops the robot, False releases. Return whether it changed.
+    @property
+    def stop_sources(self) -> Tuple[StopSource, ...]:
+        """Return the e-stop sources: ``estop_topic`` first, then ``estop_sources``."""
+        return self._stops.sources
 
+    def on_estop(self, active: bool, now: Optional[float] = None,
+                 source: Optional[str] = None,
+                 publishers: Collection[str] = (LONE_PUBLISHER,)) -> bool:
+        """
+        E-stop message of ``source`` (default ``estop_topic``): True stops, False releases.
+
+        ``publishers``: those it may come from (one when the node knows the sender); it
+        came at ``now`` (which a heartbeat source needs). Return whether the e-stop
+        changed (:class:`~.stops.StopLatch`: it holds while any source or publisher holds).
         True also starts a new stop :attr:`generation`, so that a cycle planned before
         it is not published after it. It takes only the stop latch's lock: it never waits
         on perception (the input lock) or on a solve.
         """
-        return self._stops.set_estop(active)
+        return self._stops.on_message(source or self._stops.sources[0].name, active, now,
+                                      publishers)
+
+    def check_stops(self, now: float) -> bool:
+        """Check the heartbeat sources; return True when a silence stops the robot now."""
+        return self._stops.check(now)
+
+    def estop_holders(self, now: float) -> List[str]:
+        """Name what holds the e-stop (empty when released)."""
+        return self._stops.holders(now)
+
+    def reset_estop(self, present: Mapping[str, Collection[str]]) -> List[str]:
+        """Clear the latches of publishers gone or not told apart (:meth:`.StopLatch.reset`)."""
+        return self._stops.reset(present)
 
     def input_ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
         """Return the inputs' ages as diagnostics (:func:`.diagnostic_values.input_ages`)."""
@@ -330,12 +354,15 @@ class Navigator:
         wall time exceeds the period counts as a miss.
         """
         started = time.perf_counter()
+        self._stops.check(now)                  # the heartbeats
         with self._lock:
             self._apply_config()
             cfg = self._config
-            plan = self._states.select(self._inputs, now, cfg, self._stops.estop,
+            holders = self._stops.holders(now)
+            estop = 'e-stop active: ' + ', '.join(holders) if holders else ''
+            plan = self._states.select(self._inputs, now, cfg, estop,
                                        self._bank.config(self._mode).obs_r)
-            plan.generation = self._stops.generation
+            plan.generation, plan.estop_holders = self._stops.generation, holders
         if plan.state in DRIVING:       # the tracks' last published copy: no lock needed
             limits = self._bank.config(self._mode)
             plan.moving_ids, plan.moving = self._people.predictions(
@@ -467,6 +494,7 @@ class Navigator:
             'no_progress_s': num(self._states.stall.checker.elapsed_s, '.1f'),
             'rebuild_s': num(self._bank.rebuild_s, '.2f'),
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
+            'estop_held_by': ', '.join(plan.estop_holders),
         }
         controller_cfg = self._bank.config(self._mode)
         if controller_cfg.cruise_speed() is not None:      # tracking: min(v_ref, vx_max)
