@@ -29,8 +29,6 @@ import re
 import threading
 from typing import Collection, Dict, FrozenSet, Iterable, List, Mapping, Optional, Tuple
 
-
-
 LONE_PUBLISHER = ''           # a source's one publisher, when no publisher is named
 NAME_RE = re.compile(r'[A-Za-z][A-Za-z0-9_]*$')
 TOPIC_RE = re.compile(r'(~/|/)?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$')
