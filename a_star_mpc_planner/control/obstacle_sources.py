@@ -85,9 +85,14 @@ class ObstacleInputs:
         return list(self._refused.values())
 
     def fresh_time(self) -> Optional[float]:
-        """Return the arrival time of the newest points of any source (None if none)."""
-        newest = self.newest()
-        return None if newest is None else newest[0]
+        """
+        Return how fresh the obstacle data is: the stalest source's last arrival (None: none).
+
+        Every source that has sent points counts, so one sensor of two going silent ages
+        the data as a whole: the collision monitor's source timeout and
+        ``require_obstacle_data`` then stop the robot, as Nav2's per-source timeouts do.
+        """
+        return min((t for t, _, _ in self._points.values()), default=None)
 
     def newest(self) -> Optional[Tuple[float, Optional[float]]]:
         """Return (arrival time, header stamp) of the newest points of any source."""

@@ -705,3 +705,18 @@ def test_input_ages_from_the_stamps_on_the_wall_and_the_ros_clock():
     ages = nav.input_ages(10.5, 5e8, 100.0)
     assert ages['odom_age_stamp_ros_s'] == ages['odom_age_stamp_wall_s'] == 'nan'
     assert float(ages['odom_age_receipt_s']) == pytest.approx(0.1)
+
+
+def test_one_dead_sensor_of_two_stops_the_robot_and_is_named():
+    nav, built = make_navigator(obstacle_timeout=1.0)
+    feed(nav, 0.0)
+    nav.on_obstacles(0.0, np.array([[2.0, 1.0]]), 'map', 'front')
+    nav.on_obstacles(0.0, np.array([[-2.0, 1.0]]), 'map', 'rear')
+    assert nav.cycle(0.1).command[0] > 0.0
+    for t in (0.5, 1.0, 1.5):                 # the rear sensor goes silent after t = 0
+        feed(nav, t)
+        nav.on_obstacles(t, np.array([[2.0, 1.0]]), 'map', 'front')
+    out = nav.cycle(1.5)
+    assert not out.command[:2].any() and out.diagnostics['monitor_action'] == 'stale'
+    assert 'rear: points 1.50 s old' in out.diagnostics['obstacle_data']
+    assert 'front' not in out.diagnostics['obstacle_data']
