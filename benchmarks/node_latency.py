@@ -99,7 +99,7 @@ class Robot(Node):
         goal.pose.position.x, goal.pose.position.y = self.path[-1]
         goal.pose.orientation.w = 1.0
         self._goal.publish(goal)
-        self._cloud.publish(xy_to_pointcloud2(self.obstacles, header))
+        self._cloud.publish(xy_to_pointcloud2(self.obstacles, header, 0.3))   # a lidar's height
 
     def _step(self):
         x, y, yaw = self.pose

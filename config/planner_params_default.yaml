@@ -96,15 +96,29 @@
     path_wait_timeout: 5.0
     obstacle_timeout: 1.0
     require_obstacle_data: false
-    # obstacle sensor mounted at (sensor_x, sensor_y, sensor_yaw) in the robot frame (no tf2);
-    # 3-D cloud points outside [obstacle_z_min, obstacle_z_max] (e.g. the floor) are ignored
     use_tf2: false
+    # The obstacle sensor: its frame's pose in the robot's footprint frame (z = 0 on the
+    # floor; no tf2). A 3-D lidar on a humanoid's head: sensor_frame: livox_frame,
+    # sensor_z: 1.2 (and sensor_pitch if it is tilted, positive looking down). Of a 3-D
+    # cloud only the points [obstacle_min_height_m, obstacle_max_height_m] above the floor
+    # and [obstacle_min_range_m, obstacle_max_range_m] from the sensor are obstacles, thinned
+    # to one per obstacle_voxel_m cell; points in the odometry or robot frame are taken as
+    # heights above the floor. [obstacle_z_min, obstacle_z_max] is an extra band in the
+    # cloud's own frame. 2-D points (a LaserScan) are not banded.
     sensor_frame: ''
     sensor_x: 0.0
     sensor_y: 0.0
     sensor_yaw: 0.0
     obstacle_z_min: -10.0
     obstacle_z_max: 10.0
+    sensor_z: 0.0
+    sensor_roll: 0.0
+    sensor_pitch: 0.0
+    obstacle_min_height_m: 0.05
+    obstacle_max_height_m: 2.0
+    obstacle_min_range_m: 0.0
+    obstacle_max_range_m: 30.0
+    obstacle_voxel_m: 0.05
     # safety: obstacle inside the robot, soft-hold after failed solves
     robot_radius: 0.2
     command_rule: u0
@@ -261,6 +275,7 @@
     # timing [Hz, s]: physics/odom tick, lidar, catch-up cap, stale-command zeroing
     odom_rate_hz: 50.0
     lidar_rate_hz: 10.0
+    lidar_height_m: 0.3
     max_step_s: 0.1
     cmd_timeout_s: 0.5
     # ground-truth contact reports on collision_topic

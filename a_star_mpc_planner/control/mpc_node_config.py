@@ -18,6 +18,7 @@ from .command_sources import COMMAND_RULES
 from .filters import AdaptiveLimitConfig, SoftHoldConfig
 from .mpc import registry
 from .mpc.registry import MODES
+from .obstacle_sources import ObstacleSensorConfig
 from .odom_delay import DelayConfig
 from .progress import ProgressConfig
 from .stops import stop_source_problems
@@ -78,19 +79,8 @@ class MPCNodeConfig:
     use_tf2: bool = param(False, 'transform path, goal and obstacles in another frame into the '
                           'odometry frame with tf2_ros (ROS from apt; not on PyPI)',
                           read_only=True)
-    # obstacle sensor: a fixed mounting (no tf2), and the z band of 3-D clouds
-    sensor_frame: str = param('', 'frame of an obstacle sensor mounted on the robot at '
-                              'sensor_x/y/yaw (e.g. base_scan; empty = none)')
-    sensor_x: float = param(0.0, 'sensor_frame origin, x in the robot frame [m]',
-                            min=-10.0, max=10.0)
-    sensor_y: float = param(0.0, 'sensor_frame origin, y in the robot frame [m]',
-                            min=-10.0, max=10.0)
-    sensor_yaw: float = param(0.0, 'sensor_frame heading in the robot frame [rad]',
-                              min=-math.pi, max=math.pi)
-    obstacle_z_min: float = param(-10.0, 'cloud points below this z (in the cloud\'s frame) '
-                                  'are ignored, e.g. floor returns [m]', min=-100.0, max=100.0)
-    obstacle_z_max: float = param(10.0, 'cloud points above this z (in the cloud\'s frame) '
-                                  'are ignored [m]', min=-100.0, max=100.0)
+    # obstacle sensor: a fixed mounting (no tf2), the bands and the grid of 3-D clouds
+    sensor: ObstacleSensorConfig = group(ObstacleSensorConfig)
     # safety
     robot_radius: float = param(0.20, 'an obstacle point closer than this to the robot centre '
                                 'stops it with diagnostics ERROR [m]', min=0.0, max=5.0)
@@ -162,8 +152,6 @@ class MPCNodeConfig:
     def validate(self) -> List[str]:
         """Cross-field problems (empty list when consistent)."""
         problems = []
-        if self.obstacle_z_min >= self.obstacle_z_max:
-            problems.append('obstacle_z_min must be < obstacle_z_max')
         for f in fields(self):                  # the groups' own checks
             validate = getattr(getattr(self, f.name), 'validate', None)
             if 'group' in f.metadata and validate is not None:

@@ -179,7 +179,7 @@ class Navigator:
         """Place, track and store one scan (on the perception thread, or the caller's)."""
         obstacles = self._inputs.obstacles
         fixed, reason = obstacles.place(points, frame_id, odom.frame_id, odom.child_frame_id,
-                                        odom.state[:3], cfg)
+                                        odom.state[:3], cfg.sensor)
         if fixed is None:
             with self._lock:
                 return obstacles.refuse(source, frame_id, reason)

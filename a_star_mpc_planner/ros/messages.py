@@ -75,11 +75,11 @@ def pointcloud2_to_xy(msg: PointCloud2, with_z: bool = False) -> Tuple[np.ndarra
     return points[finite], int(n - finite.sum())
 
 
-def xy_to_pointcloud2(points: np.ndarray, header: Header) -> PointCloud2:
-    """Pack a dense float32 PointCloud2 (fields x, y, z; z = 0) from (M, 2) or (M, 3) points."""
+def xy_to_pointcloud2(points: np.ndarray, header: Header, z: float = 0.0) -> PointCloud2:
+    """Pack a dense float32 PointCloud2 (fields x, y, z; ``z`` for 2-D points) of (M, 2|3)."""
     pts = np.asarray(points, dtype=np.float32)
     pts = pts.reshape(-1, pts.shape[-1] if pts.ndim == 2 else 2)
-    xyz = np.zeros((pts.shape[0], 3), dtype='<f4')
+    xyz = np.full((pts.shape[0], 3), z, dtype='<f4')
     xyz[:, :min(3, pts.shape[1])] = pts[:, :3]
     msg = PointCloud2(header=header, height=1, width=int(xyz.shape[0]),
                       is_bigendian=False, point_step=12, row_step=12 * int(xyz.shape[0]),

@@ -94,9 +94,9 @@ class SimNode(Node):
 
     def _on_scan(self) -> None:
         scan = self.sim.scan()
-        header = Header(stamp=self.get_clock().now().to_msg(),
-                        frame_id=self._params.config('node').map_frame)
-        self._cloud_pub.publish(xy_to_pointcloud2(scan.hits_xy, header))
+        cfg = self._params.config('node')
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=cfg.map_frame)
+        self._cloud_pub.publish(xy_to_pointcloud2(scan.hits_xy, header, cfg.lidar_height_m))
 
     def _report_collisions(self) -> None:
         if not self._params.config('node').collision_detection:

@@ -16,6 +16,8 @@ class SimNodeConfig:
                                 min=1.0, max=1000.0, read_only=True)
     lidar_rate_hz: float = param(10.0, 'Lidar scan (obstacles cloud) publish rate [Hz]',
                                  min=0.1, max=100.0, read_only=True)
+    lidar_height_m: float = param(0.3, 'Height of the simulated lidar\'s scan plane above '
+                                  'the floor: the z of its hits [m]', min=0.0, max=10.0)
     max_step_s: float = param(0.1, 'Longest physics advance per tick if the timer lags [s]',
                               min=0.001, max=1.0)
     cmd_timeout_s: float = param(0.5, 'A command older than this is replaced by zero [s]',

@@ -12,6 +12,7 @@ from a_star_mpc_planner.common.geometry import wrap_angle
 from a_star_mpc_planner.control.mpc_node_config import mpc_node_parameter_groups, MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import ERROR, NavState, OK, WARN
 from a_star_mpc_planner.control.navigator import Navigator
+from a_star_mpc_planner.control.obstacle_sources import ObstacleSensorConfig
 from a_star_mpc_planner.control.filters import AdaptiveLimitConfig, SoftHoldConfig
 from a_star_mpc_planner.control.progress import goal_heading_weight, ProgressConfig
 import numpy as np
@@ -665,7 +666,8 @@ def test_refused_obstacle_frame_is_an_error_every_cycle_and_stops_when_required(
 
 
 def test_sensor_frame_points_use_the_mounting_offset():
-    nav, built = make_navigator(sensor_frame='base_scan', sensor_x=0.5, sensor_yaw=math.pi)
+    nav, built = make_navigator(sensor=ObstacleSensorConfig(sensor_frame='base_scan', sensor_x=0.5,
+                                                            sensor_yaw=math.pi))
     feed(nav, 0.0, pose=(1.0, 0.0, 0.0))
     assert obstacle_cloud(0.0, nav, [[1.0, 0.0]], frame='base_scan') is None
     out = nav.cycle(0.0)
@@ -676,7 +678,8 @@ def test_sensor_frame_points_use_the_mounting_offset():
 
 
 def test_z_band_drops_floor_returns_before_the_inside_the_robot_stop():
-    nav, built = make_navigator(robot_radius=0.25, obstacle_z_min=0.05, obstacle_z_max=1.5)
+    nav, built = make_navigator(robot_radius=0.25, sensor=ObstacleSensorConfig(
+        obstacle_z_min=0.05, obstacle_z_max=1.5, obstacle_min_height_m=-10.0))
     feed(nav, 0.0)
     obstacle_cloud(0.0, nav, [[0.1, 0.0, 0.01], [2.0, 1.0, 0.3], [0.1, 0.1, 2.0]])
     out = nav.cycle(0.0)                     # floor and ceiling points inside the robot

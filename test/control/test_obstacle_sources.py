@@ -1,12 +1,10 @@
 """mpc_node's obstacle points per source: frames, the z band, age and refusals."""
 
-from types import SimpleNamespace
-
-from a_star_mpc_planner.control.obstacle_sources import ObstacleInputs
+from a_star_mpc_planner.control.obstacle_sources import ObstacleInputs, ObstacleSensorConfig
 import numpy as np
 
-CFG = SimpleNamespace(obstacle_z_min=0.05, obstacle_z_max=1.5, sensor_frame='laser',
-                      sensor_x=0.2, sensor_y=0.0, sensor_yaw=0.0)
+CFG = ObstacleSensorConfig(obstacle_z_min=0.05, obstacle_z_max=1.5, sensor_frame='laser',
+                           sensor_x=0.2, obstacle_voxel_m=0.0)
 POSE = (1.0, 2.0, np.pi / 2)          # the robot at (1, 2) facing +y
 
 

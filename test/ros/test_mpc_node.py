@@ -40,6 +40,7 @@ from ros_test_utils import node_process, PACKAGE_DIR, ros_context, spin_for, spi
 pytestmark = pytest.mark.ros      # rclpy / DDS: deselect with -m 'not ros'
 
 RATE_HZ = 8.0                # not the default (10), to see the parameter work
+LIDAR_HEIGHT_M = 0.3          # the z of the fake lidar's 2-D points: above the floor band
 PATH_LENGTH_M = 6.0
 DISCOVERY_S = 30.0           # node start-up (both controllers built) plus DDS discovery
 CMD_DEPTH = 10               # the test's cmd_vel queue: at most this many can predate a change
@@ -150,7 +151,7 @@ class FakeRobot(Node):
         if self.sensor_on:
             header = Header(frame_id=self.cloud_frame,
                             stamp=self._stamp(self.cloud_stamp_offset_s))
-            self._cloud_pub.publish(xy_to_pointcloud2(self.cloud, header))
+            self._cloud_pub.publish(xy_to_pointcloud2(self.cloud, header, LIDAR_HEIGHT_M))
 
     # scenario ---------------------------------------------------------------------------
     def obstacles(self, points, frame_id):
@@ -992,19 +993,59 @@ def test_sensor_frame_scan_is_refused_with_an_error_then_placed_by_the_mounting(
         assert robot.set_params(executor, sensor_frame='', sensor_x=0.0)[0].successful
 
 
-def test_z_band_keeps_floor_returns_from_stopping_the_robot(ros):
+def test_floor_returns_are_no_obstacles_with_the_shipped_band(ros):
     executor = ros[0]
     robot = drive(ros)
     try:
         robot.obstacles([[0.1, 0.0, 0.01], [2.0, 1.5, 0.3]], 'base_link')   # floor, inside
+        t0 = time.monotonic()
+        assert spin_until(executor, lambda: robot.last('state') == 'NAVIGATING'
+                          and any(c[0] > 0.1 for c in robot.cmds_since(t0)), 3.0)
+        # a band that keeps the floor (in the cloud's frame, as before the height band):
+        # the floor return inside the robot stops it
+        assert robot.set_params(executor, obstacle_min_height_m=-10.0)[0].successful
         assert spin_until(executor, lambda: robot.diags[-1][1] == 2
                           and 'robot_radius' in robot.diags[-1][2], 3.0)
-        assert robot.set_params(executor, obstacle_z_min=0.05)[0].successful
-        assert spin_until(executor, lambda: robot.last('state') == 'NAVIGATING'
-                          and robot.diags[-1][1] == 0, 3.0)
     finally:
         robot.obstacles([], 'map')
-        assert robot.set_params(executor, obstacle_z_min=-10.0)[0].successful
+        assert robot.set_params(executor, obstacle_min_height_m=0.05)[0].successful
+
+
+def head_lidar_corridor(n=20000, seed=1):
+    """Return a head lidar's cloud (its own frame, 1.2 m up) of a corridor: 60 % floor."""
+    rng = np.random.default_rng(seed)
+    n_floor = int(0.6 * n)
+    floor = np.column_stack([rng.uniform(-1.0, 8.0, n_floor), rng.uniform(-1.2, 1.2, n_floor),
+                             np.full(n_floor, -1.2)])
+    n_wall = n - n_floor
+    walls = np.column_stack([rng.uniform(-1.0, 8.0, n_wall),
+                             np.where(rng.random(n_wall) < 0.5, -1.2, 1.2),
+                             rng.uniform(-1.2, 0.8, n_wall)])
+    return np.vstack([floor, walls])
+
+
+def test_a_floor_seeing_3d_lidar_on_the_head_drives_with_its_mounting_given(ros):
+    executor = ros[0]
+    robot = drive(ros)
+    try:
+        assert robot.set_params(executor, sensor_frame='head_lidar',
+                                sensor_z=1.2)[0].successful
+        robot.obstacles(head_lidar_corridor(), 'head_lidar')   # 12 000 floor returns
+        t0 = time.monotonic()
+        assert spin_until(executor, lambda: len(robot.cmds_since(t0)) > 20, 10.0)
+        fast = [c for c in robot.cmds_since(t0)[5:] if c[0] > 0.25]
+        assert len(fast) > 10, (robot.cmds_since(t0)[-5:], robot.diags[-1][2])
+        assert robot.last('state') == 'NAVIGATING', robot.diags[-1][2]
+        # a box on the path, 1.5 m ahead of the robot, seen by the same lidar: stopped short
+        box = np.array([[x, y, z] for x in (1.5, 1.55) for y in (-0.1, 0.0, 0.1)
+                        for z in (-1.1, -0.9)])
+        robot.obstacles(np.vstack([head_lidar_corridor(), box]), 'head_lidar')
+        t1 = time.monotonic()
+        assert spin_until(executor, lambda: any(
+            abs(c[0]) < 0.05 for c in robot.cmds_since(t1 + 1.0)), 15.0), robot.diags[-1][2]
+    finally:
+        robot.obstacles([], 'map')
+        assert robot.set_params(executor, sensor_frame='', sensor_z=0.0)[0].successful
 
 
 def states_since(robot, t):
