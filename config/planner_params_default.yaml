@@ -119,6 +119,9 @@
     obstacle_min_range_m: 0.0
     obstacle_max_range_m: 30.0
     obstacle_voxel_m: 0.05
+    # a cloud is as old as its header stamp says, unless the stamp is in the future or
+    # older than its arrival by more than this (another clock): then its arrival time
+    stamp_max_delay_s: 1.0
     # safety: obstacle inside the robot, soft-hold after failed solves
     robot_radius: 0.2
     command_rule: u0

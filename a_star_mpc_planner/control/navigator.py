@@ -40,6 +40,7 @@ from typing import Callable, Collection, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
+from ..common.stamps import measured_time
 from . import diagnostic_values
 from .collision_monitor import monitor_values
 from .command_sources import AlignSource, MpcSource, Proposal, YieldSource
@@ -152,7 +153,8 @@ class Navigator:
 
     def on_obstacles(self, now: float, points: np.ndarray, frame_id: str,
                      source: str = 'obstacles', dropped: int = 0,
-                     stamp_s: Optional[float] = None) -> Optional[str]:
+                     stamp_s: Optional[float] = None,
+                     stamp_age_s: Optional[float] = None) -> Optional[str]:
         """
         Obstacle points (M, 2) or (M, 3) from ``source`` in ``frame_id``, stamped ``stamp_s``.
 
@@ -160,8 +162,10 @@ class Navigator:
         the current pose) and ``sensor_frame`` (through its mounting offset) are
         accepted; 3-D points outside the z band are dropped. Another frame is refused:
         the warning text is returned the first time, the diagnostics say it each cycle.
-        With the perception thread, the scan is only handed over: its warnings go to
-        ``on_perception_warning``.
+        ``stamp_age_s``: its stamp's age on arrival (the ROS clock's now minus the stamp):
+        the scan counts as measured that long before ``now``, unless the stamp is not
+        believable (:func:`~..common.stamps.measured_time`). With the perception thread,
+        the scan is only handed over: its warnings go to ``on_perception_warning``.
         """
         with self._lock:
             odom, cfg = self._inputs.odom, self._config
@@ -169,13 +173,15 @@ class Navigator:
                 self._inputs.count_dropped()
         if odom is None:
             return f'{source}: no odometry yet, cannot place obstacle points'
-        job = (now, points, frame_id, source, dropped, stamp_s, odom, cfg)
+        measured, stamp_problem = measured_time(now, stamp_age_s, cfg.sensor.stamp_max_delay_s)
+        job = (measured, points, frame_id, source, dropped, stamp_s, odom, cfg, stamp_problem)
         if self._perception is None:
             return self._take_in(*job)
         self._perception.submit(source, job)
         return None
 
-    def _take_in(self, now, points, frame_id, source, dropped, stamp_s, odom, cfg):
+    def _take_in(self, now, points, frame_id, source, dropped, stamp_s, odom, cfg,
+                 stamp_problem=''):
         """Place, track and store one scan (on the perception thread, or the caller's)."""
         obstacles = self._inputs.obstacles
         fixed, reason = obstacles.place(points, frame_id, odom.frame_id, odom.child_frame_id,
@@ -186,7 +192,7 @@ class Navigator:
         with self._perception_lock:             # the tracks: one scan at a time
             static, people = self._people.on_points(source, now, fixed, odom.state[:2])
         with self._lock:
-            obstacles.store(now, source, static, people, stamp_s)
+            obstacles.store(now, source, static, people, stamp_s, stamp_problem)
         return f'{source}: dropped {dropped} point(s) with NaN/inf' if dropped else None
 
     def close(self) -> None:

@@ -61,6 +61,10 @@ class ObstacleSensorConfig:
     obstacle_max_range_m: float = param(
         30.0, '3-D cloud points of the sensor or robot frame farther than this from the '
         'sensor are dropped [m]', min=0.1, max=1000.0)
+    stamp_max_delay_s: float = param(
+        1.0, 'obstacle data is as old as its header stamp says, unless the stamp is in the '
+        'future or older than its arrival by more than this (another clock?): then its '
+        'arrival time counts, and the diagnostics say so [s]', min=0.0, max=3600.0)
     obstacle_voxel_m: float = param(
         0.05, '3-D clouds are thinned to one point (the centroid) per cell of this size on '
         'the floor plane [m]: the cost is bounded by the area seen (0 = off)',
@@ -90,6 +94,7 @@ class ObstacleInputs:
         self._points: Dict[str, Tuple[float, np.ndarray, Optional[float]]] = {}
         self._people: Dict[str, np.ndarray] = {}  # source -> (K, 4) [x, y, vx, vy]
         self._refused: Dict[str, str] = {}       # source -> why its last message was refused
+        self._stamp_problems: Dict[str, str] = {}   # source -> why its stamp was not used
         self._warned = set()                     # (source, frame) refusals already logged
 
     def add(self, now: float, source: str, points, frame_id: str, fixed_frame: str,
@@ -161,9 +166,17 @@ class ObstacleInputs:
         return self._refused[source] + ' (warned once)'
 
     def store(self, now: float, source: str, static: np.ndarray, people: np.ndarray,
-              stamp_s: Optional[float] = None) -> None:
-        """Keep ``source``'s newest static points and people's points (K, 4)."""
+              stamp_s: Optional[float] = None, stamp_problem: str = '') -> None:
+        """
+        Keep ``source``'s newest static points and people's points (K, 4), measured at ``now``.
+
+        ``stamp_problem``: why its header stamp was not believed ('' if it was).
+        """
         self._refused.pop(source, None)
+        if stamp_problem:
+            self._stamp_problems[source] = f'{source}: {stamp_problem}'
+        else:
+            self._stamp_problems.pop(source, None)
         self._points[source] = (now, static, stamp_s)
         self._people[source] = np.asarray(people, dtype=float).reshape(-1, 4)
 
@@ -192,7 +205,7 @@ class ObstacleInputs:
 
         A problem is a source refused or stale, or no obstacle data at all.
         """
-        problems = list(self._refused.values())
+        problems = list(self._refused.values()) + list(self._stamp_problems.values())
         clouds = []
         for source, (received, pts, _) in sorted(self._points.items()):
             if now - received > timeout:

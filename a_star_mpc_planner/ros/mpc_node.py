@@ -265,14 +265,21 @@ class MPCNodeCore:
     def _on_obstacles(self, msg: PointCloud2):
         points, dropped = pointcloud2_to_xy(msg, with_z=True)
         points, frame = self._into_odom_frame(points, msg.header.frame_id)
+        stamp = stamp_seconds(msg.header)
         self._warn(('obstacles', frame), self._nav.on_obstacles(
-            time.monotonic(), points, frame, 'obstacles', dropped, stamp_seconds(msg.header)))
+            time.monotonic(), points, frame, 'obstacles', dropped, stamp, self._age(stamp)))
 
     @_guarded
     def _on_scan(self, msg: LaserScan):
         points, frame = self._into_odom_frame(laserscan_to_xy(msg), msg.header.frame_id)
+        stamp = stamp_seconds(msg.header)
         self._warn(('scan', frame), self._nav.on_obstacles(
-            time.monotonic(), points, frame, 'scan', stamp_s=stamp_seconds(msg.header)))
+            time.monotonic(), points, frame, 'scan', stamp_s=stamp,
+            stamp_age_s=self._age(stamp)))
+
+    def _age(self, stamp):
+        """Return a stamp's age on the ROS clock [s], None for an unstamped message."""
+        return None if stamp is None else self.get_clock().now().nanoseconds * 1e-9 - stamp
 
     @_guarded
     def _on_map(self, msg: OccupancyGrid):

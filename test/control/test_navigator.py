@@ -723,3 +723,20 @@ def test_one_dead_sensor_of_two_stops_the_robot_and_is_named():
     assert not out.command[:2].any() and out.diagnostics['monitor_action'] == 'stale'
     assert 'rear: points 1.50 s old' in out.diagnostics['obstacle_data']
     assert 'front' not in out.diagnostics['obstacle_data']
+
+
+def test_obstacle_data_is_as_old_as_its_stamp_unless_the_stamp_is_not_believable():
+    nav, _ = make_navigator(obstacle_timeout=1.0)
+    feed(nav, 0.0)
+    # a cloud delayed 0.8 s in its driver arrives at t = 0.5: it is stale at t = 0.75
+    nav.on_obstacles(0.5, np.array([[2.0, 1.0]]), 'map', stamp_s=99.7, stamp_age_s=0.8)
+    feed(nav, 0.75)
+    out = nav.cycle(0.75)
+    assert 'obstacles: points 1.05 s old' in out.diagnostics['obstacle_data'], out.reason
+    assert not out.command[:2].any() and out.diagnostics['monitor_action'] == 'stale'
+    # a stamp 5 s in the future (another clock): its arrival time counts, and it says so
+    nav.on_obstacles(0.8, np.array([[2.0, 1.0]]), 'map', stamp_s=106.0, stamp_age_s=-5.0)
+    feed(nav, 0.9)
+    out = nav.cycle(0.9)
+    assert out.command[0] > 0.0
+    assert 'stamped 5.00 s in the future' in out.diagnostics['obstacle_data']
