@@ -15,27 +15,32 @@ parameters. A cycle is:
 
 Threads and locks (docs/DEVELOPING.md draws them):
 
-- ``_lock`` (the input lock) guards the inputs, the tracks of people
-  (:class:`~..perception.people.PeopleTracks`) and the state selector. The input
-  methods hold it while they take an input in (``on_obstacles``: the tracks' update);
-  the cycle holds it while it chooses the state and snapshots the predictions.
-- The stop latch (:class:`~.stops.StopLatch`) has its own lock, held for a few
-  assignments only: :meth:`on_estop`, :meth:`cancel_goal`'s new generation and
+- ``_lock`` (the input lock) guards the inputs and the state selector, held for a few
+  assignments by the input methods and while the cycle chooses the state. A scan is
+  placed and tracked outside it (``_take_in``: on the perception thread in mpc_node,
+  :mod:`.perception_worker`), under the perception lock, which only scans take; the
+  cycle reads the copy of the tracks that each scan publishes
+  (:class:`~..perception.people.PeopleTracks`), so no input and no cycle waits on a scan.
+- The stop latch (:class:`~.stops.StopLatch`: the e-stop sources, their latches and
+  heartbeats) has its own lock, held for a few assignments only: :meth:`on_estop`,
+  :meth:`check_stops`, :meth:`reset_estop`, :meth:`cancel_goal`'s new generation and
   :meth:`stall_output` (the watchdog's) take no other lock, so they never wait on
   perception, a solve or a controller rebuild.
 - The controllers (:class:`~.controller_bank.ControllerBank`, its own lock for queued
   configs) are solved and rebuilt on the cycle thread, outside every lock.
 - The static map's mask is built on its worker thread (:mod:`.static_map_worker`), which
   takes the input lock only to install it.
-- Lock order: the input lock, then the stop latch's; never the other way.
+- Lock order: the input lock, then the stop latch's, never the other way; the perception
+  lock is never held with another.
 """
 
 import threading
 import time
-from typing import Callable, Dict, List, Optional, Sequence
+from typing import Callable, Collection, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..common.stamps import measured_time
 from . import diagnostic_values
 from .collision_monitor import monitor_values
 from .command_sources import AlignSource, MpcSource, Proposal, YieldSource
@@ -46,9 +51,10 @@ from .mpc import registry
 from .mpc_node_config import MPCNodeConfig
 from .navigator_inputs import NavigatorInputs
 from .odom_delay import DelayCompensator
+from .perception_worker import PerceptionWorker
 from .states import StateSelector
 from .static_map_worker import StaticMapWorker
-from .stops import StopLatch
+from .stops import LONE_PUBLISHER, parse_stop_sources, StopLatch, StopSource
 from .yielding import YieldBehaviour
 from ..perception.people import PeopleTracks
 
@@ -65,9 +71,12 @@ class Navigator:
     """
 
     def __init__(self, config: MPCNodeConfig, controller_configs: Dict[str, object],
-                 controller_factories: Optional[Dict[str, Callable]] = None):
+                 controller_factories: Optional[Dict[str, Callable]] = None,
+                 perception_thread: bool = False,
+                 on_perception_warning: Optional[Callable[[str, str], None]] = None):
         self._lock = threading.Lock()             # the input lock (see the module docstring)
-        self._stops = StopLatch()
+        self._perception_lock = threading.Lock()  # the tracks' update, one scan at a time
+        self._stops = StopLatch(parse_stop_sources(config.estop_sources, config.estop_topic))
         self._config = config
         self._mode = config.mpc_mode
         self.counters = {'solves': 0, 'solve_failures': 0, 'consecutive_failures': 0,
@@ -95,6 +104,8 @@ class Navigator:
                          EStopFilter(self._stops))
         assert tuple(f.name for f in self._filters) == FILTER_ORDER
         self._rebuild_announced = False
+        self._perception = (PerceptionWorker(self._take_in, on_perception_warning)
+                            if perception_thread else None)
 
     # ------------------------------------------------------------------ inputs (any thread)
     def on_odom(self, now: float, state6: Sequence[float], frame_id: str = '',
@@ -142,7 +153,8 @@ class Navigator:
 
     def on_obstacles(self, now: float, points: np.ndarray, frame_id: str,
                      source: str = 'obstacles', dropped: int = 0,
-                     stamp_s: Optional[float] = None) -> Optional[str]:
+                     stamp_s: Optional[float] = None,
+                     stamp_age_s: Optional[float] = None) -> Optional[str]:
         """
         Obstacle points (M, 2) or (M, 3) from ``source`` in ``frame_id``, stamped ``stamp_s``.
 
@@ -150,12 +162,47 @@ class Navigator:
         the current pose) and ``sensor_frame`` (through its mounting offset) are
         accepted; 3-D points outside the z band are dropped. Another frame is refused:
         the warning text is returned the first time, the diagnostics say it each cycle.
+        ``stamp_age_s``: its stamp's age on arrival (the ROS clock's now minus the stamp):
+        the scan counts as measured that long before ``now``, unless the stamp is not
+        believable (:func:`~..common.stamps.measured_time`). With the perception thread,
+        the scan is only handed over: its warnings go to ``on_perception_warning``.
         """
-        def keep(pts, odom):                    # (static points, people's points)
-            return self._people.on_points(source, now, pts, odom.state[:2])
         with self._lock:
-            return self._inputs.on_obstacles(now, points, frame_id, source, dropped, stamp_s,
-                                             self._config, keep)
+            odom, cfg = self._inputs.odom, self._config
+            if dropped:
+                self._inputs.count_dropped()
+        if odom is None:
+            return f'{source}: no odometry yet, cannot place obstacle points'
+        measured, stamp_problem = measured_time(now, stamp_age_s, cfg.sensor.stamp_max_delay_s)
+        job = (measured, points, frame_id, source, dropped, stamp_s, odom, cfg, stamp_problem)
+        if self._perception is None:
+            return self._take_in(*job)
+        self._perception.submit(source, job)
+        return None
+
+    def _take_in(self, now, points, frame_id, source, dropped, stamp_s, odom, cfg,
+                 stamp_problem=''):
+        """Place, track and store one scan (on the perception thread, or the caller's)."""
+        obstacles = self._inputs.obstacles
+        fixed, reason = obstacles.place(points, frame_id, odom.frame_id, odom.child_frame_id,
+                                        odom.state[:3], cfg.sensor)
+        if fixed is None:
+            with self._lock:
+                return obstacles.refuse(source, frame_id, reason)
+        with self._perception_lock:             # the tracks: one scan at a time
+            static, people = self._people.on_points(source, now, fixed, odom.state[:2])
+        with self._lock:
+            obstacles.store(now, source, static, people, stamp_s, stamp_problem)
+        return f'{source}: dropped {dropped} point(s) with NaN/inf' if dropped else None
+
+    def close(self) -> None:
+        """Stop the perception thread (scans still waiting are dropped)."""
+        if self._perception is not None:
+            self._perception.stop()
+
+    def wait_perception(self, timeout_s: Optional[float] = None) -> bool:
+        """Block until the scans given so far are taken in (at once without the thread)."""
+        return self._perception is None or self._perception.wait_idle(timeout_s)
 
     def on_static_map(self, occupied: np.ndarray, origin_xy: Sequence[float],
                       resolution: float) -> None:
@@ -174,15 +221,38 @@ class Navigator:
         """Block until the static maps given so far are in use; return whether they are."""
         return self._maps.wait(timeout_s)
 
-    def on_estop(self, active: bool) -> bool:
-        """
-        E-stop: True stops the robot, False releases. Return whether it changed.
+    @property
+    def stop_sources(self) -> Tuple[StopSource, ...]:
+        """Return the e-stop sources: ``estop_topic`` first, then ``estop_sources``."""
+        return self._stops.sources
 
+    def on_estop(self, active: bool, now: Optional[float] = None,
+                 source: Optional[str] = None,
+                 publishers: Collection[str] = (LONE_PUBLISHER,)) -> bool:
+        """
+        E-stop message of ``source`` (default ``estop_topic``): True stops, False releases.
+
+        ``publishers``: those it may come from (one when the node knows the sender); it
+        came at ``now`` (which a heartbeat source needs). Return whether the e-stop
+        changed (:class:`~.stops.StopLatch`: it holds while any source or publisher holds).
         True also starts a new stop :attr:`generation`, so that a cycle planned before
         it is not published after it. It takes only the stop latch's lock: it never waits
         on perception (the input lock) or on a solve.
         """
-        return self._stops.set_estop(active)
+        return self._stops.on_message(source or self._stops.sources[0].name, active, now,
+                                      publishers)
+
+    def check_stops(self, now: float) -> bool:
+        """Check the heartbeat sources; return True when a silence stops the robot now."""
+        return self._stops.check(now)
+
+    def estop_holders(self, now: float) -> List[str]:
+        """Name what holds the e-stop (empty when released)."""
+        return self._stops.holders(now)
+
+    def reset_estop(self, present: Mapping[str, Collection[str]]) -> List[str]:
+        """Clear the latches of publishers gone or not told apart (:meth:`.StopLatch.reset`)."""
+        return self._stops.reset(present)
 
     def input_ages(self, now: float, wall_s: float, ros_s: float) -> Dict[str, str]:
         """Return the inputs' ages as diagnostics (:func:`.diagnostic_values.input_ages`)."""
@@ -290,16 +360,19 @@ class Navigator:
         wall time exceeds the period counts as a miss.
         """
         started = time.perf_counter()
+        self._stops.check(now)                  # the heartbeats
         with self._lock:
             self._apply_config()
             cfg = self._config
-            plan = self._states.select(self._inputs, now, cfg, self._stops.estop,
+            holders = self._stops.holders(now)
+            estop = 'e-stop active: ' + ', '.join(holders) if holders else ''
+            plan = self._states.select(self._inputs, now, cfg, estop,
                                        self._bank.config(self._mode).obs_r)
-            plan.generation = self._stops.generation
-            if plan.state in DRIVING:           # one snapshot of the predictions
-                limits = self._bank.config(self._mode)
-                plan.moving_ids, plan.moving = self._people.predictions(
-                    now, limits.N, limits.dt, cfg.obstacle_timeout)
+            plan.generation, plan.estop_holders = self._stops.generation, holders
+        if plan.state in DRIVING:       # the tracks' last published copy: no lock needed
+            limits = self._bank.config(self._mode)
+            plan.moving_ids, plan.moving = self._people.predictions(
+                now, limits.N, limits.dt, cfg.obstacle_timeout)
         plan.started = started
         out = self._finish(plan, self._propose(plan, cfg, now, period_s))
         self._delay.record(now, out.command)        # for the odometry delay compensation
@@ -427,6 +500,7 @@ class Navigator:
             'no_progress_s': num(self._states.stall.checker.elapsed_s, '.1f'),
             'rebuild_s': num(self._bank.rebuild_s, '.2f'),
             'cmd_vx': num(command[0]), 'cmd_vy': num(command[1]), 'cmd_wz': num(command[2]),
+            'estop_held_by': ', '.join(plan.estop_holders),
         }
         controller_cfg = self._bank.config(self._mode)
         if controller_cfg.cruise_speed() is not None:      # tracking: min(v_ref, vx_max)
@@ -436,4 +510,6 @@ class Navigator:
         values.update(self._people.diagnostics(plan.moving_ids),
                       **self._yield.behaviour.diagnostics())
         values.update({f'filter_{stage.name}': stage.last for stage in self._filters})
+        if self._perception is not None:
+            values.update(self._perception.diagnostics())
         return values

@@ -12,6 +12,7 @@ from a_star_mpc_planner.common.geometry import wrap_angle
 from a_star_mpc_planner.control.mpc_node_config import mpc_node_parameter_groups, MPCNodeConfig
 from a_star_mpc_planner.control.cycle_output import ERROR, NavState, OK, WARN
 from a_star_mpc_planner.control.navigator import Navigator
+from a_star_mpc_planner.control.obstacle_sources import ObstacleSensorConfig
 from a_star_mpc_planner.control.filters import AdaptiveLimitConfig, SoftHoldConfig
 from a_star_mpc_planner.control.progress import goal_heading_weight, ProgressConfig
 import numpy as np
@@ -74,7 +75,7 @@ STRAIGHT_PATH = np.column_stack([np.linspace(0.0, 3.0, 31), np.zeros(31), np.zer
 
 
 def make_navigator(script=((0.4, 0.0, 0.0),), tracking=None, tracker=ScriptedTracker,
-                   **node_overrides):
+                   perception_thread=False, **node_overrides):
     built = {}
 
     def factory(mode):
@@ -86,7 +87,8 @@ def make_navigator(script=((0.4, 0.0, 0.0),), tracking=None, tracker=ScriptedTra
     nav = Navigator(MPCNodeConfig(**node_overrides),
                     {'contouring': LimitsConfig(),
                      'tracking': tracking or LimitsConfig(vx_max=0.3)},
-                    {'contouring': factory('contouring'), 'tracking': factory('tracking')})
+                    {'contouring': factory('contouring'), 'tracking': factory('tracking')},
+                    perception_thread=perception_thread)
     return nav, built
 
 
@@ -664,7 +666,8 @@ def test_refused_obstacle_frame_is_an_error_every_cycle_and_stops_when_required(
 
 
 def test_sensor_frame_points_use_the_mounting_offset():
-    nav, built = make_navigator(sensor_frame='base_scan', sensor_x=0.5, sensor_yaw=math.pi)
+    nav, built = make_navigator(sensor=ObstacleSensorConfig(sensor_frame='base_scan', sensor_x=0.5,
+                                                            sensor_yaw=math.pi))
     feed(nav, 0.0, pose=(1.0, 0.0, 0.0))
     assert obstacle_cloud(0.0, nav, [[1.0, 0.0]], frame='base_scan') is None
     out = nav.cycle(0.0)
@@ -675,7 +678,8 @@ def test_sensor_frame_points_use_the_mounting_offset():
 
 
 def test_z_band_drops_floor_returns_before_the_inside_the_robot_stop():
-    nav, built = make_navigator(robot_radius=0.25, obstacle_z_min=0.05, obstacle_z_max=1.5)
+    nav, built = make_navigator(robot_radius=0.25, sensor=ObstacleSensorConfig(
+        obstacle_z_min=0.05, obstacle_z_max=1.5, obstacle_min_height_m=-10.0))
     feed(nav, 0.0)
     obstacle_cloud(0.0, nav, [[0.1, 0.0, 0.01], [2.0, 1.0, 0.3], [0.1, 0.1, 2.0]])
     out = nav.cycle(0.0)                     # floor and ceiling points inside the robot
@@ -704,3 +708,35 @@ def test_input_ages_from_the_stamps_on_the_wall_and_the_ros_clock():
     ages = nav.input_ages(10.5, 5e8, 100.0)
     assert ages['odom_age_stamp_ros_s'] == ages['odom_age_stamp_wall_s'] == 'nan'
     assert float(ages['odom_age_receipt_s']) == pytest.approx(0.1)
+
+
+def test_one_dead_sensor_of_two_stops_the_robot_and_is_named():
+    nav, built = make_navigator(obstacle_timeout=1.0)
+    feed(nav, 0.0)
+    nav.on_obstacles(0.0, np.array([[2.0, 1.0]]), 'map', 'front')
+    nav.on_obstacles(0.0, np.array([[-2.0, 1.0]]), 'map', 'rear')
+    assert nav.cycle(0.1).command[0] > 0.0
+    for t in (0.5, 1.0, 1.5):                 # the rear sensor goes silent after t = 0
+        feed(nav, t)
+        nav.on_obstacles(t, np.array([[2.0, 1.0]]), 'map', 'front')
+    out = nav.cycle(1.5)
+    assert not out.command[:2].any() and out.diagnostics['monitor_action'] == 'stale'
+    assert 'rear: points 1.50 s old' in out.diagnostics['obstacle_data']
+    assert 'front' not in out.diagnostics['obstacle_data']
+
+
+def test_obstacle_data_is_as_old_as_its_stamp_unless_the_stamp_is_not_believable():
+    nav, _ = make_navigator(obstacle_timeout=1.0)
+    feed(nav, 0.0)
+    # a cloud delayed 0.8 s in its driver arrives at t = 0.5: it is stale at t = 0.75
+    nav.on_obstacles(0.5, np.array([[2.0, 1.0]]), 'map', stamp_s=99.7, stamp_age_s=0.8)
+    feed(nav, 0.75)
+    out = nav.cycle(0.75)
+    assert 'obstacles: points 1.05 s old' in out.diagnostics['obstacle_data'], out.reason
+    assert not out.command[:2].any() and out.diagnostics['monitor_action'] == 'stale'
+    # a stamp 5 s in the future (another clock): its arrival time counts, and it says so
+    nav.on_obstacles(0.8, np.array([[2.0, 1.0]]), 'map', stamp_s=106.0, stamp_age_s=-5.0)
+    feed(nav, 0.9)
+    out = nav.cycle(0.9)
+    assert out.command[0] > 0.0
+    assert 'stamped 5.00 s in the future' in out.diagnostics['obstacle_data']
