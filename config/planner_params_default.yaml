@@ -95,7 +95,9 @@
     path_timeout: 2.0
     path_wait_timeout: 5.0
     obstacle_timeout: 1.0
-    require_obstacle_data: false
+    # no obstacle data ever, or none for obstacle_timeout: STOPPED (false: a robot with no
+    # obstacle sensor drives without)
+    require_obstacle_data: true
     use_tf2: false
     # The obstacle sensor: its frame's pose in the robot's footprint frame (z = 0 on the
     # floor; no tf2). A 3-D lidar on a humanoid's head: sensor_frame: livox_frame,

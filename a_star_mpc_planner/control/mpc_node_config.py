@@ -74,7 +74,7 @@ class MPCNodeConfig:
                                      min=0.1, max=3600.0)
     obstacle_timeout: float = param(1.0, 'obstacle points older than this are dropped (a WARN '
                                     'diagnostic while navigating) [s]', min=0.01, max=600.0)
-    require_obstacle_data: bool = param(False, 'stop when no obstacle cloud/scan arrived within '
+    require_obstacle_data: bool = param(True, 'stop when no obstacle cloud/scan arrived within '
                                         'obstacle_timeout')
     use_tf2: bool = param(False, 'transform path, goal and obstacles in another frame into the '
                           'odometry frame with tf2_ros (ROS from apt; not on PyPI)',

@@ -84,6 +84,8 @@ def make_navigator(script=((0.4, 0.0, 0.0),), tracking=None, tracker=ScriptedTra
             return built[mode]
         return build
 
+    # a robot without an obstacle sensor (the opt-out) unless the test says otherwise
+    node_overrides.setdefault('require_obstacle_data', False)
     nav = Navigator(MPCNodeConfig(**node_overrides),
                     {'contouring': LimitsConfig(),
                      'tracking': tracking or LimitsConfig(vx_max=0.3)},
@@ -521,7 +523,7 @@ def test_real_controller_arrives_aligned_with_the_goal_heading(mode):
     from a_star_mpc_planner.mpc_tracker import MPCConfig
     from a_star_mpc_planner.mpcc_tracker import MPCCConfig
     from a_star_mpc_planner.simulation.closed_loop import simulate_step
-    cfg = MPCNodeConfig(mpc_mode=mode, require_goal_heading=True)
+    cfg = MPCNodeConfig(mpc_mode=mode, require_goal_heading=True, require_obstacle_data=False)
     nav = Navigator(cfg, {'contouring': MPCCConfig(), 'tracking': MPCConfig()})
     path = np.column_stack([np.linspace(0.0, 2.0, 41), np.zeros(41)])
     nav.on_goal(0.0, 2.0, 0.0, math.pi / 2, 'map')
@@ -590,7 +592,7 @@ def test_a_lower_vx_max_caps_the_tracking_cruise_speed_and_says_so():
 def test_real_tracking_config_with_vx_max_below_v_ref_is_accepted():
     from a_star_mpc_planner.mpc_tracker import MPCConfig
     from a_star_mpc_planner.mpcc_tracker import MPCCConfig
-    nav = Navigator(MPCNodeConfig(mpc_mode='tracking'),
+    nav = Navigator(MPCNodeConfig(mpc_mode='tracking', require_obstacle_data=False),
                     {'contouring': MPCCConfig(), 'tracking': MPCConfig()})
     feed(nav, 0.0, path=STRAIGHT_PATH[:, :2])
     nav.set_controller_config('tracking', replace(MPCConfig(), vx_max=0.15))

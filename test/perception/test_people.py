@@ -139,7 +139,8 @@ def test_tracks_expire_once_their_data_is_older_than_the_obstacle_timeout():
 
 def test_navigator_stops_predicting_people_when_the_sensor_stops():
     controllers = {mode: config for mode, (config, _) in parameter_groups().items()}
-    navigator = Navigator(MPCNodeConfig(), controllers)      # obstacle_timeout 1.0 s
+    navigator = Navigator(MPCNodeConfig(require_obstacle_data=False),   # obstacle_timeout 1 s
+                          controllers)
     path = np.column_stack([np.linspace(0.0, 5.0, 30), np.full(30, -2.0)])
     points = np.array([[1.0, 1.0], [1.1, 1.0], [1.2, 1.0]])
     navigator.on_goal(0.0, 5.0, -2.0, 0.0, frame_id='map')

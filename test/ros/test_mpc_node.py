@@ -26,7 +26,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Bool, Empty, Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
@@ -945,12 +945,20 @@ def test_a_command_on_odometry_older_than_odom_timeout_is_not_published(ros):
         restore_horizon(executor, robot)
 
 
-def test_stale_obstacle_data_is_a_warning_and_stops_when_required(ros):
+def test_stale_obstacle_data_stops_the_robot_and_is_a_warning_when_not_required(ros):
     executor = ros[0]
     robot = drive(ros)
     assert spin_until(executor, lambda: robot.diags[-1][1] == 0, 2.0)   # lidar fine: OK
     try:
-        robot.sensor_on = False
+        robot.sensor_on = False                  # the shipped default: required, it stops
+        assert spin_until(executor, lambda: robot.last('state') == 'STOPPED'
+                          and 'no obstacle data' in robot.diags[-1][2]
+                          and 'obstacles: points' in robot.diags[-1][2], 10.0)
+        t0 = time.monotonic()
+        spin_for(executor, 0.5)
+        assert robot.cmds_since(t0) and all(c == (0, 0, 0) for c in robot.cmds_since(t0))
+        # a robot without an obstacle sensor opts out: it drives on, with a WARN
+        assert robot.set_params(executor, require_obstacle_data=False)[0].successful
         t0 = time.monotonic()
 
         def warned():
@@ -959,15 +967,9 @@ def test_stale_obstacle_data_is_a_warning_and_stops_when_required(ros):
                          and 'obstacle_timeout' in d[3]['obstacle_data']), None)
         assert spin_until(executor, lambda: warned() is not None, 10.0)
         assert warned()[3]['state'] == 'NAVIGATING' and 'obstacle data' in warned()[2]
-        assert robot.set_params(executor, require_obstacle_data=True)[0].successful
-        assert spin_until(executor, lambda: robot.last('state') == 'STOPPED'
-                          and 'no obstacle data' in robot.diags[-1][2], 10.0)
-        t0 = time.monotonic()
-        spin_for(executor, 0.5)
-        assert robot.cmds_since(t0) and all(c == (0, 0, 0) for c in robot.cmds_since(t0))
     finally:
         robot.sensor_on = True
-        assert robot.set_params(executor, require_obstacle_data=False)[0].successful
+        assert robot.set_params(executor, require_obstacle_data=True)[0].successful
 
 
 def test_sensor_frame_scan_is_refused_with_an_error_then_placed_by_the_mounting(ros):
@@ -1162,3 +1164,40 @@ def test_one_controller_on_the_fatrop_fallback_does_not_stop_the_start_up(monkey
         node = MPCNode(context=context, cli_args=['--ros-args', '--params-file', params])
         executor.add_node(node)         # it started: both controllers built and logged
         node.stop()
+
+
+def test_one_of_two_sensors_dies_the_robot_stops_and_the_diagnostics_name_it(ros):
+    # a cloud on obstacles and a LaserScan on scan: the scanner goes silent
+    executor, nodes, robots = ros
+    ns = '/twosensors'
+    robot = robots.get(ns)
+    if robot is None:
+        robot = robots[ns] = FakeRobot(robots['/robot1'].context, ns)
+        executor.add_node(robot)
+    scanner = Node('scanner', namespace=ns, context=robot.context)
+    scan_pub = scanner.create_publisher(LaserScan, 'scan', qos_profile_sensor_data)
+    scanning = [True]
+
+    def publish_scan():
+        if scanning[0]:
+            scan_pub.publish(LaserScan(header=Header(frame_id='base_link'),
+                                       angle_min=-1.0, angle_max=1.0, angle_increment=0.5,
+                                       range_min=0.1, range_max=10.0,
+                                       ranges=[math.inf] * 5))     # nothing in sight
+    scanner.create_timer(0.1, publish_scan)
+    executor.add_node(scanner)
+    try:
+        nodes.get(ns, '-p', 'scan_topic:=scan')
+        drive(ros, ns)
+        scanning[0] = False
+        t0 = time.monotonic()
+        assert spin_until(executor, lambda: robot.last('state') == 'STOPPED'
+                          and 'scan: points' in robot.diags[-1][2], 10.0), robot.diags[-1:]
+        assert 'obstacles:' not in robot.diags[-1][2]             # the cloud is fresh
+        assert spin_until(executor, lambda: any(
+            c == (0.0, 0.0, 0.0) for c in robot.cmds_since(t0)), 5.0)
+        scanning[0] = True                         # it comes back: the robot drives again
+        assert spin_until(executor, lambda: robot.last('state') == 'NAVIGATING', 10.0)
+    finally:
+        executor.remove_node(scanner)
+        scanner.destroy_node()

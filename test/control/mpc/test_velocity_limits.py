@@ -57,7 +57,7 @@ def test_the_ellipse_bound_holds_on_every_command_in_closed_loop():
     controllers = {mode: config for mode, (config, _) in parameter_groups().items()}
     controllers = {mode: type(c)(**{**c.__dict__, 'velocity_limits': 'ellipse'})
                    for mode, c in controllers.items()}
-    navigator = Navigator(MPCNodeConfig(), controllers)
+    navigator = Navigator(MPCNodeConfig(require_obstacle_data=False), controllers)   # no sensor
     navigator.controller()             # built before the loop, as mpc_node does at start-up
     sim = Simulator(SimConfig(velocity_limits='ellipse'), start=(0.0, 0.0, 0.0))
     path = np.column_stack([np.linspace(0.0, 2.0, 21), np.linspace(0.0, 1.5, 21)])
