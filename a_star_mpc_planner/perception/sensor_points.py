@@ -56,9 +56,15 @@ class Crop:
 def to_footprint(points: np.ndarray, mounting: Mounting) -> np.ndarray:
     """Move (M, 2|3) sensor-frame points (z = 0 where absent) into the footprint frame."""
     p = _as_xyz(points)
+    rotation = mounting.rotation()
+    out = np.empty_like(p)
+    # column by column, not a matrix product: BLAS would spread it over threads that
+    # compete with the control loop for the cores (19 ms against 4.5 ms at 60 000 points)
     with np.errstate(invalid='ignore'):                # a NaN row stays NaN
-        return p @ mounting.rotation().T.astype(p.dtype) + np.array(
-            (mounting.x, mounting.y, mounting.z), dtype=p.dtype)
+        for row, offset in enumerate((mounting.x, mounting.y, mounting.z)):
+            r = rotation[row]
+            out[:, row] = r[0] * p[:, 0] + r[1] * p[:, 1] + r[2] * p[:, 2] + offset
+    return out
 
 
 def thin(points_xy: np.ndarray, cell_m: float) -> np.ndarray:
