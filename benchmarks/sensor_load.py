@@ -400,7 +400,12 @@ def _dds_row(n: int, dds: str, r: dict) -> str:
 
 
 def use_profile(path) -> None:
-    """Give the processes started from now on the Fast DDS profile ``path`` (None: none)."""
+    """
+    Give the processes started from now on the Fast DDS profile ``path`` (None: none).
+
+    The lidar and mpc_node, started afresh per run, take it; this process (the robot: odometry,
+    cmd_vel, e-stops, all small) keeps the one Fast DDS read first.
+    """
     for name in PROFILE_VARIABLES:
         if path:
             os.environ[name] = path
