@@ -97,26 +97,6 @@ class ObstacleInputs:
         self._stamp_problems: Dict[str, str] = {}   # source -> why its stamp was not used
         self._warned = set()                     # (source, frame) refusals already logged
 
-    def add(self, now: float, source: str, points, frame_id: str, fixed_frame: str,
-            robot_frame: str, robot_pose: Sequence[float], cfg,
-            stamp_s: Optional[float] = None, keep=None) -> Optional[str]:
-        """
-        Take (M, 2) or (M, 3) ``points`` in ``frame_id``; return a warning text if refused.
-
-        :meth:`place`, then ``keep``, then :meth:`store`, in one call. ``keep``
-        (optional) maps the placed (M, 2) points to the static ones to store, or to
-        ``(static, people)`` with people's points (K, 4) [x, y, vx, vy] kept apart.
-        """
-        fixed, reason = self.place(points, frame_id, fixed_frame, robot_frame, robot_pose, cfg)
-        if fixed is None:
-            return self.refuse(source, frame_id, reason)
-        kept = fixed if keep is None else keep(fixed)
-        people = np.zeros((0, 4))
-        if isinstance(kept, tuple):
-            kept, people = kept
-        self.store(now, source, kept, people, stamp_s)
-        return None
-
     @staticmethod
     def place(points, frame_id: str, fixed_frame: str, robot_frame: str,
               robot_pose: Sequence[float], cfg: ObstacleSensorConfig

@@ -8,8 +8,13 @@ CFG = ObstacleSensorConfig(obstacle_z_min=0.05, obstacle_z_max=1.5, sensor_frame
 POSE = (1.0, 2.0, np.pi / 2)          # the robot at (1, 2) facing +y
 
 
-def add(inputs, now, points, frame, source='cloud', stamp=None, keep=None):
-    return inputs.add(now, source, points, frame, 'map', 'base_link', POSE, CFG, stamp, keep)
+def add(inputs, now, points, frame, source='cloud', stamp=None):
+    """Place ``points`` and store them, as the navigator does; the refusal text, or None."""
+    placed, reason = inputs.place(points, frame, 'map', 'base_link', POSE, CFG)
+    if placed is None:
+        return inputs.refuse(source, frame, reason)
+    inputs.store(now, source, placed, np.zeros((0, 4)), stamp)
+    return None
 
 
 def test_nothing_received_is_a_problem():
@@ -45,7 +50,9 @@ def test_an_unknown_frame_is_refused_warned_once_and_reported_until_a_good_messa
     assert inputs.refusals() == []
 
 
-def test_keep_chooses_the_points_stored():
+def test_people_points_are_kept_apart_from_the_static_ones():
     inputs = ObstacleInputs()
-    add(inputs, 0.0, [[3.0, 4.0], [5.0, 6.0]], 'map', keep=lambda pts: pts[:1])
+    inputs.store(0.0, 'cloud', np.array([[3.0, 4.0]]), np.array([[5.0, 6.0, 0.8, 0.0]]))
     assert np.allclose(inputs.usable(0.0, 1.0)[0], [[3.0, 4.0]])
+    assert np.allclose(inputs.people(0.5, 1.0), [[5.0, 6.0, 0.8, 0.0]])
+    assert inputs.people(1.5, 1.0).shape == (0, 4)             # stale: none
