@@ -100,8 +100,8 @@ class Navigator:
                                    config.yielding.reverse_mps, self.counters)
         self._monitor = MonitorFilter(config.collision_monitor, config.robot_radius,
                                       config.mpc_rate_hz, self.counters)
-        self._filters = (SoftHoldFilter(config.soft_hold), self._limits, self._monitor,
-                         EStopFilter(self._stops))
+        self._soft_hold = SoftHoldFilter(config.soft_hold)
+        self._filters = (self._soft_hold, self._limits, self._monitor, EStopFilter(self._stops))
         assert tuple(f.name for f in self._filters) == FILTER_ORDER
         self._rebuild_announced = False
         self._perception = (PerceptionWorker(self._take_in, on_perception_warning)
@@ -302,7 +302,7 @@ class Navigator:
         self._people.config, self._yield.behaviour.config = cfg.people, cfg.yielding
         self._mpc.configure(cfg)
         self._monitor.configure(cfg.collision_monitor, cfg.robot_radius, cfg.mpc_rate_hz)
-        self._filters[0].configure(cfg.soft_hold)
+        self._soft_hold.configure(cfg.soft_hold)
         mode_changed = cfg.mpc_mode != self._mode
         self._limits.configure(cfg.adaptive, self._bank.config(cfg.mpc_mode),
                                cfg.yielding.reverse_mps, mode_changed)
