@@ -265,8 +265,20 @@ def drive(ros, ns='/robot1', path_short_m=0.0):
     goal_x = PATH_LENGTH_M + 0.01 * _goal_counter[0]          # always a new goal
     robot.start(goal_x, goal_x - path_short_m)
     t0 = time.monotonic()
-    moving = spin_until(executor, lambda: robot.last('state') == 'NAVIGATING'
-                        and any(c[0] > 0.1 for c in robot.cmds_since(t0)), DISCOVERY_S)
+    asked = [t0]
+
+    def moving():
+        # On a starved machine odometry from before the reset, still in flight, can put the
+        # robot at the new goal (0.01 m from the last): GOAL_REACHED, which holds until a
+        # new request. Then ask again, with a new stamp, at most every 0.5 s.
+        now = time.monotonic()
+        if (robot.diags and robot.diags[-1][0] > t0 and robot.last('state') == 'GOAL_REACHED'
+                and float(robot.last('distance_to_goal_m')) > 1.0 and now - asked[0] > 0.5):
+            asked[0] = now
+            robot.send_goal(goal_x)
+        return (robot.last('state') == 'NAVIGATING'
+                and any(c[0] > 0.1 for c in robot.cmds_since(t0)))
+    moving = spin_until(executor, moving, DISCOVERY_S)
     assert moving, (f'{ns} never drove: last diagnostics {robot.diags[-1:]}, '
                     f'process alive: {proc.poll() is None}')
     robot.resend_goal = False
