@@ -765,11 +765,12 @@ def test_aggregator_diagnostics_at_1hz_named_by_namespace(ros):
         assert spin_until(executor, lambda: set(names) <= {
             s.name for _, m in received for s in m.status}, 5.0), received[-1:]
         t0, local_before = time.monotonic(), len(robot1.diags)
-        spin_for(executor, 4.0)
+        window_s = scaled(4.0)                  # a starved machine's 1 Hz timer fires late
+        spin_for(executor, window_s)
         statuses = [s for t, m in received if t > t0 for s in m.status]
         for name in names:
             mine = [s for s in statuses if s.name == name]
-            assert 3 <= len(mine) <= 5, (name, len(mine))             # about 1 Hz
+            assert 3 <= len(mine) <= window_s + 1, (name, len(mine))   # about 1 Hz
             assert mine[-1].hardware_id == name.split(':')[0]
             assert {kv.key for kv in mine[-1].values} >= {'state', 'solve_ms', 'mode'}
         assert len(robot1.diags) - local_before >= 3 * RATE_HZ      # mpc/diagnostics: rate
