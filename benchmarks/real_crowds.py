@@ -13,7 +13,9 @@ Per run: the goal within 3 x T0, contacts robot-at-fault and person-at-fault (a 
 counts only with a person there for ``--min-seen`` s, 1 s by default), whether the run
 had no contact at all, the least distance to a person while the robot moves, T/T0; then
 each contact: who (the person's index in the world), when, how long the person had been
-there, the robot's speed and who closed in on whom (``crowd_metrics.Contact``).
+there and how far off they came (edge to edge), the robot's speed and who closed in on
+whom (``crowd_metrics.Contact``). The totals end with the quartiles of how far off the
+counted contacts' people came.
 
     python benchmarks/real_crowds.py [--scenes juelich_uni_corr] [--modes tracking]
                                      [--scenes-dir DIR] [--set node.yield_clearance_m=0.15]
@@ -26,6 +28,8 @@ import math
 import os
 import sys
 import time
+
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -41,7 +45,8 @@ MIN_SEEN_S = 1.0
 def contact_lines(row):
     """Return one line per contact of a run."""
     return [f'    contact: person {c["person"]:>3d} at {c["time_s"]:6.1f} s, there '
-            f'{c["seen_s"]:5.1f} s, robot {c["robot_speed_mps"]:.2f} m/s '
+            f'{c["seen_s"]:5.1f} s (came {c["came_gap_m"]:.2f} m off), robot '
+            f'{c["robot_speed_mps"]:.2f} m/s '
             f'(closing {c["robot_closing_mps"]:+.2f}), person closing '
             f'{c["person_closing_mps"]:+.2f} m/s: '
             f'{"robot-at-fault" if c["robot_at_fault"] else "person-at-fault"}, '
@@ -62,12 +67,21 @@ def summary(rows):
     moving = [r['least_person_distance_moving_m'] for r in rows
               if r['least_person_distance_moving_m'] is not None]
     ratios = [r['time_ratio'] for r in rows if r['time_ratio'] is not None]
+    came = [c['came_gap_m'] for r in rows for c in r['contacts'] if c['counted']]
     return [f'  goal within 3 x T0            {reached} / {len(rows)}',
             f'  robot-at-fault contacts       {robot}',
             f'  person-at-fault contacts      {person}, in {with_person} runs',
             f'  runs with no contact at all   {clean} / {len(rows)}',
             f'  least distance while moving   {min(moving, default=math.inf):.3f} m',
-            f'  worst T/T0                    {max(ratios, default=math.nan):.2f}']
+            f'  worst T/T0                    {max(ratios, default=math.nan):.2f}',
+            f'  counted contacts\' person came  {quartiles(came)} m off (quartiles)']
+
+
+def quartiles(values) -> str:
+    """Return the quartiles of ``values`` as 'q1 / median / q3' ('-' when empty)."""
+    if not values:
+        return '-'
+    return ' / '.join(f'{q:.2f}' for q in np.percentile(values, [25, 50, 75]))
 
 
 def main(argv=None):

@@ -10,7 +10,10 @@ radii (P,). Distances are between the discs' edges (robot radius to person radiu
   than :data:`STILL_MPS`) towards the person (its velocity has a positive component
   along the line to the person's centre), else **person-at-fault** (the robot was still,
   or moving away: replayed people do not yield). Each contact also says how long the
-  person had been there (present without a break), the robot's speed, and how fast each
+  person had been there (present without a break) and how far from the robot they were
+  when they came (edge to edge: a person who appears near the robot, as a recorded track
+  does at the edge of the area it was recorded in, leaves it no time to get out of the
+  way), the robot's speed, and how fast each
   of them closed on the other (the velocity component along the line between the
   centres; the person's from its last two samples): the **mover** is ``robot``,
   ``person``, ``both`` or ``neither`` by which closed faster than :data:`STILL_MPS`. With
@@ -47,6 +50,7 @@ class Contact:
     person: int
     robot_at_fault: bool
     seen_s: float = math.inf            # how long the person had been there
+    came_gap_m: float = math.inf        # their gap to the robot when they came [m]
     robot_speed_mps: float = 0.0
     robot_closing_mps: float = 0.0      # the robot's velocity towards the person
     person_closing_mps: float = 0.0     # the person's velocity towards the robot
@@ -129,7 +133,8 @@ def contacts(robot_xy, robot_velocity, people_xy, people_radius, robot_radius: f
             step = (people_xy[k, person] - people_xy[k - 1, person]) / (times[k] - times[k - 1])
             person_closing = float(-step @ unit)
         out.append(Contact(float(times[k]), int(person), at_fault,
-                           seen_s=float(times[k] - times[first]), robot_speed_mps=speed,
+                           seen_s=float(times[k] - times[first]),
+                           came_gap_m=float(gaps[first, person]), robot_speed_mps=speed,
                            robot_closing_mps=float(velocity[k] @ unit),
                            person_closing_mps=person_closing))
     return out

@@ -42,7 +42,7 @@ def test_a_contact_is_robot_at_fault_only_when_the_robot_moves_towards_the_perso
     assert len(contacts(np.zeros((30, 2)), still, walker, [R_PERSON], R_ROBOT, t)) == 1
 
 
-def test_contact_detail_says_how_long_the_person_was_there_and_who_closed_in():
+def test_contact_detail_says_how_long_the_person_was_there_how_far_they_came_and_who_closed_in():
     t, xy, v = straight(30, 0.4)
     still = np.zeros((30, 2))
     walker = np.column_stack([2.0 - 0.8 * t, np.zeros(30)])[:, None]
@@ -50,6 +50,8 @@ def test_contact_detail_says_how_long_the_person_was_there_and_who_closed_in():
     found = contacts(still, still, walker, [R_PERSON], R_ROBOT, t)
     assert len(found) == 1 and found[0].mover == 'person'
     assert found[0].seen_s == pytest.approx(found[0].time_s - 0.5)
+    came = 2.0 - 0.8 * 0.5 - R_PERSON - R_ROBOT             # where it was at 0.5 s
+    assert found[0].came_gap_m == pytest.approx(came)
     assert found[0].person_closing_mps == pytest.approx(0.8)
     assert found[0].robot_speed_mps == 0.0
     ahead = np.column_stack([np.full(30, 1.5), np.zeros(30)])[:, None]
