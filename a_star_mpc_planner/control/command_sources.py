@@ -199,17 +199,40 @@ class YieldSource:
     def __init__(self, behaviour: YieldBehaviour):
         self.behaviour = behaviour
 
-    def resume(self, now: float, plan, scene) -> Optional[YieldStep]:
+    def resume(self, now: float, plan, scene, vet=None) -> Optional[YieldStep]:
         """While yielding: the next step, or None once the way is clear."""
-        return self.behaviour.keep_yielding(now, plan.odom.state, plan.path, *scene)
+        return straightened(self.behaviour.keep_yielding(now, plan.odom.state, plan.path,
+                                                         *scene), vet)
 
-    def after_solve(self, now: float, plan, scene) -> Optional[YieldStep]:
+    def after_solve(self, now: float, plan, scene, vet=None) -> Optional[YieldStep]:
         """After a solve: the first step when its plan cannot pass a crossing, else None."""
-        return self.behaviour.check(now, plan.odom.state, plan.path, plan.result, *scene)
+        return straightened(self.behaviour.check(now, plan.odom.state, plan.path, plan.result,
+                                                 *scene), vet)
 
     def stop(self) -> None:
         """Leave YIELDING (any state that does not drive)."""
         self.behaviour.stop_yielding()
+
+
+def straightened(step: Optional[YieldStep], vet) -> Optional[YieldStep]:
+    """
+    Return ``step``, or the step without its turn when the collision monitor passes more of that.
+
+    ``vet(command)`` is the monitor's verdict on a command with this cycle's inputs. The
+    monitor rolls a command out held, its turn too, so a step that turns to face its spot
+    curves in the rollout and may be cut to nothing where the step itself leads out of a
+    person's way; the straight step is what the monitor passes, and the step turns again
+    once that no longer cuts it.
+    """
+    if step is None or vet is None or step.command[2] == 0.0:
+        return step
+    turning = vet(step.command)
+    if turning.scale >= 1.0:
+        return step
+    straight = np.r_[step.command[:2], 0.0]
+    if vet(straight).scale > turning.scale:
+        return YieldStep(straight, step.reason, step.track_id)
+    return step
 
 
 class AlignSource:

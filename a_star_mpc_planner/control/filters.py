@@ -227,14 +227,17 @@ class LimitFilter(Filter):
         """Return the effective limit on vx (the adaptive one)."""
         return self.adaptive.value
 
+    def clamp(self, command, state: NavState, limits):
+        """Return ``command`` within the limits (YIELDING may step back), and whether clamped."""
+        reverse = self._yield_reverse_mps if state is NavState.YIELDING else 0.0
+        return clamp_command(command, self.adaptive.value, limits.vy_max, limits.omega_max,
+                             vx_min=-reverse, shape=getattr(limits, 'velocity_limits', 'box'))
+
     def apply(self, command, proposal, plan, limits):
         """Learn from this cycle's solve, then clamp (YIELDING may step back)."""
         if proposal.solved is not None:
             self.adaptive.record(proposal.solved)
-        reverse = self._yield_reverse_mps if plan.state is NavState.YIELDING else 0.0
-        safe, clamped = clamp_command(command, self.adaptive.value, limits.vy_max,
-                                      limits.omega_max, vx_min=-reverse,
-                                      shape=getattr(limits, 'velocity_limits', 'box'))
+        safe, clamped = self.clamp(command, plan.state, limits)
         self.last = 'clamped' if clamped else PASS
         if clamped:
             self._counters['clamped_commands'] += 1
@@ -258,14 +261,18 @@ class MonitorFilter(Filter):
         m = self.monitor
         m.config, m.robot_radius, m.rate_hz = cfg, robot_radius, rate_hz
 
+    def verdict(self, command, plan, limits):
+        """Return the monitor's verdict on ``command`` with this cycle's inputs (no record)."""
+        discs = people_discs(plan.people_points, plan.moving, limits.N, limits.dt)
+        return self.monitor.check(command, plan.odom.state, plan.obstacles, discs,
+                                  limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w)
+
     def apply(self, command, proposal, plan, limits):
         """Return the monitor's command; its verdict goes on ``plan.monitor``."""
         self.last = PASS
         if plan.odom is None or plan.state not in MONITORED_STATES:
             return command
-        discs = people_discs(plan.people_points, plan.moving, limits.N, limits.dt)
-        verdict = self.monitor.check(command, plan.odom.state, plan.obstacles, discs,
-                                     limits.dt, plan.obstacle_age, limits.tau_v, limits.tau_w)
+        verdict = self.verdict(command, plan, limits)
         plan.monitor = verdict
         if verdict.action not in ('ok', 'off'):
             self.last = verdict.action

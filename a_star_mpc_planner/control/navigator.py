@@ -447,16 +447,27 @@ class Navigator:
         scene = (plan.moving, plan.moving_ids, cfg.robot_radius, (self._limits.vx_max,
                  limits.vy_max, limits.dt, limits.omega_max), plan.obstacles)
         proposal = None
-        step = self._yield.resume(now, plan, scene)
+        vet = self._yield_vet(plan, limits)
+        step = self._yield.resume(now, plan, scene, vet)
         if step is None:
             proposal = self._mpc.propose(plan, cfg, self._mode, self._limits.vx_max,
                                          period_s, now)
-            step = self._yield.after_solve(now, plan, scene)
+            step = self._yield.after_solve(now, plan, scene, vet)
         if step is None:
             return proposal
         self._mpc.restart_cold()                    # the controller restarts cold afterwards
         plan.state, plan.reason = NavState.YIELDING, step.reason
         return Proposal(step.command, 'yield', None if proposal is None else proposal.solved)
+
+    def _yield_vet(self, plan: CyclePlan, limits):
+        """Return the monitor's verdict on a YIELDING command, clamped as the filters will."""
+        if not self._monitor.monitor.config.enabled or plan.odom is None:
+            return None
+
+        def vet(command):
+            safe, _ = self._limits.clamp(command, NavState.YIELDING, limits)
+            return self._monitor.verdict(safe, plan, limits)
+        return vet
 
     def _hold(self, plan: CyclePlan, solved: Optional[bool] = None) -> Proposal:
         """Zero for a state that does not drive; the MPC starts cold when it drives again."""

@@ -13,6 +13,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from a_star_mpc_planner.control.command_sources import straightened
+from a_star_mpc_planner.control.yielding import YieldStep
 from a_star_mpc_planner.control.collision_monitor import (
     CollisionMonitor, monitor_values, people_discs)
 from a_star_mpc_planner.control.mpc_node_config import MPCNodeConfig
@@ -427,3 +429,25 @@ def test_an_unmapped_box_a_walker_passes_slows_the_robot_down_as_the_box_alone(m
                         axis=1)
         box_alone = monitor.check([0.45, 0.0, 0.0], state, hits[on_box])
         assert verdict.scale <= box_alone.scale < 1.0, (k, verdict, box_alone)
+
+
+def test_a_yield_step_the_monitor_cuts_for_its_turn_goes_straight(monitor):
+    # crowd_overtaking seed 1 at 3.8 s: a walker 1.9 m behind at 1.28 m/s on the robot's
+    # line. YIELD steps right and turns to face its spot; held in the monitor's rollout, the
+    # turn curves the step back into the walker's way, and the monitor cut it to nothing for
+    # 0.6 s while the walker came on. The same step without the turn leads out of their way
+    state = np.array([0.0, 0.0, 0.0, 0.23, 0.0, 0.0])
+    walker = walker_seen([-(CFG.robot_radius + 0.25 + 1.91), 0.0], [1.28, 0.0])
+
+    def vet(command):
+        return monitor.check(command, state, None, walker, 0.1)
+    turning = YieldStep(np.array([0.08, -0.2, -1.0]), 'yielding', 0)
+    assert vet(turning.command).scale == 0.0            # the turning step: cut to nothing
+    step = straightened(turning, vet)
+    np.testing.assert_array_equal(step.command, [0.08, -0.2, 0.0])
+    assert vet(step.command).action == 'ok'
+    # a step the monitor passes keeps its turn; without a monitor, every step does
+    clear = YieldStep(np.array([0.08, -0.2, -1.0]), 'yielding', 0)
+    far = walker_seen([-6.0, 3.0], [1.28, 0.0])
+    assert straightened(clear, lambda c: monitor.check(c, state, None, far, 0.1)) is clear
+    assert straightened(turning, None) is turning
