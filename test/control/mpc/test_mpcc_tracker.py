@@ -9,6 +9,7 @@ import pytest
 from a_star_mpc_planner.common.geometry import distance_to_polyline
 from a_star_mpc_planner.mpcc_tracker import MPCCConfig, MPCCResult, MPCCTracker
 from a_star_mpc_planner.simulation.closed_loop import closed_loop
+from machine_speed import scaled
 
 STRAIGHT = np.column_stack([np.linspace(0.0, 5.0, 51), np.zeros(51)])
 AT_ORIGIN = np.zeros(6)
@@ -21,15 +22,21 @@ def wall(start, end, step=0.05):
     return np.linspace(start, end, n)
 
 
+def config() -> MPCCConfig:
+    """Return the defaults, the solve deadline stretched for this machine (answers are tested)."""
+    defaults = MPCCConfig()
+    return replace(defaults, max_cpu_time=scaled(defaults.max_cpu_time))
+
+
 @pytest.fixture(scope='module')
 def controller():
-    return MPCCTracker()
+    return MPCCTracker(config())
 
 
 @pytest.fixture(autouse=True)
 def fresh(controller):
     controller.reset()
-    controller.update_config(MPCCConfig())
+    controller.update_config(config())
     controller.update_velocity_limits(vx_max=MPCCConfig().vx_max)
 
 
