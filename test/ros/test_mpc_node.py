@@ -44,6 +44,9 @@ LIDAR_HEIGHT_M = 0.3          # the z of the fake lidar's 2-D points: above the 
 PATH_LENGTH_M = 6.0
 DISCOVERY_S = 30.0           # node start-up (both controllers built) plus DDS discovery
 CMD_DEPTH = 10               # the test's cmd_vel queue: at most this many can predate a change
+# The test's diagnostics queue: every cycle's is read (a one-cycle reason, the counts of
+# unsolved cycles), also while a starved test process spins late.
+DIAG_DEPTH = 1000
 REBUILD_S = 60.0             # a new horizon's NLP: an acados code generation and compile
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -88,7 +91,7 @@ class FakeRobot(Node):
         self.create_subscription(Path, 'mpc/predicted_path', self.predicted.append, 10)
         self.create_subscription(MarkerArray, 'mpc/markers', self.markers.append, 10)
         self.create_subscription(Twist, 'mpc/cmd_vel', self._on_cmd, CMD_DEPTH)
-        self.create_subscription(DiagnosticArray, 'mpc/diagnostics', self._on_diag, 10)
+        self.create_subscription(DiagnosticArray, 'mpc/diagnostics', self._on_diag, DIAG_DEPTH)
         self.create_subscription(String, 'navigation/state',
                                  lambda m: self.states.append(m.data), 10)
         self._dt = 0.02
@@ -243,19 +246,24 @@ def ros():
 _goal_counter = [0]
 
 
+# The reasons of the stops a starved machine's late inputs cause (each reported).
+STARVED_STOPS = ('odometry stale (', 'path stale (', 'obstacle source lost: ')
+
+
 def reported_stops(diags):
     """
     Count the safety stops a starved machine causes, each reported by the node in ``diags``.
 
     The watchdog's zeros, commands dropped because their odometry went stale, and cycles
-    stopped because an input (odometry, path) was already stale when they began.
+    stopped because an input (odometry, path, an obstacle source) was already stale when
+    they began.
     """
     if not diags:
         return 0
     stops = sum(int(diags[-1][3][key]) - int(diags[0][3][key])
                 for key in ('watchdog_stops', 'stale_commands'))
     return stops + sum(1 for d in diags if d[3].get('state') == 'STOPPED'
-                       and ('odometry stale (' in d[2] or 'path stale (' in d[2]))
+                       and any(stale in d[2] for stale in STARVED_STOPS))
 
 
 def robot_on(executor, robots, ns):
