@@ -13,12 +13,12 @@ radii (P,). Distances are between the discs' edges (robot radius to person radiu
   person had been there (present without a break) and how far from the robot they were
   when they came (edge to edge: a person who appears near the robot, as a recorded track
   does at the edge of the area it was recorded in, leaves it no time to get out of the
-  way), the robot's speed, and how fast each
-  of them closed on the other (the velocity component along the line between the
-  centres; the person's from its last two samples): the **mover** is ``robot``,
-  ``person``, ``both`` or ``neither`` by which closed faster than :data:`STILL_MPS`. With
-  ``min_seen_s``, a contact with a person there for less than that (one who appears on
-  or next to the robot, as a replayed track may) is reported but not counted.
+  way), the robot's speed, and how fast each of them closed on the other (the velocity
+  component along the line between the centres; the person's from its last two samples):
+  the **mover** is ``robot``, ``person``, ``both`` or ``neither`` by which closed faster
+  than :data:`STILL_MPS`. With ``min_seen_s``, a contact with a person there for less
+  than that (one who appears on or next to the robot, as a replayed track may) is
+  reported but not counted.
 - **least distance** to a person, over the run and over the samples while the robot moves.
 - **personal-space time**: the seconds a person is within :data:`PERSONAL_SPACE_M` of the
   robot (edge to edge), each sample counting its interval to the next.
