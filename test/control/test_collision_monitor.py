@@ -447,7 +447,6 @@ def test_a_yield_step_the_monitor_cuts_for_its_turn_goes_straight(monitor):
     np.testing.assert_array_equal(step.command, [0.08, -0.2, 0.0])
     assert vet(step.command).action == 'ok'
     # a step the monitor passes keeps its turn; without a monitor, every step does
-    clear = YieldStep(np.array([0.08, -0.2, -1.0]), 'yielding', 0)
     far = walker_seen([-6.0, 3.0], [1.28, 0.0])
-    assert straightened(clear, lambda c: monitor.check(c, state, None, far, 0.1)) is clear
+    assert straightened(turning, lambda c: monitor.check(c, state, None, far, 0.1)) is turning
     assert straightened(turning, None) is turning
